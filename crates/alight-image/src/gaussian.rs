@@ -1,0 +1,259 @@
+//! Gaussian blur and derivative-of-Gaussian filters, separable, in `f32`.
+//!
+//! Kernel: `g(i) = exp(-i^2 / (2 sigma^2))` for `|i| <= radius`, normalised to sum 1 (the same
+//! sampled kernel as OpenCV's `getGaussianKernel` for `sigma > 0`). The derivative kernel is
+//! `g'(i) = -i / sigma^2 * g(i)`, normalised so that it maps a unit ramp to exactly 1, so the
+//! response is in gray levels per pixel. Border: `BORDER_REFLECT_101` (OpenCV's default).
+//! The `u8` blur rounds half away from zero; OpenCV's own 8-bit path is fixed point, and the two
+//! agree within one gray level (tested against fixtures).
+
+use crate::{border::reflect101, check_not_empty, check_same_size, error::invalid, GrayF32, GrayImage, ImageError};
+
+/// Parameters of a Gaussian filter.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GaussianParams {
+    /// Standard deviation, pixels (> 0).
+    pub sigma_px: f64,
+    /// Half-width of the kernel, pixels; `None` takes `ceil(3 sigma)` (at least 1).
+    pub radius_px: Option<usize>,
+}
+
+impl Default for GaussianParams {
+    fn default() -> Self {
+        GaussianParams {
+            sigma_px: 1.0,
+            radius_px: None,
+        }
+    }
+}
+
+/// Which image axis a derivative is taken along.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axis {
+    /// Along `u` (columns to the right): responds to vertical edges.
+    U,
+    /// Along `v` (rows downward): responds to horizontal edges such as the horizon.
+    V,
+}
+
+/// Sampled Gaussian kernel of the parameters, normalised to sum 1.
+///
+/// # Errors
+/// [`ImageError::InvalidParameter`] for a non-positive or non-finite sigma.
+pub fn gaussian_kernel(p: &GaussianParams) -> Result<Vec<f32>, ImageError> {
+    if !(p.sigma_px.is_finite() && p.sigma_px > 0.0) {
+        return Err(invalid("sigma_px", format!("{} must be positive", p.sigma_px)));
+    }
+    let r = p.radius_px.unwrap_or((3.0 * p.sigma_px).ceil().max(1.0) as usize) as i64;
+    let s2 = 2.0 * p.sigma_px * p.sigma_px;
+    let raw: Vec<f64> = (-r..=r).map(|i| (-((i * i) as f64) / s2).exp()).collect();
+    let sum: f64 = raw.iter().sum();
+    Ok(raw.iter().map(|v| (v / sum) as f32).collect())
+}
+
+/// Derivative-of-Gaussian kernel, scaled so that `sum(i * k(i)) = 1` (a unit ramp gives 1).
+/// Correlating with it gives `+` where intensity increases with the index.
+///
+/// # Errors
+/// As [`gaussian_kernel`].
+pub fn gaussian_derivative_kernel(p: &GaussianParams) -> Result<Vec<f32>, ImageError> {
+    let g = gaussian_kernel(p)?;
+    let r = (g.len() / 2) as i64;
+    let raw: Vec<f64> = (-r..=r).zip(&g).map(|(i, &v)| i as f64 * v as f64).collect();
+    let norm: f64 = (-r..=r).zip(&raw).map(|(i, v)| i as f64 * v).sum();
+    Ok(raw.iter().map(|v| (v / norm) as f32).collect())
+}
+
+/// A separable filter with owned scratch: one horizontal and one vertical 1-D kernel.
+pub struct Separable {
+    kx: Vec<f32>,
+    ky: Vec<f32>,
+    tmp: Vec<f32>,
+}
+
+impl Separable {
+    /// A filter correlating rows with `kx` and columns with `ky` (odd lengths).
+    ///
+    /// # Errors
+    /// [`ImageError::InvalidParameter`] for an empty or even-length kernel.
+    pub fn new(kx: Vec<f32>, ky: Vec<f32>) -> Result<Self, ImageError> {
+        for k in [&kx, &ky] {
+            if k.is_empty() || k.len() % 2 == 0 {
+                return Err(invalid("kernel", format!("length {} must be odd", k.len())));
+            }
+        }
+        Ok(Separable { kx, ky, tmp: Vec::new() })
+    }
+
+    /// Gaussian blur of the parameters.
+    ///
+    /// # Errors
+    /// As [`gaussian_kernel`].
+    pub fn gaussian(p: &GaussianParams) -> Result<Self, ImageError> {
+        let k = gaussian_kernel(p)?;
+        Separable::new(k.clone(), k)
+    }
+
+    /// Derivative of Gaussian along `axis`, smoothing along the other axis.
+    ///
+    /// # Errors
+    /// As [`gaussian_kernel`].
+    pub fn gaussian_derivative(p: &GaussianParams, axis: Axis) -> Result<Self, ImageError> {
+        let (g, d) = (gaussian_kernel(p)?, gaussian_derivative_kernel(p)?);
+        match axis {
+            Axis::U => Separable::new(d, g),
+            Axis::V => Separable::new(g, d),
+        }
+    }
+
+    /// Filters `src` into `dst` (`f32`, not rounded).
+    ///
+    /// # Errors
+    /// [`ImageError::SizeMismatch`], [`ImageError::Empty`].
+    pub fn apply_f32(&mut self, src: &GrayImage, dst: &mut GrayF32) -> Result<(), ImageError> {
+        check_same_size(src, dst, "filter output")?;
+        check_not_empty(src)?;
+        let (w, h) = (src.width() as usize, src.height() as usize);
+        self.horizontal(src.as_raw(), w, h);
+        let out: &mut [f32] = dst.as_mut();
+        let ry = self.ky.len() / 2;
+        for y in 0..h {
+            let o = &mut out[y * w..(y + 1) * w];
+            o.fill(0.0);
+            for (j, &c) in self.ky.iter().enumerate() {
+                let yy = reflect101(y as isize + j as isize - ry as isize, h);
+                let row = &self.tmp[yy * w..(yy + 1) * w];
+                for (a, &b) in o.iter_mut().zip(row) {
+                    *a += c * b;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Filters `src` into `dst`, rounding and saturating to `u8`.
+    ///
+    /// # Errors
+    /// [`ImageError::SizeMismatch`], [`ImageError::Empty`].
+    pub fn apply_u8(&mut self, src: &GrayImage, dst: &mut GrayImage) -> Result<(), ImageError> {
+        check_same_size(src, dst, "filter output")?;
+        check_not_empty(src)?;
+        let (w, h) = (src.width() as usize, src.height() as usize);
+        self.horizontal(src.as_raw(), w, h);
+        let out: &mut [u8] = dst.as_mut();
+        let ry = self.ky.len() / 2;
+        let mut acc = vec![0f32; w];
+        for y in 0..h {
+            acc.fill(0.0);
+            for (j, &c) in self.ky.iter().enumerate() {
+                let yy = reflect101(y as isize + j as isize - ry as isize, h);
+                let row = &self.tmp[yy * w..(yy + 1) * w];
+                for (a, &b) in acc.iter_mut().zip(row) {
+                    *a += c * b;
+                }
+            }
+            for (o, &a) in out[y * w..(y + 1) * w].iter_mut().zip(&acc) {
+                *o = a.round().clamp(0.0, 255.0) as u8;
+            }
+        }
+        Ok(())
+    }
+
+    fn horizontal(&mut self, src: &[u8], w: usize, h: usize) {
+        self.tmp.resize(w * h, 0.0);
+        let rx = self.kx.len() / 2;
+        for y in 0..h {
+            let s = &src[y * w..(y + 1) * w];
+            let t = &mut self.tmp[y * w..(y + 1) * w];
+            for x in 0..w {
+                let mut acc = 0f32;
+                if x >= rx && x + rx < w {
+                    for (c, &v) in self.kx.iter().zip(&s[x - rx..=x + rx]) {
+                        acc += c * v as f32;
+                    }
+                } else {
+                    for (i, c) in self.kx.iter().enumerate() {
+                        acc += c * s[reflect101(x as isize + i as isize - rx as isize, w)] as f32;
+                    }
+                }
+                t[x] = acc;
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn kernel_properties() {
+        let p = GaussianParams { sigma_px: 1.5, radius_px: None };
+        let g = gaussian_kernel(&p).unwrap();
+        assert_eq!(g.len(), 11);
+        assert!((g.iter().sum::<f32>() - 1.0).abs() < 1e-6);
+        let d = gaussian_derivative_kernel(&p).unwrap();
+        assert!(d.iter().sum::<f32>().abs() < 1e-6);
+        assert!(gaussian_kernel(&GaussianParams { sigma_px: 0.0, radius_px: None }).is_err());
+        assert!(gaussian_kernel(&GaussianParams { sigma_px: f64::NAN, radius_px: None }).is_err());
+    }
+
+    #[test]
+    fn derivative_of_a_ramp_is_its_slope() {
+        // v-ramp of slope 2 levels/px: the V derivative is 2 away from the border, the U one 0.
+        let src = GrayImage::from_fn(40, 60, |_, y| image::Luma([(2 * y + 10) as u8]));
+        let p = GaussianParams { sigma_px: 2.0, radius_px: None };
+        let mut dv = GrayF32::new(40, 60);
+        Separable::gaussian_derivative(&p, Axis::V).unwrap().apply_f32(&src, &mut dv).unwrap();
+        let mut du = GrayF32::new(40, 60);
+        Separable::gaussian_derivative(&p, Axis::U).unwrap().apply_f32(&src, &mut du).unwrap();
+        for y in 6..54 {
+            for x in 0..40 {
+                assert!((dv.get_pixel(x, y)[0] - 2.0).abs() < 1e-3);
+                assert!(du.get_pixel(x, y)[0].abs() < 1e-4);
+            }
+        }
+    }
+
+    #[test]
+    fn step_edge_peaks_at_the_step_with_analytic_height() {
+        // A step of 100 levels between rows 29 and 30: the DoG response peaks between them with
+        // height 100 * g(0.5) summed... check symmetry and peak location instead of a constant.
+        let src = GrayImage::from_fn(8, 60, |_, y| image::Luma([if y < 30 { 50 } else { 150 }]));
+        let p = GaussianParams { sigma_px: 1.5, radius_px: None };
+        let mut dv = GrayF32::new(8, 60);
+        Separable::gaussian_derivative(&p, Axis::V).unwrap().apply_f32(&src, &mut dv).unwrap();
+        let col: Vec<f32> = (0..60).map(|y| dv.get_pixel(3, y)[0]).collect();
+        let (imax, _) = col.iter().enumerate().fold((0, f32::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+        assert!(imax == 29 || imax == 30);
+        assert!((col[29] - col[30]).abs() < 1e-3, "symmetric about the step");
+        // Continuous model: 100 * G(0.5; sigma) * (1 / normaliser) -> the response integrates to 100.
+        let total: f32 = col.iter().sum();
+        assert!((total - 100.0).abs() < 1.0, "{total}");
+    }
+
+    #[test]
+    fn blur_keeps_constant_and_matches_imageproc_inside() {
+        let c = GrayImage::from_pixel(31, 17, image::Luma([123]));
+        let mut out = GrayImage::new(31, 17);
+        let mut g = Separable::gaussian(&GaussianParams { sigma_px: 2.0, radius_px: None }).unwrap();
+        g.apply_u8(&c, &mut out).unwrap();
+        assert_eq!(out, c);
+        let src = GrayImage::from_fn(64, 48, |x, y| image::Luma([((x * 13 + y * 7 + x * y) % 256) as u8]));
+        let mut ours = GrayImage::new(64, 48);
+        // imageproc takes a radius of 2 sigma and rounds to u8 between its two passes.
+        let mut g4 = Separable::gaussian(&GaussianParams { sigma_px: 2.0, radius_px: Some(4) }).unwrap();
+        g4.apply_u8(&src, &mut ours).unwrap();
+        let theirs = imageproc::filter::gaussian_blur_f32(&src, 2.0);
+        // imageproc clamps at the border and sizes its kernel itself: compare away from the border.
+        let mut worst = 0i32;
+        for y in 8..40 {
+            for x in 8..56 {
+                worst = worst.max((ours.get_pixel(x, y)[0] as i32 - theirs.get_pixel(x, y)[0] as i32).abs());
+            }
+        }
+        // Two roundings (theirs) against one (ours): at most 2 levels apart.
+        assert!(worst <= 2, "worst {worst}");
+        assert!(g.apply_u8(&src, &mut GrayImage::new(3, 3)).is_err());
+    }
+}

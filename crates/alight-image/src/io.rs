@@ -1,0 +1,169 @@
+//! Image files: PNG, JPEG and PGM/PPM in, PNG out.
+//!
+//! Colour is converted to gray once, here, with the ITU-R BT.601 weights in OpenCV's 14-bit fixed
+//! point (`Y = (4899 R + 9617 G + 1868 B + 8192) >> 14`), so a gray frame is bit-identical to
+//! `cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)` on the same decoded pixels. Alpha is dropped.
+//! 16-bit files are refused rather than silently rescaled.
+
+use crate::{GrayImage, ImageError};
+use image::{DynamicImage, ImageReader, RgbImage};
+use std::path::Path;
+
+/// BT.601 luma of one RGB pixel, exactly as OpenCV's `cvtColor` computes it for 8-bit input.
+#[inline]
+pub fn luma_bt601(r: u8, g: u8, b: u8) -> u8 {
+    ((4899 * r as u32 + 9617 * g as u32 + 1868 * b as u32 + (1 << 13)) >> 14) as u8
+}
+
+/// Converts an RGB image to gray into a caller-owned buffer (BT.601, see the module doc).
+///
+/// # Errors
+/// [`ImageError::SizeMismatch`] when `dst` is not the size of `src`.
+pub fn rgb_to_gray(src: &RgbImage, dst: &mut GrayImage) -> Result<(), ImageError> {
+    crate::check_same_size(src, dst, "gray output")?;
+    for (d, s) in dst.as_mut().iter_mut().zip(src.as_raw().chunks_exact(3)) {
+        *d = luma_bt601(s[0], s[1], s[2]);
+    }
+    Ok(())
+}
+
+/// Converts a decoded image of any 8-bit layout to gray.
+///
+/// # Errors
+/// [`ImageError::Read`] naming `name` for 16-bit or float images, and for 0xN images.
+pub fn to_gray(img: DynamicImage, name: &str) -> Result<GrayImage, ImageError> {
+    let read_err = |reason: String| ImageError::Read {
+        path: name.to_string(),
+        reason,
+    };
+    if img.width() == 0 || img.height() == 0 {
+        return Err(read_err(format!("empty image ({}x{})", img.width(), img.height())));
+    }
+    match img {
+        DynamicImage::ImageLuma8(g) => Ok(g),
+        DynamicImage::ImageLumaA8(g) => Ok(GrayImage::from_fn(g.width(), g.height(), |x, y| {
+            image::Luma([g.get_pixel(x, y)[0]])
+        })),
+        DynamicImage::ImageRgb8(rgb) => {
+            let mut out = GrayImage::new(rgb.width(), rgb.height());
+            rgb_to_gray(&rgb, &mut out)?;
+            Ok(out)
+        }
+        DynamicImage::ImageRgba8(rgba) => {
+            let mut out = GrayImage::new(rgba.width(), rgba.height());
+            for (d, s) in out.as_mut().iter_mut().zip(rgba.as_raw().chunks_exact(4)) {
+                *d = luma_bt601(s[0], s[1], s[2]);
+            }
+            Ok(out)
+        }
+        other => Err(read_err(format!(
+            "unsupported pixel layout {:?}: alight reads 8-bit gray or RGB",
+            other.color()
+        ))),
+    }
+}
+
+/// Reads a PNG, JPEG or PGM/PPM file as an 8-bit gray frame.
+///
+/// # Errors
+/// [`ImageError::Read`] naming the file when it cannot be opened, is not an image, is truncated or
+/// corrupt, is empty, or is not 8-bit.
+pub fn read_gray(path: &Path) -> Result<GrayImage, ImageError> {
+    let name = path.display().to_string();
+    let read_err = |reason: String| ImageError::Read {
+        path: name.clone(),
+        reason,
+    };
+    let reader = ImageReader::open(path)
+        .map_err(|e| read_err(e.to_string()))?
+        .with_guessed_format()
+        .map_err(|e| read_err(e.to_string()))?;
+    if reader.format().is_none() {
+        return Err(read_err("not a PNG, JPEG or PGM/PPM image".to_string()));
+    }
+    let img = reader.decode().map_err(|e| read_err(e.to_string()))?;
+    to_gray(img, &name)
+}
+
+/// Reads an image file as 8-bit RGB (gray files are expanded), for overlays drawn in colour.
+///
+/// # Errors
+/// As [`read_gray`].
+pub fn read_rgb(path: &Path) -> Result<RgbImage, ImageError> {
+    let name = path.display().to_string();
+    let img = ImageReader::open(path)
+        .and_then(|r| r.with_guessed_format())
+        .map_err(|e| ImageError::Read {
+            path: name.clone(),
+            reason: e.to_string(),
+        })?
+        .decode()
+        .map_err(|e| ImageError::Read {
+            path: name.clone(),
+            reason: e.to_string(),
+        })?;
+    Ok(img.to_rgb8())
+}
+
+/// Writes a gray or RGB image as PNG.
+///
+/// # Errors
+/// [`ImageError::Write`] naming the file when it cannot be written.
+pub fn write_png<I: Into<DynamicImage>>(img: I, path: &Path) -> Result<(), ImageError> {
+    let img: DynamicImage = img.into();
+    img.save_with_format(path, image::ImageFormat::Png)
+        .map_err(|e| ImageError::Write {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn bt601_fixed_point_matches_float_weights() {
+        // OpenCV's fixed point rounds 0.299 R + 0.587 G + 0.114 B; check it stays within half a level.
+        for &(r, g, b) in &[(255u8, 0u8, 0u8), (0, 255, 0), (0, 0, 255), (255, 255, 255), (12, 200, 77)] {
+            let f = 0.299 * r as f64 + 0.587 * g as f64 + 0.114 * b as f64;
+            let y = luma_bt601(r, g, b) as f64;
+            assert!((y - f).abs() <= 0.51, "{r},{g},{b}: {y} vs {f}");
+        }
+        assert_eq!(luma_bt601(255, 255, 255), 255);
+        assert_eq!(luma_bt601(0, 0, 0), 0);
+    }
+
+    #[test]
+    fn corrupt_and_missing_files_name_the_input() {
+        let dir = std::env::temp_dir().join(format!("alight-io-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let bad = dir.join("corrupt.png");
+        std::fs::write(&bad, b"\x89PNG\r\n\x1a\nthis is not a png").unwrap();
+        let err = read_gray(&bad).unwrap_err().to_string();
+        assert!(err.contains("corrupt.png"), "{err}");
+        let missing = dir.join("missing.png");
+        let err = read_gray(&missing).unwrap_err().to_string();
+        assert!(err.contains("missing.png"), "{err}");
+        let text = dir.join("notes.png");
+        std::fs::write(&text, b"hello").unwrap();
+        assert!(read_gray(&text).is_err());
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn truncated_png_is_an_error() {
+        let dir = std::env::temp_dir().join(format!("alight-io-trunc-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let img = GrayImage::from_fn(64, 48, |x, y| image::Luma([(x * 3 + y) as u8]));
+        let full = dir.join("full.png");
+        write_png(img.clone(), &full).unwrap();
+        assert_eq!(read_gray(&full).unwrap(), img);
+        let bytes = std::fs::read(&full).unwrap();
+        let cut = dir.join("cut.png");
+        std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
+        let err = read_gray(&cut).unwrap_err().to_string();
+        assert!(err.contains("cut.png"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}

@@ -1,0 +1,235 @@
+//! Thresholds: Otsu's level, fixed and fraction-of-maximum levels, adaptive (local mean) threshold.
+//!
+//! Otsu: maximises the between-class variance over the 256-bin histogram in `f64`, skipping levels
+//! where a class is empty, keeping the *first* level on ties: OpenCV's `THRESH_OTSU`, whose level it
+//! equals. Binary output is `max_value` where `src > level`, else 0 (`THRESH_BINARY`).
+//! Adaptive mean: the local mean over a `block` x `block` window with `BORDER_REPLICATE`, rounded to
+//! an integer, and `dst = max_value` where `src > mean - c` (OpenCV's `ADAPTIVE_THRESH_MEAN_C` with
+//! `THRESH_BINARY`, `c` rounded up to an integer as OpenCV does).
+
+use crate::{check_not_empty, check_same_size, error::invalid, GrayImage, ImageError};
+
+/// 256-bin histogram of an image.
+pub fn histogram(src: &GrayImage) -> [u32; 256] {
+    let mut h = [0u32; 256];
+    for &p in src.as_raw() {
+        h[p as usize] += 1;
+    }
+    h
+}
+
+/// Otsu's level of an image (the level itself belongs to the dark class).
+///
+/// # Errors
+/// [`ImageError::Empty`] for an empty image.
+pub fn otsu_level(src: &GrayImage) -> Result<u8, ImageError> {
+    check_not_empty(src)?;
+    Ok(otsu_level_of_histogram(&histogram(src)))
+}
+
+/// Otsu's level of a histogram (0 for an empty or single-valued one).
+pub fn otsu_level_of_histogram(hist: &[u32; 256]) -> u8 {
+    let total: u64 = hist.iter().map(|&c| c as u64).sum();
+    if total == 0 {
+        return 0;
+    }
+    let scale = 1.0 / total as f64;
+    let mu: f64 = hist.iter().enumerate().map(|(i, &c)| i as f64 * c as f64 * scale).sum();
+    let (mut mu1, mut q1) = (0.0f64, 0.0f64);
+    let (mut best, mut best_sigma) = (0u8, 0.0f64);
+    for (i, &c) in hist.iter().enumerate() {
+        let p_i = c as f64 * scale;
+        mu1 *= q1;
+        q1 += p_i;
+        let q2 = 1.0 - q1;
+        if q1.min(q2) < f32::EPSILON as f64 || q1.max(q2) > 1.0 - f32::EPSILON as f64 {
+            continue;
+        }
+        mu1 = (mu1 + i as f64 * p_i) / q1;
+        let mu2 = (mu - q1 * mu1) / q2;
+        let sigma = q1 * q2 * (mu1 - mu2) * (mu1 - mu2);
+        if sigma > best_sigma {
+            best_sigma = sigma;
+            best = i as u8;
+        }
+    }
+    best
+}
+
+/// `dst = max_value` where `src > level`, else 0.
+///
+/// # Errors
+/// [`ImageError::SizeMismatch`].
+pub fn threshold_binary(src: &GrayImage, dst: &mut GrayImage, level: u8, max_value: u8) -> Result<(), ImageError> {
+    check_same_size(src, dst, "threshold output")?;
+    for (d, &s) in dst.as_mut().iter_mut().zip(src.as_raw()) {
+        *d = if s > level { max_value } else { 0 };
+    }
+    Ok(())
+}
+
+/// Level at `fraction` of the image's maximum, `floor(fraction * max)`: with 0.3, a pixel passes
+/// when brighter than 30% of the brightest pixel. Returns the level used.
+///
+/// # Errors
+/// [`ImageError::InvalidParameter`] for a fraction outside [0, 1] or NaN; size errors.
+pub fn threshold_fraction_of_max(src: &GrayImage, dst: &mut GrayImage, fraction: f64, max_value: u8) -> Result<u8, ImageError> {
+    if !(0.0..=1.0).contains(&fraction) {
+        return Err(invalid("fraction", format!("{fraction} is not in [0, 1]")));
+    }
+    check_not_empty(src)?;
+    let max = src.as_raw().iter().copied().max().unwrap_or(0);
+    let level = (fraction * max as f64).floor() as u8;
+    threshold_binary(src, dst, level, max_value)?;
+    Ok(level)
+}
+
+/// Adaptive (local mean) threshold with owned scratch for one frame size.
+pub struct AdaptiveMean {
+    width: usize,
+    height: usize,
+    row_sums: Vec<u32>,
+    col: Vec<u32>,
+}
+
+impl AdaptiveMean {
+    /// Scratch for `width` x `height` frames.
+    pub fn new(width: u32, height: u32) -> Self {
+        AdaptiveMean {
+            width: width as usize,
+            height: height as usize,
+            row_sums: vec![0; width as usize * height as usize],
+            col: vec![0; width as usize],
+        }
+    }
+
+    /// Thresholds `src` against its local mean over `block` x `block` (odd, >= 3) minus `c` levels.
+    ///
+    /// # Errors
+    /// [`ImageError::InvalidParameter`] for an even or small block or non-finite `c`; size errors.
+    pub fn apply(&mut self, src: &GrayImage, dst: &mut GrayImage, block: u32, c: f64, max_value: u8) -> Result<(), ImageError> {
+        check_same_size(src, dst, "adaptive threshold output")?;
+        check_not_empty(src)?;
+        if (src.width() as usize, src.height() as usize) != (self.width, self.height) {
+            return Err(invalid("size", "frame size differs from AdaptiveMean::new"));
+        }
+        if block < 3 || block % 2 == 0 {
+            return Err(invalid("block", format!("{block} must be odd and >= 3")));
+        }
+        if !c.is_finite() {
+            return Err(invalid("c", "must be finite"));
+        }
+        let (w, h) = (self.width, self.height);
+        let r = (block / 2) as isize;
+        let s = src.as_raw();
+        // Horizontal box sums with replicated borders.
+        for y in 0..h {
+            let row = &s[y * w..(y + 1) * w];
+            let at = |x: isize| row[x.clamp(0, w as isize - 1) as usize] as u32;
+            let mut acc: u32 = (-r..=r).map(at).sum();
+            let out = &mut self.row_sums[y * w..(y + 1) * w];
+            for x in 0..w as isize {
+                out[x as usize] = acc;
+                acc += at(x + r + 1);
+                acc -= at(x - r);
+            }
+        }
+        // Vertical sums, running over rows.
+        let at_row = |y: isize| (y.clamp(0, h as isize - 1) as usize) * w;
+        self.col.fill(0);
+        for dy in -r..=r {
+            let o = at_row(dy);
+            for x in 0..w {
+                self.col[x] += self.row_sums[o + x];
+            }
+        }
+        let n = (block * block) as f64;
+        let idelta = c.ceil() as i32;
+        let out: &mut [u8] = dst.as_mut();
+        for y in 0..h as isize {
+            let base = y as usize * w;
+            for x in 0..w {
+                let mean = (self.col[x] as f64 / n).round() as i32;
+                out[base + x] = if s[base + x] as i32 - mean > -idelta { max_value } else { 0 };
+            }
+            let (add, sub) = (at_row(y + r + 1), at_row(y - r));
+            for x in 0..w {
+                self.col[x] = self.col[x] + self.row_sums[add + x] - self.row_sums[sub + x];
+            }
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Naive Otsu: try every level, between-class variance from scratch, first maximum wins.
+    fn naive_otsu(img: &GrayImage) -> u8 {
+        let px: Vec<f64> = img.as_raw().iter().map(|&p| p as f64).collect();
+        let n = px.len() as f64;
+        let (mut best, mut best_v) = (0u8, 0.0);
+        for t in 0..=255u32 {
+            let (a, b): (Vec<f64>, Vec<f64>) = px.iter().partition(|&&p| p <= t as f64);
+            if a.is_empty() || b.is_empty() {
+                continue;
+            }
+            let (ma, mb) = (a.iter().sum::<f64>() / a.len() as f64, b.iter().sum::<f64>() / b.len() as f64);
+            let v = (a.len() as f64 / n) * (b.len() as f64 / n) * (ma - mb) * (ma - mb);
+            if v > best_v * (1.0 + 1e-12) {
+                best_v = v;
+                best = t as u8;
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn otsu_on_bimodal_and_edge_cases() {
+        let img = GrayImage::from_fn(50, 40, |x, y| image::Luma([if (x + y) % 3 == 0 { 40 + (x % 5) as u8 } else { 180 + (y % 7) as u8 }]));
+        let t = otsu_level(&img).unwrap();
+        assert!((44..180).contains(&t), "{t}");
+        assert_eq!(t, naive_otsu(&img));
+        assert_eq!(otsu_level(&GrayImage::from_pixel(3, 3, image::Luma([9]))).unwrap(), 0);
+        assert!(otsu_level(&GrayImage::new(0, 4)).is_err());
+        let noisy = GrayImage::from_fn(31, 29, |x, y| image::Luma([((x * 131 + y * 71 + x * y * 3) % 256) as u8]));
+        assert_eq!(otsu_level(&noisy).unwrap(), naive_otsu(&noisy));
+    }
+
+    #[test]
+    fn fraction_of_max() {
+        let img = GrayImage::from_fn(10, 1, |x, _| image::Luma([(x * 20) as u8]));
+        let mut dst = GrayImage::new(10, 1);
+        let level = threshold_fraction_of_max(&img, &mut dst, 0.3, 255).unwrap();
+        assert_eq!(level, 54); // 0.3 * 180
+        let on: Vec<u32> = (0..10).filter(|&x| dst.get_pixel(x, 0)[0] == 255).collect();
+        assert_eq!(on, vec![3, 4, 5, 6, 7, 8, 9]);
+        assert!(threshold_fraction_of_max(&img, &mut dst, 1.5, 255).is_err());
+    }
+
+    #[test]
+    fn adaptive_mean_matches_naive() {
+        let img = GrayImage::from_fn(37, 23, |x, y| image::Luma([((x * 17 + y * 29 + x * y) % 256) as u8]));
+        let mut dst = GrayImage::new(37, 23);
+        let mut am = AdaptiveMean::new(37, 23);
+        for (block, c) in [(3u32, 0.0), (7, 5.0), (11, -2.5)] {
+            am.apply(&img, &mut dst, block, c, 255).unwrap();
+            let r = (block / 2) as i64;
+            for y in 0..23i64 {
+                for x in 0..37i64 {
+                    let mut s = 0u32;
+                    for dy in -r..=r {
+                        for dx in -r..=r {
+                            s += img.get_pixel((x + dx).clamp(0, 36) as u32, (y + dy).clamp(0, 22) as u32)[0] as u32;
+                        }
+                    }
+                    let mean = (s as f64 / (block * block) as f64).round() as i32;
+                    let want = if (img.get_pixel(x as u32, y as u32)[0] as i32 - mean) > -(c.ceil() as i32) { 255 } else { 0 };
+                    assert_eq!(dst.get_pixel(x as u32, y as u32)[0], want);
+                }
+            }
+        }
+        assert!(am.apply(&img, &mut dst, 4, 0.0, 255).is_err());
+    }
+}
