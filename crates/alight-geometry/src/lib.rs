@@ -1,14 +1,16 @@
-pub fn add(left: u64, right: u64) -> u64 {
-    left + right
-}
+//! Geometry for alight: the camera model, rotations and frames of CONVENTIONS.md, image lines,
+//! robust line fits and vanishing points. All in `f64`, SI units and radians; pixels where a
+//! name says `_px`.
+#![deny(missing_docs)]
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+pub mod camera;
+pub mod error;
+pub mod fit;
+pub mod frames;
+pub mod horizon;
+pub mod line;
+pub mod vanishing;
 
-    #[test]
-    fn it_works() {
-        let result = add(2, 2);
-        assert_eq!(result, 4);
-    }
-}
+pub use camera::{Camera, Distortion};
+pub use error::GeometryError;
+pub use line::Line2;
