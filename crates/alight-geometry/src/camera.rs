@@ -334,3 +334,37 @@ mod tests {
         assert!((edge.x - (c0.cx + 320.0)).abs() < 1e-9);
     }
 }
+
+#[cfg(test)]
+mod opencv_parity {
+    use super::*;
+
+    /// `cv2.projectPoints` and `cv2.undistortPoints` on the same model (fixtures/opencv).
+    #[test]
+    fn projection_and_undistortion_match_opencv() {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/opencv/manifest.json");
+        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("missing fixture {}: {e}", path.display()));
+        let m: serde_json::Value = serde_json::from_str(&text).unwrap();
+        let c = &m["camera"];
+        let d: Vec<f64> = c["dist"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let cam = Camera {
+            width: 640,
+            height: 480,
+            fx: c["fx"].as_f64().unwrap(),
+            fy: c["fy"].as_f64().unwrap(),
+            cx: c["cx"].as_f64().unwrap(),
+            cy: c["cy"].as_f64().unwrap(),
+            dist: Distortion { k1: d[0], k2: d[1], p1: d[2], p2: d[3], k3: d[4] },
+        };
+        let pts = c["points"].as_array().unwrap();
+        let pix = c["pixels"].as_array().unwrap();
+        let und = c["undistorted_normalised"].as_array().unwrap();
+        for ((p, q), n) in pts.iter().zip(pix).zip(und) {
+            let f = |v: &serde_json::Value, i: usize| v[i].as_f64().unwrap();
+            let ours = cam.project(&Vector3::new(f(p, 0), f(p, 1), f(p, 2))).unwrap();
+            assert!((ours.x - f(q, 0)).abs() < 1e-6 && (ours.y - f(q, 1)).abs() < 1e-6, "{ours:?} vs {q}");
+            let back = cam.normalised(&Point2::new(f(q, 0), f(q, 1))).unwrap();
+            assert!((back.x - f(n, 0)).abs() < 1e-6 && (back.y - f(n, 1)).abs() < 1e-6, "{back:?} vs {n}");
+        }
+    }
+}
