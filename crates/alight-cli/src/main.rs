@@ -1,1 +1,40 @@
-fn main(){}
+//! `alight`: vision-based landing for unmanned aircraft. One subcommand per job.
+
+mod camera_file;
+mod overlay;
+mod render;
+
+use clap::{Parser, Subcommand};
+use std::process::ExitCode;
+
+#[derive(Parser)]
+#[command(
+    name = "alight",
+    version,
+    about = "Vision-based landing for unmanned aircraft: horizon, runway and landing-target vision, pose, guidance"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Render scenes with exact truth: horizon, runway approach or landing target.
+    Render(render::RenderArgs),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Render(args) => render::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            // one line, naming the input (each error carries its context)
+            eprintln!("alight: {}", format!("{e:#}").replace('\n', " "));
+            ExitCode::from(2)
+        }
+    }
+}

@@ -30,7 +30,9 @@ pub struct Distortion {
 impl Distortion {
     /// True when every coefficient is zero.
     pub fn is_zero(&self) -> bool {
-        [self.k1, self.k2, self.p1, self.p2, self.k3].iter().all(|&v| v == 0.0)
+        [self.k1, self.k2, self.p1, self.p2, self.k3]
+            .iter()
+            .all(|&v| v == 0.0)
     }
 
     /// Distorts normalised coordinates.
@@ -121,7 +123,11 @@ impl Camera {
     /// [`GeometryError::CameraValue`] for a zero size or a field of view outside (0, 180).
     pub fn from_hfov(width: u32, height: u32, hfov_deg: f64) -> Result<Camera, GeometryError> {
         if !(hfov_deg.is_finite() && hfov_deg > 0.0 && hfov_deg < 180.0) {
-            return Err(GeometryError::CameraValue { name: "hfov_deg", value: hfov_deg, reason: "must be in (0, 180)" });
+            return Err(GeometryError::CameraValue {
+                name: "hfov_deg",
+                value: hfov_deg,
+                reason: "must be in (0, 180)",
+            });
         }
         let f = width as f64 / 2.0 / (hfov_deg.to_radians() / 2.0).tan();
         let cam = Camera {
@@ -133,6 +139,30 @@ impl Camera {
             cy: (height as f64 - 1.0) / 2.0,
             dist: Distortion::default(),
         };
+        cam.validate()?;
+        Ok(cam)
+    }
+
+    /// A distortion-free camera, centred principal point, with separate horizontal and vertical
+    /// fields of view (non-square pixels when they disagree with the aspect ratio).
+    ///
+    /// # Errors
+    /// [`GeometryError::CameraValue`] for a zero size or a field of view outside (0, 180).
+    pub fn from_fov(
+        width: u32,
+        height: u32,
+        hfov_deg: f64,
+        vfov_deg: f64,
+    ) -> Result<Camera, GeometryError> {
+        if !(vfov_deg.is_finite() && vfov_deg > 0.0 && vfov_deg < 180.0) {
+            return Err(GeometryError::CameraValue {
+                name: "vfov_deg",
+                value: vfov_deg,
+                reason: "must be in (0, 180)",
+            });
+        }
+        let mut cam = Camera::from_hfov(width, height, hfov_deg)?;
+        cam.fy = height as f64 / 2.0 / (vfov_deg.to_radians() / 2.0).tan();
         cam.validate()?;
         Ok(cam)
     }
@@ -174,7 +204,13 @@ impl Camera {
                     reason: format!("dist has {} values; expected [k1, k2, p1, p2, k3]", d.len()),
                 });
             }
-            cam.dist = Distortion { k1: d[0], k2: d[1], p1: d[2], p2: d[3], k3: d[4] };
+            cam.dist = Distortion {
+                k1: d[0],
+                k2: d[1],
+                p1: d[2],
+                p2: d[3],
+                k3: d[4],
+            };
         }
         cam.validate()?;
         Ok(cam)
@@ -188,7 +224,10 @@ impl Camera {
         );
         if !self.dist.is_zero() {
             let d = self.dist;
-            s += &format!("dist = [{:?}, {:?}, {:?}, {:?}, {:?}]\n", d.k1, d.k2, d.p1, d.p2, d.k3);
+            s += &format!(
+                "dist = [{:?}, {:?}, {:?}, {:?}, {:?}]\n",
+                d.k1, d.k2, d.p1, d.p2, d.k3
+            );
         }
         s
     }
@@ -199,7 +238,13 @@ impl Camera {
     /// # Errors
     /// [`GeometryError::CameraValue`] naming the first bad value.
     pub fn validate(&self) -> Result<(), GeometryError> {
-        let bad = |name, value, reason| Err(GeometryError::CameraValue { name, value, reason });
+        let bad = |name, value, reason| {
+            Err(GeometryError::CameraValue {
+                name,
+                value,
+                reason,
+            })
+        };
         if self.width == 0 || self.width > 65535 {
             return bad("width", self.width as f64, "must be 1..65535 pixels");
         }
@@ -218,7 +263,13 @@ impl Camera {
             return bad("cy", self.cy, "principal point must lie on the image");
         }
         let d = self.dist;
-        for (name, v) in [("dist.k1", d.k1), ("dist.k2", d.k2), ("dist.p1", d.p1), ("dist.p2", d.p2), ("dist.k3", d.k3)] {
+        for (name, v) in [
+            ("dist.k1", d.k1),
+            ("dist.k2", d.k2),
+            ("dist.p1", d.p1),
+            ("dist.p2", d.p2),
+            ("dist.k3", d.k3),
+        ] {
             if !v.is_finite() {
                 return bad(name, v, "distortion must be finite");
             }
@@ -238,7 +289,7 @@ impl Camera {
 
     /// Projects a point in camera coordinates (metres) to pixels; `None` behind the camera.
     pub fn project(&self, p_cam: &Vector3<f64>) -> Option<Point2<f64>> {
-        if !(p_cam.z > 1e-12) {
+        if p_cam.z.is_nan() || p_cam.z <= 1e-12 {
             return None;
         }
         let (x, y) = self.dist.apply(p_cam.x / p_cam.z, p_cam.y / p_cam.z);
@@ -247,7 +298,10 @@ impl Camera {
 
     /// Pixel of an ideal (undistorted) normalised coordinate, no distortion applied.
     pub fn pinhole_pixel(&self, normalised: &Vector2<f64>) -> Point2<f64> {
-        Point2::new(self.fx * normalised.x + self.cx, self.fy * normalised.y + self.cy)
+        Point2::new(
+            self.fx * normalised.x + self.cx,
+            self.fy * normalised.y + self.cy,
+        )
     }
 
     /// Undistorted normalised coordinates `(X/Z, Y/Z)` of a pixel; `None` if it cannot be inverted.
@@ -259,7 +313,8 @@ impl Camera {
 
     /// Unit viewing ray of a pixel, camera frame.
     pub fn back_project(&self, pixel: &Point2<f64>) -> Option<Unit<Vector3<f64>>> {
-        self.normalised(pixel).map(|n| Unit::new_normalize(Vector3::new(n.x, n.y, 1.0)))
+        self.normalised(pixel)
+            .map(|n| Unit::new_normalize(Vector3::new(n.x, n.y, 1.0)))
     }
 
     /// The pixel where `pixel` would be without lens distortion (same intrinsics).
@@ -270,7 +325,10 @@ impl Camera {
     /// True when a pixel position lies on the image (pixel centres `0..width-1`, with the half-pixel
     /// rim).
     pub fn contains(&self, p: &Point2<f64>) -> bool {
-        p.x >= -0.5 && p.y >= -0.5 && p.x <= self.width as f64 - 0.5 && p.y <= self.height as f64 - 0.5
+        p.x >= -0.5
+            && p.y >= -0.5
+            && p.x <= self.width as f64 - 0.5
+            && p.y <= self.height as f64 - 0.5
     }
 }
 
@@ -280,7 +338,10 @@ mod tests {
 
     #[test]
     fn parses_both_forms_and_round_trips() {
-        let c = Camera::from_toml_str("width = 720\nheight = 480\nfx = 771.9\nfy = 771.9\ncx = 359.5\ncy = 239.5\n").unwrap();
+        let c = Camera::from_toml_str(
+            "width = 720\nheight = 480\nfx = 771.9\nfy = 771.9\ncx = 359.5\ncy = 239.5\n",
+        )
+        .unwrap();
         assert_eq!((c.width, c.fx, c.cy), (720, 771.9, 239.5));
         let h = Camera::from_toml_str("width = 720\nheight = 480\nhfov_deg = 50.0").unwrap();
         assert!((h.hfov().to_degrees() - 50.0).abs() < 1e-9);
@@ -316,8 +377,19 @@ mod tests {
     #[test]
     fn project_back_project_round_trip_with_distortion() {
         let mut c = Camera::from_hfov(640, 480, 70.0).unwrap();
-        c.dist = Distortion { k1: -0.28, k2: 0.09, p1: 0.0012, p2: -0.0008, k3: -0.01 };
-        for &(x, y, z) in &[(0.0, 0.0, 1.0), (0.3, -0.2, 1.0), (-2.0, 1.1, 4.0), (0.5, 0.35, 1.0)] {
+        c.dist = Distortion {
+            k1: -0.28,
+            k2: 0.09,
+            p1: 0.0012,
+            p2: -0.0008,
+            k3: -0.01,
+        };
+        for &(x, y, z) in &[
+            (0.0, 0.0, 1.0),
+            (0.3, -0.2, 1.0),
+            (-2.0, 1.1, 4.0),
+            (0.5, 0.35, 1.0),
+        ] {
             let p = Vector3::new(x, y, z);
             let px = c.project(&p).unwrap();
             let ray = c.back_project(&px).unwrap();
@@ -330,7 +402,9 @@ mod tests {
         let px = c0.project(&Vector3::new(0.0, 0.0, 3.0)).unwrap();
         assert_eq!((px.x, px.y), (c0.cx, c0.cy));
         // hfov: a ray at half the field of view lands on the image edge (u = -0.5 + width)...
-        let edge = c0.project(&Vector3::new((35f64).to_radians().tan(), 0.0, 1.0)).unwrap();
+        let edge = c0
+            .project(&Vector3::new((35f64).to_radians().tan(), 0.0, 1.0))
+            .unwrap();
         assert!((edge.x - (c0.cx + 320.0)).abs() < 1e-9);
     }
 }
@@ -342,11 +416,18 @@ mod opencv_parity {
     /// `cv2.projectPoints` and `cv2.undistortPoints` on the same model (fixtures/opencv).
     #[test]
     fn projection_and_undistortion_match_opencv() {
-        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/opencv/manifest.json");
-        let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("missing fixture {}: {e}", path.display()));
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../fixtures/opencv/manifest.json");
+        let text = std::fs::read_to_string(&path)
+            .unwrap_or_else(|e| panic!("missing fixture {}: {e}", path.display()));
         let m: serde_json::Value = serde_json::from_str(&text).unwrap();
         let c = &m["camera"];
-        let d: Vec<f64> = c["dist"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let d: Vec<f64> = c["dist"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect();
         let cam = Camera {
             width: 640,
             height: 480,
@@ -354,17 +435,31 @@ mod opencv_parity {
             fy: c["fy"].as_f64().unwrap(),
             cx: c["cx"].as_f64().unwrap(),
             cy: c["cy"].as_f64().unwrap(),
-            dist: Distortion { k1: d[0], k2: d[1], p1: d[2], p2: d[3], k3: d[4] },
+            dist: Distortion {
+                k1: d[0],
+                k2: d[1],
+                p1: d[2],
+                p2: d[3],
+                k3: d[4],
+            },
         };
         let pts = c["points"].as_array().unwrap();
         let pix = c["pixels"].as_array().unwrap();
         let und = c["undistorted_normalised"].as_array().unwrap();
         for ((p, q), n) in pts.iter().zip(pix).zip(und) {
             let f = |v: &serde_json::Value, i: usize| v[i].as_f64().unwrap();
-            let ours = cam.project(&Vector3::new(f(p, 0), f(p, 1), f(p, 2))).unwrap();
-            assert!((ours.x - f(q, 0)).abs() < 1e-6 && (ours.y - f(q, 1)).abs() < 1e-6, "{ours:?} vs {q}");
+            let ours = cam
+                .project(&Vector3::new(f(p, 0), f(p, 1), f(p, 2)))
+                .unwrap();
+            assert!(
+                (ours.x - f(q, 0)).abs() < 1e-6 && (ours.y - f(q, 1)).abs() < 1e-6,
+                "{ours:?} vs {q}"
+            );
             let back = cam.normalised(&Point2::new(f(q, 0), f(q, 1))).unwrap();
-            assert!((back.x - f(n, 0)).abs() < 1e-6 && (back.y - f(n, 1)).abs() < 1e-6, "{back:?} vs {n}");
+            assert!(
+                (back.x - f(n, 0)).abs() < 1e-6 && (back.y - f(n, 1)).abs() < 1e-6,
+                "{back:?} vs {n}"
+            );
         }
     }
 }

@@ -61,7 +61,11 @@ impl Euler {
         let pitch = (-m[(2, 0)]).clamp(-1.0, 1.0).asin();
         if m[(2, 0)].abs() > 1.0 - 1e-12 {
             let yaw = (-m[(0, 1)]).atan2(m[(1, 1)]);
-            return Euler { roll: 0.0, pitch, yaw };
+            return Euler {
+                roll: 0.0,
+                pitch,
+                yaw,
+            };
         }
         Euler {
             roll: m[(2, 1)].atan2(m[(2, 2)]),
@@ -87,8 +91,12 @@ impl Mount {
     /// `body_from_cam`: columns are the camera axes in body coordinates.
     pub fn body_from_cam(&self) -> Rotation3<f64> {
         match self {
-            Mount::Forward => Rotation3::from_matrix_unchecked(Matrix3::new(0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0)),
-            Mount::Downward => Rotation3::from_matrix_unchecked(Matrix3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0)),
+            Mount::Forward => Rotation3::from_matrix_unchecked(Matrix3::new(
+                0.0, 0.0, 1.0, 1.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+            )),
+            Mount::Downward => Rotation3::from_matrix_unchecked(Matrix3::new(
+                0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+            )),
             Mount::Custom(r) => *r,
         }
     }
@@ -148,14 +156,28 @@ mod tests {
 
     #[test]
     fn euler_round_trip() {
-        for &(r, p, y) in &[(0.0, 0.0, 0.0), (30.0, -20.0, 170.0), (-179.0, 89.0, -45.0), (5.0, 0.1, -179.9)] {
+        for &(r, p, y) in &[
+            (0.0, 0.0, 0.0),
+            (30.0, -20.0, 170.0),
+            (-179.0, 89.0, -45.0),
+            (5.0, 0.1, -179.9),
+        ] {
             let e = Euler::from_degrees(r, p, y);
             let back = Euler::from_world_from_body(&e.world_from_body());
-            assert!(close(back.world_from_body().matrix(), e.world_from_body().matrix()), "{r} {p} {y}");
+            assert!(
+                close(
+                    back.world_from_body().matrix(),
+                    e.world_from_body().matrix()
+                ),
+                "{r} {p} {y}"
+            );
         }
         let lock = Euler::from_degrees(20.0, 90.0, 10.0);
         let back = Euler::from_world_from_body(&lock.world_from_body());
-        assert!(close(back.world_from_body().matrix(), lock.world_from_body().matrix()));
+        assert!(close(
+            back.world_from_body().matrix(),
+            lock.world_from_body().matrix()
+        ));
     }
 
     #[test]
@@ -163,7 +185,10 @@ mod tests {
         for m in [Mount::Forward, Mount::Downward] {
             let r = m.body_from_cam();
             assert!((r.matrix().determinant() - 1.0).abs() < 1e-12);
-            assert!(close(&(r.matrix() * r.matrix().transpose()), &Matrix3::identity()));
+            assert!(close(
+                &(r.matrix() * r.matrix().transpose()),
+                &Matrix3::identity()
+            ));
         }
         let f = Mount::Forward.body_from_cam();
         assert_eq!(f * Vector3::z(), Vector3::x()); // optical axis = nose
@@ -177,8 +202,11 @@ mod tests {
     /// Image row of a far level point straight ahead for a forward camera at an attitude.
     fn horizon_row(pitch_deg: f64) -> f64 {
         let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
-        let cam_from_world = world_from_cam(&Euler::from_degrees(0.0, pitch_deg, 0.0), &Mount::Forward).inverse();
-        cam.project(&(cam_from_world * Vector3::new(1e6, 0.0, 0.0))).unwrap().y
+        let cam_from_world =
+            world_from_cam(&Euler::from_degrees(0.0, pitch_deg, 0.0), &Mount::Forward).inverse();
+        cam.project(&(cam_from_world * Vector3::new(1e6, 0.0, 0.0)))
+            .unwrap()
+            .y
     }
 
     #[test]
@@ -193,23 +221,34 @@ mod tests {
         // Rolling right, the left part of the horizon goes down in the image: the point to the left
         // of the centre has a larger v than the one to the right.
         let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
-        let cam_from_world = world_from_cam(&Euler::from_degrees(10.0, 0.0, 0.0), &Mount::Forward).inverse();
-        let left = cam.project(&(cam_from_world * Vector3::new(1e6, -3e5, 0.0))).unwrap();
-        let right = cam.project(&(cam_from_world * Vector3::new(1e6, 3e5, 0.0))).unwrap();
+        let cam_from_world =
+            world_from_cam(&Euler::from_degrees(10.0, 0.0, 0.0), &Mount::Forward).inverse();
+        let left = cam
+            .project(&(cam_from_world * Vector3::new(1e6, -3e5, 0.0)))
+            .unwrap();
+        let right = cam
+            .project(&(cam_from_world * Vector3::new(1e6, 3e5, 0.0)))
+            .unwrap();
         assert!(left.x < right.x && right.y < left.y);
     }
 
     #[test]
     fn downward_camera_over_upright_t_is_identity() {
         // T frame: x east (crossbar to the T's right), y south (toward the foot), z down.
-        let world_from_target = Rotation3::from_matrix_unchecked(Matrix3::new(0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0));
+        let world_from_target = Rotation3::from_matrix_unchecked(Matrix3::new(
+            0.0, -1.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0,
+        ));
         // Level vehicle, nose north (toward the crossbar, seen at the top of the image).
         let wfc = world_from_cam(&Euler::default(), &Mount::Downward);
         let cam_from_target = wfc.inverse() * world_from_target;
         assert!(close(cam_from_target.matrix(), &Matrix3::identity()));
         // and the crossbar (target -y from the origin) appears toward the top of the image
         let cam = Camera::from_hfov(737, 575, 95.0).unwrap();
-        let p = cam.project(&(cam_from_target * Vector3::new(0.0, -0.3, 0.0) + Vector3::new(0.0, 0.0, 3.0))).unwrap();
+        let p = cam
+            .project(
+                &(cam_from_target * Vector3::new(0.0, -0.3, 0.0) + Vector3::new(0.0, 0.0, 3.0)),
+            )
+            .unwrap();
         assert!(p.y < cam.cy && (p.x - cam.cx).abs() < 1e-9);
         let _ = Point2::new(0.0, 0.0);
     }

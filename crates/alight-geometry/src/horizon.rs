@@ -29,7 +29,11 @@ pub fn horizon_ray(azimuth: f64, height_m: f64) -> Vector3<f64> {
 
 /// The horizon in the image of `camera` with orientation `world_from_cam` at `height_m`;
 /// `None` when fewer than two of its points fall on the image.
-pub fn horizon_in_image(camera: &Camera, world_from_cam: &Rotation3<f64>, height_m: f64) -> Option<HorizonCurve> {
+pub fn horizon_in_image(
+    camera: &Camera,
+    world_from_cam: &Rotation3<f64>,
+    height_m: f64,
+) -> Option<HorizonCurve> {
     let cam_from_world = world_from_cam.inverse();
     let n = 4096;
     let mut points = Vec::new();
@@ -52,7 +56,11 @@ pub fn horizon_in_image(camera: &Camera, world_from_cam: &Rotation3<f64>, height
     let mut gap_at = 0;
     let mut gap = 0.0;
     for k in 0..points.len() {
-        let next = if k + 1 < points.len() { points[k + 1].0 } else { points[0].0 + std::f64::consts::TAU };
+        let next = if k + 1 < points.len() {
+            points[k + 1].0
+        } else {
+            points[0].0 + std::f64::consts::TAU
+        };
         if next - points[k].0 > gap {
             gap = next - points[k].0;
             gap_at = (k + 1) % points.len();
@@ -61,7 +69,10 @@ pub fn horizon_in_image(camera: &Camera, world_from_cam: &Rotation3<f64>, height
     points.rotate_left(gap_at);
     let pts: Vec<Point2<f64>> = points.into_iter().map(|p| p.1).collect();
     let fit = fit_line_tls(&pts).ok()?;
-    let max_dev = pts.iter().map(|p| fit.line.signed_distance(p).abs()).fold(0.0, f64::max);
+    let max_dev = pts
+        .iter()
+        .map(|p| fit.line.signed_distance(p).abs())
+        .fold(0.0, f64::max);
     Some(HorizonCurve {
         points: pts,
         line: fit.line,
@@ -78,11 +89,16 @@ mod tests {
     fn level_camera_sees_the_horizon_below_centre_by_the_dip() {
         let cam = Camera::from_hfov(1280, 1280, 20.0).unwrap();
         let h = 20.0;
-        let c = horizon_in_image(&cam, &world_from_cam(&Euler::default(), &Mount::Forward), h).unwrap();
+        let c =
+            horizon_in_image(&cam, &world_from_cam(&Euler::default(), &Mount::Forward), h).unwrap();
         let v = c.line.v_at(cam.cx).unwrap();
         let expect = cam.cy + cam.fy * dip_angle(h).tan();
         assert!((v - expect).abs() < 0.05, "{v} vs {expect}");
-        assert!(c.max_deviation_px < 0.1, "nearly straight: {}", c.max_deviation_px);
+        assert!(
+            c.max_deviation_px < 0.1,
+            "nearly straight: {}",
+            c.max_deviation_px
+        );
     }
 
     #[test]
@@ -93,7 +109,11 @@ mod tests {
         // line direction angle in the image: right roll -> the horizon rises to the right
         let d = c.line.direction();
         let slope_angle = (d.y / d.x).atan();
-        assert!((slope_angle + 12f64.to_radians()).abs() < 0.01, "{}", slope_angle.to_degrees());
+        assert!(
+            (slope_angle + 12f64.to_radians()).abs() < 0.01,
+            "{}",
+            slope_angle.to_degrees()
+        );
     }
 
     #[test]

@@ -88,7 +88,12 @@ impl Line2 {
         let foot = Point2::from(self.normal() * self.rho);
         let d = self.direction();
         let (mut t0, mut t1) = (f64::NEG_INFINITY, f64::INFINITY);
-        for (p, q) in [(-d.x, foot.x), (d.x, w - foot.x), (-d.y, foot.y), (d.y, h - foot.y)] {
+        for (p, q) in [
+            (-d.x, foot.x),
+            (d.x, w - foot.x),
+            (-d.y, foot.y),
+            (d.y, h - foot.y),
+        ] {
             if p.abs() < 1e-15 {
                 if q < -1e-9 {
                     return None;
@@ -127,7 +132,10 @@ mod tests {
         assert!(a.signed_distance(&x).abs() < 1e-9 && b.signed_distance(&x).abs() < 1e-9);
         assert!((a.v_at(50.0).unwrap() - 35.0).abs() < 1e-9);
         let (p0, p1) = a.clip(101, 101).unwrap();
-        assert!((p0 - Point2::new(0.0, 10.0)).norm() < 1e-9 || (p1 - Point2::new(0.0, 10.0)).norm() < 1e-9);
+        assert!(
+            (p0 - Point2::new(0.0, 10.0)).norm() < 1e-9
+                || (p1 - Point2::new(0.0, 10.0)).norm() < 1e-9
+        );
         // horizontal line v = 20 spans the width
         let hz = Line2::new(20.0, PI / 2.0);
         let (q0, q1) = hz.clip(64, 48).unwrap();

@@ -30,15 +30,22 @@ pub struct VanishingPoint {
 ///
 /// # Errors
 /// [`GeometryError::Degenerate`] for fewer than two lines or a non-positive sigma.
-pub fn intersect_lines(lines: &[(Line2, f64)], max_condition: f64) -> Result<Option<VanishingPoint>, GeometryError> {
+pub fn intersect_lines(
+    lines: &[(Line2, f64)],
+    max_condition: f64,
+) -> Result<Option<VanishingPoint>, GeometryError> {
     if lines.len() < 2 {
-        return Err(GeometryError::Degenerate { reason: "a vanishing point needs two lines" });
+        return Err(GeometryError::Degenerate {
+            reason: "a vanishing point needs two lines",
+        });
     }
     let mut a = Matrix2::zeros();
     let mut b = Vector2::zeros();
     for (l, s) in lines {
         if !(*s > 0.0 && s.is_finite()) {
-            return Err(GeometryError::Degenerate { reason: "line sigma must be positive" });
+            return Err(GeometryError::Degenerate {
+                reason: "line sigma must be positive",
+            });
         }
         let w = 1.0 / (s * s);
         let n = l.normal();
@@ -50,7 +57,9 @@ pub fn intersect_lines(lines: &[(Line2, f64)], max_condition: f64) -> Result<Opt
     if lo <= 0.0 || hi / lo > max_condition {
         return Ok(None);
     }
-    let Some(ainv) = a.try_inverse() else { return Ok(None) };
+    let Some(ainv) = a.try_inverse() else {
+        return Ok(None);
+    };
     let x = ainv * b;
     let mut chi2 = 0.0;
     let mut sq = 0.0;
@@ -76,7 +85,9 @@ pub fn intersect_lines(lines: &[(Line2, f64)], max_condition: f64) -> Result<Opt
 /// [`GeometryError::Degenerate`] for fewer than two lines.
 pub fn vanishing_direction(lines: &[Line2], scale_px: f64) -> Result<Vector3<f64>, GeometryError> {
     if lines.len() < 2 {
-        return Err(GeometryError::Degenerate { reason: "a vanishing point needs two lines" });
+        return Err(GeometryError::Degenerate {
+            reason: "a vanishing point needs two lines",
+        });
     }
     let mut m = Matrix3::zeros();
     for l in lines {
@@ -99,13 +110,15 @@ mod tests {
     #[test]
     fn exact_lines_meet_at_the_point() {
         let vp = Point2::new(320.0, -150.0);
-        let lines: Vec<(Line2, f64)> = [(0.0, 480.0), (200.0, 480.0), (640.0, 480.0), (500.0, 300.0)]
-            .iter()
-            .map(|&(u, v)| (Line2::through(vp, Point2::new(u, v)).unwrap(), 1.0))
-            .collect();
+        let lines: Vec<(Line2, f64)> =
+            [(0.0, 480.0), (200.0, 480.0), (640.0, 480.0), (500.0, 300.0)]
+                .iter()
+                .map(|&(u, v)| (Line2::through(vp, Point2::new(u, v)).unwrap(), 1.0))
+                .collect();
         let r = intersect_lines(&lines, 1e8).unwrap().unwrap();
         assert!((r.point_px - vp).norm() < 1e-8 && r.rms_residual_px < 1e-8);
-        let dir = vanishing_direction(&lines.iter().map(|l| l.0).collect::<Vec<_>>(), 800.0).unwrap();
+        let dir =
+            vanishing_direction(&lines.iter().map(|l| l.0).collect::<Vec<_>>(), 800.0).unwrap();
         assert!((dir.x / dir.z - vp.x).abs() < 1e-6 && (dir.y / dir.z - vp.y).abs() < 1e-6);
     }
 
@@ -126,7 +139,13 @@ mod tests {
     fn covariance_matches_monte_carlo() {
         let vp = Point2::new(300.0, 100.0);
         let sigma = 0.5;
-        let anchors = [(0.0, 480.0), (150.0, 480.0), (450.0, 480.0), (640.0, 480.0), (640.0, 300.0)];
+        let anchors = [
+            (0.0, 480.0),
+            (150.0, 480.0),
+            (450.0, 480.0),
+            (640.0, 480.0),
+            (640.0, 300.0),
+        ];
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let mut pts = Vec::new();
         let mut cov_sum = Matrix2::zeros();
@@ -144,11 +163,20 @@ mod tests {
             cov_sum += r.covariance;
         }
         let mean = pts.iter().sum::<Vector2<f64>>() / pts.len() as f64;
-        let emp = pts.iter().map(|p| (p - mean) * (p - mean).transpose()).sum::<Matrix2<f64>>() / (pts.len() as f64 - 1.0);
+        let emp = pts
+            .iter()
+            .map(|p| (p - mean) * (p - mean).transpose())
+            .sum::<Matrix2<f64>>()
+            / (pts.len() as f64 - 1.0);
         let rep = cov_sum / pts.len() as f64;
         for i in 0..2 {
             let ratio = emp[(i, i)] / rep[(i, i)];
-            assert!((0.8..1.25).contains(&ratio), "axis {i}: empirical {} reported {}", emp[(i, i)], rep[(i, i)]);
+            assert!(
+                (0.8..1.25).contains(&ratio),
+                "axis {i}: empirical {} reported {}",
+                emp[(i, i)],
+                rep[(i, i)]
+            );
         }
         assert!((mean - vp.coords).norm() < 0.3);
     }

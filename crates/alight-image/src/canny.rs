@@ -8,7 +8,10 @@
 //! Outside the image the magnitude is 0, so border pixels can be edges. No blur is applied: the
 //! caller decides (as OpenCV). Output: 255 on edges, 0 elsewhere.
 
-use crate::{border::Border, check_not_empty, check_same_size, error::invalid, sobel::sobel, Gray16, GrayImage, ImageError};
+use crate::{
+    border::Border, check_not_empty, check_same_size, error::invalid, sobel::sobel, Gray16,
+    GrayImage, ImageError,
+};
 
 /// Gradient norm used for the magnitude.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
@@ -86,12 +89,20 @@ impl Canny {
     /// # Errors
     /// [`ImageError::SizeMismatch`] when `src` or `dst` is not the size given to [`Canny::new`];
     /// [`ImageError::InvalidParameter`] for negative, NaN or crossed thresholds; [`ImageError::Empty`].
-    pub fn detect(&mut self, src: &GrayImage, dst: &mut GrayImage, p: &CannyParams) -> Result<(), ImageError> {
+    pub fn detect(
+        &mut self,
+        src: &GrayImage,
+        dst: &mut GrayImage,
+        p: &CannyParams,
+    ) -> Result<(), ImageError> {
         check_same_size(&self.gx, src, "canny input")?;
         check_same_size(src, dst, "canny output")?;
         check_not_empty(src)?;
         if !(p.low.is_finite() && p.high.is_finite() && p.low >= 0.0 && p.high >= p.low) {
-            return Err(invalid("thresholds", format!("need 0 <= low <= high, got {} and {}", p.low, p.high)));
+            return Err(invalid(
+                "thresholds",
+                format!("need 0 <= low <= high, got {} and {}", p.low, p.high),
+            ));
         }
         let (w, h) = (self.width, self.height);
         sobel(src, &mut self.gx, &mut self.gy, Border::Replicate)?;
@@ -223,7 +234,11 @@ mod tests {
         }
         let src = GrayImage::new(8, 8);
         assert!(canny(&src, &mut GrayImage::new(8, 7), &CannyParams::default()).is_err());
-        let bad = CannyParams { low: 200.0, high: 100.0, norm: Norm::L1 };
+        let bad = CannyParams {
+            low: 200.0,
+            high: 100.0,
+            norm: Norm::L1,
+        };
         assert!(canny(&src, &mut GrayImage::new(8, 8), &bad).is_err());
     }
 
@@ -235,12 +250,34 @@ mod tests {
             image::Luma([if y < 6 { 10 } else { (10 + c) as u8 }])
         });
         let mut dst = GrayImage::new(40, 12);
-        canny(&src, &mut dst, &CannyParams { low: 100.0, high: 400.0, norm: Norm::L1 }).unwrap();
+        canny(
+            &src,
+            &mut dst,
+            &CannyParams {
+                low: 100.0,
+                high: 400.0,
+                norm: Norm::L1,
+            },
+        )
+        .unwrap();
         // Contrast above low = 100 (step 25) holds up to x < 40 - 25/4*..; all of them are linked.
-        let linked = (0..40).filter(|&x| (0..12).any(|y| dst.get_pixel(x, y)[0] == 255)).count();
+        let linked = (0..40)
+            .filter(|&x| (0..12).any(|y| dst.get_pixel(x, y)[0] == 255))
+            .count();
         let mut strong_only = GrayImage::new(40, 12);
-        canny(&src, &mut strong_only, &CannyParams { low: 400.0, high: 400.0, norm: Norm::L1 }).unwrap();
-        let strong = (0..40).filter(|&x| (0..12).any(|y| strong_only.get_pixel(x, y)[0] == 255)).count();
+        canny(
+            &src,
+            &mut strong_only,
+            &CannyParams {
+                low: 400.0,
+                high: 400.0,
+                norm: Norm::L1,
+            },
+        )
+        .unwrap();
+        let strong = (0..40)
+            .filter(|&x| (0..12).any(|y| strong_only.get_pixel(x, y)[0] == 255))
+            .count();
         assert!(linked > strong + 10, "linked {linked} strong {strong}");
     }
 
@@ -253,12 +290,39 @@ mod tests {
             image::Luma([(40.0 + 160.0 / (1.0 + ((d - 25.0) * 1.5).exp())) as u8])
         });
         let mut ours = GrayImage::new(80, 80);
-        canny(&src, &mut ours, &CannyParams { low: 40.0, high: 100.0, norm: Norm::L2 }).unwrap();
+        canny(
+            &src,
+            &mut ours,
+            &CannyParams {
+                low: 40.0,
+                high: 100.0,
+                norm: Norm::L2,
+            },
+        )
+        .unwrap();
         let theirs = imageproc::edges::canny(&src, 40.0, 100.0);
-        let a: Vec<(i32, i32)> = ours.enumerate_pixels().filter(|p| p.2[0] > 0).map(|p| (p.0 as i32, p.1 as i32)).collect();
-        let b: Vec<(i32, i32)> = theirs.enumerate_pixels().filter(|p| p.2[0] > 0).map(|p| (p.0 as i32, p.1 as i32)).collect();
+        let a: Vec<(i32, i32)> = ours
+            .enumerate_pixels()
+            .filter(|p| p.2[0] > 0)
+            .map(|p| (p.0 as i32, p.1 as i32))
+            .collect();
+        let b: Vec<(i32, i32)> = theirs
+            .enumerate_pixels()
+            .filter(|p| p.2[0] > 0)
+            .map(|p| (p.0 as i32, p.1 as i32))
+            .collect();
         assert!(!a.is_empty() && !b.is_empty());
-        let near = a.iter().filter(|p| b.iter().any(|q| (p.0 - q.0).abs() <= 1 && (p.1 - q.1).abs() <= 1)).count();
-        assert!(near as f64 >= 0.95 * a.len() as f64, "{near} of {}", a.len());
+        let near = a
+            .iter()
+            .filter(|p| {
+                b.iter()
+                    .any(|q| (p.0 - q.0).abs() <= 1 && (p.1 - q.1).abs() <= 1)
+            })
+            .count();
+        assert!(
+            near as f64 >= 0.95 * a.len() as f64,
+            "{near} of {}",
+            a.len()
+        );
     }
 }

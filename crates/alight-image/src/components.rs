@@ -99,7 +99,10 @@ impl Components {
             while i < cur_start && j < cur_end {
                 let (a, b) = (self.runs[i], self.runs[j]);
                 if a.x0 < b.x1 + touch && b.x0 < a.x1 + touch {
-                    let (ra, rb) = (find(&mut self.parent, i as u32), find(&mut self.parent, j as u32));
+                    let (ra, rb) = (
+                        find(&mut self.parent, i as u32),
+                        find(&mut self.parent, j as u32),
+                    );
                     if ra != rb {
                         let (lo, hi) = (ra.min(rb), ra.max(rb));
                         self.parent[hi as usize] = lo;
@@ -165,9 +168,17 @@ impl Components {
     ///
     /// # Errors
     /// [`ImageError::InvalidParameter`] when `labels` has the wrong length.
-    pub fn write_labels(&self, labels: &mut [u32], width: u32, height: u32) -> Result<(), ImageError> {
+    pub fn write_labels(
+        &self,
+        labels: &mut [u32],
+        width: u32,
+        height: u32,
+    ) -> Result<(), ImageError> {
         if labels.len() != width as usize * height as usize {
-            return Err(invalid("labels", format!("length {} is not {width}x{height}", labels.len())));
+            return Err(invalid(
+                "labels",
+                format!("length {} is not {width}x{height}", labels.len()),
+            ));
         }
         labels.fill(0);
         for (run, &l) in self.runs.iter().zip(&self.run_label) {
@@ -181,7 +192,11 @@ impl Components {
     ///
     /// # Errors
     /// [`ImageError::InvalidParameter`] when `dst` is not the labelled image's size.
-    pub fn write_mask(&self, dst: &mut GrayImage, mut keep: impl FnMut(&ComponentStats) -> bool) -> Result<(), ImageError> {
+    pub fn write_mask(
+        &self,
+        dst: &mut GrayImage,
+        mut keep: impl FnMut(&ComponentStats) -> bool,
+    ) -> Result<(), ImageError> {
         let w = dst.width();
         let kept: Vec<bool> = self.stats.iter().map(&mut keep).collect();
         let d: &mut [u8] = dst.as_mut();
@@ -253,23 +268,35 @@ mod tests {
         let mut c = Components::new();
         let stats = c.label(src, conn).to_vec();
         let mut labels = vec![0u32; (src.width() * src.height()) as usize];
-        c.write_labels(&mut labels, src.width(), src.height()).unwrap();
+        c.write_labels(&mut labels, src.width(), src.height())
+            .unwrap();
         let ip_conn = match conn {
             Connectivity::Four => imageproc::region_labelling::Connectivity::Four,
             Connectivity::Eight => imageproc::region_labelling::Connectivity::Eight,
         };
-        let theirs = imageproc::region_labelling::connected_components(src, ip_conn, image::Luma([0u8]));
+        let theirs =
+            imageproc::region_labelling::connected_components(src, ip_conn, image::Luma([0u8]));
         assert_eq!(canonical(&labels), canonical(theirs.as_raw()));
-        assert_eq!(canonical(&labels), labels, "labels are in raster order of first pixel");
+        assert_eq!(
+            canonical(&labels),
+            labels,
+            "labels are in raster order of first pixel"
+        );
         // stats against a direct count
         for s in &stats {
-            let pts: Vec<(u32, u32)> = (0..labels.len()).filter(|&i| labels[i] == s.label).map(|i| (i as u32 % src.width(), i as u32 / src.width())).collect();
+            let pts: Vec<(u32, u32)> = (0..labels.len())
+                .filter(|&i| labels[i] == s.label)
+                .map(|i| (i as u32 % src.width(), i as u32 / src.width()))
+                .collect();
             assert_eq!(s.area_px as usize, pts.len());
             let minx = pts.iter().map(|p| p.0).min().unwrap();
             let maxx = pts.iter().map(|p| p.0).max().unwrap();
             let miny = pts.iter().map(|p| p.1).min().unwrap();
             let maxy = pts.iter().map(|p| p.1).max().unwrap();
-            assert_eq!((s.left, s.top, s.width, s.height), (minx, miny, maxx - minx + 1, maxy - miny + 1));
+            assert_eq!(
+                (s.left, s.top, s.width, s.height),
+                (minx, miny, maxx - minx + 1, maxy - miny + 1)
+            );
             let cx = pts.iter().map(|p| p.0 as f64).sum::<f64>() / pts.len() as f64;
             let cy = pts.iter().map(|p| p.1 as f64).sum::<f64>() / pts.len() as f64;
             assert!((s.centroid.0 - cx).abs() < 1e-9 && (s.centroid.1 - cy).abs() < 1e-9);
@@ -293,7 +320,13 @@ mod tests {
     fn u_shape_merges_late() {
         // Two arms that meet only at the bottom: the union must relabel the second arm.
         let rows = ["X.X.X", "X.X.X", "XXX.X", "X...X", "XXXXX"];
-        let src = GrayImage::from_fn(5, 5, |x, y| image::Luma([if rows[y as usize].as_bytes()[x as usize] == b'X' { 255 } else { 0 }]));
+        let src = GrayImage::from_fn(5, 5, |x, y| {
+            image::Luma([if rows[y as usize].as_bytes()[x as usize] == b'X' {
+                255
+            } else {
+                0
+            }])
+        });
         let mut c = Components::new();
         assert_eq!(c.label(&src, Connectivity::Four).len(), 1);
         check_against_imageproc(&src, Connectivity::Four);
@@ -312,7 +345,11 @@ mod tests {
         }
         let mut dst = GrayImage::new(20, 10);
         remove_regions_outside_area(&src, &mut dst, Connectivity::Eight, 2, 50).unwrap();
-        let on: Vec<(u32, u32)> = dst.enumerate_pixels().filter(|p| p.2[0] == 255).map(|p| (p.0, p.1)).collect();
+        let on: Vec<(u32, u32)> = dst
+            .enumerate_pixels()
+            .filter(|p| p.2[0] == 255)
+            .map(|p| (p.0, p.1))
+            .collect();
         assert_eq!(on, vec![(5, 5), (6, 5), (5, 6), (6, 6)]);
     }
 

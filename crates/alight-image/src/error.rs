@@ -4,7 +4,9 @@
 #[derive(Debug, thiserror::Error)]
 pub enum ImageError {
     /// An output or auxiliary buffer does not have the size the kernel needs.
-    #[error("size mismatch: {what} is {width}x{height}, expected {expected_width}x{expected_height}")]
+    #[error(
+        "size mismatch: {what} is {width}x{height}, expected {expected_width}x{expected_height}"
+    )]
     SizeMismatch {
         /// Which buffer.
         what: &'static str,

@@ -7,7 +7,10 @@
 //! The `u8` blur rounds half away from zero; OpenCV's own 8-bit path is fixed point, and the two
 //! agree within one gray level (tested against fixtures).
 
-use crate::{border::reflect101, check_not_empty, check_same_size, error::invalid, GrayF32, GrayImage, ImageError};
+use crate::{
+    border::reflect101, check_not_empty, check_same_size, error::invalid, GrayF32, GrayImage,
+    ImageError,
+};
 
 /// Parameters of a Gaussian filter.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -42,9 +45,14 @@ pub enum Axis {
 /// [`ImageError::InvalidParameter`] for a non-positive or non-finite sigma.
 pub fn gaussian_kernel(p: &GaussianParams) -> Result<Vec<f32>, ImageError> {
     if !(p.sigma_px.is_finite() && p.sigma_px > 0.0) {
-        return Err(invalid("sigma_px", format!("{} must be positive", p.sigma_px)));
+        return Err(invalid(
+            "sigma_px",
+            format!("{} must be positive", p.sigma_px),
+        ));
     }
-    let r = p.radius_px.unwrap_or((3.0 * p.sigma_px).ceil().max(1.0) as usize) as i64;
+    let r = p
+        .radius_px
+        .unwrap_or((3.0 * p.sigma_px).ceil().max(1.0) as usize) as i64;
     let s2 = 2.0 * p.sigma_px * p.sigma_px;
     let raw: Vec<f64> = (-r..=r).map(|i| (-((i * i) as f64) / s2).exp()).collect();
     let sum: f64 = raw.iter().sum();
@@ -59,7 +67,10 @@ pub fn gaussian_kernel(p: &GaussianParams) -> Result<Vec<f32>, ImageError> {
 pub fn gaussian_derivative_kernel(p: &GaussianParams) -> Result<Vec<f32>, ImageError> {
     let g = gaussian_kernel(p)?;
     let r = (g.len() / 2) as i64;
-    let raw: Vec<f64> = (-r..=r).zip(&g).map(|(i, &v)| i as f64 * v as f64).collect();
+    let raw: Vec<f64> = (-r..=r)
+        .zip(&g)
+        .map(|(i, &v)| i as f64 * v as f64)
+        .collect();
     let norm: f64 = (-r..=r).zip(&raw).map(|(i, v)| i as f64 * v).sum();
     Ok(raw.iter().map(|v| (v / norm) as f32).collect())
 }
@@ -82,7 +93,11 @@ impl Separable {
                 return Err(invalid("kernel", format!("length {} must be odd", k.len())));
             }
         }
-        Ok(Separable { kx, ky, tmp: Vec::new() })
+        Ok(Separable {
+            kx,
+            ky,
+            tmp: Vec::new(),
+        })
     }
 
     /// Gaussian blur of the parameters.
@@ -115,7 +130,24 @@ impl Separable {
         check_not_empty(src)?;
         let (w, h) = (src.width() as usize, src.height() as usize);
         self.horizontal(src.as_raw(), w, h);
-        let out: &mut [f32] = dst.as_mut();
+        self.vertical_into(dst.as_mut(), w, h);
+        Ok(())
+    }
+
+    /// Filters a float image into `dst` (`f32`), e.g. a rendered radiance image.
+    ///
+    /// # Errors
+    /// [`ImageError::SizeMismatch`], [`ImageError::Empty`].
+    pub fn apply_f32_to_f32(&mut self, src: &GrayF32, dst: &mut GrayF32) -> Result<(), ImageError> {
+        check_same_size(src, dst, "filter output")?;
+        check_not_empty(src)?;
+        let (w, h) = (src.width() as usize, src.height() as usize);
+        self.horizontal(src.as_raw(), w, h);
+        self.vertical_into(dst.as_mut(), w, h);
+        Ok(())
+    }
+
+    fn vertical_into(&self, out: &mut [f32], w: usize, h: usize) {
         let ry = self.ky.len() / 2;
         for y in 0..h {
             let o = &mut out[y * w..(y + 1) * w];
@@ -128,7 +160,6 @@ impl Separable {
                 }
             }
         }
-        Ok(())
     }
 
     /// Filters `src` into `dst`, rounding and saturating to `u8`.
@@ -159,7 +190,7 @@ impl Separable {
         Ok(())
     }
 
-    fn horizontal(&mut self, src: &[u8], w: usize, h: usize) {
+    fn horizontal<T: Copy + Into<f32>>(&mut self, src: &[T], w: usize, h: usize) {
         self.tmp.resize(w * h, 0.0);
         let rx = self.kx.len() / 2;
         for y in 0..h {
@@ -169,11 +200,11 @@ impl Separable {
                 let mut acc = 0f32;
                 if x >= rx && x + rx < w {
                     for (c, &v) in self.kx.iter().zip(&s[x - rx..=x + rx]) {
-                        acc += c * v as f32;
+                        acc += c * v.into();
                     }
                 } else {
                     for (i, c) in self.kx.iter().enumerate() {
-                        acc += c * s[reflect101(x as isize + i as isize - rx as isize, w)] as f32;
+                        acc += c * s[reflect101(x as isize + i as isize - rx as isize, w)].into();
                     }
                 }
                 t[x] = acc;
@@ -188,25 +219,45 @@ mod tests {
 
     #[test]
     fn kernel_properties() {
-        let p = GaussianParams { sigma_px: 1.5, radius_px: None };
+        let p = GaussianParams {
+            sigma_px: 1.5,
+            radius_px: None,
+        };
         let g = gaussian_kernel(&p).unwrap();
         assert_eq!(g.len(), 11);
         assert!((g.iter().sum::<f32>() - 1.0).abs() < 1e-6);
         let d = gaussian_derivative_kernel(&p).unwrap();
         assert!(d.iter().sum::<f32>().abs() < 1e-6);
-        assert!(gaussian_kernel(&GaussianParams { sigma_px: 0.0, radius_px: None }).is_err());
-        assert!(gaussian_kernel(&GaussianParams { sigma_px: f64::NAN, radius_px: None }).is_err());
+        assert!(gaussian_kernel(&GaussianParams {
+            sigma_px: 0.0,
+            radius_px: None
+        })
+        .is_err());
+        assert!(gaussian_kernel(&GaussianParams {
+            sigma_px: f64::NAN,
+            radius_px: None
+        })
+        .is_err());
     }
 
     #[test]
     fn derivative_of_a_ramp_is_its_slope() {
         // v-ramp of slope 2 levels/px: the V derivative is 2 away from the border, the U one 0.
         let src = GrayImage::from_fn(40, 60, |_, y| image::Luma([(2 * y + 10) as u8]));
-        let p = GaussianParams { sigma_px: 2.0, radius_px: None };
+        let p = GaussianParams {
+            sigma_px: 2.0,
+            radius_px: None,
+        };
         let mut dv = GrayF32::new(40, 60);
-        Separable::gaussian_derivative(&p, Axis::V).unwrap().apply_f32(&src, &mut dv).unwrap();
+        Separable::gaussian_derivative(&p, Axis::V)
+            .unwrap()
+            .apply_f32(&src, &mut dv)
+            .unwrap();
         let mut du = GrayF32::new(40, 60);
-        Separable::gaussian_derivative(&p, Axis::U).unwrap().apply_f32(&src, &mut du).unwrap();
+        Separable::gaussian_derivative(&p, Axis::U)
+            .unwrap()
+            .apply_f32(&src, &mut du)
+            .unwrap();
         for y in 6..54 {
             for x in 0..40 {
                 assert!((dv.get_pixel(x, y)[0] - 2.0).abs() < 1e-3);
@@ -220,11 +271,20 @@ mod tests {
         // A step of 100 levels between rows 29 and 30: the DoG response peaks between them with
         // height 100 * g(0.5) summed... check symmetry and peak location instead of a constant.
         let src = GrayImage::from_fn(8, 60, |_, y| image::Luma([if y < 30 { 50 } else { 150 }]));
-        let p = GaussianParams { sigma_px: 1.5, radius_px: None };
+        let p = GaussianParams {
+            sigma_px: 1.5,
+            radius_px: None,
+        };
         let mut dv = GrayF32::new(8, 60);
-        Separable::gaussian_derivative(&p, Axis::V).unwrap().apply_f32(&src, &mut dv).unwrap();
+        Separable::gaussian_derivative(&p, Axis::V)
+            .unwrap()
+            .apply_f32(&src, &mut dv)
+            .unwrap();
         let col: Vec<f32> = (0..60).map(|y| dv.get_pixel(3, y)[0]).collect();
-        let (imax, _) = col.iter().enumerate().fold((0, f32::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
+        let (imax, _) =
+            col.iter()
+                .enumerate()
+                .fold((0, f32::MIN), |a, (i, &v)| if v > a.1 { (i, v) } else { a });
         assert!(imax == 29 || imax == 30);
         assert!((col[29] - col[30]).abs() < 1e-3, "symmetric about the step");
         // Continuous model: 100 * G(0.5; sigma) * (1 / normaliser) -> the response integrates to 100.
@@ -236,20 +296,31 @@ mod tests {
     fn blur_keeps_constant_and_matches_imageproc_inside() {
         let c = GrayImage::from_pixel(31, 17, image::Luma([123]));
         let mut out = GrayImage::new(31, 17);
-        let mut g = Separable::gaussian(&GaussianParams { sigma_px: 2.0, radius_px: None }).unwrap();
+        let mut g = Separable::gaussian(&GaussianParams {
+            sigma_px: 2.0,
+            radius_px: None,
+        })
+        .unwrap();
         g.apply_u8(&c, &mut out).unwrap();
         assert_eq!(out, c);
-        let src = GrayImage::from_fn(64, 48, |x, y| image::Luma([((x * 13 + y * 7 + x * y) % 256) as u8]));
+        let src = GrayImage::from_fn(64, 48, |x, y| {
+            image::Luma([((x * 13 + y * 7 + x * y) % 256) as u8])
+        });
         let mut ours = GrayImage::new(64, 48);
         // imageproc takes a radius of 2 sigma and rounds to u8 between its two passes.
-        let mut g4 = Separable::gaussian(&GaussianParams { sigma_px: 2.0, radius_px: Some(4) }).unwrap();
+        let mut g4 = Separable::gaussian(&GaussianParams {
+            sigma_px: 2.0,
+            radius_px: Some(4),
+        })
+        .unwrap();
         g4.apply_u8(&src, &mut ours).unwrap();
         let theirs = imageproc::filter::gaussian_blur_f32(&src, 2.0);
         // imageproc clamps at the border and sizes its kernel itself: compare away from the border.
         let mut worst = 0i32;
         for y in 8..40 {
             for x in 8..56 {
-                worst = worst.max((ours.get_pixel(x, y)[0] as i32 - theirs.get_pixel(x, y)[0] as i32).abs());
+                worst = worst
+                    .max((ours.get_pixel(x, y)[0] as i32 - theirs.get_pixel(x, y)[0] as i32).abs());
             }
         }
         // Two roundings (theirs) against one (ours): at most 2 levels apart.

@@ -67,7 +67,10 @@ impl Default for PeakParams {
         PeakParams {
             min_votes: 0.0,
             max_lines: 16,
-            suppression: Suppression::Window { theta_bins: 3, rho_bins: 3 },
+            suppression: Suppression::Window {
+                theta_bins: 3,
+                rho_bins: 3,
+            },
         }
     }
 }
@@ -103,18 +106,38 @@ impl HoughAccumulator {
     pub fn new(params: HoughParams, width: u32, height: u32) -> Result<Self, ImageError> {
         let p = params;
         if !(p.rho_res_px.is_finite() && p.rho_res_px > 0.0) {
-            return Err(invalid("rho_res_px", format!("{} must be positive", p.rho_res_px)));
+            return Err(invalid(
+                "rho_res_px",
+                format!("{} must be positive", p.rho_res_px),
+            ));
         }
         if !(p.theta_res_rad.is_finite() && p.theta_res_rad > 0.0) {
-            return Err(invalid("theta_res_rad", format!("{} must be positive", p.theta_res_rad)));
+            return Err(invalid(
+                "theta_res_rad",
+                format!("{} must be positive", p.theta_res_rad),
+            ));
         }
         let pi = std::f64::consts::PI;
-        if !(p.theta_min_rad >= 0.0 && p.theta_max_rad <= pi + 1e-12 && p.theta_min_rad < p.theta_max_rad) {
-            return Err(invalid("theta range", format!("[{}, {}) is not inside [0, pi]", p.theta_min_rad, p.theta_max_rad)));
+        if !(p.theta_min_rad >= 0.0
+            && p.theta_max_rad <= pi + 1e-12
+            && p.theta_min_rad < p.theta_max_rad)
+        {
+            return Err(invalid(
+                "theta range",
+                format!(
+                    "[{}, {}) is not inside [0, pi]",
+                    p.theta_min_rad, p.theta_max_rad
+                ),
+            ));
         }
-        let mut num_theta = ((p.theta_max_rad - p.theta_min_rad) / p.theta_res_rad).floor() as usize + 1;
+        let mut num_theta =
+            ((p.theta_max_rad - p.theta_min_rad) / p.theta_res_rad).floor() as usize + 1;
         // Drop a last bin that would repeat theta_min + pi (the same line seen twice).
-        if num_theta > 1 && ((p.theta_max_rad - p.theta_min_rad) - (num_theta - 1) as f64 * p.theta_res_rad).abs() < p.theta_res_rad / 2.0 {
+        if num_theta > 1
+            && ((p.theta_max_rad - p.theta_min_rad) - (num_theta - 1) as f64 * p.theta_res_rad)
+                .abs()
+                < p.theta_res_rad / 2.0
+        {
             num_theta -= 1;
         }
         let max_rho = (width + height) as f64;
@@ -127,7 +150,8 @@ impl HoughAccumulator {
             cos_tab.push((a.cos() * irho) as f32);
             sin_tab.push((a.sin() * irho) as f32);
         }
-        let full_range = p.theta_min_rad.abs() < 1e-12 && (num_theta as f64 * p.theta_res_rad - pi).abs() < p.theta_res_rad / 2.0;
+        let full_range = p.theta_min_rad.abs() < 1e-12
+            && (num_theta as f64 * p.theta_res_rad - pi).abs() < p.theta_res_rad / 2.0;
         Ok(HoughAccumulator {
             params,
             num_theta,
@@ -189,7 +213,11 @@ impl HoughAccumulator {
     ///
     /// # Errors
     /// [`ImageError::SizeMismatch`], [`ImageError::Empty`].
-    pub fn accumulate_weighted(&mut self, edges: &GrayImage, weights: &GrayF32) -> Result<(), ImageError> {
+    pub fn accumulate_weighted(
+        &mut self,
+        edges: &GrayImage,
+        weights: &GrayF32,
+    ) -> Result<(), ImageError> {
         crate::check_same_size(edges, weights, "hough weights")?;
         check_not_empty(edges)?;
         let w = edges.width() as usize;
@@ -246,9 +274,15 @@ impl HoughAccumulator {
                 }
                 let is_peak = match p.suppression {
                     Suppression::OpenCv => {
-                        v > self.acc[base - 1] && v >= self.acc[base + 1] && v > self.acc[base - stride] && v >= self.acc[base + stride]
+                        v > self.acc[base - 1]
+                            && v >= self.acc[base + 1]
+                            && v > self.acc[base - stride]
+                            && v >= self.acc[base + stride]
                     }
-                    Suppression::Window { theta_bins, rho_bins } => {
+                    Suppression::Window {
+                        theta_bins,
+                        rho_bins,
+                    } => {
                         let (tb, rb) = (theta_bins as isize, rho_bins as isize);
                         let mut ok = true;
                         'win: for dn in -tb..=tb {
@@ -275,7 +309,10 @@ impl HoughAccumulator {
         }
         found.sort_by(|a, b| b.0.total_cmp(&a.0).then(a.1.cmp(&b.1)));
         found.truncate(p.max_lines);
-        found.iter().map(|&(v, idx)| self.line_of(idx / self.num_rho, idx % self.num_rho, v)).collect()
+        found
+            .iter()
+            .map(|&(v, idx)| self.line_of(idx / self.num_rho, idx % self.num_rho, v))
+            .collect()
     }
 }
 
@@ -314,13 +351,19 @@ pub struct ProbabilisticParams {
 ///
 /// # Errors
 /// As [`HoughAccumulator::new`], and [`ImageError::Empty`].
-pub fn probabilistic_segments(edges: &GrayImage, p: &ProbabilisticParams) -> Result<Vec<Segment>, ImageError> {
+pub fn probabilistic_segments(
+    edges: &GrayImage,
+    p: &ProbabilisticParams,
+) -> Result<Vec<Segment>, ImageError> {
     check_not_empty(edges)?;
     let (w, h) = (edges.width() as i64, edges.height() as i64);
     let mut acc = HoughAccumulator::new(p.hough, edges.width(), edges.height())?;
     // 0: empty, 1: edge not yet voted, 2: edge that has voted
     let mut mask: Vec<u8> = edges.as_raw().iter().map(|&v| (v != 0) as u8).collect();
-    let mut points: Vec<(i64, i64)> = (0..mask.len()).filter(|&i| mask[i] != 0).map(|i| (i as i64 % w, i as i64 / w)).collect();
+    let mut points: Vec<(i64, i64)> = (0..mask.len())
+        .filter(|&i| mask[i] != 0)
+        .map(|i| (i as i64 % w, i as i64 / w))
+        .collect();
     // Fisher-Yates with a 64-bit xorshift*: reproducible, no dependency for a shuffle.
     let mut state = p.seed ^ 0x9E37_79B9_7F4A_7C15;
     for i in (1..points.len()).rev() {
@@ -340,7 +383,9 @@ pub fn probabilistic_segments(edges: &GrayImage, p: &ProbabilisticParams) -> Res
         mask[(y * w + x) as usize] = 2;
         let (mut best_v, mut best_n) = (0f32, 0usize);
         for n in 0..acc.num_theta {
-            let r = ((x as f32) * acc.cos_tab[n] + (y as f32) * acc.sin_tab[n]).round_ties_even() as i64 + off;
+            let r = ((x as f32) * acc.cos_tab[n] + (y as f32) * acc.sin_tab[n]).round_ties_even()
+                as i64
+                + off;
             let cell = &mut acc.acc[(n + 1) * stride + r as usize + 1];
             *cell += 1.0;
             if *cell > best_v {
@@ -384,12 +429,24 @@ pub fn probabilistic_segments(edges: &GrayImage, p: &ProbabilisticParams) -> Res
         };
         let good = seg.length() >= p.min_length_px;
         // Clear the pixels of the segment; un-vote those that had voted when the segment is kept.
-        let n_steps = ((ends[0].0 - ends[1].0).abs().max((ends[0].1 - ends[1].1).abs())) as usize;
+        let n_steps = ((ends[0].0 - ends[1].0)
+            .abs()
+            .max((ends[0].1 - ends[1].1).abs())) as usize;
         for i in 0..=n_steps {
-            let t = if n_steps == 0 { 0.0 } else { i as f64 / n_steps as f64 };
+            let t = if n_steps == 0 {
+                0.0
+            } else {
+                i as f64 / n_steps as f64
+            };
             let ix = (ends[1].0 as f64 + t * (ends[0].0 - ends[1].0) as f64).round() as i64;
             let iy = (ends[1].1 as f64 + t * (ends[0].1 - ends[1].1) as f64).round() as i64;
-            for (qx, qy) in [(ix, iy), (ix + 1, iy), (ix - 1, iy), (ix, iy + 1), (ix, iy - 1)] {
+            for (qx, qy) in [
+                (ix, iy),
+                (ix + 1, iy),
+                (ix - 1, iy),
+                (ix, iy + 1),
+                (ix, iy - 1),
+            ] {
                 if qx < 0 || qy < 0 || qx >= w || qy >= h {
                     continue;
                 }
@@ -399,14 +456,17 @@ pub fn probabilistic_segments(edges: &GrayImage, p: &ProbabilisticParams) -> Res
                 }
                 // Neighbours off the exact line are taken only along a kept segment (edge width).
                 if (qx, qy) != (ix, iy) {
-                    let dist = ((qx - x) as f64 * theta.cos() + (qy - y) as f64 * theta.sin()).abs();
+                    let dist =
+                        ((qx - x) as f64 * theta.cos() + (qy - y) as f64 * theta.sin()).abs();
                     if dist > 1.0 {
                         continue;
                     }
                 }
                 if good && *m == 2 {
                     for n in 0..acc.num_theta {
-                        let r = ((qx as f32) * acc.cos_tab[n] + (qy as f32) * acc.sin_tab[n]).round_ties_even() as i64 + off;
+                        let r = ((qx as f32) * acc.cos_tab[n] + (qy as f32) * acc.sin_tab[n])
+                            .round_ties_even() as i64
+                            + off;
                         acc.acc[(n + 1) * stride + r as usize + 1] -= 1.0;
                     }
                 }
@@ -441,15 +501,28 @@ mod tests {
         let mut img = GrayImage::new(200, 150);
         draw_line(&mut img, 60.0, 0.3);
         draw_line(&mut img, 90.0, 1.9);
-        let p = HoughParams { theta_res_rad: 0.25f64.to_radians(), ..Default::default() };
+        let p = HoughParams {
+            theta_res_rad: 0.25f64.to_radians(),
+            ..Default::default()
+        };
         let mut acc = HoughAccumulator::new(p, 200, 150).unwrap();
         acc.accumulate(&img).unwrap();
-        let lines = acc.peaks(&PeakParams { min_votes: 50.0, max_lines: 2, ..Default::default() });
+        let lines = acc.peaks(&PeakParams {
+            min_votes: 50.0,
+            max_lines: 2,
+            ..Default::default()
+        });
         assert_eq!(lines.len(), 2);
         let mut got: Vec<(f64, f64)> = lines.iter().map(|l| (l.rho_px, l.theta_rad)).collect();
         got.sort_by(|a, b| a.1.total_cmp(&b.1));
-        assert!((got[0].0 - 60.0).abs() <= 1.0 && (got[0].1 - 0.3).abs() <= 0.005, "{got:?}");
-        assert!((got[1].0 - 90.0).abs() <= 1.0 && (got[1].1 - 1.9).abs() <= 0.005, "{got:?}");
+        assert!(
+            (got[0].0 - 60.0).abs() <= 1.0 && (got[0].1 - 0.3).abs() <= 0.005,
+            "{got:?}"
+        );
+        assert!(
+            (got[1].0 - 90.0).abs() <= 1.0 && (got[1].1 - 1.9).abs() <= 0.005,
+            "{got:?}"
+        );
     }
 
     #[test]
@@ -461,7 +534,14 @@ mod tests {
         let mut acc = HoughAccumulator::new(HoughParams::default(), 120, 120).unwrap();
         assert_eq!(acc.num_theta(), 180);
         acc.accumulate(&img).unwrap();
-        let wrap = acc.peaks(&PeakParams { min_votes: 30.0, max_lines: 10, suppression: Suppression::Window { theta_bins: 3, rho_bins: 3 } });
+        let wrap = acc.peaks(&PeakParams {
+            min_votes: 30.0,
+            max_lines: 10,
+            suppression: Suppression::Window {
+                theta_bins: 3,
+                rho_bins: 3,
+            },
+        });
         assert_eq!(wrap.len(), 1, "{wrap:?}");
         let l = wrap[0];
         let (c, s) = (l.theta_rad.cos(), l.theta_rad.sin());
@@ -475,19 +555,49 @@ mod tests {
         let mut img = GrayImage::new(100, 100);
         draw_line(&mut img, 50.0, 0.0);
         draw_line(&mut img, 50.0, PI / 2.0);
-        let p = HoughParams { theta_min_rad: 1.2, theta_max_rad: 2.0, ..Default::default() };
+        let p = HoughParams {
+            theta_min_rad: 1.2,
+            theta_max_rad: 2.0,
+            ..Default::default()
+        };
         let mut acc = HoughAccumulator::new(p, 100, 100).unwrap();
         acc.accumulate(&img).unwrap();
-        let lines = acc.peaks(&PeakParams { min_votes: 20.0, max_lines: 5, ..Default::default() });
+        let lines = acc.peaks(&PeakParams {
+            min_votes: 20.0,
+            max_lines: 5,
+            ..Default::default()
+        });
         assert!(!lines.is_empty() && lines.iter().all(|l| (1.2..2.0).contains(&l.theta_rad)));
-        assert!((lines[0].theta_rad - PI / 2.0).abs() < 0.01 && (lines[0].rho_px - 50.0).abs() <= 1.0);
+        assert!(
+            (lines[0].theta_rad - PI / 2.0).abs() < 0.01 && (lines[0].rho_px - 50.0).abs() <= 1.0
+        );
         let weights = GrayF32::from_pixel(100, 100, image::Luma([2.5]));
         let mut acc2 = HoughAccumulator::new(p, 100, 100).unwrap();
         acc2.accumulate_weighted(&img, &weights).unwrap();
-        let l2 = acc2.peaks(&PeakParams { min_votes: 20.0, max_lines: 1, ..Default::default() });
+        let l2 = acc2.peaks(&PeakParams {
+            min_votes: 20.0,
+            max_lines: 1,
+            ..Default::default()
+        });
         assert!((l2[0].votes - 2.5 * lines[0].votes).abs() < 1e-3);
-        assert!(HoughAccumulator::new(HoughParams { rho_res_px: 0.0, ..Default::default() }, 10, 10).is_err());
-        assert!(HoughAccumulator::new(HoughParams { theta_max_rad: 4.0, ..Default::default() }, 10, 10).is_err());
+        assert!(HoughAccumulator::new(
+            HoughParams {
+                rho_res_px: 0.0,
+                ..Default::default()
+            },
+            10,
+            10
+        )
+        .is_err());
+        assert!(HoughAccumulator::new(
+            HoughParams {
+                theta_max_rad: 4.0,
+                ..Default::default()
+            },
+            10,
+            10
+        )
+        .is_err());
     }
 
     #[test]
@@ -499,15 +609,29 @@ mod tests {
         for v in 10..=100 {
             img.put_pixel(90, v, image::Luma([255]));
         }
-        let p = ProbabilisticParams { hough: HoughParams::default(), min_votes: 30, min_length_px: 30.0, max_gap_px: 3.0, seed: 7 };
+        let p = ProbabilisticParams {
+            hough: HoughParams::default(),
+            min_votes: 30,
+            min_length_px: 30.0,
+            max_gap_px: 3.0,
+            seed: 7,
+        };
         let segs = probabilistic_segments(&img, &p).unwrap();
         assert_eq!(segs.len(), 2, "{segs:?}");
         let again = probabilistic_segments(&img, &p).unwrap();
         assert_eq!(segs, again, "seeded: reproducible");
-        let near = |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() <= 2.0 && (a.1 - b.1).abs() <= 2.0;
-        let has = |a: (f64, f64), b: (f64, f64)| segs.iter().any(|s| (near(s.p0, a) && near(s.p1, b)) || (near(s.p0, b) && near(s.p1, a)));
+        let near =
+            |a: (f64, f64), b: (f64, f64)| (a.0 - b.0).abs() <= 2.0 && (a.1 - b.1).abs() <= 2.0;
+        let has = |a: (f64, f64), b: (f64, f64)| {
+            segs.iter()
+                .any(|s| (near(s.p0, a) && near(s.p1, b)) || (near(s.p0, b) && near(s.p1, a)))
+        };
         assert!(has((20.0, 40.0), (130.0, 40.0)), "{segs:?}");
         // the vertical one may be split by the crossing; its ends still lie on it
-        assert!(segs.iter().any(|s| (s.p0.0 - 90.0).abs() < 1.0 && s.length() > 40.0), "{segs:?}");
+        assert!(
+            segs.iter()
+                .any(|s| (s.p0.0 - 90.0).abs() < 1.0 && s.length() > 40.0),
+            "{segs:?}"
+        );
     }
 }

@@ -39,7 +39,11 @@ pub fn to_gray(img: DynamicImage, name: &str) -> Result<GrayImage, ImageError> {
         reason,
     };
     if img.width() == 0 || img.height() == 0 {
-        return Err(read_err(format!("empty image ({}x{})", img.width(), img.height())));
+        return Err(read_err(format!(
+            "empty image ({}x{})",
+            img.width(),
+            img.height()
+        )));
     }
     match img {
         DynamicImage::ImageLuma8(g) => Ok(g),
@@ -127,7 +131,13 @@ mod tests {
     #[test]
     fn bt601_fixed_point_matches_float_weights() {
         // OpenCV's fixed point rounds 0.299 R + 0.587 G + 0.114 B; check it stays within half a level.
-        for &(r, g, b) in &[(255u8, 0u8, 0u8), (0, 255, 0), (0, 0, 255), (255, 255, 255), (12, 200, 77)] {
+        for &(r, g, b) in &[
+            (255u8, 0u8, 0u8),
+            (0, 255, 0),
+            (0, 0, 255),
+            (255, 255, 255),
+            (12, 200, 77),
+        ] {
             let f = 0.299 * r as f64 + 0.587 * g as f64 + 0.114 * b as f64;
             let y = luma_bt601(r, g, b) as f64;
             assert!((y - f).abs() <= 0.51, "{r},{g},{b}: {y} vs {f}");

@@ -45,9 +45,17 @@ pub fn line_response(src: &GrayImage, dst: &mut Gray16, mask: LineMask) -> Resul
     let s = src.as_raw();
     let d: &mut [i16] = dst.as_mut();
     for y in 0..h {
-        let rows = [reflect101(y as isize - 1, h), y, reflect101(y as isize + 1, h)];
+        let rows = [
+            reflect101(y as isize - 1, h),
+            y,
+            reflect101(y as isize + 1, h),
+        ];
         for x in 0..w {
-            let cols = [reflect101(x as isize - 1, w), x, reflect101(x as isize + 1, w)];
+            let cols = [
+                reflect101(x as isize - 1, w),
+                x,
+                reflect101(x as isize + 1, w),
+            ];
             let mut acc = 0i16;
             for (kr, &ry) in k.iter().zip(&rows) {
                 for (&c, &cx) in kr.iter().zip(&cols) {
@@ -66,16 +74,24 @@ mod tests {
 
     #[test]
     fn each_mask_prefers_its_own_direction() {
-        let lines: [(LineMask, fn(i32, i32) -> bool); 4] = [
+        type OnLine = fn(i32, i32) -> bool;
+        let lines: [(LineMask, OnLine); 4] = [
             (LineMask::Horizontal, |_, y| y == 8),
             (LineMask::Vertical, |x, _| x == 8),
             (LineMask::Diagonal45, |x, y| x + y == 16),
             (LineMask::Diagonal135, |x, y| x == y),
         ];
         for (mask, on) in lines {
-            let src = GrayImage::from_fn(17, 17, |x, y| image::Luma([if on(x as i32, y as i32) { 110 } else { 10 }]));
+            let src = GrayImage::from_fn(17, 17, |x, y| {
+                image::Luma([if on(x as i32, y as i32) { 110 } else { 10 }])
+            });
             let mut best = (i16::MIN, mask);
-            for other in [LineMask::Horizontal, LineMask::Vertical, LineMask::Diagonal45, LineMask::Diagonal135] {
+            for other in [
+                LineMask::Horizontal,
+                LineMask::Vertical,
+                LineMask::Diagonal45,
+                LineMask::Diagonal135,
+            ] {
                 let mut dst = Gray16::new(17, 17);
                 line_response(&src, &mut dst, other).unwrap();
                 let r = dst.get_pixel(8, 8)[0];
@@ -96,11 +112,19 @@ mod tests {
         let mut d = Gray16::new(4, 3);
         line_response(&c, &mut d, LineMask::Diagonal45).unwrap();
         assert!(d.as_raw().iter().all(|&v| v == 0));
-        let src = GrayImage::from_fn(30, 20, |x, y| image::Luma([((x * 31 + y * 17 + x * y) % 256) as u8]));
+        let src = GrayImage::from_fn(30, 20, |x, y| {
+            image::Luma([((x * 31 + y * 17 + x * y) % 256) as u8])
+        });
         let mut ours = Gray16::new(30, 20);
         line_response(&src, &mut ours, LineMask::Diagonal135).unwrap();
-        let k: Vec<i32> = LineMask::Diagonal135.kernel().iter().flatten().map(|&v| v as i32).collect();
-        let theirs: image::ImageBuffer<image::Luma<i32>, Vec<i32>> = imageproc::filter::filter3x3(&src, &k);
+        let k: Vec<i32> = LineMask::Diagonal135
+            .kernel()
+            .iter()
+            .flatten()
+            .map(|&v| v as i32)
+            .collect();
+        let theirs: image::ImageBuffer<image::Luma<i32>, Vec<i32>> =
+            imageproc::filter::filter3x3(&src, &k);
         for y in 1..19 {
             for x in 1..29 {
                 assert_eq!(ours.get_pixel(x, y)[0] as i32, theirs.get_pixel(x, y)[0]);

@@ -88,6 +88,8 @@ const fn median_network(n: usize) -> Network {
 const NET9: Network = median_network(9);
 const NET25: Network = median_network(25);
 const NET49: Network = median_network(49);
+// The table must have room to spare (the const fn would fail to build past it anyway).
+const _: () = assert!(NET49.len < MAX_COMPARATORS);
 
 /// Pixels processed together; 64 keeps the 49 lanes of a 7x7 window in 3 KiB of stack.
 const LANES: usize = 64;
@@ -112,7 +114,12 @@ pub fn median_filter(src: &GrayImage, dst: &mut GrayImage, ksize: u32) -> Result
         3 => run::<9>(src, dst, 3, &NET9),
         5 => run::<25>(src, dst, 5, &NET25),
         7 => run::<49>(src, dst, 7, &NET49),
-        _ => return Err(invalid("ksize", format!("{ksize}: the median takes 3, 5 or 7"))),
+        _ => {
+            return Err(invalid(
+                "ksize",
+                format!("{ksize}: the median takes 3, 5 or 7"),
+            ))
+        }
     }
     Ok(())
 }
@@ -142,7 +149,8 @@ fn run<const N: usize>(src: &GrayImage, dst: &mut GrayImage, k: usize, net: &Net
                     } else {
                         for (t, v) in lane[..len].iter_mut().enumerate() {
                             let xx = (x0 as isize + t as isize + dx as isize - r as isize)
-                                .clamp(0, w as isize - 1) as usize;
+                                .clamp(0, w as isize - 1)
+                                as usize;
                             *v = row[xx];
                         }
                     }
@@ -226,13 +234,13 @@ mod tests {
                 assert_eq!(lanes[n / 2][0], v[n / 2], "bits {bits:b} ones {ones}");
             }
         }
-        assert!(NET25.len < MAX_COMPARATORS && NET49.len < MAX_COMPARATORS);
     }
 
     #[test]
     fn edge_cases() {
         for (w, h) in [(1, 1), (1, 9), (9, 1), (2, 3), (70, 3), (130, 5)] {
-            let src = GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 37 + y * 91) % 251) as u8]));
+            let src =
+                GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 37 + y * 91) % 251) as u8]));
             for k in [3, 5, 7] {
                 let mut dst = GrayImage::new(w, h);
                 median_filter(&src, &mut dst, k).unwrap();
@@ -250,7 +258,9 @@ mod tests {
 
     #[test]
     fn matches_imageproc() {
-        let src = GrayImage::from_fn(97, 61, |x, y| image::Luma([((x * x * 7 + y * 13 + x * y) % 256) as u8]));
+        let src = GrayImage::from_fn(97, 61, |x, y| {
+            image::Luma([((x * x * 7 + y * 13 + x * y) % 256) as u8])
+        });
         for k in [3u32, 5, 7] {
             let mut dst = GrayImage::new(97, 61);
             median_filter(&src, &mut dst, k).unwrap();

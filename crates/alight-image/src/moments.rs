@@ -174,7 +174,9 @@ mod tests {
         for (x, y, p) in src.enumerate_pixels() {
             for (i, row) in mu.iter_mut().enumerate() {
                 for (j, v) in row.iter_mut().enumerate() {
-                    *v += (x as f64 - cx).powi(i as i32) * (y as f64 - cy).powi(j as i32) * p[0] as f64;
+                    *v += (x as f64 - cx).powi(i as i32)
+                        * (y as f64 - cy).powi(j as i32)
+                        * p[0] as f64;
                 }
             }
         }
@@ -183,25 +185,58 @@ mod tests {
 
     #[test]
     fn central_moments_match_definitions() {
-        let src = GrayImage::from_fn(23, 17, |x, y| image::Luma([((x * 7 + y * y * 3) % 200) as u8]));
+        let src = GrayImage::from_fn(23, 17, |x, y| {
+            image::Luma([((x * 7 + y * y * 3) % 200) as u8])
+        });
         let m = Moments::of_image(&src, false);
         let (m00, cx, cy, mu) = naive(&src);
         assert_eq!(m.m00, m00);
-        assert!((m.centroid().unwrap().0 - cx).abs() < 1e-12 && (m.centroid().unwrap().1 - cy).abs() < 1e-12);
-        for (got, want) in [(m.mu20, mu[2][0]), (m.mu11, mu[1][1]), (m.mu02, mu[0][2]), (m.mu30, mu[3][0]), (m.mu21, mu[2][1]), (m.mu12, mu[1][2]), (m.mu03, mu[0][3])] {
-            assert!((got - want).abs() <= 1e-9 * want.abs().max(1.0), "{got} vs {want}");
+        assert!(
+            (m.centroid().unwrap().0 - cx).abs() < 1e-12
+                && (m.centroid().unwrap().1 - cy).abs() < 1e-12
+        );
+        for (got, want) in [
+            (m.mu20, mu[2][0]),
+            (m.mu11, mu[1][1]),
+            (m.mu02, mu[0][2]),
+            (m.mu30, mu[3][0]),
+            (m.mu21, mu[2][1]),
+            (m.mu12, mu[1][2]),
+            (m.mu03, mu[0][3]),
+        ] {
+            assert!(
+                (got - want).abs() <= 1e-9 * want.abs().max(1.0),
+                "{got} vs {want}"
+            );
         }
     }
 
     #[test]
     fn hu_invariant_to_rotation_by_90_and_translation() {
         // An L shape, and the same L rotated by 90 degrees and shifted: Hu moments are equal.
-        let l = |x: u32, y: u32| (2..6).contains(&x) && (3..15).contains(&y) || (2..12).contains(&x) && (11..15).contains(&y);
+        let l = |x: u32, y: u32| {
+            (2..6).contains(&x) && (3..15).contains(&y)
+                || (2..12).contains(&x) && (11..15).contains(&y)
+        };
         let a = GrayImage::from_fn(30, 30, |x, y| image::Luma([if l(x, y) { 255 } else { 0 }]));
-        let b = GrayImage::from_fn(30, 30, |x, y| image::Luma([if y >= 5 && x <= 25 && l(y - 5, 25 - x) { 255 } else { 0 }]));
-        let (ha, hb) = (Moments::of_image(&a, true).hu(), Moments::of_image(&b, true).hu());
+        let b = GrayImage::from_fn(30, 30, |x, y| {
+            image::Luma([if y >= 5 && x <= 25 && l(y - 5, 25 - x) {
+                255
+            } else {
+                0
+            }])
+        });
+        let (ha, hb) = (
+            Moments::of_image(&a, true).hu(),
+            Moments::of_image(&b, true).hu(),
+        );
         for i in 0..6 {
-            assert!((ha[i] - hb[i]).abs() <= 1e-12 + 1e-9 * ha[i].abs(), "hu[{i}] {} {}", ha[i], hb[i]);
+            assert!(
+                (ha[i] - hb[i]).abs() <= 1e-12 + 1e-9 * ha[i].abs(),
+                "hu[{i}] {} {}",
+                ha[i],
+                hb[i]
+            );
         }
         // hu[6] is a pseudo-invariant: a mirror flips its sign, a rotation does not
         assert!((ha[6] - hb[6]).abs() <= 1e-12 + 1e-9 * ha[6].abs());
@@ -212,7 +247,9 @@ mod tests {
 
     #[test]
     fn runs_equal_image() {
-        let src = GrayImage::from_fn(12, 9, |x, y| image::Luma([if x > y && x < 10 { 1 } else { 0 }]));
+        let src = GrayImage::from_fn(12, 9, |x, y| {
+            image::Luma([if x > y && x < 10 { 1 } else { 0 }])
+        });
         let mut acc = MomentAccumulator::default();
         for y in 0..9 {
             acc.add_run(y, y + 1, 10);

@@ -51,7 +51,12 @@ impl Morphology {
     ///
     /// # Errors
     /// [`ImageError::InvalidParameter`] for an even or zero size; size errors.
-    pub fn dilate(&mut self, src: &GrayImage, dst: &mut GrayImage, e: Element) -> Result<(), ImageError> {
+    pub fn dilate(
+        &mut self,
+        src: &GrayImage,
+        dst: &mut GrayImage,
+        e: Element,
+    ) -> Result<(), ImageError> {
         self.run(src, dst, e, Op::Max)
     }
 
@@ -59,11 +64,22 @@ impl Morphology {
     ///
     /// # Errors
     /// As [`Morphology::dilate`].
-    pub fn erode(&mut self, src: &GrayImage, dst: &mut GrayImage, e: Element) -> Result<(), ImageError> {
+    pub fn erode(
+        &mut self,
+        src: &GrayImage,
+        dst: &mut GrayImage,
+        e: Element,
+    ) -> Result<(), ImageError> {
         self.run(src, dst, e, Op::Min)
     }
 
-    fn run(&mut self, src: &GrayImage, dst: &mut GrayImage, e: Element, op: Op) -> Result<(), ImageError> {
+    fn run(
+        &mut self,
+        src: &GrayImage,
+        dst: &mut GrayImage,
+        e: Element,
+        op: Op,
+    ) -> Result<(), ImageError> {
         check_same_size(src, dst, "morphology output")?;
         check_same_size(src, &self.tmp, "morphology scratch")?;
         check_not_empty(src)?;
@@ -76,13 +92,44 @@ impl Morphology {
         let (rx, ry) = ((ew / 2) as usize, (eh / 2) as usize);
         match e {
             Element::Rect { .. } => {
-                rows(src.as_raw(), self.tmp.as_mut(), src.width() as usize, rx, op);
-                cols(self.tmp.as_raw(), dst.as_mut(), src.width() as usize, src.height() as usize, ry, op);
+                rows(
+                    src.as_raw(),
+                    self.tmp.as_mut(),
+                    src.width() as usize,
+                    rx,
+                    op,
+                );
+                cols(
+                    self.tmp.as_raw(),
+                    dst.as_mut(),
+                    src.width() as usize,
+                    src.height() as usize,
+                    ry,
+                    op,
+                );
             }
             Element::Cross { .. } => {
-                rows(src.as_raw(), self.tmp.as_mut(), src.width() as usize, rx, op);
-                cols(src.as_raw(), self.tmp2.as_mut(), src.width() as usize, src.height() as usize, ry, op);
-                for ((d, &a), &b) in dst.as_mut().iter_mut().zip(self.tmp.as_raw()).zip(self.tmp2.as_raw()) {
+                rows(
+                    src.as_raw(),
+                    self.tmp.as_mut(),
+                    src.width() as usize,
+                    rx,
+                    op,
+                );
+                cols(
+                    src.as_raw(),
+                    self.tmp2.as_mut(),
+                    src.width() as usize,
+                    src.height() as usize,
+                    ry,
+                    op,
+                );
+                for ((d, &a), &b) in dst
+                    .as_mut()
+                    .iter_mut()
+                    .zip(self.tmp.as_raw())
+                    .zip(self.tmp2.as_raw())
+                {
                     *d = match op {
                         Op::Max => a.max(b),
                         Op::Min => a.min(b),
@@ -132,7 +179,9 @@ mod tests {
     use imageproc::distance_transform::Norm;
 
     fn sample(w: u32, h: u32) -> GrayImage {
-        GrayImage::from_fn(w, h, |x, y| image::Luma([((x * 53 + y * 101 + x * y * 7) % 256) as u8]))
+        GrayImage::from_fn(w, h, |x, y| {
+            image::Luma([((x * 53 + y * 101 + x * y * 7) % 256) as u8])
+        })
     }
 
     #[test]
@@ -143,14 +192,48 @@ mod tests {
         for r in [1u8, 2, 3] {
             let k = 2 * r as u32 + 1;
             let mask = imageproc::morphology::Mask::square(r);
-            m.dilate(&src, &mut dst, Element::Rect { width: k, height: k }).unwrap();
-            assert_eq!(dst, imageproc::morphology::grayscale_dilate(&src, &mask), "dilate r={r}");
-            m.erode(&src, &mut dst, Element::Rect { width: k, height: k }).unwrap();
-            assert_eq!(dst, imageproc::morphology::grayscale_erode(&src, &mask), "erode r={r}");
+            m.dilate(
+                &src,
+                &mut dst,
+                Element::Rect {
+                    width: k,
+                    height: k,
+                },
+            )
+            .unwrap();
+            assert_eq!(
+                dst,
+                imageproc::morphology::grayscale_dilate(&src, &mask),
+                "dilate r={r}"
+            );
+            m.erode(
+                &src,
+                &mut dst,
+                Element::Rect {
+                    width: k,
+                    height: k,
+                },
+            )
+            .unwrap();
+            assert_eq!(
+                dst,
+                imageproc::morphology::grayscale_erode(&src, &mask),
+                "erode r={r}"
+            );
         }
         // binary 3x3 cross = L1 ball of radius 1
-        let bin = GrayImage::from_fn(41, 29, |x, y| image::Luma([if (x * 7 + y * 3) % 11 == 0 { 255 } else { 0 }]));
-        m.dilate(&bin, &mut dst, Element::Cross { width: 3, height: 3 }).unwrap();
+        let bin = GrayImage::from_fn(41, 29, |x, y| {
+            image::Luma([if (x * 7 + y * 3) % 11 == 0 { 255 } else { 0 }])
+        });
+        m.dilate(
+            &bin,
+            &mut dst,
+            Element::Cross {
+                width: 3,
+                height: 3,
+            },
+        )
+        .unwrap();
         assert_eq!(dst, imageproc::morphology::dilate(&bin, Norm::L1, 1));
     }
 
@@ -159,13 +242,38 @@ mod tests {
         let mut m = Morphology::new(1, 1);
         let one = GrayImage::from_pixel(1, 1, image::Luma([5]));
         let mut dst = GrayImage::new(1, 1);
-        m.dilate(&one, &mut dst, Element::Rect { width: 5, height: 5 }).unwrap();
+        m.dilate(
+            &one,
+            &mut dst,
+            Element::Rect {
+                width: 5,
+                height: 5,
+            },
+        )
+        .unwrap();
         assert_eq!(dst, one);
-        assert!(m.dilate(&one, &mut dst, Element::Rect { width: 4, height: 5 }).is_err());
+        assert!(m
+            .dilate(
+                &one,
+                &mut dst,
+                Element::Rect {
+                    width: 4,
+                    height: 5
+                }
+            )
+            .is_err());
         let src = sample(9, 3);
         let mut m = Morphology::new(9, 3);
         let mut dst = GrayImage::new(9, 3);
-        m.erode(&src, &mut dst, Element::Cross { width: 21, height: 9 }).unwrap();
+        m.erode(
+            &src,
+            &mut dst,
+            Element::Cross {
+                width: 21,
+                height: 9,
+            },
+        )
+        .unwrap();
         for x in 0..9 {
             for y in 0..3 {
                 let row_min = (0..9).map(|i| src.get_pixel(i, y)[0]).min().unwrap();

@@ -11,7 +11,12 @@ use crate::{border::Border, check_not_empty, check_same_size, Gray16, GrayImage,
 ///
 /// # Errors
 /// [`ImageError::SizeMismatch`], [`ImageError::Empty`].
-pub fn sobel(src: &GrayImage, gx: &mut Gray16, gy: &mut Gray16, border: Border) -> Result<(), ImageError> {
+pub fn sobel(
+    src: &GrayImage,
+    gx: &mut Gray16,
+    gy: &mut Gray16,
+    border: Border,
+) -> Result<(), ImageError> {
     check_same_size(src, gx, "sobel gx")?;
     check_same_size(src, gy, "sobel gy")?;
     check_not_empty(src)?;
@@ -30,15 +35,23 @@ pub fn sobel(src: &GrayImage, gx: &mut Gray16, gy: &mut Gray16, border: Border) 
         if w >= 3 {
             for x in 1..w - 1 {
                 let (l, r) = (x - 1, x + 1);
-                ox[x] = (a[r] as i16 - a[l] as i16) + 2 * (b[r] as i16 - b[l] as i16) + (c[r] as i16 - c[l] as i16);
-                oy[x] = (c[l] as i16 - a[l] as i16) + 2 * (c[x] as i16 - a[x] as i16) + (c[r] as i16 - a[r] as i16);
+                ox[x] = (a[r] as i16 - a[l] as i16)
+                    + 2 * (b[r] as i16 - b[l] as i16)
+                    + (c[r] as i16 - c[l] as i16);
+                oy[x] = (c[l] as i16 - a[l] as i16)
+                    + 2 * (c[x] as i16 - a[x] as i16)
+                    + (c[r] as i16 - a[r] as i16);
             }
         }
         for x in [0, w - 1] {
             let l = border.index(x as isize - 1, w);
             let r = border.index(x as isize + 1, w);
-            ox[x] = (a[r] as i16 - a[l] as i16) + 2 * (b[r] as i16 - b[l] as i16) + (c[r] as i16 - c[l] as i16);
-            oy[x] = (c[l] as i16 - a[l] as i16) + 2 * (c[x] as i16 - a[x] as i16) + (c[r] as i16 - a[r] as i16);
+            ox[x] = (a[r] as i16 - a[l] as i16)
+                + 2 * (b[r] as i16 - b[l] as i16)
+                + (c[r] as i16 - c[l] as i16);
+            oy[x] = (c[l] as i16 - a[l] as i16)
+                + 2 * (c[x] as i16 - a[x] as i16)
+                + (c[r] as i16 - a[r] as i16);
         }
     }
     Ok(())
@@ -77,7 +90,9 @@ mod tests {
     #[test]
     fn matches_imageproc_with_replicate_border() {
         // imageproc's Sobel clamps at the border, i.e. BORDER_REPLICATE.
-        let src = GrayImage::from_fn(45, 33, |x, y| image::Luma([((x * x + 3 * y * y + x * y) % 256) as u8]));
+        let src = GrayImage::from_fn(45, 33, |x, y| {
+            image::Luma([((x * x + 3 * y * y + x * y) % 256) as u8])
+        });
         let (mut gx, mut gy) = (Gray16::new(45, 33), Gray16::new(45, 33));
         sobel(&src, &mut gx, &mut gy, Border::Replicate).unwrap();
         assert_eq!(gx, imageproc::gradients::horizontal_sobel(&src));

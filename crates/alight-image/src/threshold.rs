@@ -34,7 +34,11 @@ pub fn otsu_level_of_histogram(hist: &[u32; 256]) -> u8 {
         return 0;
     }
     let scale = 1.0 / total as f64;
-    let mu: f64 = hist.iter().enumerate().map(|(i, &c)| i as f64 * c as f64 * scale).sum();
+    let mu: f64 = hist
+        .iter()
+        .enumerate()
+        .map(|(i, &c)| i as f64 * c as f64 * scale)
+        .sum();
     let (mut mu1, mut q1) = (0.0f64, 0.0f64);
     let (mut best, mut best_sigma) = (0u8, 0.0f64);
     for (i, &c) in hist.iter().enumerate() {
@@ -60,7 +64,12 @@ pub fn otsu_level_of_histogram(hist: &[u32; 256]) -> u8 {
 ///
 /// # Errors
 /// [`ImageError::SizeMismatch`].
-pub fn threshold_binary(src: &GrayImage, dst: &mut GrayImage, level: u8, max_value: u8) -> Result<(), ImageError> {
+pub fn threshold_binary(
+    src: &GrayImage,
+    dst: &mut GrayImage,
+    level: u8,
+    max_value: u8,
+) -> Result<(), ImageError> {
     check_same_size(src, dst, "threshold output")?;
     for (d, &s) in dst.as_mut().iter_mut().zip(src.as_raw()) {
         *d = if s > level { max_value } else { 0 };
@@ -73,7 +82,12 @@ pub fn threshold_binary(src: &GrayImage, dst: &mut GrayImage, level: u8, max_val
 ///
 /// # Errors
 /// [`ImageError::InvalidParameter`] for a fraction outside [0, 1] or NaN; size errors.
-pub fn threshold_fraction_of_max(src: &GrayImage, dst: &mut GrayImage, fraction: f64, max_value: u8) -> Result<u8, ImageError> {
+pub fn threshold_fraction_of_max(
+    src: &GrayImage,
+    dst: &mut GrayImage,
+    fraction: f64,
+    max_value: u8,
+) -> Result<u8, ImageError> {
     if !(0.0..=1.0).contains(&fraction) {
         return Err(invalid("fraction", format!("{fraction} is not in [0, 1]")));
     }
@@ -107,13 +121,20 @@ impl AdaptiveMean {
     ///
     /// # Errors
     /// [`ImageError::InvalidParameter`] for an even or small block or non-finite `c`; size errors.
-    pub fn apply(&mut self, src: &GrayImage, dst: &mut GrayImage, block: u32, c: f64, max_value: u8) -> Result<(), ImageError> {
+    pub fn apply(
+        &mut self,
+        src: &GrayImage,
+        dst: &mut GrayImage,
+        block: u32,
+        c: f64,
+        max_value: u8,
+    ) -> Result<(), ImageError> {
         check_same_size(src, dst, "adaptive threshold output")?;
         check_not_empty(src)?;
         if (src.width() as usize, src.height() as usize) != (self.width, self.height) {
             return Err(invalid("size", "frame size differs from AdaptiveMean::new"));
         }
-        if block < 3 || block % 2 == 0 {
+        if block < 3 || block.is_multiple_of(2) {
             return Err(invalid("block", format!("{block} must be odd and >= 3")));
         }
         if !c.is_finite() {
@@ -150,7 +171,11 @@ impl AdaptiveMean {
             let base = y as usize * w;
             for x in 0..w {
                 let mean = (self.col[x] as f64 / n).round() as i32;
-                out[base + x] = if s[base + x] as i32 - mean > -idelta { max_value } else { 0 };
+                out[base + x] = if s[base + x] as i32 - mean > -idelta {
+                    max_value
+                } else {
+                    0
+                };
             }
             let (add, sub) = (at_row(y + r + 1), at_row(y - r));
             for x in 0..w {
@@ -175,7 +200,10 @@ mod tests {
             if a.is_empty() || b.is_empty() {
                 continue;
             }
-            let (ma, mb) = (a.iter().sum::<f64>() / a.len() as f64, b.iter().sum::<f64>() / b.len() as f64);
+            let (ma, mb) = (
+                a.iter().sum::<f64>() / a.len() as f64,
+                b.iter().sum::<f64>() / b.len() as f64,
+            );
             let v = (a.len() as f64 / n) * (b.len() as f64 / n) * (ma - mb) * (ma - mb);
             if v > best_v * (1.0 + 1e-12) {
                 best_v = v;
@@ -187,13 +215,24 @@ mod tests {
 
     #[test]
     fn otsu_on_bimodal_and_edge_cases() {
-        let img = GrayImage::from_fn(50, 40, |x, y| image::Luma([if (x + y) % 3 == 0 { 40 + (x % 5) as u8 } else { 180 + (y % 7) as u8 }]));
+        let img = GrayImage::from_fn(50, 40, |x, y| {
+            image::Luma([if (x + y) % 3 == 0 {
+                40 + (x % 5) as u8
+            } else {
+                180 + (y % 7) as u8
+            }])
+        });
         let t = otsu_level(&img).unwrap();
         assert!((44..180).contains(&t), "{t}");
         assert_eq!(t, naive_otsu(&img));
-        assert_eq!(otsu_level(&GrayImage::from_pixel(3, 3, image::Luma([9]))).unwrap(), 0);
+        assert_eq!(
+            otsu_level(&GrayImage::from_pixel(3, 3, image::Luma([9]))).unwrap(),
+            0
+        );
         assert!(otsu_level(&GrayImage::new(0, 4)).is_err());
-        let noisy = GrayImage::from_fn(31, 29, |x, y| image::Luma([((x * 131 + y * 71 + x * y * 3) % 256) as u8]));
+        let noisy = GrayImage::from_fn(31, 29, |x, y| {
+            image::Luma([((x * 131 + y * 71 + x * y * 3) % 256) as u8])
+        });
         assert_eq!(otsu_level(&noisy).unwrap(), naive_otsu(&noisy));
     }
 
@@ -210,7 +249,9 @@ mod tests {
 
     #[test]
     fn adaptive_mean_matches_naive() {
-        let img = GrayImage::from_fn(37, 23, |x, y| image::Luma([((x * 17 + y * 29 + x * y) % 256) as u8]));
+        let img = GrayImage::from_fn(37, 23, |x, y| {
+            image::Luma([((x * 17 + y * 29 + x * y) % 256) as u8])
+        });
         let mut dst = GrayImage::new(37, 23);
         let mut am = AdaptiveMean::new(37, 23);
         for (block, c) in [(3u32, 0.0), (7, 5.0), (11, -2.5)] {
@@ -221,11 +262,20 @@ mod tests {
                     let mut s = 0u32;
                     for dy in -r..=r {
                         for dx in -r..=r {
-                            s += img.get_pixel((x + dx).clamp(0, 36) as u32, (y + dy).clamp(0, 22) as u32)[0] as u32;
+                            s += img.get_pixel(
+                                (x + dx).clamp(0, 36) as u32,
+                                (y + dy).clamp(0, 22) as u32,
+                            )[0] as u32;
                         }
                     }
                     let mean = (s as f64 / (block * block) as f64).round() as i32;
-                    let want = if (img.get_pixel(x as u32, y as u32)[0] as i32 - mean) > -(c.ceil() as i32) { 255 } else { 0 };
+                    let want = if (img.get_pixel(x as u32, y as u32)[0] as i32 - mean)
+                        > -(c.ceil() as i32)
+                    {
+                        255
+                    } else {
+                        0
+                    };
                     assert_eq!(dst.get_pixel(x as u32, y as u32)[0], want);
                 }
             }

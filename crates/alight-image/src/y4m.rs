@@ -37,7 +37,7 @@ impl Chroma {
 
     /// Bytes of chroma after the luma plane of a `width` x `height` frame.
     pub fn chroma_bytes(self, width: usize, height: usize) -> usize {
-        let (cw, ch) = ((width + 1) / 2, (height + 1) / 2);
+        let (cw, ch) = (width.div_ceil(2), height.div_ceil(2));
         match self {
             Chroma::C420 => 2 * cw * ch,
             Chroma::C422 => 2 * cw * height,
@@ -62,7 +62,10 @@ pub struct Y4mReader<R: BufRead> {
 
 fn read_line<R: BufRead>(input: &mut R, limit: usize) -> std::io::Result<Option<String>> {
     let mut buf = Vec::new();
-    let n = input.by_ref().take(limit as u64).read_until(b'\n', &mut buf)?;
+    let n = input
+        .by_ref()
+        .take(limit as u64)
+        .read_until(b'\n', &mut buf)?;
     if n == 0 {
         return Ok(None);
     }
@@ -96,10 +99,17 @@ impl<R: BufRead> Y4mReader<R> {
             let (key, val) = w.split_at(w.len().min(1));
             match key {
                 "W" => width = val.parse().map_err(|_| err(format!("bad width {val:?}")))?,
-                "H" => height = val.parse().map_err(|_| err(format!("bad height {val:?}")))?,
+                "H" => {
+                    height = val
+                        .parse()
+                        .map_err(|_| err(format!("bad height {val:?}")))?
+                }
                 "C" => {
-                    chroma = Chroma::parse(val)
-                        .ok_or_else(|| err(format!("unsupported chroma C{val} (8-bit 420/422/444/mono only)")))?
+                    chroma = Chroma::parse(val).ok_or_else(|| {
+                        err(format!(
+                            "unsupported chroma C{val} (8-bit 420/422/444/mono only)"
+                        ))
+                    })?
                 }
                 "F" => {
                     if let Some((n, d)) = val.split_once(':') {
@@ -173,7 +183,9 @@ impl<R: BufRead> Y4mReader<R> {
             Some(l) => l,
         };
         if !line.starts_with("FRAME") || !line.ends_with('\n') {
-            return Err(err("missing FRAME marker (corrupt or truncated stream)".to_string()));
+            return Err(err(
+                "missing FRAME marker (corrupt or truncated stream)".to_string()
+            ));
         }
         self.input
             .read_exact(dst.as_mut())
@@ -199,12 +211,15 @@ impl<W: Write> Y4mWriter<W> {
     /// # Errors
     /// [`ImageError::Write`] if the header cannot be written.
     pub fn new(mut out: W, width: u32, height: u32, fps: (u32, u32)) -> Result<Self, ImageError> {
-        writeln!(out, "YUV4MPEG2 W{width} H{height} F{}:{} Ip A1:1 Cmono", fps.0, fps.1).map_err(
-            |e| ImageError::Write {
-                path: "Y4M stream".to_string(),
-                reason: e.to_string(),
-            },
-        )?;
+        writeln!(
+            out,
+            "YUV4MPEG2 W{width} H{height} F{}:{} Ip A1:1 Cmono",
+            fps.0, fps.1
+        )
+        .map_err(|e| ImageError::Write {
+            path: "Y4M stream".to_string(),
+            reason: e.to_string(),
+        })?;
         Ok(Y4mWriter { out, width, height })
     }
 
@@ -249,7 +264,9 @@ mod tests {
     use std::io::Cursor;
 
     fn frame(i: u8) -> GrayImage {
-        GrayImage::from_fn(7, 5, |x, y| image::Luma([i.wrapping_mul(31).wrapping_add((x + 7 * y) as u8)]))
+        GrayImage::from_fn(7, 5, |x, y| {
+            image::Luma([i.wrapping_mul(31).wrapping_add((x + 7 * y) as u8)])
+        })
     }
 
     #[test]
@@ -275,7 +292,7 @@ mod tests {
         for i in 0..2 {
             bytes.extend_from_slice(b"FRAME\n");
             bytes.extend_from_slice(frame(i).as_raw());
-            bytes.extend(std::iter::repeat(128u8).take(2 * 4 * 3));
+            bytes.extend(std::iter::repeat_n(128u8, 2 * 4 * 3));
         }
         let mut r = Y4mReader::new(Cursor::new(bytes), "clip.y4m").unwrap();
         let mut buf = GrayImage::new(7, 5);
@@ -302,10 +319,23 @@ mod tests {
 
     #[test]
     fn bad_headers_are_errors() {
-        for h in [&b""[..], b"GIF89a", b"YUV4MPEG2 W0 H5\n", b"YUV4MPEG2 W8 H8 C420p10\n", b"YUV4MPEG2 W8"] {
-            assert!(Y4mReader::new(Cursor::new(h.to_vec()), "-").is_err(), "{h:?}");
+        for h in [
+            &b""[..],
+            b"GIF89a",
+            b"YUV4MPEG2 W0 H5\n",
+            b"YUV4MPEG2 W8 H8 C420p10\n",
+            b"YUV4MPEG2 W8",
+        ] {
+            assert!(
+                Y4mReader::new(Cursor::new(h.to_vec()), "-").is_err(),
+                "{h:?}"
+            );
         }
-        let mut r = Y4mReader::new(Cursor::new(b"YUV4MPEG2 W2 H2 Cmono\nFRAMX\n1234".to_vec()), "-").unwrap();
+        let mut r = Y4mReader::new(
+            Cursor::new(b"YUV4MPEG2 W2 H2 Cmono\nFRAMX\n1234".to_vec()),
+            "-",
+        )
+        .unwrap();
         assert!(r.read_frame(&mut GrayImage::new(2, 2)).is_err());
         assert!(r.read_frame(&mut GrayImage::new(3, 2)).is_err());
     }

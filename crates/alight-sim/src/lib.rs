@@ -1,14 +1,36 @@
-pub fn add(left: u64, right: u64) -> u64 {
-    left + right
-}
+//! Scene rendering for alight: physically placed horizon, runway and landing-target scenes with
+//! exact truth, for testing every detector against a known pose.
+//!
+//! A [`world::World`] (spherical earth, ground cover, sky, occluders, haze) is ray cast through
+//! an [`alight_geometry::Camera`] with box-filtered supersampling ([`render`]), then passed through
+//! a sensor model ([`sensor`]). [`scenario`] draws whole scenes from a seed and returns the frame
+//! with its truth record ([`truth`]); a scene is a pure function of its options, seed and index.
+#![deny(missing_docs)]
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+pub mod marker;
+pub mod noise;
+pub mod render;
+pub mod scenario;
+pub mod sensor;
+pub mod silhouette;
+pub mod sky;
+pub mod surface;
+pub mod truth;
+pub mod world;
 
-    #[test]
-    fn it_works() {
-        let result = add(2, 2);
-        assert_eq!(result, 4);
-    }
+/// What went wrong while making a scene.
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    /// Options or buffers that cannot be used.
+    #[error("invalid scene option: {reason}")]
+    Invalid {
+        /// Why.
+        reason: String,
+    },
+    /// The JPEG round trip of the sensor model failed.
+    #[error("JPEG compression failed: {reason}")]
+    Encode {
+        /// The encoder's message.
+        reason: String,
+    },
 }

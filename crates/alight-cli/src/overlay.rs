@@ -1,0 +1,51 @@
+//! Drawing truth and detections over frames, in place, for people to look at.
+
+use image::{Rgb, RgbImage};
+use imageproc::drawing::{draw_cross_mut, draw_hollow_circle_mut, draw_line_segment_mut};
+
+/// Colours used across overlays.
+pub const GREEN: Rgb<u8> = Rgb([40, 220, 60]);
+/// Second colour.
+pub const RED: Rgb<u8> = Rgb([235, 50, 40]);
+/// Third colour.
+pub const YELLOW: Rgb<u8> = Rgb([250, 210, 30]);
+/// Fourth colour.
+pub const CYAN: Rgb<u8> = Rgb([30, 200, 230]);
+
+/// A gray frame as RGB, to draw on.
+pub fn to_rgb(gray: &image::GrayImage) -> RgbImage {
+    RgbImage::from_fn(gray.width(), gray.height(), |x, y| {
+        let v = gray.get_pixel(x, y)[0];
+        Rgb([v, v, v])
+    })
+}
+
+/// A segment, two pixels wide.
+pub fn segment(img: &mut RgbImage, a: [f64; 2], b: [f64; 2], c: Rgb<u8>) {
+    if !(a.iter().chain(&b).all(|v| v.is_finite())) {
+        return;
+    }
+    for (dx, dy) in [(0.0, 0.0), (0.5, 0.5)] {
+        draw_line_segment_mut(
+            img,
+            ((a[0] + dx) as f32, (a[1] + dy) as f32),
+            ((b[0] + dx) as f32, (b[1] + dy) as f32),
+            c,
+        );
+    }
+}
+
+/// A closed polygon.
+pub fn polygon(img: &mut RgbImage, pts: &[[f64; 2]], c: Rgb<u8>) {
+    for i in 0..pts.len() {
+        segment(img, pts[i], pts[(i + 1) % pts.len()], c);
+    }
+}
+
+/// A small marker at a point.
+pub fn point(img: &mut RgbImage, p: [f64; 2], c: Rgb<u8>) {
+    if p[0].is_finite() && p[1].is_finite() && p[0].abs() < 1e6 && p[1].abs() < 1e6 {
+        draw_cross_mut(img, c, p[0].round() as i32, p[1].round() as i32);
+        draw_hollow_circle_mut(img, (p[0].round() as i32, p[1].round() as i32), 4, c);
+    }
+}

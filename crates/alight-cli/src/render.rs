@@ -1,0 +1,296 @@
+//! `alight render`: scenes with exact truth, the ground truth of every detector test.
+
+use crate::{camera_file, overlay};
+use alight_geometry::Camera;
+use alight_sim::render::RenderParams;
+use alight_sim::scenario::{
+    frame_rng, horizon_scene, runway_scene, shoot, target_scene, HorizonOptions, Look, Occlusion,
+    RunwayOptions, SensorChoice, Surface, TargetOptions,
+};
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::Write;
+use std::path::PathBuf;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum Kind {
+    /// Sea or land horizon, visible or infrared, with occluders.
+    Horizon,
+    /// Fixed-wing approach to a marked runway.
+    Runway,
+    /// Downward view of a landing T among distractors.
+    Target,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum OcclusionArg {
+    None,
+    Cloud,
+    Island,
+    Islands,
+    Coast,
+    Mixed,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum LookArg {
+    Visible,
+    Infrared,
+    Mixed,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum SurfaceArg {
+    Sea,
+    Land,
+    Mixed,
+}
+
+#[derive(Args, Debug)]
+pub struct RenderArgs {
+    /// What to render.
+    #[arg(value_enum)]
+    kind: Kind,
+    /// Number of frames.
+    #[arg(long, default_value_t = 8)]
+    count: u64,
+    /// Seed: the same seed gives the same frames and truth.
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Output folder (created): NNNN.png, camera.toml, truth.jsonl.
+    #[arg(long, default_value = "alight-render-out")]
+    out: PathBuf,
+    /// Camera file (TOML); default 640x480 60 deg (horizon), 720x480 50 deg (runway),
+    /// 737x575 95x59 deg (target).
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Flat colours and an ideal sensor (for exact edge tests).
+    #[arg(long)]
+    clean: bool,
+    /// Rays per pixel side (S x S per pixel).
+    #[arg(long, default_value_t = 4)]
+    supersample: u32,
+    /// Fixed sensor noise, gray levels (default: drawn per frame, 1-4).
+    #[arg(long)]
+    noise_sigma: Option<f64>,
+    /// Fixed optical blur, pixels (default: drawn per frame, 0.3-1.0).
+    #[arg(long)]
+    blur_sigma_px: Option<f64>,
+    /// Fixed JPEG quality, 0 for none (default: half the frames, quality 60-95).
+    #[arg(long)]
+    jpeg_quality: Option<u8>,
+    /// Also write overlay/NNNN.png with the truth drawn on each frame.
+    #[arg(long)]
+    overlay: bool,
+    /// Horizon: occluders.
+    #[arg(long, value_enum, default_value = "mixed")]
+    occlusion: OcclusionArg,
+    /// Horizon: camera look.
+    #[arg(long, value_enum, default_value = "mixed")]
+    look: LookArg,
+    /// Horizon: surface below the horizon.
+    #[arg(long, value_enum, default_value = "mixed")]
+    surface: SurfaceArg,
+    /// Horizon: fraction of frames with no discernible horizon (ground or fog).
+    #[arg(long, default_value_t = 0.0)]
+    no_horizon_fraction: f64,
+    /// Horizon: no attitude-sensor noise (the prior equals the truth).
+    #[arg(long)]
+    no_vibration: bool,
+    /// Runway: width, metres.
+    #[arg(long, default_value_t = 30.0)]
+    runway_width_m: f64,
+    /// Runway: length, metres.
+    #[arg(long, default_value_t = 1000.0)]
+    runway_length_m: f64,
+    /// Target: fraction of frames without the T.
+    #[arg(long, default_value_t = 0.15)]
+    no_target_fraction: f64,
+    /// Target: camera altitude range, metres, as MIN,MAX.
+    #[arg(long, default_value = "2,5")]
+    altitude_range_m: String,
+}
+
+fn default_camera(kind: Kind) -> Result<Camera> {
+    Ok(match kind {
+        Kind::Horizon => Camera::from_hfov(640, 480, 60.0)?,
+        Kind::Runway => Camera::from_hfov(720, 480, 50.0)?,
+        Kind::Target => Camera::from_fov(737, 575, 95.0, 59.0)?,
+    })
+}
+
+fn parse_range(s: &str, what: &str) -> Result<(f64, f64)> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("--{what} {s:?}: expected MIN,MAX");
+    if parts.len() != 2 {
+        bail!(bad());
+    }
+    let a: f64 = parts[0].trim().parse().with_context(bad)?;
+    let b: f64 = parts[1].trim().parse().with_context(bad)?;
+    if !(a.is_finite() && b.is_finite() && a > 0.0 && b >= a) {
+        bail!(bad());
+    }
+    Ok((a, b))
+}
+
+fn check_fraction(v: f64, what: &str) -> Result<()> {
+    if !(0.0..=1.0).contains(&v) {
+        bail!("--{what} {v}: must be between 0 and 1");
+    }
+    Ok(())
+}
+
+pub fn run(a: &RenderArgs) -> Result<()> {
+    let camera = match &a.camera {
+        Some(p) => camera_file::read(p)?,
+        None => default_camera(a.kind)?,
+    };
+    check_fraction(a.no_horizon_fraction, "no-horizon-fraction")?;
+    check_fraction(a.no_target_fraction, "no-target-fraction")?;
+    if !(1..=8).contains(&a.supersample) {
+        bail!("--supersample {}: must be 1..8", a.supersample);
+    }
+    if a.jpeg_quality.is_some_and(|q| q > 100) {
+        bail!("--jpeg-quality: must be 0 (none) to 100");
+    }
+    let sensor = SensorChoice {
+        clean: a.clean,
+        noise_sigma: a.noise_sigma,
+        blur_sigma_px: a.blur_sigma_px,
+        jpeg_quality: a.jpeg_quality,
+    };
+    let altitude = parse_range(&a.altitude_range_m, "altitude-range-m")?;
+    if !(a.runway_width_m > 0.0 && a.runway_length_m > 0.0) {
+        bail!("--runway-width-m and --runway-length-m must be positive");
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create output folder", a.out.display()))?;
+    if a.overlay {
+        std::fs::create_dir_all(a.out.join("overlay"))
+            .with_context(|| format!("{}: cannot create overlay folder", a.out.display()))?;
+    }
+    camera_file::write(&camera, &a.out.join("camera.toml"))?;
+    let truth_path = a.out.join("truth.jsonl");
+    let mut truth_file = std::io::BufWriter::new(
+        std::fs::File::create(&truth_path)
+            .with_context(|| format!("{}: cannot create", truth_path.display()))?,
+    );
+    let horizon = HorizonOptions {
+        occlusion: match a.occlusion {
+            OcclusionArg::None => Occlusion::None,
+            OcclusionArg::Cloud => Occlusion::Cloud,
+            OcclusionArg::Island => Occlusion::Island,
+            OcclusionArg::Islands => Occlusion::Islands,
+            OcclusionArg::Coast => Occlusion::Coast,
+            OcclusionArg::Mixed => Occlusion::Mixed,
+        },
+        look: match a.look {
+            LookArg::Visible => Look::Visible,
+            LookArg::Infrared => Look::Infrared,
+            LookArg::Mixed => Look::Mixed,
+        },
+        surface: match a.surface {
+            SurfaceArg::Sea => Surface::Sea,
+            SurfaceArg::Land => Surface::Land,
+            SurfaceArg::Mixed => Surface::Mixed,
+        },
+        no_horizon_fraction: a.no_horizon_fraction,
+        vibration: !a.no_vibration,
+        sensor,
+        ..HorizonOptions::default()
+    };
+    let runway = RunwayOptions {
+        width_m: a.runway_width_m,
+        length_m: a.runway_length_m,
+        sensor,
+        ..RunwayOptions::default()
+    };
+    let target = TargetOptions {
+        altitude_m: altitude,
+        no_target_fraction: a.no_target_fraction,
+        sensor,
+        ..TargetOptions::default()
+    };
+    let quality = RenderParams {
+        supersample: a.supersample,
+    };
+    let bar = ProgressBar::new(a.count);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message(format!("render {:?}", a.kind).to_lowercase());
+    for i in 0..a.count {
+        let name = format!("{i:04}.png");
+        let mut rng = frame_rng(a.seed, i);
+        let (scene, truth_json) = match a.kind {
+            Kind::Horizon => {
+                let (s, t) = horizon_scene(&camera, &horizon, &mut rng, &name);
+                (s, serde_json::to_value(t)?)
+            }
+            Kind::Runway => {
+                let (s, t) = runway_scene(&camera, &runway, &mut rng, &name);
+                (s, serde_json::to_value(t)?)
+            }
+            Kind::Target => {
+                let (s, t) = target_scene(&camera, &target, &mut rng, &name);
+                (s, serde_json::to_value(t)?)
+            }
+        };
+        let frame =
+            shoot(&scene, &camera, &quality, &mut rng).with_context(|| format!("frame {name}"))?;
+        let path = a.out.join(&name);
+        alight_image::io::write_png(frame.clone(), &path)?;
+        if a.overlay {
+            let mut rgb = overlay::to_rgb(&frame);
+            draw_truth(&mut rgb, &truth_json);
+            rgb.save(a.out.join("overlay").join(&name))
+                .with_context(|| format!("{}: cannot write overlay", name))?;
+        }
+        writeln!(truth_file, "{}", serde_json::to_string(&truth_json)?).context("truth.jsonl")?;
+        truth_file.flush().context("truth.jsonl")?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    eprintln!(
+        "alight: wrote {} frames, camera.toml and truth.jsonl to {}",
+        a.count,
+        a.out.display()
+    );
+    Ok(())
+}
+
+fn pair(v: &serde_json::Value) -> Option<[f64; 2]> {
+    Some([v.get(0)?.as_f64()?, v.get(1)?.as_f64()?])
+}
+
+/// Draws whatever a truth record holds: horizon line, runway corners and edges, T outline.
+fn draw_truth(img: &mut image::RgbImage, t: &serde_json::Value) {
+    for key in ["line", "left_edge", "right_edge"] {
+        if let (Some(a), Some(b)) = (pair(&t[key]["p0"]), pair(&t[key]["p1"])) {
+            overlay::segment(img, a, b, overlay::GREEN);
+        }
+    }
+    if let Some(c) = t["corners_px"].as_array() {
+        for (k, p) in c.iter().enumerate() {
+            if let Some(p) = pair(p) {
+                overlay::point(img, p, if k < 2 { overlay::RED } else { overlay::YELLOW });
+            }
+        }
+    }
+    if let Some(o) = t["outline_px"].as_array() {
+        let pts: Vec<[f64; 2]> = o.iter().filter_map(pair).collect();
+        overlay::polygon(img, &pts, overlay::GREEN);
+    }
+    if let Some(p) = pair(&t["origin_px"]) {
+        overlay::point(img, p, overlay::RED);
+    }
+    if let Some(d) = t["distractors"].as_array() {
+        for x in d {
+            if let Some(p) = pair(&x["center_px"]) {
+                overlay::point(img, p, overlay::CYAN);
+            }
+        }
+    }
+}
