@@ -57,7 +57,7 @@ pub struct Canny {
     stack: Vec<usize>,
 }
 
-const TG22: i64 = 13573; // tan(22.5 deg) * 2^15, rounded
+const TG22: i32 = 13573; // tan(22.5 deg) * 2^15, rounded
 
 impl Canny {
     /// Scratch for `width` x `height` frames.
@@ -132,42 +132,48 @@ impl Canny {
                 }
             }
         }
-        // Non-maximum suppression and classification.
+        // Non-maximum suppression and classification, a row at a time on row slices. Magnitudes
+        // fit i32 comfortably: |g| <= 1020, so |g| << 15 < 2^25 and the tan products < 2^27.
         self.stack.clear();
+        let (low, high) = (
+            low.min(i32::MAX as i64) as i32,
+            high.min(i32::MAX as i64) as i32,
+        );
         for y in 0..h {
+            let base = (y + 1) * stride;
+            let prev = &self.mag[base - stride..base];
+            let cur = &self.mag[base..base + stride];
+            let next = &self.mag[base + stride..base + 2 * stride];
+            let (rx, ry) = (&gx[y * w..y * w + w], &gy[y * w..y * w + w]);
+            let map = &mut self.map[base..base + stride];
             for x in 0..w {
-                let i = (y + 1) * stride + x + 1;
-                let m = self.mag[i] as i64;
-                let mut state = 1u8;
-                if m > low {
-                    let dx = gx[y * w + x] as i64;
-                    let dy = gy[y * w + x] as i64;
-                    let ax = dx.abs();
-                    let ay = dy.abs() << 15;
-                    let tg22x = ax * TG22;
-                    let keep = if ay < tg22x {
-                        m > self.mag[i - 1] as i64 && m >= self.mag[i + 1] as i64
-                    } else {
-                        let tg67x = tg22x + (ax << 16);
-                        if ay > tg67x {
-                            m > self.mag[i - stride] as i64 && m >= self.mag[i + stride] as i64
-                        } else {
-                            let s: isize = if (dx ^ dy) < 0 { -1 } else { 1 };
-                            let up = (i as isize - stride as isize - s) as usize;
-                            let dn = (i as isize + stride as isize + s) as usize;
-                            m > self.mag[up] as i64 && m > self.mag[dn] as i64
-                        }
-                    };
-                    if keep {
-                        if m > high {
-                            state = 2;
-                            self.stack.push(i);
-                        } else {
-                            state = 0;
-                        }
-                    }
+                let c = x + 1;
+                let m = cur[c];
+                if m <= low {
+                    map[c] = 1;
+                    continue;
                 }
-                self.map[i] = state;
+                let (dx, dy) = (rx[x] as i32, ry[x] as i32);
+                let ax = dx.abs();
+                let ay = dy.abs() << 15;
+                let tg22x = ax * TG22;
+                let keep = if ay < tg22x {
+                    m > cur[c - 1] && m >= cur[c + 1]
+                } else if ay > tg22x + (ax << 16) {
+                    m > prev[c] && m >= next[c]
+                } else if (dx ^ dy) < 0 {
+                    m > prev[c + 1] && m > next[c - 1]
+                } else {
+                    m > prev[c - 1] && m > next[c + 1]
+                };
+                map[c] = if !keep {
+                    1
+                } else if m > high {
+                    self.stack.push(base + c);
+                    2
+                } else {
+                    0
+                };
             }
         }
         // Hysteresis: grow strong edges into 8-connected weak candidates.

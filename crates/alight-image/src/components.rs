@@ -311,6 +311,12 @@ mod tests {
         assert_eq!(c.label(&src, Connectivity::Eight).len(), 1);
         assert_eq!(c.label(&GrayImage::new(0, 0), Connectivity::Eight).len(), 0);
         assert_eq!(c.label(&GrayImage::new(5, 5), Connectivity::Eight).len(), 0);
+        let one = GrayImage::from_pixel(1, 1, image::Luma([9]));
+        let s = c.label(&one, Connectivity::Eight);
+        assert_eq!(
+            (s.len(), s[0].area_px, s[0].width, s[0].height),
+            (1, 1, 1, 1)
+        );
         let full = GrayImage::from_pixel(4, 1, image::Luma([1]));
         let s = c.label(&full, Connectivity::Four);
         assert_eq!((s.len(), s[0].area_px, s[0].centroid), (1, 4, (1.5, 0.0)));
@@ -355,7 +361,8 @@ mod tests {
 
     proptest! {
         #[test]
-        fn prop_matches_imageproc(w in 1u32..40, h in 1u32..30, seed in any::<u64>(), density in 1u64..9, eight in any::<bool>()) {
+        // from 2x2: imageproc 0.25's labeller panics on a 1x1 foreground image (ours: see edge cases)
+        fn prop_matches_imageproc(w in 2u32..40, h in 2u32..30, seed in any::<u64>(), density in 1u64..9, eight in any::<bool>()) {
             let mut s = seed | 1;
             let src = GrayImage::from_fn(w, h, |_, _| {
                 s ^= s << 13; s ^= s >> 7; s ^= s << 17;

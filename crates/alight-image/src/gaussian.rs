@@ -75,11 +75,40 @@ pub fn gaussian_derivative_kernel(p: &GaussianParams) -> Result<Vec<f32>, ImageE
     Ok(raw.iter().map(|v| (v / norm) as f32).collect())
 }
 
+/// Taps a kernel may have (radius up to 31 pixels).
+const MAX_TAPS: usize = 63;
+
+/// `out[x] = sum_j coeffs[j] * inputs[j][x]`, blocked so the 16 running sums stay in registers.
+fn weighted_sum(inputs: &[&[f32]], coeffs: &[f32], out: &mut [f32]) {
+    const B: usize = 16;
+    let n = out.len();
+    let mut x = 0;
+    while x + B <= n {
+        let mut acc = [0f32; B];
+        for (inp, &c) in inputs.iter().zip(coeffs) {
+            let s = &inp[x..x + B];
+            for t in 0..B {
+                acc[t] += c * s[t];
+            }
+        }
+        out[x..x + B].copy_from_slice(&acc);
+        x += B;
+    }
+    for (xx, o) in out.iter_mut().enumerate().skip(x) {
+        let mut acc = 0f32;
+        for (inp, &c) in inputs.iter().zip(coeffs) {
+            acc += c * inp[xx];
+        }
+        *o = acc;
+    }
+}
+
 /// A separable filter with owned scratch: one horizontal and one vertical 1-D kernel.
 pub struct Separable {
     kx: Vec<f32>,
     ky: Vec<f32>,
     tmp: Vec<f32>,
+    pad: Vec<f32>,
 }
 
 impl Separable {
@@ -89,14 +118,18 @@ impl Separable {
     /// [`ImageError::InvalidParameter`] for an empty or even-length kernel.
     pub fn new(kx: Vec<f32>, ky: Vec<f32>) -> Result<Self, ImageError> {
         for k in [&kx, &ky] {
-            if k.is_empty() || k.len() % 2 == 0 {
-                return Err(invalid("kernel", format!("length {} must be odd", k.len())));
+            if k.is_empty() || k.len() % 2 == 0 || k.len() > MAX_TAPS {
+                return Err(invalid(
+                    "kernel",
+                    format!("length {} must be odd and at most {MAX_TAPS}", k.len()),
+                ));
             }
         }
         Ok(Separable {
             kx,
             ky,
             tmp: Vec::new(),
+            pad: Vec::new(),
         })
     }
 
@@ -149,16 +182,17 @@ impl Separable {
 
     fn vertical_into(&self, out: &mut [f32], w: usize, h: usize) {
         let ry = self.ky.len() / 2;
+        let mut rows: [&[f32]; MAX_TAPS] = [&[]; MAX_TAPS];
         for y in 0..h {
-            let o = &mut out[y * w..(y + 1) * w];
-            o.fill(0.0);
-            for (j, &c) in self.ky.iter().enumerate() {
+            for (j, r) in rows.iter_mut().enumerate().take(self.ky.len()) {
                 let yy = reflect101(y as isize + j as isize - ry as isize, h);
-                let row = &self.tmp[yy * w..(yy + 1) * w];
-                for (a, &b) in o.iter_mut().zip(row) {
-                    *a += c * b;
-                }
+                *r = &self.tmp[yy * w..(yy + 1) * w];
             }
+            weighted_sum(
+                &rows[..self.ky.len()],
+                &self.ky,
+                &mut out[y * w..(y + 1) * w],
+            );
         }
     }
 
@@ -173,42 +207,40 @@ impl Separable {
         self.horizontal(src.as_raw(), w, h);
         let out: &mut [u8] = dst.as_mut();
         let ry = self.ky.len() / 2;
-        let mut acc = vec![0f32; w];
+        let mut acc = std::mem::take(&mut self.pad);
+        acc.resize(w, 0.0);
+        let mut rows: [&[f32]; MAX_TAPS] = [&[]; MAX_TAPS];
         for y in 0..h {
-            acc.fill(0.0);
-            for (j, &c) in self.ky.iter().enumerate() {
+            for (j, r) in rows.iter_mut().enumerate().take(self.ky.len()) {
                 let yy = reflect101(y as isize + j as isize - ry as isize, h);
-                let row = &self.tmp[yy * w..(yy + 1) * w];
-                for (a, &b) in acc.iter_mut().zip(row) {
-                    *a += c * b;
-                }
+                *r = &self.tmp[yy * w..(yy + 1) * w];
             }
+            weighted_sum(&rows[..self.ky.len()], &self.ky, &mut acc[..w]);
             for (o, &a) in out[y * w..(y + 1) * w].iter_mut().zip(&acc) {
-                *o = a.round().clamp(0.0, 255.0) as u8;
+                // round half up; values are never negative here
+                *o = (a + 0.5).clamp(0.0, 255.0) as u8;
             }
         }
+        self.pad = acc;
         Ok(())
     }
 
     fn horizontal<T: Copy + Into<f32>>(&mut self, src: &[T], w: usize, h: usize) {
         self.tmp.resize(w * h, 0.0);
         let rx = self.kx.len() / 2;
+        // one row padded by reflection, then tap-major accumulation: vectorisable, no branches
+        self.pad.resize(w + 2 * rx, 0.0);
         for y in 0..h {
             let s = &src[y * w..(y + 1) * w];
-            let t = &mut self.tmp[y * w..(y + 1) * w];
-            for x in 0..w {
-                let mut acc = 0f32;
-                if x >= rx && x + rx < w {
-                    for (c, &v) in self.kx.iter().zip(&s[x - rx..=x + rx]) {
-                        acc += c * v.into();
-                    }
-                } else {
-                    for (i, c) in self.kx.iter().enumerate() {
-                        acc += c * s[reflect101(x as isize + i as isize - rx as isize, w)].into();
-                    }
-                }
-                t[x] = acc;
+            for (i, p) in self.pad.iter_mut().enumerate() {
+                *p = s[reflect101(i as isize - rx as isize, w)].into();
             }
+            let t = &mut self.tmp[y * w..(y + 1) * w];
+            let mut shifted: [&[f32]; MAX_TAPS] = [&[]; MAX_TAPS];
+            for (j, sh) in shifted.iter_mut().enumerate().take(self.kx.len()) {
+                *sh = &self.pad[j..j + w];
+            }
+            weighted_sum(&shifted[..self.kx.len()], &self.kx, t);
         }
     }
 }

@@ -50,7 +50,20 @@ pub fn line_response(src: &GrayImage, dst: &mut Gray16, mask: LineMask) -> Resul
             y,
             reflect101(y as isize + 1, h),
         ];
-        for x in 0..w {
+        let out = &mut d[y * w..(y + 1) * w];
+        out.fill(0);
+        if w >= 3 {
+            // interior: nine shifted, scaled rows added tap by tap (vectorisable)
+            for (kr, &ry) in k.iter().zip(&rows) {
+                let row = &s[ry * w..(ry + 1) * w];
+                for (j, &c) in kr.iter().enumerate() {
+                    for (o, &p) in out[1..w - 1].iter_mut().zip(&row[j..j + w - 2]) {
+                        *o += c * p as i16;
+                    }
+                }
+            }
+        }
+        for x in [0, w - 1] {
             let cols = [
                 reflect101(x as isize - 1, w),
                 x,
@@ -62,7 +75,7 @@ pub fn line_response(src: &GrayImage, dst: &mut Gray16, mask: LineMask) -> Resul
                     acc += c * s[ry * w + cx] as i16;
                 }
             }
-            d[y * w + x] = acc;
+            out[x] = acc;
         }
     }
     Ok(())

@@ -1,100 +1,146 @@
-//! Median filter with square windows of 3, 5 or 7 pixels, by a pruned sorting network.
+//! Median filter with square windows of 3, 5 or 7 pixels, by sorted columns and a pruned
+//! selection network.
 //!
-//! Algorithm: Batcher's odd-even merge sort network for the next power of two above `k*k`, with
-//! every comparator that touches a padding wire dropped (padding is `+inf`, so those comparators
-//! are no-ops), then pruned backwards to the comparators that can reach the median wire; the
-//! network is built at compile time. It runs on 64 output pixels at once as element-wise `min`/`max`
-//! over short arrays, which the compiler vectorises; no per-pixel sort.
+//! Algorithm: each output row first sorts, for every image column, the `k` values of the window's
+//! rows (a sorting network applied element-wise along the row, so one sort serves `k` windows).
+//! A window is then `k` sorted columns, and its median comes from a selection network built by
+//! `build.rs`: Batcher's odd-even merge sort, less the comparators that never exchange on sorted
+//! columns (by the 0-1 principle restricted to such inputs) and those that cannot reach the median
+//! (for 5x5: 85 comparators where the plain network needs 150). The network is generated as
+//! straight-line code over 128 output pixels at once, element-wise `min`/`max` that the compiler
+//! vectorises; no per-pixel sort. For 3x3 the sorted columns give the median directly as
+//! `med3(max of lows, med3 of mids, min of highs)`.
 //! Border: `BORDER_REPLICATE`, as OpenCV's `medianBlur`, with which the output is bit-exact.
 //! Ties need no rule: the median of a multiset is unique.
 
 use crate::{check_not_empty, check_same_size, error::invalid, GrayImage, ImageError};
 
-const MAX_COMPARATORS: usize = 600;
-const OP_BOTH: u8 = 0;
-const OP_MIN: u8 = 1;
-const OP_MAX: u8 = 2;
+include!(concat!(env!("OUT_DIR"), "/median_networks.rs"));
 
-/// A compare-exchange network selecting the median of `n` values.
-#[derive(Clone, Copy)]
-struct Network {
-    /// (low wire, high wire, which outputs are needed)
-    ops: [(u8, u8, u8); MAX_COMPARATORS],
-    len: usize,
+/// Output pixels processed together. Measured on 720x480, 5x5: 32 lanes 1.16 ms, 64 0.72 ms,
+/// 128 0.51 ms, 256 0.77 ms (the wires then leave the L1 cache).
+const LANES: usize = 128;
+
+/// A median filter owning its row scratch for one frame width.
+pub struct MedianFilter {
+    ksize: usize,
+    width: usize,
+    /// `ksize` rows of `width + ksize - 1` bytes: the window rows, replicated at the sides, then
+    /// sorted down each column.
+    cols: Vec<u8>,
 }
 
-const fn median_network(n: usize) -> Network {
-    let mut pow2 = 1;
-    while pow2 < n {
-        pow2 *= 2;
+impl MedianFilter {
+    /// A `ksize` x `ksize` filter (`ksize` 3, 5 or 7) for frames `width` pixels wide.
+    ///
+    /// # Errors
+    /// [`ImageError::InvalidParameter`] for another `ksize`.
+    pub fn new(ksize: u32, width: u32) -> Result<Self, ImageError> {
+        if !matches!(ksize, 3 | 5 | 7) {
+            return Err(invalid(
+                "ksize",
+                format!("{ksize}: the median takes 3, 5 or 7"),
+            ));
+        }
+        let k = ksize as usize;
+        Ok(MedianFilter {
+            ksize: k,
+            width: width as usize,
+            cols: vec![0; k * (width as usize + k - 1)],
+        })
     }
-    let mut all = [(0u8, 0u8); MAX_COMPARATORS];
-    let mut count = 0;
-    let mut p = 1;
-    while p < pow2 {
-        let mut k = p;
-        while k >= 1 {
-            let mut j = k % p;
-            while j + k < pow2 {
-                let mut i = 0;
-                while i < k && i + j + k < pow2 {
-                    if (i + j) / (2 * p) == (i + j + k) / (2 * p) {
-                        let (a, b) = (i + j, i + j + k);
-                        if b < n {
-                            all[count] = (a as u8, b as u8);
-                            count += 1;
-                        }
-                    }
-                    i += 1;
-                }
-                j += 2 * k;
+
+    /// Filters `src` into `dst`.
+    ///
+    /// # Errors
+    /// [`ImageError::SizeMismatch`] when `dst` differs in size or `src` is not as wide as given to
+    /// [`MedianFilter::new`]; [`ImageError::Empty`] for an empty image.
+    pub fn apply(&mut self, src: &GrayImage, dst: &mut GrayImage) -> Result<(), ImageError> {
+        check_same_size(src, dst, "median output")?;
+        check_not_empty(src)?;
+        if src.width() as usize != self.width {
+            return Err(invalid(
+                "width",
+                format!(
+                    "frame is {} wide, filter made for {}",
+                    src.width(),
+                    self.width
+                ),
+            ));
+        }
+        match self.ksize {
+            3 => self.run::<9>(src, dst, select9, SORT3),
+            5 => self.run::<25>(src, dst, select25, SORT5),
+            _ => self.run::<49>(src, dst, select49, SORT7),
+        }
+        Ok(())
+    }
+
+    fn run<const N: usize>(
+        &mut self,
+        src: &GrayImage,
+        dst: &mut GrayImage,
+        select: fn(&[[u8; LANES]; N]) -> [u8; LANES],
+        sort: &[(u8, u8)],
+    ) {
+        let (w, h, k) = (self.width, src.height() as usize, self.ksize);
+        let r = k / 2;
+        let pw = w + 2 * r;
+        let s = src.as_raw();
+        let d: &mut [u8] = dst.as_mut();
+        let mut lanes = [[0u8; LANES]; N];
+        for y in 0..h {
+            for dy in 0..k {
+                let yy = (y as isize + dy as isize - r as isize).clamp(0, h as isize - 1) as usize;
+                let row = &s[yy * w..yy * w + w];
+                let c = &mut self.cols[dy * pw..(dy + 1) * pw];
+                c[..r].fill(row[0]);
+                c[r..r + w].copy_from_slice(row);
+                c[r + w..].fill(row[w - 1]);
             }
-            k /= 2;
+            for &(a, b) in sort {
+                let (lo, hi) = self.cols.split_at_mut(b as usize * pw);
+                let x = &mut lo[a as usize * pw..(a as usize + 1) * pw];
+                let y2 = &mut hi[..pw];
+                for (p, q) in x.iter_mut().zip(y2.iter_mut()) {
+                    let (m, n) = (*p, *q);
+                    *p = m.min(n);
+                    *q = m.max(n);
+                }
+            }
+            if k == 3 {
+                // 3x3 on sorted columns (lo, mid, hi): the median is
+                // med3(max of the lows, med3 of the mids, min of the highs), exactly
+                let (lo, rest) = self.cols.split_at(pw);
+                let (mid, hi) = rest.split_at(pw);
+                let out = &mut d[y * w..(y + 1) * w];
+                for (x, o) in out.iter_mut().enumerate() {
+                    let a = lo[x].max(lo[x + 1]).max(lo[x + 2]);
+                    let c = hi[x].min(hi[x + 1]).min(hi[x + 2]);
+                    let b = med3(mid[x], mid[x + 1], mid[x + 2]);
+                    *o = med3(a, b, c);
+                }
+                continue;
+            }
+            let mut x0 = 0;
+            while x0 < w {
+                let len = LANES.min(w - x0);
+                for c in 0..k {
+                    for rank in 0..k {
+                        let from = rank * pw + x0 + c;
+                        lanes[c * k + rank][..len].copy_from_slice(&self.cols[from..from + len]);
+                    }
+                }
+                let med = select(&lanes);
+                d[y * w + x0..y * w + x0 + len].copy_from_slice(&med[..len]);
+                x0 += len;
+            }
         }
-        p *= 2;
     }
-    let mut live = [false; 64];
-    live[n / 2] = true;
-    let mut rev = [(0u8, 0u8, 0u8); MAX_COMPARATORS];
-    let mut kept = 0;
-    let mut idx = count;
-    while idx > 0 {
-        idx -= 1;
-        let (a, b) = all[idx];
-        let (la, lb) = (live[a as usize], live[b as usize]);
-        if la || lb {
-            let op = if la && lb {
-                OP_BOTH
-            } else if la {
-                OP_MIN
-            } else {
-                OP_MAX
-            };
-            rev[kept] = (a, b, op);
-            kept += 1;
-            live[a as usize] = true;
-            live[b as usize] = true;
-        }
-    }
-    let mut ops = [(0u8, 0u8, 0u8); MAX_COMPARATORS];
-    let mut t = 0;
-    while t < kept {
-        ops[t] = rev[kept - 1 - t];
-        t += 1;
-    }
-    Network { ops, len: kept }
 }
 
-const NET9: Network = median_network(9);
-const NET25: Network = median_network(25);
-const NET49: Network = median_network(49);
-// The table must have room to spare (the const fn would fail to build past it anyway).
-const _: () = assert!(NET49.len < MAX_COMPARATORS);
-
-/// Pixels processed together; 64 keeps the 49 lanes of a 7x7 window in 3 KiB of stack.
-const LANES: usize = 64;
-
-/// Median filter of `src` into `dst` with a `ksize` x `ksize` window (`ksize` 3, 5 or 7).
+/// Median filter of `src` into `dst` with a `ksize` x `ksize` window (`ksize` 3, 5 or 7); allocates
+/// its row scratch (use [`MedianFilter`] in a video loop).
 ///
 /// ```
 /// use alight_image::{median::median_filter, GrayImage};
@@ -105,89 +151,36 @@ const LANES: usize = 64;
 /// ```
 ///
 /// # Errors
-/// [`ImageError::InvalidParameter`] for another `ksize`, [`ImageError::SizeMismatch`] when `dst`
-/// differs in size, [`ImageError::Empty`] for an empty image.
+/// As [`MedianFilter::new`] and [`MedianFilter::apply`].
 pub fn median_filter(src: &GrayImage, dst: &mut GrayImage, ksize: u32) -> Result<(), ImageError> {
-    check_same_size(src, dst, "median output")?;
-    check_not_empty(src)?;
-    match ksize {
-        3 => run::<9>(src, dst, 3, &NET9),
-        5 => run::<25>(src, dst, 5, &NET25),
-        7 => run::<49>(src, dst, 7, &NET49),
-        _ => {
-            return Err(invalid(
-                "ksize",
-                format!("{ksize}: the median takes 3, 5 or 7"),
-            ))
-        }
-    }
-    Ok(())
+    MedianFilter::new(ksize, src.width())?.apply(src, dst)
 }
 
-fn run<const N: usize>(src: &GrayImage, dst: &mut GrayImage, k: usize, net: &Network) {
-    let (w, h) = (src.width() as usize, src.height() as usize);
-    let r = k / 2;
-    let s = src.as_raw();
-    let d: &mut [u8] = dst.as_mut();
-    let mut lanes = [[0u8; LANES]; N];
-    let mut rows = [0usize; 7];
-    for y in 0..h {
-        for (dy, row) in rows.iter_mut().enumerate().take(k) {
-            *row = (y as isize + dy as isize - r as isize).clamp(0, h as isize - 1) as usize * w;
-        }
-        let mut x0 = 0;
-        while x0 < w {
-            let len = LANES.min(w - x0);
-            let interior = x0 >= r && x0 + len + r <= w;
-            for dy in 0..k {
-                let row = &s[rows[dy]..rows[dy] + w];
-                for dx in 0..k {
-                    let lane = &mut lanes[dy * k + dx];
-                    if interior {
-                        let start = x0 + dx - r;
-                        lane[..len].copy_from_slice(&row[start..start + len]);
-                    } else {
-                        for (t, v) in lane[..len].iter_mut().enumerate() {
-                            let xx = (x0 as isize + t as isize + dx as isize - r as isize)
-                                .clamp(0, w as isize - 1)
-                                as usize;
-                            *v = row[xx];
-                        }
-                    }
-                }
-            }
-            apply(&mut lanes, net);
-            d[y * w + x0..y * w + x0 + len].copy_from_slice(&lanes[N / 2][..len]);
-            x0 += len;
-        }
+#[inline(always)]
+fn med3(a: u8, b: u8, c: u8) -> u8 {
+    a.min(b).max(a.max(b).min(c))
+}
+
+#[inline(always)]
+fn ce(a: &mut [u8; LANES], b: &mut [u8; LANES]) {
+    for t in 0..LANES {
+        let (p, q) = (a[t], b[t]);
+        a[t] = p.min(q);
+        b[t] = p.max(q);
     }
 }
 
-#[inline]
-fn apply<const N: usize>(lanes: &mut [[u8; LANES]; N], net: &Network) {
-    for &(a, b, op) in &net.ops[..net.len] {
-        let (lo, hi) = lanes.split_at_mut(b as usize);
-        let x = &mut lo[a as usize];
-        let y = &mut hi[0];
-        match op {
-            OP_BOTH => {
-                for t in 0..LANES {
-                    let (p, q) = (x[t], y[t]);
-                    x[t] = p.min(q);
-                    y[t] = p.max(q);
-                }
-            }
-            OP_MIN => {
-                for t in 0..LANES {
-                    x[t] = x[t].min(y[t]);
-                }
-            }
-            _ => {
-                for t in 0..LANES {
-                    y[t] = x[t].max(y[t]);
-                }
-            }
-        }
+#[inline(always)]
+fn ce_min(a: &mut [u8; LANES], b: &mut [u8; LANES]) {
+    for t in 0..LANES {
+        a[t] = a[t].min(b[t]);
+    }
+}
+
+#[inline(always)]
+fn ce_max(a: &mut [u8; LANES], b: &mut [u8; LANES]) {
+    for t in 0..LANES {
+        b[t] = a[t].max(b[t]);
     }
 }
 
@@ -215,25 +208,37 @@ mod tests {
     }
 
     #[test]
-    fn networks_select_the_median_by_the_zero_one_principle() {
-        // A comparator network selects rank m for all inputs iff it does for all 0/1 inputs.
-        for (n, net) in [(9usize, &NET9)] {
-            for bits in 0u32..(1 << n) {
-                let mut v: Vec<u8> = (0..n).map(|i| ((bits >> i) & 1) as u8).collect();
-                let ones = v.iter().filter(|&&b| b == 1).count();
-                let mut lanes = vec![[0u8; 1]; n];
-                for (l, &b) in lanes.iter_mut().zip(&v) {
-                    l[0] = b;
+    fn networks_select_the_median_of_sorted_columns_by_the_zero_one_principle() {
+        // On inputs of k sorted columns, a comparator network selects rank n/2 for all inputs iff it
+        // does for all 0/1 inputs of that form: (k+1)^k of them.
+        for (k, net) in [(3usize, NET9), (5, NET25)] {
+            let n = k * k;
+            for code in 0..(k + 1).pow(k as u32) {
+                let mut wires = vec![0u8; n];
+                let mut c = code;
+                for col in 0..k {
+                    let ones = c % (k + 1);
+                    c /= k + 1;
+                    for r in 0..k {
+                        wires[col * k + r] = (r >= k - ones) as u8;
+                    }
                 }
-                for &(a, b, _) in &net.ops[..net.len] {
-                    let (p, q) = (lanes[a as usize][0], lanes[b as usize][0]);
-                    lanes[a as usize][0] = p.min(q);
-                    lanes[b as usize][0] = p.max(q);
+                let mut sorted = wires.clone();
+                sorted.sort_unstable();
+                for &(a, b, _) in net {
+                    let (p, q) = (wires[a as usize], wires[b as usize]);
+                    wires[a as usize] = p.min(q);
+                    wires[b as usize] = p.max(q);
                 }
-                v.sort_unstable();
-                assert_eq!(lanes[n / 2][0], v[n / 2], "bits {bits:b} ones {ones}");
+                assert_eq!(wires[n / 2], sorted[n / 2], "k={k} code={code}");
             }
         }
+        assert!(
+            NET25.len() < 100 && NET9.len() < 20,
+            "pruned: {} and {}",
+            NET25.len(),
+            NET9.len()
+        );
     }
 
     #[test]
@@ -253,6 +258,7 @@ mod tests {
         assert_eq!(d, c);
         assert!(median_filter(&c, &mut GrayImage::new(19, 20), 5).is_err());
         assert!(median_filter(&c, &mut d, 4).is_err());
+        assert!(MedianFilter::new(5, 19).unwrap().apply(&c, &mut d).is_err());
         assert!(median_filter(&GrayImage::new(0, 0), &mut GrayImage::new(0, 0), 3).is_err());
     }
 

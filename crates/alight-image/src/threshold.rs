@@ -164,14 +164,19 @@ impl AdaptiveMean {
                 self.col[x] += self.row_sums[o + x];
             }
         }
-        let n = (block * block) as f64;
-        let idelta = c.ceil() as i32;
+        // round(sum / n) < src + c  <=>  2 sum < n (2 (src + c) - 1): n is odd, so the mean is
+        // never exactly halfway and integer arithmetic decides exactly as OpenCV's rounding does
+        let n = (block * block) as i64;
+        let idelta = c.ceil() as i64;
         let out: &mut [u8] = dst.as_mut();
         for y in 0..h as isize {
             let base = y as usize * w;
-            for x in 0..w {
-                let mean = (self.col[x] as f64 / n).round() as i32;
-                out[base + x] = if s[base + x] as i32 - mean > -idelta {
+            for ((o, &sv), &sum) in out[base..base + w]
+                .iter_mut()
+                .zip(&s[base..base + w])
+                .zip(&self.col)
+            {
+                *o = if 2 * (sum as i64) < n * (2 * (sv as i64 + idelta) - 1) {
                     max_value
                 } else {
                     0

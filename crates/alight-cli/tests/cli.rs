@@ -1,0 +1,193 @@
+//! The `alight` binary end to end: outputs, the JSON contract, and errors on bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn alight() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_alight"))
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("alight-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn small_camera(dir: &Path) -> PathBuf {
+    let p = dir.join("cam.toml");
+    std::fs::write(&p, "width = 160\nheight = 120\nhfov_deg = 60.0\n").unwrap();
+    p
+}
+
+fn truth_lines(dir: &Path) -> Vec<serde_json::Value> {
+    std::fs::read_to_string(dir.join("truth.jsonl"))
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn render_writes_frames_camera_and_truth_for_each_kind() {
+    for (kind, keys) in [
+        (
+            "horizon",
+            &[
+                "frame",
+                "present",
+                "line",
+                "roll_deg",
+                "pitch_deg",
+                "height_m",
+            ][..],
+        ),
+        (
+            "runway",
+            &[
+                "frame",
+                "present",
+                "corners_px",
+                "R_cam_from_runway",
+                "t_cam_m",
+                "heading_deg",
+                "elevation_deg",
+                "lateral_deg",
+                "distance_m",
+            ][..],
+        ),
+        (
+            "target",
+            &[
+                "frame",
+                "present",
+                "outline_px",
+                "origin_px",
+                "R_cam_from_target",
+                "t_cam_m",
+                "yaw_deg",
+            ][..],
+        ),
+    ] {
+        let dir = tmp(kind);
+        let out = dir.join("out");
+        let st = alight()
+            .args([
+                "render",
+                kind,
+                "--count",
+                "3",
+                "--seed",
+                "4",
+                "--supersample",
+                "2",
+                "--overlay",
+                "--out",
+            ])
+            .arg(&out)
+            .arg("--camera")
+            .arg(small_camera(&dir))
+            .output()
+            .unwrap();
+        assert!(
+            st.status.success(),
+            "{kind}: {}",
+            String::from_utf8_lossy(&st.stderr)
+        );
+        for i in 0..3 {
+            let f = out.join(format!("{i:04}.png"));
+            let img = image::open(&f).unwrap();
+            assert_eq!((img.width(), img.height()), (160, 120));
+            assert!(out.join("overlay").join(format!("{i:04}.png")).exists());
+        }
+        let cam = std::fs::read_to_string(out.join("camera.toml")).unwrap();
+        assert!(cam.contains("width = 160") && cam.contains("fx = "));
+        let truth = truth_lines(&out);
+        assert_eq!(truth.len(), 3);
+        for (i, t) in truth.iter().enumerate() {
+            assert_eq!(t["frame"], format!("{i:04}.png"));
+            for k in keys {
+                assert!(t.get(*k).is_some(), "{kind}: missing {k} in {t}");
+            }
+        }
+        // same seed, same truth
+        let again = dir.join("again");
+        let st = alight()
+            .args([
+                "render",
+                kind,
+                "--count",
+                "3",
+                "--seed",
+                "4",
+                "--supersample",
+                "2",
+                "--out",
+            ])
+            .arg(&again)
+            .arg("--camera")
+            .arg(small_camera(&dir))
+            .output()
+            .unwrap();
+        assert!(st.status.success());
+        assert_eq!(truth_lines(&again), truth);
+        assert_eq!(
+            std::fs::read(out.join("0002.png")).unwrap(),
+            std::fs::read(again.join("0002.png")).unwrap()
+        );
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+#[test]
+fn bad_input_gives_one_line_error_naming_it_and_exit_2() {
+    let dir = tmp("bad");
+    let cases: Vec<(String, Vec<String>)> = vec![
+        ("nonsense camera".into(), vec!["fx = -3".into()]),
+        ("missing camera".into(), vec![]),
+        (
+            "nan camera".into(),
+            vec!["width = 160\nheight = 120\nfx = nan\nfy = 100\ncx = 80\ncy = 60".into()],
+        ),
+        (
+            "off-image principal point".into(),
+            vec!["width = 160\nheight = 120\nfx = 100\nfy = 100\ncx = 500\ncy = 60".into()],
+        ),
+    ];
+    for (what, content) in cases {
+        let cam = dir.join(format!("{}.toml", what.replace(' ', "_")));
+        if let Some(c) = content.first() {
+            std::fs::write(&cam, c).unwrap();
+        }
+        let out = alight()
+            .args(["render", "horizon", "--count", "1", "--out"])
+            .arg(dir.join("o"))
+            .arg("--camera")
+            .arg(&cam)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{what}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(err.trim_end().lines().count(), 1, "{what}: {err}");
+        assert!(
+            err.contains(cam.file_name().unwrap().to_str().unwrap()),
+            "{what}: {err}"
+        );
+        assert!(!err.contains("panicked"), "{what}: {err}");
+    }
+    for args in [
+        &["render", "horizon", "--no-horizon-fraction", "2"][..],
+        &["render", "teapot"][..],
+        &["render", "target", "--altitude-range-m", "5,2"][..],
+    ] {
+        let out = alight()
+            .args(args)
+            .arg("--out")
+            .arg(dir.join("o2"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
