@@ -146,34 +146,35 @@ impl Canny {
             let next = &self.mag[base + stride..base + 2 * stride];
             let (rx, ry) = (&gx[y * w..y * w + w], &gy[y * w..y * w + w]);
             let map = &mut self.map[base..base + stride];
+            // Branch-free over the row (the four neighbour tests are all computed and the one the
+            // gradient direction picks is kept), so it vectorises; then a sparse pass collects
+            // the strong pixels.
             for x in 0..w {
                 let c = x + 1;
                 let m = cur[c];
-                if m <= low {
-                    map[c] = 1;
-                    continue;
-                }
                 let (dx, dy) = (rx[x] as i32, ry[x] as i32);
                 let ax = dx.abs();
                 let ay = dy.abs() << 15;
                 let tg22x = ax * TG22;
-                let keep = if ay < tg22x {
-                    m > cur[c - 1] && m >= cur[c + 1]
-                } else if ay > tg22x + (ax << 16) {
-                    m > prev[c] && m >= next[c]
-                } else if (dx ^ dy) < 0 {
-                    m > prev[c + 1] && m > next[c - 1]
-                } else {
-                    m > prev[c - 1] && m > next[c + 1]
-                };
-                map[c] = if !keep {
-                    1
-                } else if m > high {
+                let horizontal = (m > cur[c - 1]) & (m >= cur[c + 1]);
+                let vertical = (m > prev[c]) & (m >= next[c]);
+                let anti = (m > prev[c + 1]) & (m > next[c - 1]);
+                let diag = (m > prev[c - 1]) & (m > next[c + 1]);
+                let is_h = ay < tg22x;
+                let is_v = !is_h & (ay > tg22x + (ax << 16));
+                let opposite = (dx ^ dy) < 0;
+                let keep = (is_h & horizontal)
+                    | (is_v & vertical)
+                    | (!is_h & !is_v & ((opposite & anti) | (!opposite & diag)));
+                let candidate = keep & (m > low);
+                let strong = candidate & (m > high);
+                // 1: not an edge, 0: weak, 2: strong
+                map[c] = (!candidate) as u8 | ((strong as u8) << 1);
+            }
+            for (c, &v) in map.iter().enumerate().take(w + 1).skip(1) {
+                if v == 2 {
                     self.stack.push(base + c);
-                    2
-                } else {
-                    0
-                };
+                }
             }
         }
         // Hysteresis: grow strong edges into 8-connected weak candidates.

@@ -4,8 +4,10 @@
 //! sampled kernel as OpenCV's `getGaussianKernel` for `sigma > 0`). The derivative kernel is
 //! `g'(i) = -i / sigma^2 * g(i)`, normalised so that it maps a unit ramp to exactly 1, so the
 //! response is in gray levels per pixel. Border: `BORDER_REFLECT_101` (OpenCV's default).
-//! The `u8` blur rounds half away from zero; OpenCV's own 8-bit path is fixed point, and the two
-//! agree within one gray level (tested against fixtures).
+//! The `u8` output of a smoothing (non-negative) kernel is computed as OpenCV computes its 8-bit
+//! Gaussian: both kernels in 8-bit fixed point summing to 256, exact integer passes, rounding at
+//! the end; it agrees with OpenCV within one gray level (fixtures). Kernels with negative taps
+//! take the `f32` path and round at the end.
 
 use crate::{
     border::reflect101, check_not_empty, check_same_size, error::invalid, GrayF32, GrayImage,
@@ -109,6 +111,71 @@ pub struct Separable {
     ky: Vec<f32>,
     tmp: Vec<f32>,
     pad: Vec<f32>,
+    /// Kernels in 8-bit fixed point (sum 256), when both are smoothing (non-negative) kernels.
+    fixed: Option<(Vec<u16>, Vec<u16>)>,
+    tmp16: Vec<u16>,
+    pad8: Vec<u8>,
+}
+
+/// A non-negative kernel as 8-bit fixed point summing to exactly 256 (the rounding residue goes
+/// to the centre tap), as OpenCV's 8-bit Gaussian does; `None` for a kernel with a negative tap.
+fn fixed_point(k: &[f32]) -> Option<Vec<u16>> {
+    if k.iter().any(|&c| c < 0.0) {
+        return None;
+    }
+    let mut q: Vec<i32> = k.iter().map(|&c| (c * 256.0).round() as i32).collect();
+    let residue = 256 - q.iter().sum::<i32>();
+    q[k.len() / 2] += residue;
+    q.iter().map(|&v| u16::try_from(v).ok()).collect()
+}
+
+/// `out[x] = sum_j q[j] * inputs[j][x]` in integers, blocked like [`weighted_sum`].
+fn weighted_sum_u16(inputs: &[&[u8]], q: &[u16], out: &mut [u16]) {
+    const B: usize = 32;
+    let n = out.len();
+    let mut x = 0;
+    while x + B <= n {
+        let mut acc = [0u16; B];
+        for (inp, &c) in inputs.iter().zip(q) {
+            let s = &inp[x..x + B];
+            for t in 0..B {
+                acc[t] += c * s[t] as u16;
+            }
+        }
+        out[x..x + B].copy_from_slice(&acc);
+        x += B;
+    }
+    for (xx, o) in out.iter_mut().enumerate().skip(x) {
+        *o = inputs.iter().zip(q).map(|(i, &c)| c * i[xx] as u16).sum();
+    }
+}
+
+/// Vertical fixed-point pass: `(sum_j q[j] * rows[j][x] + 2^15) >> 16` as `u8`.
+fn weighted_sum_u8(rows: &[&[u16]], q: &[u16], out: &mut [u8]) {
+    const B: usize = 16;
+    let n = out.len();
+    let mut x = 0;
+    while x + B <= n {
+        let mut acc = [0u32; B];
+        for (inp, &c) in rows.iter().zip(q) {
+            let s = &inp[x..x + B];
+            for t in 0..B {
+                acc[t] += c as u32 * s[t] as u32;
+            }
+        }
+        for t in 0..B {
+            out[x + t] = ((acc[t] + (1 << 15)) >> 16) as u8;
+        }
+        x += B;
+    }
+    for (xx, o) in out.iter_mut().enumerate().skip(x) {
+        let acc: u32 = rows
+            .iter()
+            .zip(q)
+            .map(|(i, &c)| c as u32 * i[xx] as u32)
+            .sum();
+        *o = ((acc + (1 << 15)) >> 16) as u8;
+    }
 }
 
 impl Separable {
@@ -126,10 +193,13 @@ impl Separable {
             }
         }
         Ok(Separable {
+            fixed: fixed_point(&kx).zip(fixed_point(&ky)),
             kx,
             ky,
             tmp: Vec::new(),
             pad: Vec::new(),
+            tmp16: Vec::new(),
+            pad8: Vec::new(),
         })
     }
 
@@ -204,8 +274,40 @@ impl Separable {
         check_same_size(src, dst, "filter output")?;
         check_not_empty(src)?;
         let (w, h) = (src.width() as usize, src.height() as usize);
-        self.horizontal(src.as_raw(), w, h);
         let out: &mut [u8] = dst.as_mut();
+        if let Some((qx, qy)) = &self.fixed {
+            // 8-bit fixed point in both passes, as OpenCV's 8-bit Gaussian: u8 x Q8 -> u16, then
+            // u16 x Q8 -> u32 rounded back to u8. Exact integers, a quarter of the float traffic.
+            let (rx, ry) = (qx.len() / 2, qy.len() / 2);
+            self.tmp16.resize(w * h, 0);
+            self.pad8.resize(w + 2 * rx, 0);
+            let s = src.as_raw();
+            for y in 0..h {
+                let row = &s[y * w..(y + 1) * w];
+                for (i, p) in self.pad8.iter_mut().enumerate() {
+                    *p = row[reflect101(i as isize - rx as isize, w)];
+                }
+                let mut shifted: [&[u8]; MAX_TAPS] = [&[]; MAX_TAPS];
+                for (j, sh) in shifted.iter_mut().enumerate().take(qx.len()) {
+                    *sh = &self.pad8[j..j + w];
+                }
+                weighted_sum_u16(
+                    &shifted[..qx.len()],
+                    qx,
+                    &mut self.tmp16[y * w..(y + 1) * w],
+                );
+            }
+            let mut rows: [&[u16]; MAX_TAPS] = [&[]; MAX_TAPS];
+            for y in 0..h {
+                for (j, r) in rows.iter_mut().enumerate().take(qy.len()) {
+                    let yy = reflect101(y as isize + j as isize - ry as isize, h);
+                    *r = &self.tmp16[yy * w..(yy + 1) * w];
+                }
+                weighted_sum_u8(&rows[..qy.len()], qy, &mut out[y * w..(y + 1) * w]);
+            }
+            return Ok(());
+        }
+        self.horizontal(src.as_raw(), w, h);
         let ry = self.ky.len() / 2;
         let mut acc = std::mem::take(&mut self.pad);
         acc.resize(w, 0.0);
@@ -217,8 +319,7 @@ impl Separable {
             }
             weighted_sum(&rows[..self.ky.len()], &self.ky, &mut acc[..w]);
             for (o, &a) in out[y * w..(y + 1) * w].iter_mut().zip(&acc) {
-                // round half up; values are never negative here
-                *o = (a + 0.5).clamp(0.0, 255.0) as u8;
+                *o = a.round().clamp(0.0, 255.0) as u8;
             }
         }
         self.pad = acc;
