@@ -32,26 +32,27 @@ pub fn sobel(
         let c = &s[yc * w..yc * w + w];
         let ox = &mut gxd[y * w..y * w + w];
         let oy = &mut gyd[y * w..y * w + w];
+        // rows a, b, c above, at and below the pixel; columns l, x, r left of, at and right of it
+        let grad = |l: usize, x: usize, r: usize| -> (i16, i16) {
+            let gx = (a[r] as i16 - a[l] as i16)
+                + 2 * (b[r] as i16 - b[l] as i16)
+                + (c[r] as i16 - c[l] as i16);
+            let gy = (c[l] as i16 - a[l] as i16)
+                + 2 * (c[x] as i16 - a[x] as i16)
+                + (c[r] as i16 - a[r] as i16);
+            (gx, gy)
+        };
         if w >= 3 {
             for x in 1..w - 1 {
-                let (l, r) = (x - 1, x + 1);
-                ox[x] = (a[r] as i16 - a[l] as i16)
-                    + 2 * (b[r] as i16 - b[l] as i16)
-                    + (c[r] as i16 - c[l] as i16);
-                oy[x] = (c[l] as i16 - a[l] as i16)
-                    + 2 * (c[x] as i16 - a[x] as i16)
-                    + (c[r] as i16 - a[r] as i16);
+                (ox[x], oy[x]) = grad(x - 1, x, x + 1);
             }
         }
         for x in [0, w - 1] {
-            let l = border.index(x as isize - 1, w);
-            let r = border.index(x as isize + 1, w);
-            ox[x] = (a[r] as i16 - a[l] as i16)
-                + 2 * (b[r] as i16 - b[l] as i16)
-                + (c[r] as i16 - c[l] as i16);
-            oy[x] = (c[l] as i16 - a[l] as i16)
-                + 2 * (c[x] as i16 - a[x] as i16)
-                + (c[r] as i16 - a[r] as i16);
+            (ox[x], oy[x]) = grad(
+                border.index(x as isize - 1, w),
+                x,
+                border.index(x as isize + 1, w),
+            );
         }
     }
     Ok(())
