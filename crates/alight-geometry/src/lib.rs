@@ -3,6 +3,7 @@
 //! name says `_px`.
 #![deny(missing_docs)]
 
+pub mod attitude;
 pub mod camera;
 pub mod error;
 pub mod fit;
