@@ -1,6 +1,9 @@
 //! `alight`: vision-based landing for unmanned aircraft. One subcommand per job.
 
 mod camera_file;
+mod eval;
+mod frames;
+mod horizon;
 mod overlay;
 mod render;
 
@@ -20,6 +23,10 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Command {
+    /// Find the horizon and roll and pitch from it, in images or a Y4M stream.
+    Horizon(horizon::HorizonArgs),
+    /// Score a detector on a labelled set (real frames or `alight render` output).
+    Eval(eval::EvalArgs),
     /// Render scenes with exact truth: horizon, runway approach or landing target.
     Render(render::RenderArgs),
 }
@@ -27,6 +34,8 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
+        Command::Horizon(args) => horizon::run(&args),
+        Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),
     };
     match result {

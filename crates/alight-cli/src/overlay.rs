@@ -49,3 +49,16 @@ pub fn point(img: &mut RgbImage, p: [f64; 2], c: Rgb<u8>) {
         draw_hollow_circle_mut(img, (p[0].round() as i32, p[1].round() as i32), 4, c);
     }
 }
+
+/// A 3x3 dot.
+pub fn dot(img: &mut RgbImage, p: [f64; 2], c: Rgb<u8>) {
+    let (x, y) = (p[0].round() as i64, p[1].round() as i64);
+    for dy in -1..=1 {
+        for dx in -1..=1 {
+            let (u, v) = (x + dx, y + dy);
+            if u >= 0 && v >= 0 && (u as u32) < img.width() && (v as u32) < img.height() {
+                img.put_pixel(u as u32, v as u32, c);
+            }
+        }
+    }
+}

@@ -1,0 +1,244 @@
+//! `alight eval horizon DIR`: score a horizon method on a labelled set and print the table.
+//!
+//! Sets are recognised by their label file: `label.csv` (Horizon-UAV: `filename,slope,offset`,
+//! images in `images/`), `labels.jsonl` (InfML-HDD: 13 horizon points per frame), or `truth.jsonl`
+//! (`alight render horizon`). Line errors: the angle between the lines; the Hesse-rho error, the
+//! difference of the two lines' distances from the image centre (the peers' rho with the origin
+//! at the centre, so it does not grow with the angle); the mean vertical error, the mean of
+//! `|v_detected(u) - v_true(u)|` over the labelled points (InfML-HDD) or over all columns (renders).
+
+use crate::horizon::{camera_for, record, Detectors, MethodArg};
+use alight_geometry::attitude::predicted_horizon;
+use alight_geometry::frames::Mount;
+use alight_geometry::Line2;
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use nalgebra::Point2;
+use std::path::{Path, PathBuf};
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum What {
+    /// Horizon detection.
+    Horizon,
+}
+
+#[derive(Args, Debug)]
+pub struct EvalArgs {
+    /// What to score.
+    #[arg(value_enum)]
+    what: What,
+    /// The labelled set.
+    dir: PathBuf,
+    /// Method (as `alight horizon`).
+    #[arg(long, value_enum, default_value = "auto")]
+    method: MethodArg,
+    /// Track through the set in file order (a sequence).
+    #[arg(long)]
+    track: bool,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Write per-frame results as JSON Lines to this file.
+    #[arg(long)]
+    frames_out: Option<PathBuf>,
+}
+
+struct Item {
+    path: PathBuf,
+    name: String,
+    truth: Truth,
+}
+
+enum Truth {
+    /// A line (and, for renders, attitude truth and the prior).
+    Line { line: Line2, roll_deg: Option<f64>, pitch_deg: Option<f64>, height_m: Option<f64>, prior: Option<(f64, f64)> },
+    /// Labelled horizon points.
+    Points(Vec<(f64, f64)>),
+    /// No horizon in the frame.
+    Absent,
+}
+
+fn load(dir: &Path) -> Result<(Vec<Item>, Option<alight_geometry::Camera>, &'static str)> {
+    if dir.join("label.csv").exists() {
+        let text = std::fs::read_to_string(dir.join("label.csv")).context("label.csv")?;
+        let mut items = Vec::new();
+        for (i, line) in text.lines().enumerate().skip(1) {
+            let f: Vec<&str> = line.split(',').collect();
+            if f.len() != 3 {
+                bail!("label.csv line {}: expected filename,slope,offset", i + 1);
+            }
+            let (slope, offset): (f64, f64) = (f[1].parse().context("slope")?, f[2].parse().context("offset")?);
+            // y = slope x + offset * 480  <=>  -slope x + y = 480 offset, normalised
+            let n = (slope * slope + 1.0).sqrt();
+            let line = Line2::from_normal_point(nalgebra::Vector2::new(-slope / n, 1.0 / n), Point2::new(0.0, offset * 480.0));
+            items.push(Item { path: dir.join("images").join(f[0]), name: f[0].to_string(), truth: Truth::Line { line, roll_deg: None, pitch_deg: None, height_m: None, prior: None } });
+        }
+        return Ok((items, None, "horizon-uav"));
+    }
+    if dir.join("labels.jsonl").exists() {
+        let text = std::fs::read_to_string(dir.join("labels.jsonl")).context("labels.jsonl")?;
+        let mut items = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            let v: serde_json::Value = serde_json::from_str(line).with_context(|| format!("labels.jsonl line {}", i + 1))?;
+            let xs = v["x_coordinate"].as_array().context("x_coordinate")?;
+            let ys = v["y_coordinate"].as_array().context("y_coordinate")?;
+            let pts = xs.iter().zip(ys).filter_map(|(x, y)| Some((x.as_f64()?, y.as_f64()?))).collect();
+            let raw = v["raw_file"].as_str().context("raw_file")?;
+            items.push(Item { path: dir.join(raw), name: raw.to_string(), truth: Truth::Points(pts) });
+        }
+        items.sort_by(|a, b| a.name.cmp(&b.name));
+        return Ok((items, None, "points"));
+    }
+    if dir.join("truth.jsonl").exists() {
+        let cam = crate::camera_file::read(&dir.join("camera.toml"))?;
+        let text = std::fs::read_to_string(dir.join("truth.jsonl")).context("truth.jsonl")?;
+        let mut items = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            let v: serde_json::Value = serde_json::from_str(line).with_context(|| format!("truth.jsonl line {}", i + 1))?;
+            let name = v["frame"].as_str().context("frame")?.to_string();
+            let truth = if v["present"].as_bool() == Some(true) {
+                let l = &v["line"];
+                Truth::Line {
+                    line: Line2::new(l["rho"].as_f64().context("rho")?, l["theta"].as_f64().context("theta")?),
+                    roll_deg: v["roll_deg"].as_f64(),
+                    pitch_deg: v["pitch_deg"].as_f64(),
+                    height_m: v["height_m"].as_f64(),
+                    prior: v["prior_roll_deg"].as_f64().zip(v["prior_pitch_deg"].as_f64()),
+                }
+            } else {
+                Truth::Absent
+            };
+            items.push(Item { path: dir.join(&name), name, truth });
+        }
+        return Ok((items, Some(cam), "render"));
+    }
+    bail!("{}: no label.csv, labels.jsonl or truth.jsonl", dir.display())
+}
+
+/// (angle error deg, centre-rho error px) between two lines.
+pub fn line_errors(a: &Line2, b: &Line2, w: u32, h: u32) -> (f64, f64) {
+    let c = Point2::new((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+    let same = a.normal().dot(&b.normal()) >= 0.0;
+    let (da, db) = (a.signed_distance(&c), b.signed_distance(&c));
+    let rho = if same { (da - db).abs() } else { (da + db).abs() };
+    (a.angle_to(b).to_degrees(), rho)
+}
+
+fn mean_vertical_error(det: &Line2, pts: &[(f64, f64)]) -> f64 {
+    let errs: Vec<f64> = pts.iter().map(|&(x, y)| det.v_at(x).map_or(f64::INFINITY, |v| (v - y).abs())).collect();
+    errs.iter().sum::<f64>() / errs.len().max(1) as f64
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+fn mean(v: &[f64]) -> f64 {
+    v.iter().sum::<f64>() / v.len().max(1) as f64
+}
+
+pub fn run(a: &EvalArgs) -> Result<()> {
+    let (items, camera, kind) = load(&a.dir)?;
+    let mut det = Detectors::new(a.method);
+    let mut said = true; // evaluation: the default camera is documented, no need to repeat it
+    let mut frames_out = a.frames_out.as_ref().map(std::fs::File::create).transpose().context("--frames-out")?;
+    let (mut angle, mut rho, mut vert, mut roll_e, mut pitch_e) = (vec![], vec![], vec![], vec![], vec![]);
+    let (mut pass, mut total, mut missed, mut false_alarm, mut absent, mut correct) = (0, 0, 0, 0, 0, 0);
+    let mut times = Vec::new();
+    for it in &items {
+        let img = alight_image::io::read_gray(&it.path)?;
+        let cam = camera_for(&camera, img.width(), img.height(), &mut said)?;
+        let (prior, height) = match &it.truth {
+            Truth::Line { prior: Some((r, p)), height_m: Some(h), .. } => (predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), *h), Some(*h)),
+            Truth::Line { height_m, .. } => (None, *height_m),
+            _ => (None, None),
+        };
+        let t0 = std::time::Instant::now();
+        let h = det.run(&img, prior, a.track)?;
+        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        let rec = record(&it.name, &cam, h.as_ref(), height);
+        if let Some(f) = frames_out.as_mut() {
+            use std::io::Write;
+            writeln!(f, "{}", serde_json::to_string(&rec)?)?;
+        }
+        match (&it.truth, &h) {
+            (Truth::Absent, None) => {
+                absent += 1;
+                correct += 1;
+            }
+            (Truth::Absent, Some(_)) => {
+                absent += 1;
+                false_alarm += 1;
+            }
+            (_, None) => {
+                total += 1;
+                missed += 1;
+            }
+            (Truth::Line { line, roll_deg, pitch_deg, .. }, Some(d)) => {
+                total += 1;
+                let (ae, re) = line_errors(&d.line, line, img.width(), img.height());
+                angle.push(ae);
+                rho.push(re);
+                if ae <= 5.0 && re <= 0.05 * img.height() as f64 {
+                    pass += 1;
+                }
+                let cols: Vec<(f64, f64)> = (0..img.width()).step_by(4).filter_map(|u| line.v_at(u as f64).map(|v| (u as f64, v))).collect();
+                let mv = mean_vertical_error(&d.line, &cols);
+                vert.push(mv);
+                if mv <= 1.0 {
+                    correct += 1;
+                }
+                if let (Some(r), Some(p), Some(rr), Some(pp)) = (roll_deg, pitch_deg, rec["roll_deg"].as_f64(), rec["pitch_deg"].as_f64()) {
+                    roll_e.push((rr - r).abs());
+                    pitch_e.push((pp - p).abs());
+                }
+            }
+            (Truth::Points(pts), Some(d)) => {
+                total += 1;
+                let mv = mean_vertical_error(&d.line, pts);
+                vert.push(mv);
+                if mv <= 2.0 {
+                    pass += 1;
+                }
+            }
+        }
+    }
+    let n_present = total.max(1) as f64;
+    let summary = serde_json::json!({
+        "set": a.dir.display().to_string(),
+        "kind": kind,
+        "method": format!("{:?}", a.method).to_lowercase(),
+        "track": a.track,
+        "frames": items.len(),
+        "with_horizon": total,
+        "missed": missed,
+        "without_horizon": absent,
+        "false_alarms": false_alarm,
+        "pass_rate": pass as f64 / n_present,
+        "detection_rate": if kind == "render" { correct as f64 / items.len().max(1) as f64 } else { (total - missed) as f64 / n_present },
+        "mean_angle_error_deg": mean(&angle),
+        "mean_rho_error_px": mean(&rho),
+        "median_rho_error_px": median(&mut rho.clone()),
+        "mean_vertical_error_px": mean(&vert),
+        "median_vertical_error_px": median(&mut vert.clone()),
+        "within_2px_rate": vert.iter().filter(|&&v| v <= 2.0).count() as f64 / n_present,
+        "median_roll_error_deg": median(&mut roll_e.clone()),
+        "median_pitch_error_deg": median(&mut pitch_e.clone()),
+        "mean_ms_per_frame": mean(&times),
+    });
+    if a.json {
+        println!("{}", serde_json::to_string(&summary)?);
+    } else {
+        println!("{} ({kind}), method {}, {} frames", a.dir.display(), summary["method"].as_str().unwrap_or(""), items.len());
+        for (k, v) in summary.as_object().into_iter().flatten() {
+            if let Some(x) = v.as_f64() {
+                println!("  {k:28} {x:.4}");
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,53 @@
+//! Frame sources on the command line: image files, or `-` for a Y4M stream on standard input.
+
+use alight_image::y4m::Y4mReader;
+use alight_image::{GrayImage, ImageError};
+use std::path::PathBuf;
+
+/// One frame or the error reading it.
+pub struct Frame {
+    /// The file name, or the frame index of a stream.
+    pub name: String,
+    /// The pixels.
+    pub image: GrayImage,
+}
+
+/// Calls `f` on every frame of `inputs` in order. Returns the errors met (one line each, naming
+/// the input); frames after a bad file are still processed, a broken stream stops.
+pub fn for_each_frame(inputs: &[PathBuf], mut f: impl FnMut(Frame) -> anyhow::Result<()>) -> anyhow::Result<Vec<String>> {
+    let mut errors = Vec::new();
+    for input in inputs {
+        if input.as_os_str() == "-" {
+            let stdin = std::io::stdin();
+            let mut reader = match Y4mReader::new(stdin.lock(), "-") {
+                Ok(r) => r,
+                Err(e) => {
+                    errors.push(e.to_string());
+                    continue;
+                }
+            };
+            let mut buf = GrayImage::new(reader.width(), reader.height());
+            loop {
+                let index = reader.next_index();
+                match reader.read_frame(&mut buf) {
+                    Ok(true) => f(Frame { name: index.to_string(), image: buf.clone() })?,
+                    Ok(false) => break,
+                    Err(e) => {
+                        errors.push(e.to_string());
+                        break;
+                    }
+                }
+            }
+        } else {
+            match alight_image::io::read_gray(input) {
+                Ok(image) => {
+                    let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());
+                    f(Frame { name, image })?
+                }
+                Err(ImageError::Read { path, reason }) => errors.push(format!("{path}: {reason}")),
+                Err(e) => errors.push(format!("{}: {e}", input.display())),
+            }
+        }
+    }
+    Ok(errors)
+}

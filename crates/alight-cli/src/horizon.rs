@@ -1,0 +1,194 @@
+//! `alight horizon`: the horizon, and roll and pitch from it, in image files or a Y4M stream.
+
+use crate::{camera_file, frames, overlay};
+use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
+use alight_detect::horizon::prior::{PriorDetector, PriorParams};
+use alight_detect::horizon::region::{RegionDetector, RegionParams};
+use alight_detect::horizon::tracker::HorizonTracker;
+use alight_detect::horizon::Horizon;
+use alight_geometry::attitude::{attitude_from_horizon, predicted_horizon};
+use alight_geometry::frames::Mount;
+use alight_geometry::Camera;
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Horizon method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum MethodArg {
+    /// Region search, then tracking (default).
+    Auto,
+    /// Document 000: Canny, edge-strength histogram, Hough.
+    Edge,
+    /// Kim et al.: prior band, horixels, RANSAC, TLS (needs --prior-*-deg and --height-m).
+    Prior,
+    /// Region statistics and sky-edge profiles, every frame from scratch.
+    Region,
+}
+
+#[derive(Args, Debug)]
+pub struct HorizonArgs {
+    /// Image files (PNG, JPEG, PGM/PPM) or `-` for a Y4M stream on standard input.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Method.
+    #[arg(long, value_enum, default_value = "auto")]
+    method: MethodArg,
+    /// Camera file (TOML); default: centred principal point, 60 deg horizontal field of view.
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Camera height above the surface, metres: corrects pitch for the dip of the horizon.
+    #[arg(long)]
+    height_m: Option<f64>,
+    /// Prior pitch from the attitude sensor, degrees (prior method).
+    #[arg(long, allow_hyphen_values = true)]
+    prior_pitch_deg: Option<f64>,
+    /// Prior roll from the attitude sensor, degrees (prior method).
+    #[arg(long, allow_hyphen_values = true)]
+    prior_roll_deg: Option<f64>,
+    /// Track from frame to frame (inputs are a sequence).
+    #[arg(long)]
+    track: bool,
+    /// Write each frame with the line and its inliers drawn into this folder.
+    #[arg(long)]
+    overlay: Option<PathBuf>,
+    /// Print one JSON object per frame (JSON Lines).
+    #[arg(long)]
+    json: bool,
+}
+
+/// The detectors, made lazily for the first frame's size.
+pub struct Detectors {
+    method: MethodArg,
+    size: (u32, u32),
+    edge: Option<EdgeDetector>,
+    region: Option<RegionDetector>,
+    tracker: Option<HorizonTracker>,
+    prior: PriorDetector,
+}
+
+impl Detectors {
+    pub fn new(method: MethodArg) -> Self {
+        Detectors { method, size: (0, 0), edge: None, region: None, tracker: None, prior: PriorDetector::new(PriorParams::default()) }
+    }
+
+    /// Runs the chosen method on a frame; `prior` is the predicted line for the prior method.
+    pub fn run(&mut self, img: &alight_image::GrayImage, prior: Option<(alight_geometry::Line2, nalgebra::Point2<f64>)>, track: bool) -> Result<Option<Horizon>> {
+        if img.dimensions() != self.size {
+            self.size = img.dimensions();
+            let (w, h) = self.size;
+            self.edge = Some(EdgeDetector::new(EdgeParams::default(), w, h)?);
+            self.region = Some(RegionDetector::new(RegionParams::default(), w, h));
+            self.tracker = Some(HorizonTracker::new(RegionParams::default(), w, h));
+            self.prior.reset();
+        }
+        Ok(match self.method {
+            MethodArg::Edge => self.edge.as_mut().map(|d| d.detect(img)).transpose()?.flatten(),
+            MethodArg::Region => self.region.as_mut().map(|d| d.detect(img)).transpose()?.flatten(),
+            MethodArg::Auto => self.tracker.as_mut().map(|d| d.step(img, track)).transpose()?.flatten(),
+            MethodArg::Prior => self.prior.detect(img, prior, track)?,
+        })
+    }
+}
+
+/// The camera to use for a frame size: the file's, or the documented default (said once).
+pub fn camera_for(file: &Option<Camera>, w: u32, h: u32, said: &mut bool) -> Result<Camera> {
+    match file {
+        Some(c) => {
+            if (c.width, c.height) != (w, h) {
+                bail!("camera file is {}x{} but the frame is {w}x{h}", c.width, c.height);
+            }
+            Ok(*c)
+        }
+        None => {
+            if !*said {
+                eprintln!("alight: no --camera: assuming a centred principal point and a 60 deg horizontal field of view");
+                *said = true;
+            }
+            Ok(Camera::from_hfov(w, h, 60.0)?)
+        }
+    }
+}
+
+pub fn run(a: &HorizonArgs) -> Result<()> {
+    let camera_file = a.camera.as_ref().map(|p| camera_file::read(p)).transpose()?;
+    if a.method == MethodArg::Prior && (a.prior_pitch_deg.is_none() || a.prior_roll_deg.is_none() || a.height_m.is_none()) {
+        bail!("--method prior needs --prior-pitch-deg, --prior-roll-deg and --height-m");
+    }
+    if let Some(h) = a.height_m {
+        if !(h.is_finite() && h >= 0.0) {
+            bail!("--height-m {h}: must be a height in metres, 0 or more");
+        }
+    }
+    if let Some(dir) = &a.overlay {
+        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create overlay folder", dir.display()))?;
+    }
+    let mut det = Detectors::new(a.method);
+    let mut said = false;
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let errors = frames::for_each_frame(&a.inputs, |f| {
+        let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)?;
+        let prior = match (a.prior_roll_deg, a.prior_pitch_deg, a.height_m) {
+            (Some(r), Some(p), Some(h)) => predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), h),
+            _ => None,
+        };
+        let h = det.run(&f.image, prior, a.track)?;
+        let record = record(&f.name, &cam, h.as_ref(), a.height_m);
+        if a.json {
+            writeln!(out, "{}", serde_json::to_string(&record)?)?;
+        } else {
+            match &h {
+                Some(_) => writeln!(out, "{}: horizon roll {:.2} deg, pitch {:.2} deg, confidence {:.2}", f.name, record["roll_deg"].as_f64().unwrap_or(f64::NAN), record["pitch_deg"].as_f64().unwrap_or(f64::NAN), record["confidence"].as_f64().unwrap_or(0.0))?,
+                None => writeln!(out, "{}: no horizon", f.name)?,
+            }
+        }
+        out.flush()?;
+        if let Some(dir) = &a.overlay {
+            let mut rgb = overlay::to_rgb(&f.image);
+            if let Some(h) = &h {
+                for p in &h.inliers {
+                    overlay::dot(&mut rgb, [p.x, p.y], overlay::YELLOW);
+                }
+                if let Some((p0, p1)) = h.line.clip(rgb.width(), rgb.height()) {
+                    overlay::segment(&mut rgb, [p0.x, p0.y], [p1.x, p1.y], overlay::GREEN);
+                }
+            }
+            let name = std::path::Path::new(&f.name).with_extension("png");
+            rgb.save(dir.join(&name)).with_context(|| format!("{}: cannot write overlay", name.display()))?;
+        }
+        Ok(())
+    })?;
+    if !errors.is_empty() {
+        for e in &errors {
+            eprintln!("alight: {e}");
+        }
+        std::process::exit(2);
+    }
+    Ok(())
+}
+
+/// The JSON record of one frame (CONVENTIONS.md fields).
+pub fn record(name: &str, cam: &Camera, h: Option<&Horizon>, height_m: Option<f64>) -> serde_json::Value {
+    let Some(h) = h else {
+        return serde_json::json!({"frame": name, "found": false});
+    };
+    let (p0, p1) = h.line.clip(cam.width, cam.height).map_or(([f64::NAN; 2], [f64::NAN; 2]), |(a, b)| ([a.x, a.y], [b.x, b.y]));
+    let att = attitude_from_horizon(cam, &Mount::Forward, &h.line, &h.covariance, &h.sky_point, height_m);
+    let mut v = serde_json::json!({
+        "frame": name,
+        "found": true,
+        "line": {"rho": h.line.rho, "theta": h.line.theta, "p0": p0, "p1": p1},
+        "confidence": h.confidence,
+        "method": h.method.name(),
+        "inliers": h.inliers.len(),
+    });
+    if let Some(a) = att {
+        v["roll_deg"] = a.roll.to_degrees().into();
+        v["pitch_deg"] = a.pitch.to_degrees().into();
+        v["roll_sigma_deg"] = a.covariance[(0, 0)].sqrt().to_degrees().into();
+        v["pitch_sigma_deg"] = a.covariance[(1, 1)].sqrt().to_degrees().into();
+    }
+    v
+}

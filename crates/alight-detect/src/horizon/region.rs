@@ -1,0 +1,292 @@
+//! The region method: the line that splits the frame into the two most homogeneous regions,
+//! refined to the sky's edge at full resolution.
+//!
+//! Stages: (1) shrink the frame by box averaging to about 96 px on its long side; (2) for every
+//! normal angle (1 deg steps) bin the small pixels by their distance along the normal and, from
+//! cumulative sums, score every split with Ettinger et al.'s criterion on (intensity, gradient)
+//! features, `J = 1 / (|S_a| + |S_b| + (l_a + l_b)^2)` (`S` the feature covariance of a side, `l`
+//! its largest eigenvalue); (3) take the smoother side as the sky; (4) at stations every 4 px
+//! along the line, read a profile across it at full resolution and find where the sky ends (the
+//! knot of a two-piece linear fit, [`super::profile::sky_edge`]); (5) RANSAC, then total least
+//! squares on the inliers; (6) repeat (4)-(5) once in a narrower band around the refined line.
+//! Abstains (`Ok(None)`) when the two regions are not separated, the profiles find no edge, or
+//! too few stations agree.
+
+use super::profile::{sample, sky_edge, stations};
+use super::{Horizon, Method};
+use crate::DetectError;
+use alight_geometry::fit::{fit_line_tls, ransac_line, RansacParams};
+use alight_geometry::Line2;
+use alight_image::GrayImage;
+use nalgebra::{Matrix2, Point2, Vector2};
+
+/// Parameters of the region method.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RegionParams {
+    /// Long side of the shrunken frame for the global search, pixels.
+    pub coarse_size_px: u32,
+    /// Angle step of the global search, degrees.
+    pub theta_step_deg: f64,
+    /// Smallest share of the frame either region may have.
+    pub min_fraction: f64,
+    /// Half-length of the profiles across the coarse line, full-resolution pixels
+    /// (0: two coarse pixels plus 8).
+    pub profile_half_px: i32,
+    /// Spacing of the stations along the line, pixels.
+    pub station_step_px: f64,
+    /// Smallest gray-level change across the horizon on a profile.
+    pub min_contrast: f32,
+    /// Separation `|mean_a - mean_b| / sqrt(var_a + var_b)` below which there is no horizon.
+    pub min_separation: f64,
+    /// Share of stations that must agree on the line.
+    pub min_inlier_fraction: f64,
+    /// RANSAC distance threshold, pixels.
+    pub inlier_px: f64,
+}
+
+impl Default for RegionParams {
+    fn default() -> Self {
+        RegionParams {
+            coarse_size_px: 96,
+            theta_step_deg: 1.0,
+            min_fraction: 0.04,
+            profile_half_px: 0,
+            station_step_px: 4.0,
+            min_contrast: 6.0,
+            min_separation: 0.8,
+            min_inlier_fraction: 0.3,
+            inlier_px: 1.5,
+        }
+    }
+}
+
+/// A coarse split of the frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct CoarseSplit {
+    /// The line, full-resolution pixels.
+    pub line: Line2,
+    /// A pixel on the sky side.
+    pub sky_point: Point2<f64>,
+    /// Separation of the two regions' intensities (see [`RegionParams::min_separation`]).
+    pub separation: f64,
+}
+
+/// Region-method detector owning its buffers for one frame size.
+pub struct RegionDetector {
+    p: RegionParams,
+    width: u32,
+    height: u32,
+    factor: u32,
+    small: Vec<f32>,
+    grad: Vec<f32>,
+    sw: usize,
+    sh: usize,
+    bins: Vec<[f64; 6]>,
+    profile: Vec<f32>,
+}
+
+impl RegionDetector {
+    /// A detector for `width` x `height` frames.
+    pub fn new(p: RegionParams, width: u32, height: u32) -> Self {
+        let factor = ((width.max(height) as f64 / p.coarse_size_px.max(16) as f64).round() as u32).max(1);
+        let (sw, sh) = ((width / factor) as usize, (height / factor) as usize);
+        RegionDetector { p, width, height, factor, small: vec![0.0; sw * sh], grad: vec![0.0; sw * sh], sw, sh, bins: Vec::new(), profile: Vec::new() }
+    }
+
+    fn check(&self, frame: &GrayImage) -> Result<(), DetectError> {
+        if frame.dimensions() != (self.width, self.height) {
+            return Err(DetectError::FrameSize { width: frame.width(), height: frame.height(), expected_width: self.width, expected_height: self.height });
+        }
+        Ok(())
+    }
+
+    /// Stages 1-6: the horizon of a frame, or `Ok(None)` when there is none.
+    ///
+    /// # Errors
+    /// [`DetectError::FrameSize`] for a frame of another size.
+    pub fn detect(&mut self, frame: &GrayImage) -> Result<Option<Horizon>, DetectError> {
+        self.check(frame)?;
+        let Some(coarse) = self.coarse(frame) else { return Ok(None) };
+        if coarse.separation < self.p.min_separation {
+            return Ok(None);
+        }
+        let half = if self.p.profile_half_px > 0 { self.p.profile_half_px } else { 2 * self.factor as i32 + 8 };
+        if let Some(h) = self.refine(frame, &coarse.line, &coarse.sky_point, half) {
+            return Ok(Some(h));
+        }
+        // the cues may have picked the wrong side: the sky's edge is then not found from it
+        let other = coarse.sky_point - alight_geometry::attitude::toward_sky(&coarse.line, &coarse.sky_point) * 40.0;
+        Ok(self.refine(frame, &coarse.line, &other, half))
+    }
+
+    /// Stages 1-3: the best split of the shrunken frame, in full-resolution pixels.
+    pub fn coarse(&mut self, frame: &GrayImage) -> Option<CoarseSplit> {
+        let (k, sw, sh) = (self.factor as usize, self.sw, self.sh);
+        if sw < 4 || sh < 4 {
+            return None;
+        }
+        // 1. shrink
+        let w = frame.width() as usize;
+        let src = frame.as_raw();
+        let inv = 1.0 / (k * k) as f32;
+        for j in 0..sh {
+            for i in 0..sw {
+                let mut acc = 0u32;
+                for y in j * k..(j + 1) * k {
+                    acc += src[y * w + i * k..y * w + (i + 1) * k].iter().map(|&v| v as u32).sum::<u32>();
+                }
+                self.small[j * sw + i] = acc as f32 * inv;
+            }
+        }
+        for j in 0..sh {
+            for i in 0..sw {
+                let at = |ii: usize, jj: usize| self.small[jj * sw + ii];
+                let gx = at((i + 1).min(sw - 1), j) - at(i.saturating_sub(1), j);
+                let gy = at(i, (j + 1).min(sh - 1)) - at(i, j.saturating_sub(1));
+                self.grad[j * sw + i] = gx.abs() + gy.abs();
+            }
+        }
+        // 2. every angle, every split
+        let diag = ((sw * sw + sh * sh) as f64).sqrt().ceil() as usize;
+        let nb = 2 * diag + 2;
+        let total = (sw * sh) as f64;
+        let min_n = self.p.min_fraction * total;
+        let mut best: Option<(f64, f64, f64, [f64; 6], [f64; 6])> = None; // (J, theta, rho, side a sums, side b sums)
+        let steps = (180.0 / self.p.theta_step_deg).round() as usize;
+        for t in 0..steps {
+            let theta = (t as f64 * self.p.theta_step_deg).to_radians();
+            let (c, s) = (theta.cos(), theta.sin());
+            self.bins.clear();
+            self.bins.resize(nb, [0.0; 6]);
+            for j in 0..sh {
+                for i in 0..sw {
+                    let d = i as f64 * c + j as f64 * s;
+                    let b = (d + diag as f64).floor() as usize;
+                    let (x, g) = (self.small[j * sw + i] as f64, self.grad[j * sw + i] as f64);
+                    let e = &mut self.bins[b];
+                    e[0] += 1.0;
+                    e[1] += x;
+                    e[2] += g;
+                    e[3] += x * x;
+                    e[4] += g * g;
+                    e[5] += x * g;
+                }
+            }
+            let mut all = [0.0; 6];
+            for e in &self.bins {
+                for q in 0..6 {
+                    all[q] += e[q];
+                }
+            }
+            let mut a = [0.0; 6];
+            for (b, e) in self.bins.iter().enumerate() {
+                for q in 0..6 {
+                    a[q] += e[q];
+                }
+                let bside: [f64; 6] = std::array::from_fn(|q| all[q] - a[q]);
+                if a[0] < min_n || bside[0] < min_n {
+                    continue;
+                }
+                let j = score(&a) + score(&bside);
+                let lam = largest(&a) + largest(&bside);
+                let jj = 1.0 / (j + lam * lam + 1e-9);
+                if best.is_none_or(|bb| jj > bb.0) {
+                    let rho = (b + 1) as f64 - diag as f64;
+                    best = Some((jj, theta, rho, a, bside));
+                }
+            }
+        }
+        let (_, theta, rho_s, a, b) = best?;
+        // 3. sky side, by three cues of a forward camera's sky: it is up in the frame (unless the
+        // aircraft is past 90 deg of roll), smoother, and (by day) brighter; up counts most
+        let (ma, mb) = (a[1] / a[0], b[1] / b[0]);
+        let (ga, gb) = (a[2] / a[0], b[2] / b[0]);
+        let (va, vb) = ((a[3] / a[0] - ma * ma).max(0.0), (b[3] / b[0] - mb * mb).max(0.0));
+        let separation = (ma - mb).abs() / (va + vb).sqrt().max(1.0);
+        let ny = theta.sin(); // the low side (a) is up when the normal points down the image
+        let mut vote = 1.5 * (ny / 0.3).clamp(-1.0, 1.0);
+        vote += if (ga - gb).abs() > 0.25 * (ga + gb) / 2.0 { if ga < gb { 1.0 } else { -1.0 } } else { 0.0 };
+        vote += if ma > mb { 1.0 } else { -1.0 };
+        let sky_is_low = vote > 0.0;
+        // back to full resolution: small pixel i covers full pixels k i .. k i + k - 1
+        let o = (k as f64 - 1.0) / 2.0;
+        let line = Line2::new(k as f64 * rho_s + o * (theta.cos() + theta.sin()), theta);
+        let n = line.normal();
+        let c = Point2::new(frame.width() as f64 / 2.0, frame.height() as f64 / 2.0);
+        let foot = c - n * line.signed_distance(&c);
+        let sky_point = foot + n * if sky_is_low { -20.0 } else { 20.0 };
+        Some(CoarseSplit { line, sky_point, separation })
+    }
+
+    /// Stages 4-6 around a given line: the sky's edge at stations along `line`, within `half_px`
+    /// across it. `None` when too few stations agree.
+    pub fn refine(&mut self, frame: &GrayImage, line: &Line2, sky: &Point2<f64>, half_px: i32) -> Option<Horizon> {
+        let first = self.refine_once(frame, line, sky, half_px)?;
+        let second = self.refine_once(frame, &first.line, sky, (half_px / 2).max(6));
+        Some(second.unwrap_or(first))
+    }
+
+    fn refine_once(&mut self, frame: &GrayImage, line: &Line2, sky: &Point2<f64>, half: i32) -> Option<Horizon> {
+        let to_sky = alight_geometry::attitude::toward_sky(line, sky);
+        let down: Vector2<f64> = -to_sky;
+        let st = stations(line, frame.width(), frame.height(), self.p.station_step_px, 1.0);
+        if st.len() < 5 {
+            return None;
+        }
+        let mut pts = Vec::with_capacity(st.len());
+        let mut contrast = Vec::with_capacity(st.len());
+        for p in &st {
+            let start = p - down * half as f64;
+            if !sample(frame, &(start + down * half as f64), &down, half, &mut self.profile) {
+                continue;
+            }
+            if let Some((k, c)) = sky_edge(&self.profile, self.p.min_contrast) {
+                pts.push(start + down * k);
+                contrast.push(c);
+            }
+        }
+        if (pts.len() as f64) < self.p.min_inlier_fraction * st.len() as f64 || pts.len() < 5 {
+            return None;
+        }
+        let r = ransac_line(&pts, &RansacParams { inlier_threshold_px: self.p.inlier_px, max_iterations: 200, confidence: 0.999, min_inliers: 5, seed: 7 }).ok()??;
+        if (r.inliers.len() as f64) < self.p.min_inlier_fraction * st.len() as f64 {
+            return None;
+        }
+        let inliers: Vec<Point2<f64>> = r.inliers.iter().map(|&i| pts[i]).collect();
+        let fit = fit_line_tls(&inliers).ok()?;
+        let mut cs: Vec<f32> = r.inliers.iter().map(|&i| contrast[i]).collect();
+        cs.sort_by(f32::total_cmp);
+        let median_contrast = cs[cs.len() / 2] as f64;
+        let share = inliers.len() as f64 / st.len() as f64;
+        let confidence = (share * (median_contrast / 30.0).min(1.0)).clamp(0.0, 1.0);
+        let n = fit.line.normal();
+        let centre = inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
+        let side = if n.dot(&to_sky) > 0.0 { 1.0 } else { -1.0 };
+        Some(Horizon {
+            line: fit.line,
+            covariance: fit.covariance,
+            sky_point: Point2::from(centre + n * side * 20.0),
+            confidence,
+            inliers,
+            method: Method::Region,
+        })
+    }
+}
+
+/// Determinant of a side's 2x2 feature covariance.
+fn score(s: &[f64; 6]) -> f64 {
+    let m = cov(s);
+    m.determinant().max(0.0)
+}
+
+fn largest(s: &[f64; 6]) -> f64 {
+    let m = cov(s);
+    let (a, b, d) = (m[(0, 0)], m[(0, 1)], m[(1, 1)]);
+    (a + d) / 2.0 + (((a - d) / 2.0).powi(2) + b * b).sqrt()
+}
+
+fn cov(s: &[f64; 6]) -> Matrix2<f64> {
+    let n = s[0].max(1.0);
+    let (mx, mg) = (s[1] / n, s[2] / n);
+    Matrix2::new(s[3] / n - mx * mx, s[5] / n - mx * mg, s[5] / n - mx * mg, s[4] / n - mg * mg)
+}

@@ -1,0 +1,50 @@
+//! The default horizon: initialise with the region method, then track around the last line; fall
+//! back to a whole-frame search when tracking fails; abstain when there is no horizon.
+
+use super::region::{RegionDetector, RegionParams};
+use super::Horizon;
+use crate::DetectError;
+use alight_image::GrayImage;
+
+/// Auto-mode tracker.
+pub struct HorizonTracker {
+    region: RegionDetector,
+    last: Option<Horizon>,
+    /// Half-width of the band searched around the last line, pixels.
+    pub track_half_px: i32,
+    /// Confidence below which the tracker re-initialises.
+    pub min_confidence: f64,
+}
+
+impl HorizonTracker {
+    /// A tracker for `width` x `height` frames.
+    pub fn new(p: RegionParams, width: u32, height: u32) -> Self {
+        HorizonTracker { region: RegionDetector::new(p, width, height), last: None, track_half_px: 10, min_confidence: 0.25 }
+    }
+
+    /// Forgets the track.
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+
+    /// One frame: track when there is a track, else search the whole frame.
+    ///
+    /// # Errors
+    /// [`DetectError::FrameSize`] for a frame of another size.
+    pub fn step(&mut self, frame: &GrayImage, track: bool) -> Result<Option<Horizon>, DetectError> {
+        if track {
+            if let Some(last) = &self.last {
+                let (line, sky) = (last.line, last.sky_point);
+                if let Some(h) = self.region.refine(frame, &line, &sky, self.track_half_px) {
+                    if h.confidence >= self.min_confidence {
+                        self.last = Some(h.clone());
+                        return Ok(Some(h));
+                    }
+                }
+            }
+        }
+        let h = self.region.detect(frame)?;
+        self.last = h.clone();
+        Ok(h)
+    }
+}

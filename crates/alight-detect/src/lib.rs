@@ -1,0 +1,31 @@
+//! Detectors for alight: the horizon (edge-Hough, prior + RANSAC + TLS, region statistics) and
+//! its tracker. Each detector owns its scratch buffers, runs numbered stages, and returns
+//! `Ok(None)` when there is nothing to find.
+#![deny(missing_docs)]
+
+pub mod horizon;
+
+/// What went wrong in a detector (bad parameters or buffers; "nothing found" is not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum DetectError {
+    /// A kernel refused its input.
+    #[error("{stage}: {source}")]
+    Kernel {
+        /// The stage that failed.
+        stage: &'static str,
+        /// The kernel's error.
+        source: alight_image::ImageError,
+    },
+    /// A frame of another size than the detector was made for.
+    #[error("frame is {width}x{height}, detector made for {expected_width}x{expected_height}")]
+    FrameSize {
+        /// Frame width, pixels.
+        width: u32,
+        /// Frame height, pixels.
+        height: u32,
+        /// Expected width, pixels.
+        expected_width: u32,
+        /// Expected height, pixels.
+        expected_height: u32,
+    },
+}
