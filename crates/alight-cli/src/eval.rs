@@ -51,7 +51,13 @@ struct Item {
 
 enum Truth {
     /// A line (and, for renders, attitude truth and the prior).
-    Line { line: Line2, roll_deg: Option<f64>, pitch_deg: Option<f64>, height_m: Option<f64>, prior: Option<(f64, f64)> },
+    Line {
+        line: Line2,
+        roll_deg: Option<f64>,
+        pitch_deg: Option<f64>,
+        height_m: Option<f64>,
+        prior: Option<(f64, f64)>,
+    },
     /// Labelled horizon points.
     Points(Vec<(f64, f64)>),
     /// No horizon in the frame.
@@ -67,11 +73,27 @@ fn load(dir: &Path) -> Result<(Vec<Item>, Option<alight_geometry::Camera>, &'sta
             if f.len() != 3 {
                 bail!("label.csv line {}: expected filename,slope,offset", i + 1);
             }
-            let (slope, offset): (f64, f64) = (f[1].parse().context("slope")?, f[2].parse().context("offset")?);
+            let (slope, offset): (f64, f64) = (
+                f[1].parse().context("slope")?,
+                f[2].parse().context("offset")?,
+            );
             // y = slope x + offset * 480  <=>  -slope x + y = 480 offset, normalised
             let n = (slope * slope + 1.0).sqrt();
-            let line = Line2::from_normal_point(nalgebra::Vector2::new(-slope / n, 1.0 / n), Point2::new(0.0, offset * 480.0));
-            items.push(Item { path: dir.join("images").join(f[0]), name: f[0].to_string(), truth: Truth::Line { line, roll_deg: None, pitch_deg: None, height_m: None, prior: None } });
+            let line = Line2::from_normal_point(
+                nalgebra::Vector2::new(-slope / n, 1.0 / n),
+                Point2::new(0.0, offset * 480.0),
+            );
+            items.push(Item {
+                path: dir.join("images").join(f[0]),
+                name: f[0].to_string(),
+                truth: Truth::Line {
+                    line,
+                    roll_deg: None,
+                    pitch_deg: None,
+                    height_m: None,
+                    prior: None,
+                },
+            });
         }
         return Ok((items, None, "horizon-uav"));
     }
@@ -79,12 +101,21 @@ fn load(dir: &Path) -> Result<(Vec<Item>, Option<alight_geometry::Camera>, &'sta
         let text = std::fs::read_to_string(dir.join("labels.jsonl")).context("labels.jsonl")?;
         let mut items = Vec::new();
         for (i, line) in text.lines().enumerate() {
-            let v: serde_json::Value = serde_json::from_str(line).with_context(|| format!("labels.jsonl line {}", i + 1))?;
+            let v: serde_json::Value = serde_json::from_str(line)
+                .with_context(|| format!("labels.jsonl line {}", i + 1))?;
             let xs = v["x_coordinate"].as_array().context("x_coordinate")?;
             let ys = v["y_coordinate"].as_array().context("y_coordinate")?;
-            let pts = xs.iter().zip(ys).filter_map(|(x, y)| Some((x.as_f64()?, y.as_f64()?))).collect();
+            let pts = xs
+                .iter()
+                .zip(ys)
+                .filter_map(|(x, y)| Some((x.as_f64()?, y.as_f64()?)))
+                .collect();
             let raw = v["raw_file"].as_str().context("raw_file")?;
-            items.push(Item { path: dir.join(raw), name: raw.to_string(), truth: Truth::Points(pts) });
+            items.push(Item {
+                path: dir.join(raw),
+                name: raw.to_string(),
+                truth: Truth::Points(pts),
+            });
         }
         items.sort_by(|a, b| a.name.cmp(&b.name));
         return Ok((items, None, "points"));
@@ -94,25 +125,38 @@ fn load(dir: &Path) -> Result<(Vec<Item>, Option<alight_geometry::Camera>, &'sta
         let text = std::fs::read_to_string(dir.join("truth.jsonl")).context("truth.jsonl")?;
         let mut items = Vec::new();
         for (i, line) in text.lines().enumerate() {
-            let v: serde_json::Value = serde_json::from_str(line).with_context(|| format!("truth.jsonl line {}", i + 1))?;
+            let v: serde_json::Value = serde_json::from_str(line)
+                .with_context(|| format!("truth.jsonl line {}", i + 1))?;
             let name = v["frame"].as_str().context("frame")?.to_string();
             let truth = if v["present"].as_bool() == Some(true) {
                 let l = &v["line"];
                 Truth::Line {
-                    line: Line2::new(l["rho"].as_f64().context("rho")?, l["theta"].as_f64().context("theta")?),
+                    line: Line2::new(
+                        l["rho"].as_f64().context("rho")?,
+                        l["theta"].as_f64().context("theta")?,
+                    ),
                     roll_deg: v["roll_deg"].as_f64(),
                     pitch_deg: v["pitch_deg"].as_f64(),
                     height_m: v["height_m"].as_f64(),
-                    prior: v["prior_roll_deg"].as_f64().zip(v["prior_pitch_deg"].as_f64()),
+                    prior: v["prior_roll_deg"]
+                        .as_f64()
+                        .zip(v["prior_pitch_deg"].as_f64()),
                 }
             } else {
                 Truth::Absent
             };
-            items.push(Item { path: dir.join(&name), name, truth });
+            items.push(Item {
+                path: dir.join(&name),
+                name,
+                truth,
+            });
         }
         return Ok((items, Some(cam), "render"));
     }
-    bail!("{}: no label.csv, labels.jsonl or truth.jsonl", dir.display())
+    bail!(
+        "{}: no label.csv, labels.jsonl or truth.jsonl",
+        dir.display()
+    )
 }
 
 /// (angle error deg, centre-rho error px) between two lines.
@@ -120,12 +164,19 @@ pub fn line_errors(a: &Line2, b: &Line2, w: u32, h: u32) -> (f64, f64) {
     let c = Point2::new((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
     let same = a.normal().dot(&b.normal()) >= 0.0;
     let (da, db) = (a.signed_distance(&c), b.signed_distance(&c));
-    let rho = if same { (da - db).abs() } else { (da + db).abs() };
+    let rho = if same {
+        (da - db).abs()
+    } else {
+        (da + db).abs()
+    };
     (a.angle_to(b).to_degrees(), rho)
 }
 
 fn mean_vertical_error(det: &Line2, pts: &[(f64, f64)]) -> f64 {
-    let errs: Vec<f64> = pts.iter().map(|&(x, y)| det.v_at(x).map_or(f64::INFINITY, |v| (v - y).abs())).collect();
+    let errs: Vec<f64> = pts
+        .iter()
+        .map(|&(x, y)| det.v_at(x).map_or(f64::INFINITY, |v| (v - y).abs()))
+        .collect();
     errs.iter().sum::<f64>() / errs.len().max(1) as f64
 }
 
@@ -145,15 +196,29 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let (items, camera, kind) = load(&a.dir)?;
     let mut det = Detectors::new(a.method);
     let mut said = true; // evaluation: the default camera is documented, no need to repeat it
-    let mut frames_out = a.frames_out.as_ref().map(std::fs::File::create).transpose().context("--frames-out")?;
-    let (mut angle, mut rho, mut vert, mut roll_e, mut pitch_e) = (vec![], vec![], vec![], vec![], vec![]);
-    let (mut pass, mut total, mut missed, mut false_alarm, mut absent, mut correct) = (0, 0, 0, 0, 0, 0);
+    let mut frames_out = a
+        .frames_out
+        .as_ref()
+        .map(std::fs::File::create)
+        .transpose()
+        .context("--frames-out")?;
+    let (mut angle, mut rho, mut vert, mut roll_e, mut pitch_e) =
+        (vec![], vec![], vec![], vec![], vec![]);
+    let (mut pass, mut total, mut missed, mut false_alarm, mut absent, mut correct) =
+        (0, 0, 0, 0, 0, 0);
     let mut times = Vec::new();
     for it in &items {
         let img = alight_image::io::read_gray(&it.path)?;
         let cam = camera_for(&camera, img.width(), img.height(), &mut said)?;
         let (prior, height) = match &it.truth {
-            Truth::Line { prior: Some((r, p)), height_m: Some(h), .. } => (predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), *h), Some(*h)),
+            Truth::Line {
+                prior: Some((r, p)),
+                height_m: Some(h),
+                ..
+            } => (
+                predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), *h),
+                Some(*h),
+            ),
             Truth::Line { height_m, .. } => (None, *height_m),
             _ => (None, None),
         };
@@ -178,7 +243,15 @@ pub fn run(a: &EvalArgs) -> Result<()> {
                 total += 1;
                 missed += 1;
             }
-            (Truth::Line { line, roll_deg, pitch_deg, .. }, Some(d)) => {
+            (
+                Truth::Line {
+                    line,
+                    roll_deg,
+                    pitch_deg,
+                    ..
+                },
+                Some(d),
+            ) => {
                 total += 1;
                 let (ae, re) = line_errors(&d.line, line, img.width(), img.height());
                 angle.push(ae);
@@ -186,13 +259,21 @@ pub fn run(a: &EvalArgs) -> Result<()> {
                 if ae <= 5.0 && re <= 0.05 * img.height() as f64 {
                     pass += 1;
                 }
-                let cols: Vec<(f64, f64)> = (0..img.width()).step_by(4).filter_map(|u| line.v_at(u as f64).map(|v| (u as f64, v))).collect();
+                let cols: Vec<(f64, f64)> = (0..img.width())
+                    .step_by(4)
+                    .filter_map(|u| line.v_at(u as f64).map(|v| (u as f64, v)))
+                    .collect();
                 let mv = mean_vertical_error(&d.line, &cols);
                 vert.push(mv);
                 if mv <= 1.0 {
                     correct += 1;
                 }
-                if let (Some(r), Some(p), Some(rr), Some(pp)) = (roll_deg, pitch_deg, rec["roll_deg"].as_f64(), rec["pitch_deg"].as_f64()) {
+                if let (Some(r), Some(p), Some(rr), Some(pp)) = (
+                    roll_deg,
+                    pitch_deg,
+                    rec["roll_deg"].as_f64(),
+                    rec["pitch_deg"].as_f64(),
+                ) {
                     roll_e.push((rr - r).abs());
                     pitch_e.push((pp - p).abs());
                 }
@@ -233,7 +314,12 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     if a.json {
         println!("{}", serde_json::to_string(&summary)?);
     } else {
-        println!("{} ({kind}), method {}, {} frames", a.dir.display(), summary["method"].as_str().unwrap_or(""), items.len());
+        println!(
+            "{} ({kind}), method {}, {} frames",
+            a.dir.display(),
+            summary["method"].as_str().unwrap_or(""),
+            items.len()
+        );
         for (k, v) in summary.as_object().into_iter().flatten() {
             if let Some(x) = v.as_f64() {
                 println!("  {k:28} {x:.4}");

@@ -14,7 +14,10 @@ pub struct Frame {
 
 /// Calls `f` on every frame of `inputs` in order. Returns the errors met (one line each, naming
 /// the input); frames after a bad file are still processed, a broken stream stops.
-pub fn for_each_frame(inputs: &[PathBuf], mut f: impl FnMut(Frame) -> anyhow::Result<()>) -> anyhow::Result<Vec<String>> {
+pub fn for_each_frame(
+    inputs: &[PathBuf],
+    mut f: impl FnMut(Frame) -> anyhow::Result<()>,
+) -> anyhow::Result<Vec<String>> {
     let mut errors = Vec::new();
     for input in inputs {
         if input.as_os_str() == "-" {
@@ -30,7 +33,10 @@ pub fn for_each_frame(inputs: &[PathBuf], mut f: impl FnMut(Frame) -> anyhow::Re
             loop {
                 let index = reader.next_index();
                 match reader.read_frame(&mut buf) {
-                    Ok(true) => f(Frame { name: index.to_string(), image: buf.clone() })?,
+                    Ok(true) => f(Frame {
+                        name: index.to_string(),
+                        image: buf.clone(),
+                    })?,
                     Ok(false) => break,
                     Err(e) => {
                         errors.push(e.to_string());
@@ -41,7 +47,10 @@ pub fn for_each_frame(inputs: &[PathBuf], mut f: impl FnMut(Frame) -> anyhow::Re
         } else {
             match alight_image::io::read_gray(input) {
                 Ok(image) => {
-                    let name = input.file_name().map_or_else(|| input.display().to_string(), |n| n.to_string_lossy().into_owned());
+                    let name = input.file_name().map_or_else(
+                        || input.display().to_string(),
+                        |n| n.to_string_lossy().into_owned(),
+                    );
                     f(Frame { name, image })?
                 }
                 Err(ImageError::Read { path, reason }) => errors.push(format!("{path}: {reason}")),

@@ -70,11 +70,23 @@ pub struct Detectors {
 
 impl Detectors {
     pub fn new(method: MethodArg) -> Self {
-        Detectors { method, size: (0, 0), edge: None, region: None, tracker: None, prior: PriorDetector::new(PriorParams::default()) }
+        Detectors {
+            method,
+            size: (0, 0),
+            edge: None,
+            region: None,
+            tracker: None,
+            prior: PriorDetector::new(PriorParams::default()),
+        }
     }
 
     /// Runs the chosen method on a frame; `prior` is the predicted line for the prior method.
-    pub fn run(&mut self, img: &alight_image::GrayImage, prior: Option<(alight_geometry::Line2, nalgebra::Point2<f64>)>, track: bool) -> Result<Option<Horizon>> {
+    pub fn run(
+        &mut self,
+        img: &alight_image::GrayImage,
+        prior: Option<(alight_geometry::Line2, nalgebra::Point2<f64>)>,
+        track: bool,
+    ) -> Result<Option<Horizon>> {
         if img.dimensions() != self.size {
             self.size = img.dimensions();
             let (w, h) = self.size;
@@ -84,9 +96,24 @@ impl Detectors {
             self.prior.reset();
         }
         Ok(match self.method {
-            MethodArg::Edge => self.edge.as_mut().map(|d| d.detect(img)).transpose()?.flatten(),
-            MethodArg::Region => self.region.as_mut().map(|d| d.detect(img)).transpose()?.flatten(),
-            MethodArg::Auto => self.tracker.as_mut().map(|d| d.step(img, track)).transpose()?.flatten(),
+            MethodArg::Edge => self
+                .edge
+                .as_mut()
+                .map(|d| d.detect(img))
+                .transpose()?
+                .flatten(),
+            MethodArg::Region => self
+                .region
+                .as_mut()
+                .map(|d| d.detect(img))
+                .transpose()?
+                .flatten(),
+            MethodArg::Auto => self
+                .tracker
+                .as_mut()
+                .map(|d| d.step(img, track))
+                .transpose()?
+                .flatten(),
             MethodArg::Prior => self.prior.detect(img, prior, track)?,
         })
     }
@@ -97,7 +124,11 @@ pub fn camera_for(file: &Option<Camera>, w: u32, h: u32, said: &mut bool) -> Res
     match file {
         Some(c) => {
             if (c.width, c.height) != (w, h) {
-                bail!("camera file is {}x{} but the frame is {w}x{h}", c.width, c.height);
+                bail!(
+                    "camera file is {}x{} but the frame is {w}x{h}",
+                    c.width,
+                    c.height
+                );
             }
             Ok(*c)
         }
@@ -112,8 +143,14 @@ pub fn camera_for(file: &Option<Camera>, w: u32, h: u32, said: &mut bool) -> Res
 }
 
 pub fn run(a: &HorizonArgs) -> Result<()> {
-    let camera_file = a.camera.as_ref().map(|p| camera_file::read(p)).transpose()?;
-    if a.method == MethodArg::Prior && (a.prior_pitch_deg.is_none() || a.prior_roll_deg.is_none() || a.height_m.is_none()) {
+    let camera_file = a
+        .camera
+        .as_ref()
+        .map(|p| camera_file::read(p))
+        .transpose()?;
+    if a.method == MethodArg::Prior
+        && (a.prior_pitch_deg.is_none() || a.prior_roll_deg.is_none() || a.height_m.is_none())
+    {
         bail!("--method prior needs --prior-pitch-deg, --prior-roll-deg and --height-m");
     }
     if let Some(h) = a.height_m {
@@ -122,7 +159,8 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
         }
     }
     if let Some(dir) = &a.overlay {
-        std::fs::create_dir_all(dir).with_context(|| format!("{}: cannot create overlay folder", dir.display()))?;
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create overlay folder", dir.display()))?;
     }
     let mut det = Detectors::new(a.method);
     let mut said = false;
@@ -131,7 +169,9 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
     let errors = frames::for_each_frame(&a.inputs, |f| {
         let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)?;
         let prior = match (a.prior_roll_deg, a.prior_pitch_deg, a.height_m) {
-            (Some(r), Some(p), Some(h)) => predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), h),
+            (Some(r), Some(p), Some(h)) => {
+                predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), h)
+            }
             _ => None,
         };
         let h = det.run(&f.image, prior, a.track)?;
@@ -140,7 +180,14 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             writeln!(out, "{}", serde_json::to_string(&record)?)?;
         } else {
             match &h {
-                Some(_) => writeln!(out, "{}: horizon roll {:.2} deg, pitch {:.2} deg, confidence {:.2}", f.name, record["roll_deg"].as_f64().unwrap_or(f64::NAN), record["pitch_deg"].as_f64().unwrap_or(f64::NAN), record["confidence"].as_f64().unwrap_or(0.0))?,
+                Some(_) => writeln!(
+                    out,
+                    "{}: horizon roll {:.2} deg, pitch {:.2} deg, confidence {:.2}",
+                    f.name,
+                    record["roll_deg"].as_f64().unwrap_or(f64::NAN),
+                    record["pitch_deg"].as_f64().unwrap_or(f64::NAN),
+                    record["confidence"].as_f64().unwrap_or(0.0)
+                )?,
                 None => writeln!(out, "{}: no horizon", f.name)?,
             }
         }
@@ -156,7 +203,8 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
                 }
             }
             let name = std::path::Path::new(&f.name).with_extension("png");
-            rgb.save(dir.join(&name)).with_context(|| format!("{}: cannot write overlay", name.display()))?;
+            rgb.save(dir.join(&name))
+                .with_context(|| format!("{}: cannot write overlay", name.display()))?;
         }
         Ok(())
     })?;
@@ -170,12 +218,29 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
 }
 
 /// The JSON record of one frame (CONVENTIONS.md fields).
-pub fn record(name: &str, cam: &Camera, h: Option<&Horizon>, height_m: Option<f64>) -> serde_json::Value {
+pub fn record(
+    name: &str,
+    cam: &Camera,
+    h: Option<&Horizon>,
+    height_m: Option<f64>,
+) -> serde_json::Value {
     let Some(h) = h else {
         return serde_json::json!({"frame": name, "found": false});
     };
-    let (p0, p1) = h.line.clip(cam.width, cam.height).map_or(([f64::NAN; 2], [f64::NAN; 2]), |(a, b)| ([a.x, a.y], [b.x, b.y]));
-    let att = attitude_from_horizon(cam, &Mount::Forward, &h.line, &h.covariance, &h.sky_point, height_m);
+    let (p0, p1) = h
+        .line
+        .clip(cam.width, cam.height)
+        .map_or(([f64::NAN; 2], [f64::NAN; 2]), |(a, b)| {
+            ([a.x, a.y], [b.x, b.y])
+        });
+    let att = attitude_from_horizon(
+        cam,
+        &Mount::Forward,
+        &h.line,
+        &h.covariance,
+        &h.sky_point,
+        height_m,
+    );
     let mut v = serde_json::json!({
         "frame": name,
         "found": true,

@@ -15,6 +15,9 @@ fn main() {
     println!("coarse: {c:?}");
     if let Some(c) = c {
         let r = d.refine(&img, &c.line, &c.sky_point, 16);
-        println!("refined: {:?}", r.map(|h| (h.line, h.confidence, h.inliers.len())));
+        println!(
+            "refined: {:?}",
+            r.map(|h| (h.line, h.confidence, h.inliers.len()))
+        );
     }
 }

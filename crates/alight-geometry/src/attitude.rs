@@ -32,7 +32,10 @@ fn down_in_camera(camera: &Camera, line: &Line2, sky: &SkyPoint, dip: f64) -> Op
     // two points on the line, back-projected (undistorted) rays, plane normal by cross product
     let (p0, p1) = line.clip(camera.width, camera.height).or_else(|| {
         let foot = Point2::from(line.normal() * line.rho);
-        Some((foot - line.direction() * 100.0, foot + line.direction() * 100.0))
+        Some((
+            foot - line.direction() * 100.0,
+            foot + line.direction() * 100.0,
+        ))
     })?;
     let r0 = camera.back_project(&p0)?.into_inner();
     let r1 = camera.back_project(&p1)?.into_inner();
@@ -69,7 +72,8 @@ pub fn attitude_from_horizon(
 ) -> Option<HorizonAttitude> {
     let dip = height_m.map_or(0.0, dip_angle);
     let f = |l: &Line2| {
-        let (mut roll, mut pitch) = down_in_camera(camera, l, sky, dip).map(|g| attitude_of_down(&g, mount))?;
+        let (mut roll, mut pitch) =
+            down_in_camera(camera, l, sky, dip).map(|g| attitude_of_down(&g, mount))?;
         if let Some(h) = height_m {
             // The image of the horizon is a conic; the detected line is its straight fit. Match
             // the straight fit that (roll, pitch) predicts to the measured line (Gauss-Newton on
@@ -79,7 +83,9 @@ pub fn attitude_from_horizon(
                 let (pl, _) = predicted_horizon(camera, mount, r, p, h)?;
                 let same = pl.normal().dot(&l.normal()) > 0.0;
                 let (pd, ld) = (pl.signed_distance(&c), l.signed_distance(&c));
-                let dt = (pl.theta - l.theta + std::f64::consts::FRAC_PI_2).rem_euclid(std::f64::consts::PI) - std::f64::consts::FRAC_PI_2;
+                let dt = (pl.theta - l.theta + std::f64::consts::FRAC_PI_2)
+                    .rem_euclid(std::f64::consts::PI)
+                    - std::f64::consts::FRAC_PI_2;
                 Some(Vector2::new(if same { pd - ld } else { -pd - ld }, dt))
             };
             for _ in 0..3 {
@@ -97,17 +103,47 @@ pub fn attitude_from_horizon(
     let (roll, pitch) = f(line)?;
     // numerical Jacobian d(roll, pitch) / d(rho, theta)
     let (hr, ht) = (0.01, 1e-5);
-    let (r1, p1) = f(&Line2 { rho: line.rho + hr, ..*line })?;
-    let (r2, p2) = f(&Line2 { theta: line.theta + ht, ..*line })?;
-    let wrap = |a: f64| (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI;
-    let j = Matrix2::new(wrap(r1 - roll) / hr, wrap(r2 - roll) / ht, (p1 - pitch) / hr, (p2 - pitch) / ht);
-    Some(HorizonAttitude { roll, pitch, covariance: j * line_cov * j.transpose() })
+    let (r1, p1) = f(&Line2 {
+        rho: line.rho + hr,
+        ..*line
+    })?;
+    let (r2, p2) = f(&Line2 {
+        theta: line.theta + ht,
+        ..*line
+    })?;
+    let wrap = |a: f64| {
+        (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+    };
+    let j = Matrix2::new(
+        wrap(r1 - roll) / hr,
+        wrap(r2 - roll) / ht,
+        (p1 - pitch) / hr,
+        (p2 - pitch) / ht,
+    );
+    Some(HorizonAttitude {
+        roll,
+        pitch,
+        covariance: j * line_cov * j.transpose(),
+    })
 }
 
 /// The horizon line a prior attitude (`roll`, `pitch`, radians; yaw irrelevant) predicts at
 /// `height_m`, and the side of it where the sky is; `None` when it is out of view.
-pub fn predicted_horizon(camera: &Camera, mount: &Mount, roll: f64, pitch: f64, height_m: f64) -> Option<(Line2, SkyPoint)> {
-    let wfc = world_from_cam(&Euler { roll, pitch, yaw: 0.0 }, mount);
+pub fn predicted_horizon(
+    camera: &Camera,
+    mount: &Mount,
+    roll: f64,
+    pitch: f64,
+    height_m: f64,
+) -> Option<(Line2, SkyPoint)> {
+    let wfc = world_from_cam(
+        &Euler {
+            roll,
+            pitch,
+            yaw: 0.0,
+        },
+        mount,
+    );
     let curve = horizon_in_image(camera, &wfc, height_m)?;
     // a pixel well above the horizon: project a ray pointing 20 deg above the level ahead
     let up = wfc.inverse() * Vector3::new(1.0, 0.0, -0.35);
@@ -155,18 +191,51 @@ mod tests {
     #[test]
     fn recovers_roll_and_pitch_with_dip_from_the_exact_horizon() {
         let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
-        for &(r, p, h) in &[(0.0, 0.0, 20.0), (12.0, -4.0, 100.0), (-25.0, 6.0, 300.0), (3.0, 1.0, 5.0)] {
+        for &(r, p, h) in &[
+            (0.0, 0.0, 20.0),
+            (12.0, -4.0, 100.0),
+            (-25.0, 6.0, 300.0),
+            (3.0, 1.0, 5.0),
+        ] {
             let (roll, pitch) = (f64::to_radians(r), f64::to_radians(p));
             let (line, sky) = predicted_horizon(&cam, &Mount::Forward, roll, pitch, h).unwrap();
-            let a = attitude_from_horizon(&cam, &Mount::Forward, &line, &Matrix2::identity(), &sky, Some(h)).unwrap();
+            let a = attitude_from_horizon(
+                &cam,
+                &Mount::Forward,
+                &line,
+                &Matrix2::identity(),
+                &sky,
+                Some(h),
+            )
+            .unwrap();
             // the fitted line approximates a slightly curved horizon: agree to 0.01 deg
-            assert!((a.roll - roll).abs().to_degrees() < 0.01, "roll {} vs {r}", a.roll.to_degrees());
-            assert!((a.pitch - pitch).abs().to_degrees() < 0.01, "pitch {} vs {p}", a.pitch.to_degrees());
+            assert!(
+                (a.roll - roll).abs().to_degrees() < 0.01,
+                "roll {} vs {r}",
+                a.roll.to_degrees()
+            );
+            assert!(
+                (a.pitch - pitch).abs().to_degrees() < 0.01,
+                "pitch {} vs {p}",
+                a.pitch.to_degrees()
+            );
             // without the height, the pitch is off by about the dip
-            let naive = attitude_from_horizon(&cam, &Mount::Forward, &line, &Matrix2::identity(), &sky, None).unwrap();
+            let naive = attitude_from_horizon(
+                &cam,
+                &Mount::Forward,
+                &line,
+                &Matrix2::identity(),
+                &sky,
+                None,
+            )
+            .unwrap();
             // (up to the curvature of the horizon, which the straight fit averages)
             let off = (naive.pitch - pitch) - dip_angle(h);
-            assert!(off.abs().to_degrees() < 0.05, "naive pitch off by dip + {} deg at h = {h}", off.to_degrees());
+            assert!(
+                off.abs().to_degrees() < 0.05,
+                "naive pitch off by dip + {} deg at h = {h}",
+                off.to_degrees()
+            );
             assert!(a.covariance[(0, 0)] > 0.0 && a.covariance[(1, 1)] > 0.0);
         }
     }
@@ -176,11 +245,20 @@ mod tests {
         // 1280-pixel-high image, 20 deg vertical field of view, sensor at 20 m.
         let cam = Camera::from_fov(1280, 1280, 20.0, 20.0).unwrap();
         let dh = horizon_shift_px_for_height(&cam, 20.0, 30.0);
-        assert!((1.5..2.5).contains(&dh), "height 0->10 m: {dh} px (paper: about 2)");
+        assert!(
+            (1.5..2.5).contains(&dh),
+            "height 0->10 m: {dh} px (paper: about 2)"
+        );
         let e1 = horizon_shift_px_for_elevation(&cam, 20.0, 0.005f64.to_radians());
-        assert!((0.25..0.35).contains(&e1), "0.005 deg: {e1} px (paper: about 0.3)");
+        assert!(
+            (0.25..0.35).contains(&e1),
+            "0.005 deg: {e1} px (paper: about 0.3)"
+        );
         let e2 = horizon_shift_px_for_elevation(&cam, 20.0, 0.5f64.to_radians());
-        assert!((28.0..34.0).contains(&e2), "0.5 deg: {e2} px (paper: about 30)");
+        assert!(
+            (28.0..34.0).contains(&e2),
+            "0.5 deg: {e2} px (paper: about 30)"
+        );
         // and the exact projection agrees with the small-angle figures
         let (l0, _) = predicted_horizon(&cam, &Mount::Forward, 0.0, 0.0, 20.0).unwrap();
         let (l1, _) = predicted_horizon(&cam, &Mount::Forward, 0.0, 0.0, 30.0).unwrap();

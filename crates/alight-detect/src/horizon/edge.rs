@@ -30,7 +30,16 @@ pub struct EdgeParams {
 
 impl Default for EdgeParams {
     fn default() -> Self {
-        EdgeParams { blur_sigma_px: 1.5, canny: CannyParams { low: 20.0, high: 60.0, norm: Norm::L1 }, top_percent: 20.0, min_points: 40 }
+        EdgeParams {
+            blur_sigma_px: 1.5,
+            canny: CannyParams {
+                low: 20.0,
+                high: 60.0,
+                norm: Norm::L1,
+            },
+            top_percent: 20.0,
+            min_points: 40,
+        }
     }
 }
 
@@ -51,10 +60,36 @@ impl EdgeDetector {
     /// # Errors
     /// [`DetectError::Kernel`] for bad blur or Hough parameters.
     pub fn new(p: EdgeParams, width: u32, height: u32) -> Result<Self, DetectError> {
-        let blur = Separable::gaussian(&GaussianParams { sigma_px: p.blur_sigma_px.max(0.3), radius_px: None }).map_err(|source| DetectError::Kernel { stage: "blur", source })?;
-        let hough = HoughAccumulator::new(HoughParams { rho_res_px: 1.0, theta_res_rad: 0.25f64.to_radians(), ..HoughParams::default() }, width, height)
-            .map_err(|source| DetectError::Kernel { stage: "hough", source })?;
-        Ok(EdgeDetector { p, blur, blurred: GrayImage::new(width, height), edges: GrayImage::new(width, height), canny: Canny::new(width, height), hough, points: Vec::new() })
+        let blur = Separable::gaussian(&GaussianParams {
+            sigma_px: p.blur_sigma_px.max(0.3),
+            radius_px: None,
+        })
+        .map_err(|source| DetectError::Kernel {
+            stage: "blur",
+            source,
+        })?;
+        let hough = HoughAccumulator::new(
+            HoughParams {
+                rho_res_px: 1.0,
+                theta_res_rad: 0.25f64.to_radians(),
+                ..HoughParams::default()
+            },
+            width,
+            height,
+        )
+        .map_err(|source| DetectError::Kernel {
+            stage: "hough",
+            source,
+        })?;
+        Ok(EdgeDetector {
+            p,
+            blur,
+            blurred: GrayImage::new(width, height),
+            edges: GrayImage::new(width, height),
+            canny: Canny::new(width, height),
+            hough,
+            points: Vec::new(),
+        })
     }
 
     /// Stages 1-4.
@@ -64,12 +99,16 @@ impl EdgeDetector {
     pub fn detect(&mut self, frame: &GrayImage) -> Result<Option<Horizon>, DetectError> {
         let k = |stage| move |source| DetectError::Kernel { stage, source };
         let src = if self.p.blur_sigma_px > 0.0 {
-            self.blur.apply_u8(frame, &mut self.blurred).map_err(k("blur"))?;
+            self.blur
+                .apply_u8(frame, &mut self.blurred)
+                .map_err(k("blur"))?;
             &self.blurred
         } else {
             frame
         };
-        self.canny.detect(src, &mut self.edges, &self.p.canny).map_err(k("canny"))?;
+        self.canny
+            .detect(src, &mut self.edges, &self.p.canny)
+            .map_err(k("canny"))?;
         // 2. strength histogram of the edge points, keep the top p%
         let w = frame.width();
         let mut strengths: Vec<i32> = Vec::new();
@@ -89,7 +128,8 @@ impl EdgeDetector {
             if e != 0 {
                 let m = self.canny.magnitude_at(i as u32 % w, i as u32 / w);
                 if m >= cut {
-                    self.points.push(((i as u32 % w) as f32, (i as u32 / w) as f32, m as f32));
+                    self.points
+                        .push(((i as u32 % w) as f32, (i as u32 / w) as f32, m as f32));
                 }
             }
         }
@@ -99,10 +139,24 @@ impl EdgeDetector {
         // 3. weighted Hough, 4. strongest line
         self.hough.clear();
         self.hough.accumulate_points(&self.points);
-        let peaks = self.hough.peaks(&PeakParams { min_votes: 0.0, max_lines: 1, suppression: Suppression::Window { theta_bins: 4, rho_bins: 4 } });
-        let Some(best) = peaks.first() else { return Ok(None) };
+        let peaks = self.hough.peaks(&PeakParams {
+            min_votes: 0.0,
+            max_lines: 1,
+            suppression: Suppression::Window {
+                theta_bins: 4,
+                rho_bins: 4,
+            },
+        });
+        let Some(best) = peaks.first() else {
+            return Ok(None);
+        };
         let line = alight_geometry::Line2::new(best.rho_px, best.theta_rad);
-        let inliers: Vec<Point2<f64>> = self.points.iter().map(|&(u, v, _)| Point2::new(u as f64, v as f64)).filter(|p| line.signed_distance(p).abs() <= 1.5).collect();
+        let inliers: Vec<Point2<f64>> = self
+            .points
+            .iter()
+            .map(|&(u, v, _)| Point2::new(u as f64, v as f64))
+            .filter(|p| line.signed_distance(p).abs() <= 1.5)
+            .collect();
         // the brighter side is the sky
         let n = line.normal();
         let c = Point2::new(frame.width() as f64 / 2.0, frame.height() as f64 / 2.0);

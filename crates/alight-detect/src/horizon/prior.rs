@@ -41,7 +41,16 @@ pub struct PriorParams {
 
 impl Default for PriorParams {
     fn default() -> Self {
-        PriorParams { band_px: 30.0, track_band_px: 8.0, column_step_px: 4.0, sigma_px: 1.5, min_response: 1.5, inlier_px: 1.5, min_inlier_fraction: 0.3, reinit_every: 10 }
+        PriorParams {
+            band_px: 30.0,
+            track_band_px: 8.0,
+            column_step_px: 4.0,
+            sigma_px: 1.5,
+            min_response: 1.5,
+            inlier_px: 1.5,
+            min_inlier_fraction: 0.3,
+            reinit_every: 10,
+        }
     }
 }
 
@@ -59,9 +68,16 @@ impl PriorDetector {
         let r = (3.0 * p.sigma_px).ceil() as i32;
         let s2 = p.sigma_px * p.sigma_px;
         // derivative of Gaussian taps (offset, weight), normalised to answer 1 on a unit ramp
-        let raw: Vec<(f64, f64)> = (-r..=r).map(|i| (i as f64, i as f64 * (-(i * i) as f64 / (2.0 * s2)).exp())).collect();
+        let raw: Vec<(f64, f64)> = (-r..=r)
+            .map(|i| (i as f64, i as f64 * (-(i * i) as f64 / (2.0 * s2)).exp()))
+            .collect();
         let norm: f64 = raw.iter().map(|(i, w)| i * w).sum();
-        PriorDetector { kernel: raw.into_iter().map(|(i, w)| (i, w / norm)).collect(), p, last: None, tracked: 0 }
+        PriorDetector {
+            kernel: raw.into_iter().map(|(i, w)| (i, w / norm)).collect(),
+            p,
+            last: None,
+            tracked: 0,
+        }
     }
 
     /// Forgets the track.
@@ -84,7 +100,12 @@ impl PriorDetector {
     ///
     /// # Errors
     /// None at present; the signature matches the other detectors.
-    pub fn detect(&mut self, frame: &GrayImage, prior: Option<(Line2, Point2<f64>)>, track: bool) -> Result<Option<Horizon>, DetectError> {
+    pub fn detect(
+        &mut self,
+        frame: &GrayImage,
+        prior: Option<(Line2, Point2<f64>)>,
+        track: bool,
+    ) -> Result<Option<Horizon>, DetectError> {
         let tracking = track && self.last.is_some() && self.tracked < self.p.reinit_every;
         let (line, sky, band, only) = match (&self.last, tracking, prior) {
             (Some((l, s, cols)), true, _) => (*l, *s, self.p.track_band_px, Some(cols.clone())),
@@ -95,12 +116,19 @@ impl PriorDetector {
         let to_sky = alight_geometry::attitude::toward_sky(&line, &sky);
         let down = -to_sky;
         let dir = line.direction();
-        let mut st = stations(&line, frame.width(), frame.height(), self.p.column_step_px, 1.0);
+        let mut st = stations(
+            &line,
+            frame.width(),
+            frame.height(),
+            self.p.column_step_px,
+            1.0,
+        );
         if let Some(cols) = &only {
             // the inlier stations of the last frame, by their position along the line
             st.retain(|p| {
                 let t = dir.dot(&p.coords);
-                cols.iter().any(|&c| (c - t).abs() < self.p.column_step_px / 2.0)
+                cols.iter()
+                    .any(|&c| (c - t).abs() < self.p.column_step_px / 2.0)
             });
         }
         let mut pts = Vec::new();
@@ -109,7 +137,10 @@ impl PriorDetector {
             let (mut best, mut best_s) = (f32::MIN, None);
             let mut s = -band;
             while s <= band {
-                if let Some(r) = self.response(frame, &(p + down * s), &down).map(|r| r * sign) {
+                if let Some(r) = self
+                    .response(frame, &(p + down * s), &down)
+                    .map(|r| r * sign)
+                {
                     if r > best {
                         best = r;
                         best_s = Some(s);
@@ -120,21 +151,37 @@ impl PriorDetector {
             if let Some(s0) = best_s {
                 if best >= self.p.min_response {
                     // parabola through the peak and its neighbours
-                    let a = self.response(frame, &(p + down * (s0 - 1.0)), &down).map(|r| r * sign);
-                    let c = self.response(frame, &(p + down * (s0 + 1.0)), &down).map(|r| r * sign);
+                    let a = self
+                        .response(frame, &(p + down * (s0 - 1.0)), &down)
+                        .map(|r| r * sign);
+                    let c = self
+                        .response(frame, &(p + down * (s0 + 1.0)), &down)
+                        .map(|r| r * sign);
                     let off = match (a, c) {
-                        (Some(a), Some(c)) if a + c - 2.0 * best < 0.0 => (0.5 * (a - c) / (a + c - 2.0 * best)).clamp(-0.5, 0.5) as f64,
+                        (Some(a), Some(c)) if a + c - 2.0 * best < 0.0 => {
+                            (0.5 * (a - c) / (a + c - 2.0 * best)).clamp(-0.5, 0.5) as f64
+                        }
                         _ => 0.0,
                     };
                     pts.push(p + down * (s0 + off));
                 }
             }
         }
-        if pts.len() < 5 || (pts.len() as f64) < self.p.min_inlier_fraction * st.len().max(1) as f64 {
+        if pts.len() < 5 || (pts.len() as f64) < self.p.min_inlier_fraction * st.len().max(1) as f64
+        {
             self.reset();
             return Ok(None);
         }
-        let Ok(Some(r)) = ransac_line(&pts, &RansacParams { inlier_threshold_px: self.p.inlier_px, max_iterations: 300, confidence: 0.999, min_inliers: 5, seed: 3 }) else {
+        let Ok(Some(r)) = ransac_line(
+            &pts,
+            &RansacParams {
+                inlier_threshold_px: self.p.inlier_px,
+                max_iterations: 300,
+                confidence: 0.999,
+                min_inliers: 5,
+                seed: 3,
+            },
+        ) else {
             self.reset();
             return Ok(None);
         };
@@ -144,14 +191,27 @@ impl PriorDetector {
             self.reset();
             return Ok(None);
         }
-        let Ok(fit) = fit_line_tls(&inliers) else { return Ok(None) };
+        let Ok(fit) = fit_line_tls(&inliers) else {
+            return Ok(None);
+        };
         let n = fit.line.normal();
-        let centre = inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
+        let centre =
+            inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
         let sky_point = Point2::from(centre + n * if n.dot(&to_sky) > 0.0 { 20.0 } else { -20.0 });
-        let cols = inliers.iter().map(|p| fit.line.direction().dot(&p.coords)).collect();
+        let cols = inliers
+            .iter()
+            .map(|p| fit.line.direction().dot(&p.coords))
+            .collect();
         self.tracked = if tracking { self.tracked + 1 } else { 0 };
         self.last = Some((fit.line, sky_point, cols));
-        Ok(Some(Horizon { line: fit.line, covariance: fit.covariance, sky_point, confidence: share.min(1.0), inliers, method: Method::Prior }))
+        Ok(Some(Horizon {
+            line: fit.line,
+            covariance: fit.covariance,
+            sky_point,
+            confidence: share.min(1.0),
+            inliers,
+            method: Method::Prior,
+        }))
     }
 
     /// +1 when intensity grows from sky to ground along `down` near the line, -1 otherwise.

@@ -88,14 +88,31 @@ pub struct RegionDetector {
 impl RegionDetector {
     /// A detector for `width` x `height` frames.
     pub fn new(p: RegionParams, width: u32, height: u32) -> Self {
-        let factor = ((width.max(height) as f64 / p.coarse_size_px.max(16) as f64).round() as u32).max(1);
+        let factor =
+            ((width.max(height) as f64 / p.coarse_size_px.max(16) as f64).round() as u32).max(1);
         let (sw, sh) = ((width / factor) as usize, (height / factor) as usize);
-        RegionDetector { p, width, height, factor, small: vec![0.0; sw * sh], grad: vec![0.0; sw * sh], sw, sh, bins: Vec::new(), profile: Vec::new() }
+        RegionDetector {
+            p,
+            width,
+            height,
+            factor,
+            small: vec![0.0; sw * sh],
+            grad: vec![0.0; sw * sh],
+            sw,
+            sh,
+            bins: Vec::new(),
+            profile: Vec::new(),
+        }
     }
 
     fn check(&self, frame: &GrayImage) -> Result<(), DetectError> {
         if frame.dimensions() != (self.width, self.height) {
-            return Err(DetectError::FrameSize { width: frame.width(), height: frame.height(), expected_width: self.width, expected_height: self.height });
+            return Err(DetectError::FrameSize {
+                width: frame.width(),
+                height: frame.height(),
+                expected_width: self.width,
+                expected_height: self.height,
+            });
         }
         Ok(())
     }
@@ -106,16 +123,23 @@ impl RegionDetector {
     /// [`DetectError::FrameSize`] for a frame of another size.
     pub fn detect(&mut self, frame: &GrayImage) -> Result<Option<Horizon>, DetectError> {
         self.check(frame)?;
-        let Some(coarse) = self.coarse(frame) else { return Ok(None) };
+        let Some(coarse) = self.coarse(frame) else {
+            return Ok(None);
+        };
         if coarse.separation < self.p.min_separation {
             return Ok(None);
         }
-        let half = if self.p.profile_half_px > 0 { self.p.profile_half_px } else { 2 * self.factor as i32 + 8 };
+        let half = if self.p.profile_half_px > 0 {
+            self.p.profile_half_px
+        } else {
+            2 * self.factor as i32 + 8
+        };
         if let Some(h) = self.refine(frame, &coarse.line, &coarse.sky_point, half) {
             return Ok(Some(h));
         }
         // the cues may have picked the wrong side: the sky's edge is then not found from it
-        let other = coarse.sky_point - alight_geometry::attitude::toward_sky(&coarse.line, &coarse.sky_point) * 40.0;
+        let other = coarse.sky_point
+            - alight_geometry::attitude::toward_sky(&coarse.line, &coarse.sky_point) * 40.0;
         Ok(self.refine(frame, &coarse.line, &other, half))
     }
 
@@ -133,7 +157,10 @@ impl RegionDetector {
             for i in 0..sw {
                 let mut acc = 0u32;
                 for y in j * k..(j + 1) * k {
-                    acc += src[y * w + i * k..y * w + (i + 1) * k].iter().map(|&v| v as u32).sum::<u32>();
+                    acc += src[y * w + i * k..y * w + (i + 1) * k]
+                        .iter()
+                        .map(|&v| v as u32)
+                        .sum::<u32>();
                 }
                 self.small[j * sw + i] = acc as f32 * inv;
             }
@@ -151,7 +178,7 @@ impl RegionDetector {
         let nb = 2 * diag + 2;
         let total = (sw * sh) as f64;
         let min_n = self.p.min_fraction * total;
-        let mut best: Option<(f64, f64, f64, [f64; 6], [f64; 6])> = None; // (J, theta, rho, side a sums, side b sums)
+        let mut best: Option<Split> = None;
         let steps = (180.0 / self.p.theta_step_deg).round() as usize;
         for t in 0..steps {
             let theta = (t as f64 * self.p.theta_step_deg).to_radians();
@@ -201,11 +228,22 @@ impl RegionDetector {
         // aircraft is past 90 deg of roll), smoother, and (by day) brighter; up counts most
         let (ma, mb) = (a[1] / a[0], b[1] / b[0]);
         let (ga, gb) = (a[2] / a[0], b[2] / b[0]);
-        let (va, vb) = ((a[3] / a[0] - ma * ma).max(0.0), (b[3] / b[0] - mb * mb).max(0.0));
+        let (va, vb) = (
+            (a[3] / a[0] - ma * ma).max(0.0),
+            (b[3] / b[0] - mb * mb).max(0.0),
+        );
         let separation = (ma - mb).abs() / (va + vb).sqrt().max(1.0);
         let ny = theta.sin(); // the low side (a) is up when the normal points down the image
         let mut vote = 1.5 * (ny / 0.3).clamp(-1.0, 1.0);
-        vote += if (ga - gb).abs() > 0.25 * (ga + gb) / 2.0 { if ga < gb { 1.0 } else { -1.0 } } else { 0.0 };
+        vote += if (ga - gb).abs() > 0.25 * (ga + gb) / 2.0 {
+            if ga < gb {
+                1.0
+            } else {
+                -1.0
+            }
+        } else {
+            0.0
+        };
         vote += if ma > mb { 1.0 } else { -1.0 };
         let sky_is_low = vote > 0.0;
         // back to full resolution: small pixel i covers full pixels k i .. k i + k - 1
@@ -215,21 +253,43 @@ impl RegionDetector {
         let c = Point2::new(frame.width() as f64 / 2.0, frame.height() as f64 / 2.0);
         let foot = c - n * line.signed_distance(&c);
         let sky_point = foot + n * if sky_is_low { -20.0 } else { 20.0 };
-        Some(CoarseSplit { line, sky_point, separation })
+        Some(CoarseSplit {
+            line,
+            sky_point,
+            separation,
+        })
     }
 
     /// Stages 4-6 around a given line: the sky's edge at stations along `line`, within `half_px`
     /// across it. `None` when too few stations agree.
-    pub fn refine(&mut self, frame: &GrayImage, line: &Line2, sky: &Point2<f64>, half_px: i32) -> Option<Horizon> {
+    pub fn refine(
+        &mut self,
+        frame: &GrayImage,
+        line: &Line2,
+        sky: &Point2<f64>,
+        half_px: i32,
+    ) -> Option<Horizon> {
         let first = self.refine_once(frame, line, sky, half_px)?;
         let second = self.refine_once(frame, &first.line, sky, (half_px / 2).max(6));
         Some(second.unwrap_or(first))
     }
 
-    fn refine_once(&mut self, frame: &GrayImage, line: &Line2, sky: &Point2<f64>, half: i32) -> Option<Horizon> {
+    fn refine_once(
+        &mut self,
+        frame: &GrayImage,
+        line: &Line2,
+        sky: &Point2<f64>,
+        half: i32,
+    ) -> Option<Horizon> {
         let to_sky = alight_geometry::attitude::toward_sky(line, sky);
         let down: Vector2<f64> = -to_sky;
-        let st = stations(line, frame.width(), frame.height(), self.p.station_step_px, 1.0);
+        let st = stations(
+            line,
+            frame.width(),
+            frame.height(),
+            self.p.station_step_px,
+            1.0,
+        );
         if st.len() < 5 {
             return None;
         }
@@ -237,7 +297,13 @@ impl RegionDetector {
         let mut contrast = Vec::with_capacity(st.len());
         for p in &st {
             let start = p - down * half as f64;
-            if !sample(frame, &(start + down * half as f64), &down, half, &mut self.profile) {
+            if !sample(
+                frame,
+                &(start + down * half as f64),
+                &down,
+                half,
+                &mut self.profile,
+            ) {
                 continue;
             }
             if let Some((k, c)) = sky_edge(&self.profile, self.p.min_contrast) {
@@ -248,7 +314,17 @@ impl RegionDetector {
         if (pts.len() as f64) < self.p.min_inlier_fraction * st.len() as f64 || pts.len() < 5 {
             return None;
         }
-        let r = ransac_line(&pts, &RansacParams { inlier_threshold_px: self.p.inlier_px, max_iterations: 200, confidence: 0.999, min_inliers: 5, seed: 7 }).ok()??;
+        let r = ransac_line(
+            &pts,
+            &RansacParams {
+                inlier_threshold_px: self.p.inlier_px,
+                max_iterations: 200,
+                confidence: 0.999,
+                min_inliers: 5,
+                seed: 7,
+            },
+        )
+        .ok()??;
         if (r.inliers.len() as f64) < self.p.min_inlier_fraction * st.len() as f64 {
             return None;
         }
@@ -260,7 +336,8 @@ impl RegionDetector {
         let share = inliers.len() as f64 / st.len() as f64;
         let confidence = (share * (median_contrast / 30.0).min(1.0)).clamp(0.0, 1.0);
         let n = fit.line.normal();
-        let centre = inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
+        let centre =
+            inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
         let side = if n.dot(&to_sky) > 0.0 { 1.0 } else { -1.0 };
         Some(Horizon {
             line: fit.line,
@@ -272,6 +349,10 @@ impl RegionDetector {
         })
     }
 }
+
+/// A scored split: (J, theta, rho in coarse pixels, sums of the low side, sums of the high side);
+/// the sums are (count, I, g, I^2, g^2, I g).
+type Split = (f64, f64, f64, [f64; 6], [f64; 6]);
 
 /// Determinant of a side's 2x2 feature covariance.
 fn score(s: &[f64; 6]) -> f64 {
@@ -288,5 +369,10 @@ fn largest(s: &[f64; 6]) -> f64 {
 fn cov(s: &[f64; 6]) -> Matrix2<f64> {
     let n = s[0].max(1.0);
     let (mx, mg) = (s[1] / n, s[2] / n);
-    Matrix2::new(s[3] / n - mx * mx, s[5] / n - mx * mg, s[5] / n - mx * mg, s[4] / n - mg * mg)
+    Matrix2::new(
+        s[3] / n - mx * mx,
+        s[5] / n - mx * mg,
+        s[5] / n - mx * mg,
+        s[4] / n - mg * mg,
+    )
 }

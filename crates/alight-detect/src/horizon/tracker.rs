@@ -19,7 +19,12 @@ pub struct HorizonTracker {
 impl HorizonTracker {
     /// A tracker for `width` x `height` frames.
     pub fn new(p: RegionParams, width: u32, height: u32) -> Self {
-        HorizonTracker { region: RegionDetector::new(p, width, height), last: None, track_half_px: 10, min_confidence: 0.25 }
+        HorizonTracker {
+            region: RegionDetector::new(p, width, height),
+            last: None,
+            track_half_px: 10,
+            min_confidence: 0.25,
+        }
     }
 
     /// Forgets the track.

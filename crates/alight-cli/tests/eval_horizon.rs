@@ -1,0 +1,55 @@
+//! Horizon figures on real frames nobody on this project made (`../shared/data`), held a little
+//! below what was measured so a regression fails. A missing data set fails the test.
+
+use std::path::PathBuf;
+use std::process::Command;
+
+fn data(set: &str) -> PathBuf {
+    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data")
+        .join(set);
+    assert!(p.exists(), "missing data set {}", p.display());
+    p
+}
+
+fn eval(set: &str, method: &str, track: bool) -> serde_json::Value {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_alight"));
+    c.args(["eval", "horizon"])
+        .arg(data(set))
+        .args(["--method", method, "--json"]);
+    if track {
+        c.arg("--track");
+    }
+    let out = c.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn region_method_on_horizon_uav() {
+    // measured: 99.3% pass, mean angle 0.67 deg, median rho 0.91 px, mean rho 2.98 px
+    let s = eval("horizon-uav", "region", false);
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert!(f("pass_rate") >= 0.985, "{s}");
+    assert!(f("mean_angle_error_deg") <= 0.75, "{s}");
+    assert!(f("median_rho_error_px") <= 1.2, "{s}");
+    assert!(f("mean_rho_error_px") <= 3.5, "{s}");
+    assert_eq!(f("false_alarms"), 0.0);
+}
+
+#[test]
+fn edge_hough_method_on_horizon_uav() {
+    // document 000's method lands on the strongest edge (treelines, runway edges): measured 54%
+    // pass; held so that a change to it is seen
+    let s = eval("horizon-uav", "edge", false);
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert!(f("pass_rate") >= 0.5, "{s}");
+    assert!(
+        f("pass_rate") < 0.9,
+        "the edge method should not pass the region method's bar: {s}"
+    );
+}
