@@ -66,6 +66,20 @@ pub fn shoot(
     expose(&radiance, &scene.sensor, rng)
 }
 
+/// Vibration of the camera against the attitude sensor: the true attitude is the reported one plus
+/// up to +-0.3 deg about each axis (none for clean scenes). Truth holds both.
+fn vibrate(rng: &mut ChaCha8Rng, reported: &Euler, clean: bool) -> Euler {
+    let j: [f64; 3] = std::array::from_fn(|_| uni(rng, -0.3, 0.3).to_radians());
+    if clean {
+        return *reported;
+    }
+    Euler {
+        roll: reported.roll + j[0],
+        pitch: reported.pitch + j[1],
+        yaw: reported.yaw + j[2],
+    }
+}
+
 /// How sensor effects are chosen.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct SensorChoice {
@@ -622,11 +636,12 @@ pub fn runway_scene(
     let glide = uni(rng, o.glide_deg.0, o.glide_deg.1).to_radians();
     let lateral = uni(rng, -o.lateral_fraction, o.lateral_fraction) * dist;
     let height = dist * glide.tan();
-    let att = Euler {
+    let prior = Euler {
         roll: uni(rng, -o.max_roll_deg, o.max_roll_deg).to_radians(),
         pitch: uni(rng, o.pitch_deg.0, o.pitch_deg.1).to_radians(),
         yaw: uni(rng, -o.max_heading_deg, o.max_heading_deg).to_radians(),
     };
+    let att = vibrate(rng, &prior, o.sensor.clean);
     let wfc = world_from_cam(&att, &Mount::Forward);
     let position = Vector3::new(-dist, lateral, -height);
     let pose = CameraPose {
@@ -708,6 +723,8 @@ pub fn runway_scene(
         height_m: height,
         roll_deg: att.roll.to_degrees(),
         pitch_deg: att.pitch.to_degrees(),
+        prior_roll_deg: prior.roll.to_degrees(),
+        prior_pitch_deg: prior.pitch.to_degrees(),
         r_cam_from_runway: rows(cam_from_world.matrix()),
         t_cam_m: vec3(&(cam_from_world * -position)),
         runway_width_m: o.width_m,

@@ -124,6 +124,10 @@ pub struct RunwayTruth {
     pub roll_deg: f64,
     /// Vehicle pitch, degrees.
     pub pitch_deg: f64,
+    /// Roll the attitude sensor reports (before vibration), degrees.
+    pub prior_roll_deg: f64,
+    /// Pitch the attitude sensor reports (before vibration), degrees.
+    pub prior_pitch_deg: f64,
     /// Rotation from the runway frame to the camera frame, row-major.
     #[serde(rename = "R_cam_from_runway")]
     pub r_cam_from_runway: [[f64; 3]; 3],
