@@ -160,6 +160,16 @@ fn land_radiance(l: &Land, s: &SurfaceSample, seed: u32, texture: bool) -> f32 {
     l.mean * (1.0 + l.field_contrast * cell * resolve * 2.0 + l.texture_contrast * fine * 2.0)
 }
 
+/// A paved surface's grain: `radiance` modulated by filtered noise of cell `scale_m` and relative
+/// `amount` (flat when textures are off).
+fn grain(radiance: f32, s: &SurfaceSample, seed: u32, scale_m: f64, amount: f32, texture: bool) -> f32 {
+    if !texture {
+        return radiance;
+    }
+    let n = fbm_filtered(seed, s.north / scale_m, s.east / scale_m, 4, 0.5, s.footprint_m / scale_m) - 0.5;
+    radiance * (1.0 + amount * n)
+}
+
 impl Ground {
     /// Radiance of a surface sample before haze.
     pub fn radiance(&self, s: &SurfaceSample, seed: u32, texture: bool) -> f32 {
@@ -200,21 +210,7 @@ impl Ground {
             }
             Ground::Land(l) => land_radiance(l, s, seed, texture),
             Ground::Airfield { land, runway } => match runway.paint_at(s.north, s.east) {
-                Some(p) => {
-                    if texture {
-                        let n = fbm_filtered(
-                            seed ^ 0x77,
-                            s.north / 0.7,
-                            s.east / 0.7,
-                            4,
-                            0.5,
-                            s.footprint_m / 0.7,
-                        ) - 0.5;
-                        p * (1.0 + 0.12 * n)
-                    } else {
-                        p
-                    }
-                }
+                Some(p) => grain(p, s, seed ^ 0x77, 0.7, 0.12, texture),
                 None => land_radiance(land, s, seed, texture),
             },
             Ground::Pad {
@@ -234,19 +230,7 @@ impl Ground {
                 let (dn, de) = (s.north - center_ne_m[0], s.east - center_ne_m[1]);
                 let (px, py) = (cs * dn + sn * de, -sn * dn + cs * de);
                 if px.abs() <= *half_side_m && py.abs() <= *half_side_m {
-                    if texture {
-                        let n = fbm_filtered(
-                            seed ^ 0x33,
-                            s.north / 0.2,
-                            s.east / 0.2,
-                            4,
-                            0.5,
-                            s.footprint_m / 0.2,
-                        ) - 0.5;
-                        radiance * (1.0 + 0.25 * n)
-                    } else {
-                        *radiance
-                    }
+                    grain(*radiance, s, seed ^ 0x33, 0.2, 0.25, texture)
                 } else {
                     land_radiance(land, s, seed, texture)
                 }
