@@ -162,11 +162,25 @@ fn land_radiance(l: &Land, s: &SurfaceSample, seed: u32, texture: bool) -> f32 {
 
 /// A paved surface's grain: `radiance` modulated by filtered noise of cell `scale_m` and relative
 /// `amount` (flat when textures are off).
-fn grain(radiance: f32, s: &SurfaceSample, seed: u32, scale_m: f64, amount: f32, texture: bool) -> f32 {
+fn grain(
+    radiance: f32,
+    s: &SurfaceSample,
+    seed: u32,
+    scale_m: f64,
+    amount: f32,
+    texture: bool,
+) -> f32 {
     if !texture {
         return radiance;
     }
-    let n = fbm_filtered(seed, s.north / scale_m, s.east / scale_m, 4, 0.5, s.footprint_m / scale_m) - 0.5;
+    let n = fbm_filtered(
+        seed,
+        s.north / scale_m,
+        s.east / scale_m,
+        4,
+        0.5,
+        s.footprint_m / scale_m,
+    ) - 0.5;
     radiance * (1.0 + amount * n)
 }
 
