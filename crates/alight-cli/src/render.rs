@@ -267,12 +267,15 @@ fn pair(v: &serde_json::Value) -> Option<[f64; 2]> {
 
 /// Draws whatever a truth record holds: horizon line, runway corners and edges, T outline.
 fn draw_truth(img: &mut image::RgbImage, t: &serde_json::Value) {
-    for key in ["line", "left_edge", "right_edge"] {
-        if let (Some(a), Some(b)) = (pair(&t[key]["p0"]), pair(&t[key]["p1"])) {
-            overlay::segment(img, a, b, overlay::GREEN);
-        }
+    if let (Some(a), Some(b)) = (pair(&t["line"]["p0"]), pair(&t["line"]["p1"])) {
+        overlay::segment(img, a, b, overlay::GREEN);
     }
     if let Some(c) = t["corners_px"].as_array() {
+        // the runway outline: threshold, right edge, far end, left edge
+        let pts: Vec<[f64; 2]> = c.iter().filter_map(pair).collect();
+        if pts.len() == 4 {
+            overlay::polygon(img, &pts, overlay::GREEN);
+        }
         for (k, p) in c.iter().enumerate() {
             if let Some(p) = pair(p) {
                 overlay::point(img, p, if k < 2 { overlay::RED } else { overlay::YELLOW });
