@@ -5,18 +5,18 @@ use alight_image::{GrayImage, ImageError};
 use std::path::PathBuf;
 
 /// One frame or the error reading it.
-pub struct Frame {
+pub struct Frame<'a> {
     /// The file name, or the frame index of a stream.
     pub name: String,
     /// The pixels.
-    pub image: GrayImage,
+    pub image: &'a GrayImage,
 }
 
 /// Calls `f` on every frame of `inputs` in order. Returns the errors met (one line each, naming
 /// the input); frames after a bad file are still processed, a broken stream stops.
 pub fn for_each_frame(
     inputs: &[PathBuf],
-    mut f: impl FnMut(Frame) -> anyhow::Result<()>,
+    mut f: impl FnMut(Frame<'_>) -> anyhow::Result<()>,
 ) -> anyhow::Result<Vec<String>> {
     let mut errors = Vec::new();
     for input in inputs {
@@ -35,7 +35,7 @@ pub fn for_each_frame(
                 match reader.read_frame(&mut buf) {
                     Ok(true) => f(Frame {
                         name: index.to_string(),
-                        image: buf.clone(),
+                        image: &buf,
                     })?,
                     Ok(false) => break,
                     Err(e) => {
@@ -51,7 +51,10 @@ pub fn for_each_frame(
                         || input.display().to_string(),
                         |n| n.to_string_lossy().into_owned(),
                     );
-                    f(Frame { name, image })?
+                    f(Frame {
+                        name,
+                        image: &image,
+                    })?
                 }
                 Err(ImageError::Read { path, reason }) => errors.push(format!("{path}: {reason}")),
                 Err(e) => errors.push(format!("{}: {e}", input.display())),

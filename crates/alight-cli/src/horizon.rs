@@ -174,7 +174,7 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             }
             _ => None,
         };
-        let h = det.run(&f.image, prior, a.track)?;
+        let h = det.run(f.image, prior, a.track)?;
         let record = record(&f.name, &cam, h.as_ref(), a.height_m);
         if a.json {
             writeln!(out, "{}", serde_json::to_string(&record)?)?;
@@ -193,7 +193,7 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
         }
         out.flush()?;
         if let Some(dir) = &a.overlay {
-            let mut rgb = overlay::to_rgb(&f.image);
+            let mut rgb = overlay::to_rgb(f.image);
             if let Some(h) = &h {
                 for p in &h.inliers {
                     overlay::dot(&mut rgb, [p.x, p.y], overlay::YELLOW);

@@ -191,3 +191,138 @@ fn bad_input_gives_one_line_error_naming_it_and_exit_2() {
     }
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn horizon_prints_the_json_contract_and_keeps_output_on_bad_input() {
+    let dir = tmp("horizon-json");
+    let out = dir.join("scenes");
+    let st = alight()
+        .args([
+            "render",
+            "horizon",
+            "--count",
+            "2",
+            "--seed",
+            "3",
+            "--supersample",
+            "2",
+            "--occlusion",
+            "none",
+            "--look",
+            "visible",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    let bad = dir.join("broken.png");
+    std::fs::write(&bad, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    let run = alight()
+        .args(["horizon", "--json", "--camera"])
+        .arg(out.join("camera.toml"))
+        .arg(out.join("0000.png"))
+        .arg(&bad)
+        .arg(out.join("0001.png"))
+        .output()
+        .unwrap();
+    assert_eq!(
+        run.status.code(),
+        Some(2),
+        "an unreadable input gives exit 2"
+    );
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("broken.png") && !err.contains("panicked"),
+        "{err}"
+    );
+    let lines: Vec<serde_json::Value> = String::from_utf8_lossy(&run.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        lines.len(),
+        2,
+        "the good frames before and after the bad one keep their output"
+    );
+    for (l, name) in lines.iter().zip(["0000.png", "0001.png"]) {
+        assert_eq!(l["frame"], name);
+        assert_eq!(l["found"], true, "{l}");
+        for k in ["line", "roll_deg", "pitch_deg", "confidence", "method"] {
+            assert!(l.get(k).is_some(), "missing {k}: {l}");
+        }
+        for k in ["rho", "theta", "p0", "p1"] {
+            assert!(l["line"].get(k).is_some(), "missing line.{k}: {l}");
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn horizon_reads_a_y4m_stream_and_names_the_broken_frame() {
+    use std::io::Write;
+    let dir = tmp("y4m");
+    let out = dir.join("scenes");
+    let st = alight()
+        .args([
+            "render",
+            "horizon",
+            "--count",
+            "2",
+            "--seed",
+            "5",
+            "--supersample",
+            "2",
+            "--occlusion",
+            "none",
+            "--out",
+        ])
+        .arg(&out)
+        .arg("--camera")
+        .arg(small_camera(&dir))
+        .output()
+        .unwrap();
+    assert!(st.status.success());
+    let mut stream = b"YUV4MPEG2 W160 H120 F25:1 Cmono\n".to_vec();
+    for i in 0..2 {
+        stream.extend_from_slice(b"FRAME\n");
+        stream.extend_from_slice(
+            image::open(out.join(format!("{i:04}.png")))
+                .unwrap()
+                .to_luma8()
+                .as_raw(),
+        );
+    }
+    stream.extend_from_slice(b"FRAME\n");
+    stream.extend_from_slice(&[7u8; 100]); // truncated third frame
+    let mut child = alight()
+        .args(["horizon", "--json", "--track", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    child.stdin.take().unwrap().write_all(&stream).unwrap();
+    let run = child.wait_with_output().unwrap();
+    assert_eq!(run.status.code(), Some(2));
+    let stdout = String::from_utf8_lossy(&run.stdout);
+    let frames: Vec<serde_json::Value> = stdout
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        frames
+            .iter()
+            .map(|f| f["frame"].as_str().unwrap().to_string())
+            .collect::<Vec<_>>(),
+        vec!["0", "1"]
+    );
+    let err = String::from_utf8_lossy(&run.stderr);
+    assert!(err.contains("-: frame 2"), "{err}");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -6,7 +6,8 @@
 //!
 //! Every kernel writes into a buffer the caller owns and checks sizes first, so a video loop
 //! allocates nothing per frame; kernels that need scratch memory are structs that own it
-//! ([`median::MedianFilter`] is not needed: the median needs none, but [`canny::Canny`] does).
+//! ([`median::MedianFilter`], [`canny::Canny`], [`morphology::Morphology`] ...), with a free
+//! function beside them that allocates, for one-off use.
 //! Each module's doc says its border handling and what reference it matches.
 #![deny(missing_docs)]
 

@@ -371,16 +371,9 @@ fn horizon_silhouettes(
 }
 
 fn occluded(world: &World, dir: &Vector3<f64>, height: f64) -> bool {
-    let horiz = (dir.x * dir.x + dir.y * dir.y).sqrt();
-    let az = dir.y.atan2(dir.x);
     world.silhouettes.iter().any(|s| {
-        let Some(top) = s.top_at(az) else {
-            return false;
-        };
-        let t = s.distance_m / horiz;
-        let drop = s.distance_m * s.distance_m / (2.0 * alight_geometry::frames::EARTH_RADIUS_M);
-        let above = height - dir.z * t + drop;
-        above >= 0.0 && above <= top && s.opacity(above, top) > 0.5
+        s.hit(dir, height)
+            .is_some_and(|(_, above, top)| s.opacity(above, top) > 0.5)
     })
 }
 

@@ -80,6 +80,23 @@ impl Silhouette {
         (h > 0.0).then_some(h * self.height_m)
     }
 
+    /// Where a ray from a camera `height_m` above the surface at the silhouettes' reference point
+    /// meets this silhouette: `(range along the ray, height above the surface there, top height)`,
+    /// metres; `None` when it passes beside or over it. The earth's drop at the silhouette's
+    /// distance is applied.
+    pub fn hit(&self, dir: &nalgebra::Vector3<f64>, height_m: f64) -> Option<(f64, f64, f64)> {
+        let horiz = (dir.x * dir.x + dir.y * dir.y).sqrt();
+        if horiz <= 1e-9 {
+            return None;
+        }
+        let top = self.top_at(dir.y.atan2(dir.x))?;
+        let t = self.distance_m / horiz;
+        let drop =
+            self.distance_m * self.distance_m / (2.0 * alight_geometry::frames::EARTH_RADIUS_M);
+        let above = height_m - dir.z * t + drop;
+        (above >= 0.0 && above <= top).then_some((t, above, top))
+    }
+
     /// Opacity of the silhouette at relative height `above_surface_m` under the top `top_m`.
     pub fn opacity(&self, above_surface_m: f64, top_m: f64) -> f32 {
         match self.profile {

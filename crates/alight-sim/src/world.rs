@@ -76,37 +76,29 @@ impl World {
     pub fn radiance(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, pixel_angle: f64) -> f32 {
         let height = World::height_above_surface(origin);
         let hit = ray_sphere(origin, dir);
-        let horiz = (dir.x * dir.x + dir.y * dir.y).sqrt();
         let azimuth = dir.y.atan2(dir.x);
         // nearest standing object in front of the surface hit
         let mut best: Option<(f64, f32, f32)> = None; // (range, radiance, opacity)
-        if horiz > 1e-9 {
-            for s in &self.silhouettes {
-                let Some(top) = s.top_at(azimuth) else {
-                    continue;
-                };
-                let t = s.distance_m / horiz;
-                if hit.is_some_and(|h| h < t) || best.is_some_and(|b| b.0 < t) {
-                    continue;
-                }
-                let drop = s.distance_m * s.distance_m / (2.0 * EARTH_RADIUS_M);
-                let above_surface = height - dir.z * t + drop;
-                if above_surface >= 0.0 && above_surface <= top {
-                    let shade = if self.texture {
-                        let n = crate::noise::fbm(
-                            s.seed ^ 0x1234,
-                            azimuth * 900.0,
-                            above_surface / 6.0,
-                            3,
-                            0.5,
-                        ) - 0.5;
-                        s.radiance * (1.0 + 0.3 * n)
-                    } else {
-                        s.radiance
-                    };
-                    best = Some((t, shade, s.opacity(above_surface, top)));
-                }
+        for s in &self.silhouettes {
+            let Some((t, above_surface, top)) = s.hit(dir, height) else {
+                continue;
+            };
+            if hit.is_some_and(|h| h < t) || best.is_some_and(|b| b.0 < t) {
+                continue;
             }
+            let shade = if self.texture {
+                let n = crate::noise::fbm(
+                    s.seed ^ 0x1234,
+                    azimuth * 900.0,
+                    above_surface / 6.0,
+                    3,
+                    0.5,
+                ) - 0.5;
+                s.radiance * (1.0 + 0.3 * n)
+            } else {
+                s.radiance
+            };
+            best = Some((t, shade, s.opacity(above_surface, top)));
         }
         let behind = match hit {
             Some(t) => {

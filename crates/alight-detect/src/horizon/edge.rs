@@ -52,6 +52,7 @@ pub struct EdgeDetector {
     canny: Canny,
     hough: HoughAccumulator,
     points: Vec<(f32, f32, f32)>,
+    strengths: Vec<i32>,
 }
 
 impl EdgeDetector {
@@ -89,6 +90,7 @@ impl EdgeDetector {
             canny: Canny::new(width, height),
             hough,
             points: Vec::new(),
+            strengths: Vec::new(),
         })
     }
 
@@ -111,18 +113,20 @@ impl EdgeDetector {
             .map_err(k("canny"))?;
         // 2. strength histogram of the edge points, keep the top p%
         let w = frame.width();
-        let mut strengths: Vec<i32> = Vec::new();
+        self.strengths.clear();
         for (i, &e) in self.edges.as_raw().iter().enumerate() {
             if e != 0 {
-                strengths.push(self.canny.magnitude_at(i as u32 % w, i as u32 / w));
+                self.strengths
+                    .push(self.canny.magnitude_at(i as u32 % w, i as u32 / w));
             }
         }
-        if strengths.len() < self.p.min_points {
+        if self.strengths.len() < self.p.min_points {
             return Ok(None);
         }
-        let mut sorted = strengths.clone();
-        sorted.sort_unstable();
-        let cut = sorted[((1.0 - self.p.top_percent / 100.0) * (sorted.len() - 1) as f64) as usize];
+        // the strength at the top-p% quantile: the histogram's cut, found by selection
+        let rank =
+            ((1.0 - self.p.top_percent / 100.0) * (self.strengths.len() - 1) as f64) as usize;
+        let cut = *self.strengths.select_nth_unstable(rank).1;
         self.points.clear();
         for (i, &e) in self.edges.as_raw().iter().enumerate() {
             if e != 0 {
