@@ -31,13 +31,13 @@ fn eval(set: &str, method: &str, track: bool) -> serde_json::Value {
 
 #[test]
 fn region_method_on_horizon_uav() {
-    // measured: 99.3% pass, mean angle 0.67 deg, median rho 0.91 px, mean rho 2.98 px
+    // measured: 99.6% pass, mean angle 0.72 deg, median rho 0.74 px, mean rho 2.48 px
     let s = eval("horizon-uav", "region", false);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("pass_rate") >= 0.985, "{s}");
-    assert!(f("mean_angle_error_deg") <= 0.75, "{s}");
-    assert!(f("median_rho_error_px") <= 1.2, "{s}");
-    assert!(f("mean_rho_error_px") <= 3.5, "{s}");
+    assert!(f("pass_rate") >= 0.99, "{s}");
+    assert!(f("mean_angle_error_deg") <= 0.8, "{s}");
+    assert!(f("median_rho_error_px") <= 0.9, "{s}");
+    assert!(f("mean_rho_error_px") <= 2.8, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 

@@ -77,7 +77,7 @@ pub fn sample(
 /// smoothed derivative. Returns the position as an offset from the first sample and the contrast
 /// across the step, or `None` when the profile has no step worth the name.
 pub fn sky_edge(p: &[f32], min_contrast: f32) -> Option<(f64, f32)> {
-    sky_edge_with(p, min_contrast, 0.35)
+    sky_edge_with(p, min_contrast, 0.25)
 }
 
 /// [`sky_edge`] with the share of the strongest step a first step needs.

@@ -36,12 +36,18 @@ pub struct RegionParams {
     pub station_step_px: f64,
     /// Smallest gray-level change across the horizon on a profile.
     pub min_contrast: f32,
+    /// Coarse splits refined and compared on the region criterion.
+    pub candidates: usize,
     /// Separation `|mean_a - mean_b| / sqrt(var_a + var_b)` below which there is no horizon.
     pub min_separation: f64,
     /// Share of stations that must agree on the line.
     pub min_inlier_fraction: f64,
     /// RANSAC distance threshold, pixels.
     pub inlier_px: f64,
+    /// Widest band around the RANSAC line from which the final fit takes its stations, pixels.
+    /// The band is three robust standard deviations of the consensus residuals, so a gently curved
+    /// skyline is fitted whole while a straight sea horizon keeps the RANSAC threshold.
+    pub fit_band_px: f64,
 }
 
 impl Default for RegionParams {
@@ -53,9 +59,11 @@ impl Default for RegionParams {
             profile_half_px: 0,
             station_step_px: 4.0,
             min_contrast: 6.0,
+            candidates: 1,
             min_separation: 0.8,
             min_inlier_fraction: 0.3,
             inlier_px: 1.5,
+            fit_band_px: 5.0,
         }
     }
 }
@@ -123,31 +131,59 @@ impl RegionDetector {
     /// [`DetectError::FrameSize`] for a frame of another size.
     pub fn detect(&mut self, frame: &GrayImage) -> Result<Option<Horizon>, DetectError> {
         self.check(frame)?;
-        let Some(coarse) = self.coarse(frame) else {
-            return Ok(None);
-        };
-        if coarse.separation < self.p.min_separation {
-            return Ok(None);
-        }
         let half = if self.p.profile_half_px > 0 {
             self.p.profile_half_px
         } else {
             2 * self.factor as i32 + 8
         };
-        if let Some(h) = self.refine(frame, &coarse.line, &coarse.sky_point, half) {
-            return Ok(Some(h));
+        let mut best: Option<(f64, Horizon)> = None;
+        for coarse in self.coarse_candidates(frame, self.p.candidates.max(1)) {
+            if coarse.separation < self.p.min_separation {
+                continue;
+            }
+            let Some(h) = self.refine_split(frame, &coarse, half) else {
+                continue;
+            };
+            // the refined lines compete on the criterion that proposed them
+            let j = self.criterion(&h.line);
+            if best.as_ref().is_none_or(|(bj, _)| j > *bj) {
+                best = Some((j, h));
+            }
         }
-        // the cues may have picked the wrong side: the sky's edge is then not found from it
+        Ok(best.map(|(_, h)| h))
+    }
+
+    /// Stages 4-6 for one coarse split: from the cues' sky side, then from the other side (from
+    /// the wrong side the sky's edge is not found), then in a band a fifth of the frame high (a
+    /// faint horizon under a sky gradient, as in thermal images, may lie away from the split).
+    fn refine_split(
+        &mut self,
+        frame: &GrayImage,
+        coarse: &CoarseSplit,
+        half: i32,
+    ) -> Option<Horizon> {
         let other = coarse.sky_point
             - alight_geometry::attitude::toward_sky(&coarse.line, &coarse.sky_point) * 40.0;
-        Ok(self.refine(frame, &coarse.line, &other, half))
+        self.refine(frame, &coarse.line, &coarse.sky_point, half)
+            .or_else(|| self.refine(frame, &coarse.line, &other, half))
+            .or_else(|| {
+                let wide = half.max(frame.height() as i32 / 5);
+                self.refine(frame, &coarse.line, &coarse.sky_point, wide)
+            })
     }
 
     /// Stages 1-3: the best split of the shrunken frame, in full-resolution pixels.
     pub fn coarse(&mut self, frame: &GrayImage) -> Option<CoarseSplit> {
+        self.coarse_candidates(frame, 1).into_iter().next()
+    }
+
+    /// Stages 1-3 keeping up to `count` splits, best first, each the best of its angle and at
+    /// least 10 deg from the others: a frame can hold several strong boundaries (a sky gradient,
+    /// a cloud bank, a coast), and the refinement decides among them.
+    pub fn coarse_candidates(&mut self, frame: &GrayImage, count: usize) -> Vec<CoarseSplit> {
         let (k, sw, sh) = (self.factor as usize, self.sw, self.sh);
         if sw < 4 || sh < 4 {
-            return None;
+            return vec![];
         }
         // 1. shrink
         let w = frame.width() as usize;
@@ -178,7 +214,7 @@ impl RegionDetector {
         let nb = 2 * diag + 2;
         let total = (sw * sh) as f64;
         let min_n = self.p.min_fraction * total;
-        let mut best: Option<Split> = None;
+        let mut per_angle: Vec<Split> = Vec::new();
         let steps = (180.0 / self.p.theta_step_deg).round() as usize;
         for t in 0..steps {
             let theta = (t as f64 * self.p.theta_step_deg).to_radians();
@@ -206,6 +242,7 @@ impl RegionDetector {
                 }
             }
             let mut a = [0.0; 6];
+            let mut best: Option<Split> = None;
             for (b, e) in self.bins.iter().enumerate() {
                 for q in 0..6 {
                     a[q] += e[q];
@@ -222,8 +259,29 @@ impl RegionDetector {
                     best = Some((jj, theta, rho, a, bside));
                 }
             }
+            per_angle.extend(best);
         }
-        let (_, theta, rho_s, a, b) = best?;
+        per_angle.sort_by(|x, y| y.0.total_cmp(&x.0));
+        let mut chosen: Vec<Split> = Vec::new();
+        for c in per_angle {
+            let far = |o: &Split| {
+                let dt = (c.1 - o.1).abs();
+                dt.min(std::f64::consts::PI - dt) > 10f64.to_radians()
+            };
+            if chosen.iter().all(far) {
+                chosen.push(c);
+                if chosen.len() == count {
+                    break;
+                }
+            }
+        }
+        chosen.iter().map(|c| self.split(frame, c)).collect()
+    }
+
+    /// A scored split as a full-resolution line with its sky side.
+    fn split(&self, frame: &GrayImage, split: &Split) -> CoarseSplit {
+        let k = self.factor as usize;
+        let (_, theta, rho_s, a, b) = *split;
         // 3. sky side, by three cues of a forward camera's sky: it is up in the frame (unless the
         // aircraft is past 90 deg of roll), smoother, and (by day) brighter; up counts most
         let (ma, mb) = (a[1] / a[0], b[1] / b[0]);
@@ -253,11 +311,39 @@ impl RegionDetector {
         let c = Point2::new(frame.width() as f64 / 2.0, frame.height() as f64 / 2.0);
         let foot = c - n * line.signed_distance(&c);
         let sky_point = foot + n * if sky_is_low { -20.0 } else { 20.0 };
-        Some(CoarseSplit {
+        CoarseSplit {
             line,
             sky_point,
             separation,
-        })
+        }
+    }
+
+    /// The region criterion `J` of a full-resolution line on the shrunken frame of the last
+    /// [`RegionDetector::coarse_candidates`] call (higher is a better split).
+    fn criterion(&self, line: &Line2) -> f64 {
+        let (k, sw, sh) = (self.factor as f64, self.sw, self.sh);
+        let o = (k - 1.0) / 2.0;
+        let (mut a, mut b) = ([0.0; 6], [0.0; 6]);
+        for j in 0..sh {
+            for i in 0..sw {
+                let p = Point2::new(k * i as f64 + o, k * j as f64 + o);
+                let (x, g) = (self.small[j * sw + i] as f64, self.grad[j * sw + i] as f64);
+                let side = if line.signed_distance(&p) < 0.0 {
+                    &mut a
+                } else {
+                    &mut b
+                };
+                for (q, v) in [1.0, x, g, x * x, g * g, x * g].into_iter().enumerate() {
+                    side[q] += v;
+                }
+            }
+        }
+        let min_n = self.p.min_fraction * (sw * sh) as f64;
+        if a[0] < min_n || b[0] < min_n {
+            return 0.0;
+        }
+        let lam = largest(&a) + largest(&b);
+        1.0 / (score(&a) + score(&b) + lam * lam + 1e-9)
     }
 
     /// Stages 4-6 around a given line: the sky's edge at stations along `line`, within `half_px`
@@ -269,8 +355,17 @@ impl RegionDetector {
         sky: &Point2<f64>,
         half_px: i32,
     ) -> Option<Horizon> {
-        let first = self.refine_once(frame, line, sky, half_px)?;
-        let second = self.refine_once(frame, &first.line, sky, (half_px / 2).max(6));
+        // The first pass may see the edge over only part of the line (the coarse angle can be off
+        // by a degree or two, more where occluders bias the split), so it asks for half the
+        // usual agreement; the second, around the corrected line, asks for all of it.
+        let share = self.p.min_inlier_fraction;
+        let (first, first_share) = self.refine_once(frame, line, sky, half_px, share / 2.0)?;
+        let second = self
+            .refine_once(frame, &first.line, sky, (half_px / 2).max(6), share)
+            .map(|r| r.0);
+        if first_share < share {
+            return second;
+        }
         Some(second.unwrap_or(first))
     }
 
@@ -280,7 +375,8 @@ impl RegionDetector {
         line: &Line2,
         sky: &Point2<f64>,
         half: i32,
-    ) -> Option<Horizon> {
+        min_share: f64,
+    ) -> Option<(Horizon, f64)> {
         let to_sky = alight_geometry::attitude::toward_sky(line, sky);
         let down: Vector2<f64> = -to_sky;
         let st = stations(
@@ -311,7 +407,7 @@ impl RegionDetector {
                 contrast.push(c);
             }
         }
-        if (pts.len() as f64) < self.p.min_inlier_fraction * st.len() as f64 || pts.len() < 5 {
+        if (pts.len() as f64) < min_share * st.len() as f64 || pts.len() < 5 {
             return None;
         }
         let r = ransac_line(
@@ -325,12 +421,33 @@ impl RegionDetector {
             },
         )
         .ok()??;
-        if (r.inliers.len() as f64) < self.p.min_inlier_fraction * st.len() as f64 {
+        if (r.inliers.len() as f64) < min_share * st.len() as f64 {
             return None;
         }
-        let inliers: Vec<Point2<f64>> = r.inliers.iter().map(|&i| pts[i]).collect();
-        let fit = fit_line_tls(&inliers).ok()?;
-        let mut cs: Vec<f32> = r.inliers.iter().map(|&i| contrast[i]).collect();
+        let mut fit = r.fit;
+        let mut chosen = r.inliers;
+        // how far the sky boundary itself strays from a straight line (a curved skyline, noise):
+        // three robust standard deviations of the consensus residuals, within the set limits
+        let mut res: Vec<f64> = chosen
+            .iter()
+            .map(|&i| fit.line.signed_distance(&pts[i]).abs())
+            .collect();
+        res.sort_by(f64::total_cmp);
+        let spread = 3.0 * 1.4826 * res[res.len() / 2];
+        let band_px = spread.clamp(self.p.inlier_px, self.p.fit_band_px);
+        for _ in 0..2 {
+            let band: Vec<usize> = (0..pts.len())
+                .filter(|&i| fit.line.signed_distance(&pts[i]).abs() <= band_px)
+                .collect();
+            if band.len() < chosen.len() {
+                break;
+            }
+            let band_pts: Vec<Point2<f64>> = band.iter().map(|&i| pts[i]).collect();
+            fit = fit_line_tls(&band_pts).ok()?;
+            chosen = band;
+        }
+        let inliers: Vec<Point2<f64>> = chosen.iter().map(|&i| pts[i]).collect();
+        let mut cs: Vec<f32> = chosen.iter().map(|&i| contrast[i]).collect();
         cs.sort_by(f32::total_cmp);
         let median_contrast = cs[cs.len() / 2] as f64;
         let share = inliers.len() as f64 / st.len() as f64;
@@ -339,14 +456,17 @@ impl RegionDetector {
         let centre =
             inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
         let side = if n.dot(&to_sky) > 0.0 { 1.0 } else { -1.0 };
-        Some(Horizon {
-            line: fit.line,
-            covariance: fit.covariance,
-            sky_point: Point2::from(centre + n * side * 20.0),
-            confidence,
-            inliers,
-            method: Method::Region,
-        })
+        Some((
+            Horizon {
+                line: fit.line,
+                covariance: fit.covariance,
+                sky_point: Point2::from(centre + n * side * 20.0),
+                confidence,
+                inliers,
+                method: Method::Region,
+            },
+            share,
+        ))
     }
 }
 
