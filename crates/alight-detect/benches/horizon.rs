@@ -9,32 +9,60 @@ use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::Camera;
 use alight_sim::render::RenderParams;
-use alight_sim::scenario::{frame_rng, horizon_scene, shoot, HorizonOptions, Look, Occlusion, Surface};
+use alight_sim::scenario::{
+    frame_rng, horizon_scene, shoot, HorizonOptions, Look, Occlusion, Surface,
+};
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::time::Duration;
 
 fn horizon(c: &mut Criterion) {
     let cam = Camera::from_hfov(480, 480, 60.0).unwrap();
-    let o = HorizonOptions { occlusion: Occlusion::Island, look: Look::Visible, surface: Surface::Sea, ..HorizonOptions::default() };
+    let o = HorizonOptions {
+        occlusion: Occlusion::Island,
+        look: Look::Visible,
+        surface: Surface::Sea,
+        ..HorizonOptions::default()
+    };
     let mut rng = frame_rng(2, 0);
     let (scene, truth) = horizon_scene(&cam, &o, &mut rng, "f");
     let img = shoot(&scene, &cam, &RenderParams { supersample: 2 }, &mut rng).unwrap();
-    let prior = predicted_horizon(&cam, &Mount::Forward, truth.prior_roll_deg.to_radians(), truth.prior_pitch_deg.to_radians(), truth.height_m);
+    let prior = predicted_horizon(
+        &cam,
+        &Mount::Forward,
+        truth.prior_roll_deg.to_radians(),
+        truth.prior_pitch_deg.to_radians(),
+        truth.height_m,
+    );
     let mut g = c.benchmark_group("horizon");
-    g.warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(2)).sample_size(20);
+    g.warm_up_time(Duration::from_millis(300))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(20);
     g.throughput(Throughput::Elements(1));
     let mut tracker = HorizonTracker::new(RegionParams::default(), 480, 480);
-    assert!(tracker.step(&img, true).unwrap().is_some(), "the tracker initialises");
-    g.bench_function("auto_tracking_480", |b| b.iter(|| tracker.step(&img, true).unwrap().is_some()));
+    assert!(
+        tracker.step(&img, true).unwrap().is_some(),
+        "the tracker initialises"
+    );
+    g.bench_function("auto_tracking_480", |b| {
+        b.iter(|| tracker.step(&img, true).unwrap().is_some())
+    });
     let mut region = RegionDetector::new(RegionParams::default(), 480, 480);
-    g.bench_function("region_480", |b| b.iter(|| region.detect(&img).unwrap().is_some()));
+    g.bench_function("region_480", |b| {
+        b.iter(|| region.detect(&img).unwrap().is_some())
+    });
     let mut edge = EdgeDetector::new(EdgeParams::default(), 480, 480).unwrap();
-    g.bench_function("edge_480", |b| b.iter(|| edge.detect(&img).unwrap().is_some()));
+    g.bench_function("edge_480", |b| {
+        b.iter(|| edge.detect(&img).unwrap().is_some())
+    });
     let mut p = PriorDetector::new(PriorParams::default());
-    g.bench_function("prior_480", |b| b.iter(|| p.detect(&img, prior, false).unwrap().is_some()));
+    g.bench_function("prior_480", |b| {
+        b.iter(|| p.detect(&img, prior, false).unwrap().is_some())
+    });
     let mut pt = PriorDetector::new(PriorParams::default());
     pt.detect(&img, prior, true).unwrap();
-    g.bench_function("prior_tracking_480", |b| b.iter(|| pt.detect(&img, prior, true).unwrap().is_some()));
+    g.bench_function("prior_tracking_480", |b| {
+        b.iter(|| pt.detect(&img, prior, true).unwrap().is_some())
+    });
     g.finish();
 }
 

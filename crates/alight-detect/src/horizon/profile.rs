@@ -88,12 +88,12 @@ pub fn sky_edge_with(p: &[f32], min_contrast: f32, relative: f32) -> Option<(f64
     }
     let top = (p[0] + p[1] + p[2]) / 3.0;
     let bottom = (p[n - 1] + p[n - 2] + p[n - 3]) / 3.0;
-    let sign = (bottom - top).signum();
+    let _sign = (bottom - top).signum();
     // derivative with [1 2 1] smoothing: d[i] ~ (p[i+2] + p[i+1] - p[i-1] - p[i-2]) / 6
     let mut d = [0f32; 256];
     let m = n.min(256);
     for i in 2..m - 2 {
-        d[i] = sign * (p[i + 2] + p[i + 1] - p[i - 1] - p[i - 2]) / 6.0;
+        d[i] = ((p[i + 2] + p[i + 1] - p[i - 1] - p[i - 2]) / 6.0).abs();
     }
     let max = d[2..m - 2].iter().cloned().fold(0.0, f32::max);
     let threshold = (relative * max).max(min_contrast / 6.0);

@@ -451,7 +451,9 @@ impl RegionDetector {
         cs.sort_by(f32::total_cmp);
         let median_contrast = cs[cs.len() / 2] as f64;
         let share = inliers.len() as f64 / st.len() as f64;
-        let confidence = (share * (median_contrast / 30.0).min(1.0)).clamp(0.0, 1.0);
+        // agreement along the line, discounted when the edge is barely above the contrast floor
+        let confidence = (share * (median_contrast / (3.0 * self.p.min_contrast as f64)).min(1.0))
+            .clamp(0.0, 1.0);
         let n = fit.line.normal();
         let centre =
             inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;

@@ -1,5 +1,6 @@
-//! The default horizon: initialise with the region method, then track around the last line; fall
-//! back to a whole-frame search when tracking fails; abstain when there is no horizon.
+//! The default horizon: initialise with the region method, then track around the last line; search
+//! the whole frame again every `reinit_every` frames and whenever the tracked fit degrades; abstain
+//! when there is no horizon.
 
 use super::region::{RegionDetector, RegionParams};
 use super::Horizon;
@@ -10,10 +11,13 @@ use alight_image::GrayImage;
 pub struct HorizonTracker {
     region: RegionDetector,
     last: Option<Horizon>,
+    since_search: u32,
     /// Half-width of the band searched around the last line, pixels.
     pub track_half_px: i32,
-    /// Confidence below which the tracker re-initialises.
+    /// Confidence below which a tracked fit counts as degraded and the frame is searched whole.
     pub min_confidence: f64,
+    /// Whole-frame search every this many tracked frames (a cut, a lost track).
+    pub reinit_every: u32,
 }
 
 impl HorizonTracker {
@@ -22,8 +26,10 @@ impl HorizonTracker {
         HorizonTracker {
             region: RegionDetector::new(p, width, height),
             last: None,
+            since_search: 0,
             track_half_px: 10,
-            min_confidence: 0.25,
+            min_confidence: 0.4,
+            reinit_every: 10,
         }
     }
 
@@ -37,17 +43,19 @@ impl HorizonTracker {
     /// # Errors
     /// [`DetectError::FrameSize`] for a frame of another size.
     pub fn step(&mut self, frame: &GrayImage, track: bool) -> Result<Option<Horizon>, DetectError> {
-        if track {
+        if track && self.since_search < self.reinit_every {
             if let Some(last) = &self.last {
                 let (line, sky) = (last.line, last.sky_point);
                 if let Some(h) = self.region.refine(frame, &line, &sky, self.track_half_px) {
                     if h.confidence >= self.min_confidence {
+                        self.since_search += 1;
                         self.last = Some(h.clone());
                         return Ok(Some(h));
                     }
                 }
             }
         }
+        self.since_search = 0;
         let h = self.region.detect(frame)?;
         self.last = h.clone();
         Ok(h)
