@@ -17,7 +17,7 @@ use std::path::PathBuf;
 /// Horizon method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodArg {
-    /// Region search, then tracking (default).
+    /// Kim et al.'s band when a prior is given, else region search then tracking (default).
     Auto,
     /// Document 000: Canny, edge-strength histogram, Hough.
     Edge,
@@ -111,7 +111,7 @@ impl Detectors {
             MethodArg::Auto => self
                 .tracker
                 .as_mut()
-                .map(|d| d.step(img, track))
+                .map(|d| d.step_with_prior(img, prior, track))
                 .transpose()?
                 .flatten(),
             MethodArg::Prior => self.prior.detect(img, prior, track)?,

@@ -37,6 +37,8 @@ pub struct PriorParams {
     pub min_inlier_fraction: f64,
     /// Re-run the full search every this many tracked frames.
     pub reinit_every: u32,
+    /// Half-width of the second, narrow pass around the first fit, pixels.
+    pub refine_band_px: f64,
 }
 
 impl Default for PriorParams {
@@ -50,9 +52,18 @@ impl Default for PriorParams {
             inlier_px: 1.5,
             min_inlier_fraction: 0.3,
             reinit_every: 10,
+            refine_band_px: 3.0,
         }
     }
 }
+
+/// A band's fit: the line fit, its inliers, the unit normal toward the sky, the inlier share.
+type BandFit = (
+    alight_geometry::fit::LineFit,
+    Vec<Point2<f64>>,
+    Vector2<f64>,
+    f64,
+);
 
 /// The prior method with its tracking state.
 pub struct PriorDetector {
@@ -113,6 +124,58 @@ impl PriorDetector {
             (Some((l, s, _)), _, None) => (*l, *s, self.p.band_px, None),
             (None, _, None) => return Ok(None),
         };
+        let Some((mut fit, mut inliers, to_sky, share)) =
+            self.fit_band(frame, line, sky, band, only.as_deref())
+        else {
+            self.reset();
+            return Ok(None);
+        };
+        // a second pass in a narrow band around the first fit, at its inlier stations (the
+        // tracking step of Kim et al., within the frame): the horixels of the faint horizon are
+        // taken where the first fit says it is, and stray maxima of the wide band drop out
+        let cols: Vec<f64> = inliers
+            .iter()
+            .map(|p| fit.line.direction().dot(&p.coords))
+            .collect();
+        let near = Point2::from(inliers[0].coords + to_sky * 20.0);
+        if let Some((f2, i2, _, _)) =
+            self.fit_band(frame, fit.line, near, self.p.refine_band_px, Some(&cols))
+        {
+            if i2.len() * 10 >= inliers.len() * 8 {
+                fit = f2;
+                inliers = i2;
+            }
+        }
+        let n = fit.line.normal();
+        let centre =
+            inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
+        let sky_point = Point2::from(centre + n * if n.dot(&to_sky) > 0.0 { 20.0 } else { -20.0 });
+        let cols = inliers
+            .iter()
+            .map(|p| fit.line.direction().dot(&p.coords))
+            .collect();
+        self.tracked = if tracking { self.tracked + 1 } else { 0 };
+        self.last = Some((fit.line, sky_point, cols));
+        Ok(Some(Horizon {
+            line: fit.line,
+            covariance: fit.covariance,
+            sky_point,
+            confidence: share.min(1.0),
+            inliers,
+            method: Method::Prior,
+        }))
+    }
+
+    /// Stages 2-4 in a band of `band` pixels around `line` (at the stations `only` keeps, when
+    /// given): the fit, its inliers, the unit normal toward the sky and the inlier share.
+    fn fit_band(
+        &self,
+        frame: &GrayImage,
+        line: Line2,
+        sky: Point2<f64>,
+        band: f64,
+        only: Option<&[f64]>,
+    ) -> Option<BandFit> {
         let to_sky = alight_geometry::attitude::toward_sky(&line, &sky);
         let down = -to_sky;
         let dir = line.direction();
@@ -123,7 +186,7 @@ impl PriorDetector {
             self.p.column_step_px,
             1.0,
         );
-        if let Some(cols) = &only {
+        if let Some(cols) = only {
             // the inlier stations of the last frame, by their position along the line
             st.retain(|p| {
                 let t = dir.dot(&p.coords);
@@ -169,10 +232,9 @@ impl PriorDetector {
         }
         if pts.len() < 5 || (pts.len() as f64) < self.p.min_inlier_fraction * st.len().max(1) as f64
         {
-            self.reset();
-            return Ok(None);
+            return None;
         }
-        let Ok(Some(r)) = ransac_line(
+        let r = ransac_line(
             &pts,
             &RansacParams {
                 inlier_threshold_px: self.p.inlier_px,
@@ -181,37 +243,15 @@ impl PriorDetector {
                 min_inliers: 5,
                 seed: 3,
             },
-        ) else {
-            self.reset();
-            return Ok(None);
-        };
+        )
+        .ok()??;
         let inliers: Vec<Point2<f64>> = r.inliers.iter().map(|&i| pts[i]).collect();
         let share = inliers.len() as f64 / st.len().max(1) as f64;
         if share < self.p.min_inlier_fraction {
-            self.reset();
-            return Ok(None);
+            return None;
         }
-        let Ok(fit) = fit_line_tls(&inliers) else {
-            return Ok(None);
-        };
-        let n = fit.line.normal();
-        let centre =
-            inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
-        let sky_point = Point2::from(centre + n * if n.dot(&to_sky) > 0.0 { 20.0 } else { -20.0 });
-        let cols = inliers
-            .iter()
-            .map(|p| fit.line.direction().dot(&p.coords))
-            .collect();
-        self.tracked = if tracking { self.tracked + 1 } else { 0 };
-        self.last = Some((fit.line, sky_point, cols));
-        Ok(Some(Horizon {
-            line: fit.line,
-            covariance: fit.covariance,
-            sky_point,
-            confidence: share.min(1.0),
-            inliers,
-            method: Method::Prior,
-        }))
+        let fit = fit_line_tls(&inliers).ok()?;
+        Some((fit, inliers, to_sky, share))
     }
 
     /// +1 when intensity grows from sky to ground along `down` near the line, -1 otherwise.
