@@ -4,6 +4,7 @@
 #![deny(missing_docs)]
 
 pub mod horizon;
+pub mod runway;
 
 /// What went wrong in a detector (bad parameters or buffers; "nothing found" is not an error).
 #[derive(Debug, thiserror::Error)]

@@ -10,6 +10,7 @@ pub mod fit;
 pub mod frames;
 pub mod horizon;
 pub mod line;
+pub mod runway;
 pub mod vanishing;
 
 pub use camera::{Camera, Distortion};

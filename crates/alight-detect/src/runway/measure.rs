@@ -1,0 +1,419 @@
+//! Sub-pixel edge points on the predicted image of a runway boundary.
+//!
+//! A boundary of the runway model is projected with the current pose; at stations along it a
+//! profile is sampled across it from the inside outward, and the edge is the *outermost*
+//! significant extremum of the profile's derivative, located to a fraction of a pixel by a
+//! parabola. Outermost, because the true boundary of a marked runway is the outer side of its
+//! edge stripe (land, then paint, then asphalt) and of the threshold (grass, then asphalt and
+//! bars): the strongest step is often the inner one.
+
+use crate::horizon::profile::bilinear;
+use alight_geometry::runway::{Boundary, RunwayModel, RunwayPose};
+use alight_geometry::Camera;
+use alight_image::GrayImage;
+use nalgebra::{Point2, Vector2, Vector3};
+
+/// Tuning of the edge measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeasureParams {
+    /// Half-length of the search across the predicted boundary, pixels.
+    pub search_px: f64,
+    /// Spacing of stations along the boundary in the image, pixels.
+    pub station_px: f64,
+    /// A derivative extremum counts when it is at least this fraction of the profile's largest.
+    pub relative: f32,
+    /// Smallest derivative accepted, gray levels per pixel.
+    pub min_step: f32,
+}
+
+impl Default for MeasureParams {
+    fn default() -> Self {
+        MeasureParams {
+            search_px: 3.0,
+            station_px: 1.5,
+            relative: 0.4,
+            min_step: 4.0,
+        }
+    }
+}
+
+/// One station: where the boundary is predicted and which way is outward (image, unit).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Station {
+    /// Predicted position, image pixels (distorted, as the frame is).
+    pub at: Point2<f64>,
+    /// Outward unit normal, image.
+    pub outward: Vector2<f64>,
+}
+
+/// The runway-frame parameter range `[s0, s1]` of a boundary used for measurement, metres along
+/// its direction, leaving a margin at the corners where two boundaries' profiles mix.
+fn span(model: &RunwayModel, b: Boundary) -> (f64, f64) {
+    let w2 = model.width_m / 2.0;
+    match b {
+        Boundary::Left | Boundary::Right | Boundary::Centreline => (0.0, model.length_m),
+        Boundary::Threshold | Boundary::FarEnd => (-0.85 * w2, 0.85 * w2),
+    }
+}
+
+/// The runway-frame direction that points outward of boundary `b`.
+fn outward_dir(b: Boundary) -> Vector3<f64> {
+    match b {
+        Boundary::Left => -Vector3::y(),
+        Boundary::Right => Vector3::y(),
+        Boundary::Threshold => -Vector3::x(),
+        Boundary::FarEnd => Vector3::x(),
+        Boundary::Centreline => Vector3::y(),
+    }
+}
+
+/// Stations along the image of boundary `b` under `pose`, about `step_px` apart, inside the
+/// frame by `margin_px`, skipping the stretch within `vp_gap_px` of the vanishing point (where the
+/// side edges merge) and the corners.
+pub fn stations(
+    camera: &Camera,
+    model: &RunwayModel,
+    pose: &RunwayPose,
+    b: Boundary,
+    step_px: f64,
+    margin_px: f64,
+    vp_gap_px: f64,
+) -> Vec<Station> {
+    let (p0, dir) = model.boundary(b);
+    let (s0, s1) = span(model, b);
+    let out3 = outward_dir(b);
+    let project = |s: f64| camera.project(&pose.to_cam(&(p0 + dir * s)));
+    let vp = camera.project(&(pose.rotation * Vector3::x()));
+    let inside = |p: &Point2<f64>| {
+        p.x >= margin_px
+            && p.y >= margin_px
+            && p.x <= camera.width as f64 - 1.0 - margin_px
+            && p.y <= camera.height as f64 - 1.0 - margin_px
+    };
+    let mut out = Vec::new();
+    // side edges start a little past the threshold so the threshold's own profile stays out
+    let corner_gap = 0.02 * model.width_m.max(1.0);
+    let mut s = if matches!(b, Boundary::Left | Boundary::Right) {
+        s0 + corner_gap
+    } else {
+        s0
+    };
+    let ds0 = (s1 - s0) / 4000.0;
+    let mut guard = 0;
+    while s <= s1 && guard < 4000 {
+        guard += 1;
+        let (Some(p), Some(q)) = (project(s), project(s + ds0)) else {
+            break;
+        };
+        let rate = (q - p).norm() / ds0; // pixels per metre here
+        if rate < 1e-9 {
+            break;
+        }
+        let near_vp = vp.is_some_and(|v| (p - v).norm() < vp_gap_px);
+        if inside(&p) && !near_vp {
+            // outward: the image direction of a small step outward on the ground
+            let pt = p0 + dir * s;
+            if let Some(o) = camera.project(&pose.to_cam(&(pt + out3 * 0.01))) {
+                let tangent = (q - p).normalize();
+                let mut n = Vector2::new(-tangent.y, tangent.x);
+                if n.dot(&(o - p)) < 0.0 {
+                    n = -n;
+                }
+                out.push(Station { at: p, outward: n });
+            }
+        }
+        s += step_px / rate;
+    }
+    out
+}
+
+/// Measures the edge at `st`: the outermost significant derivative extremum within
+/// `search_px`, as an image point; `None` when the profile has no step (or leaves the frame).
+/// `scratch` holds the profile.
+pub fn measure(
+    frame: &GrayImage,
+    st: &Station,
+    p: &MeasureParams,
+    scratch: &mut Vec<f32>,
+) -> Option<Point2<f64>> {
+    // half-pixel samples from inside (-) to outside (+)
+    let k = (p.search_px * 2.0).ceil() as i32 + 1;
+    scratch.clear();
+    for i in -k..=k {
+        let q = st.at + st.outward * (i as f64 * 0.5);
+        scratch.push(bilinear(frame, q.x, q.y)?);
+    }
+    // central differences, gray levels per pixel
+    let n = scratch.len();
+    let d: Vec<f32> = (1..n - 1).map(|i| scratch[i + 1] - scratch[i - 1]).collect();
+    let max = d.iter().fold(0.0f32, |m, x| m.max(x.abs()));
+    if max < p.min_step {
+        return None;
+    }
+    let floor = (p.relative * max).max(p.min_step);
+    // from the outside in: the first local extremum of |d| above the floor
+    for j in (1..d.len() - 1).rev() {
+        let a = d[j].abs();
+        if a >= floor && a >= d[j - 1].abs() && a >= d[j + 1].abs() && d[j].signum() != 0.0 {
+            let (l, c, r) = (d[j - 1] * d[j].signum(), a, d[j + 1] * d[j].signum());
+            let den = l - 2.0 * c + r;
+            let frac = if den.abs() > 1e-6 {
+                (0.5 * (l - r) / den).clamp(-0.5, 0.5)
+            } else {
+                0.0
+            };
+            // d[j] sits at sample j + 1, i.e. offset (j + 1 - k) half-pixels
+            let off = ((j as f64 + 1.0 + frac as f64) - k as f64) * 0.5;
+            return Some(st.at + st.outward * off);
+        }
+    }
+    None
+}
+
+/// The marking pattern across a boundary: where, inward of it, the intensity may change, metres,
+/// and which stretches share a level (the asphalt before and after the threshold bars is the same
+/// asphalt, which is what makes the unresolved dark band before the bars measurable at range).
+/// The first transition is the boundary itself (0 m).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Pattern {
+    /// Inward distances of the transitions, metres, ascending, starting at 0.
+    pub inward_m: Vec<f64>,
+    /// Level label of each stretch from the outside in: `inward_m.len() + 1` labels, 0 the
+    /// outside, at most 4 distinct.
+    pub levels: Vec<usize>,
+    /// How far inward the pattern is known (no other paint), metres.
+    pub clear_m: f64,
+}
+
+/// Standard normal CDF (Abramowitz and Stegun 7.1.26 for erf, error below 1.5e-7).
+fn phi(x: f64) -> f64 {
+    let z = x.abs() / std::f64::consts::SQRT_2;
+    let t = 1.0 / (1.0 + 0.3275911 * z);
+    let poly = t
+        * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))));
+    let erf = 1.0 - poly * (-z * z).exp();
+    if x >= 0.0 {
+        0.5 * (1.0 + erf)
+    } else {
+        0.5 * (1.0 - erf)
+    }
+}
+
+/// A station of a template measurement: the predicted boundary point with the image offsets of
+/// the pattern's transitions (pixels inward, from projecting them with the current pose).
+#[derive(Clone, Debug, PartialEq)]
+pub struct TemplateStation {
+    /// Where and which way.
+    pub station: Station,
+    /// Inward offsets of the transitions, pixels (first 0).
+    pub inward_px: Vec<f64>,
+    /// Level labels of the stretches, as [`Pattern::levels`].
+    pub levels: Vec<usize>,
+    /// How far inward the profile may reach before it meets other features, pixels.
+    pub reach_px: f64,
+}
+
+/// Template stations: [`stations`] plus the projected pattern at each.
+pub fn template_stations(
+    camera: &Camera,
+    model: &RunwayModel,
+    pose: &RunwayPose,
+    b: Boundary,
+    pattern: &Pattern,
+    step_px: f64,
+    margin_px: f64,
+    vp_gap_px: f64,
+) -> Vec<TemplateStation> {
+    let (p0, dir) = model.boundary(b);
+    let out3 = outward_dir(b);
+    stations(camera, model, pose, b, step_px, margin_px, vp_gap_px)
+        .into_iter()
+        .filter_map(|st| {
+            // the ground point under the station: nearest along the boundary by projection
+            let s = locate_on_boundary(camera, pose, &p0, &dir, &st.at)?;
+            let g = p0 + dir * s;
+            let inward_px = pattern
+                .inward_m
+                .iter()
+                .map(|d| {
+                    let q = camera.project(&pose.to_cam(&(g - out3 * *d)))?;
+                    Some(-(q - st.at).dot(&st.outward))
+                })
+                .collect::<Option<Vec<f64>>>()?;
+            // the profile stays where the pattern is all the paint there is
+            let q = camera.project(&pose.to_cam(&(g - out3 * pattern.clear_m)))?;
+            let reach_px = (-(q - st.at).dot(&st.outward)).clamp(1.0, 6.0);
+            Some(TemplateStation {
+                station: st,
+                inward_px,
+                levels: pattern.levels.clone(),
+                reach_px,
+            })
+        })
+        .collect()
+}
+
+/// The boundary parameter whose projection is nearest `at` (a few Newton steps on the image
+/// distance), metres.
+fn locate_on_boundary(
+    camera: &Camera,
+    pose: &RunwayPose,
+    p0: &Vector3<f64>,
+    dir: &Vector3<f64>,
+    at: &Point2<f64>,
+) -> Option<f64> {
+    // the plane through the camera centre and the pixel's ray, perpendicular-ish to the image
+    // line, meets the 3D line at the point whose projection is the foot of `at`: solve in the
+    // camera frame by least squares between the ray and the line (they nearly intersect)
+    let ray = alight_geometry::runway::ideal_ray(camera, &camera.undistort_pixel(at)?);
+    let a = pose.to_cam(p0);
+    let d = pose.rotation * dir;
+    // minimise |a + s d - t ray| over (s, t)
+    let (dd, dr, rr) = (d.dot(&d), d.dot(&ray), ray.dot(&ray));
+    let (ad, ar) = (a.dot(&d), a.dot(&ray));
+    let det = dd * rr - dr * dr;
+    if det.abs() < 1e-15 {
+        return None;
+    }
+    Some((dr * ar - rr * ad) / det)
+}
+
+/// Measures the boundary offset at a template station: the shift `delta` (pixels along the
+/// outward normal, within `search_px`) at which the blurred step pattern, with its levels free,
+/// fits the profile best, and that fit's RMS residual (gray levels). Transitions farther inward
+/// than the profile reaches are left out. `None` when the profile leaves the frame or has no
+/// contrast.
+pub fn measure_template(
+    frame: &GrayImage,
+    ts: &TemplateStation,
+    sigma_px: f64,
+    search_px: f64,
+    min_step: f32,
+) -> Option<(Point2<f64>, f64)> {
+    // the profile reaches `reach_px` inward of the farthest shift; transitions within it are
+    // modelled
+    let st = &ts.station;
+    let lo = -(ts.reach_px + search_px);
+    let hi = search_px + 2.0 * sigma_px + 1.0;
+    let trans: Vec<f64> = ts
+        .inward_px
+        .iter()
+        .cloned()
+        .filter(|t| *t <= -lo + 2.0 * sigma_px)
+        .take(6)
+        .collect();
+    let mut n = 0;
+    let mut s = [0.0f64; 96];
+    let mut f = [0.0f64; 96];
+    while n < 96 {
+        let si = lo + n as f64 * 0.5;
+        if si > hi {
+            break;
+        }
+        let q = st.at + st.outward * si;
+        f[n] = bilinear(frame, q.x, q.y)? as f64;
+        s[n] = si;
+        n += 1;
+    }
+    let labels = &ts.levels[..trans.len() + 1];
+    let m = labels.iter().max().map_or(1, |l| l + 1).min(4);
+    // stretch j lies between transitions j-1 (outer) and j (inner); its blurred indicator at s is
+    // Phi((s - inner)/sigma) - Phi((s - outer)/sigma) with the outside open-ended
+    let fit = |delta: f64| -> (f64, f64) {
+        let mut ata = [[0.0f64; 8]; 8];
+        let mut atb = [0.0f64; 8];
+        let mut cdf = [0.0f64; 8];
+        let mut sse_rows = [[0.0f64; 4]; 96];
+        for i in 0..n {
+            for (j, t) in trans.iter().enumerate() {
+                cdf[j] = phi((s[i] - (delta - t)) / sigma_px);
+            }
+            let mut row = [0.0f64; 4];
+            for (j, &l) in labels.iter().enumerate() {
+                // outward is +s: the outside stretch is where s > delta
+                let ind = if j == 0 {
+                    cdf[0]
+                } else {
+                    let inner_edge = if j < trans.len() { cdf[j] } else { 1.0 };
+                    inner_edge - cdf[j - 1]
+                };
+                row[l.min(3)] += ind;
+            }
+            for a in 0..m {
+                atb[a] += row[a] * f[i];
+                for b in 0..m {
+                    ata[a][b] += row[a] * row[b];
+                }
+            }
+            sse_rows[i] = row;
+        }
+        for (a, r) in ata.iter_mut().enumerate().take(m) {
+            r[a] += 1e-6;
+        }
+        let x = solve(&mut ata, &mut atb, m);
+        let mut sse = 0.0;
+        for i in 0..n {
+            let v: f64 = (0..m).map(|a| x[a] * sse_rows[i][a]).sum();
+            sse += (v - f[i]) * (v - f[i]);
+        }
+        // the boundary's own contrast: outside against the first stretch inside
+        let inside = labels.get(1).copied().unwrap_or(0).min(3);
+        (sse, (x[0] - x[inside]).abs())
+    };
+    let steps = (search_px / 0.1).round() as i32;
+    let mut best = (f64::INFINITY, 0.0, 0i32);
+    let mut sse_at = vec![0.0; (2 * steps + 1) as usize];
+    for i in -steps..=steps {
+        let (e, c) = fit(i as f64 * 0.1);
+        sse_at[(i + steps) as usize] = e;
+        if e < best.0 {
+            best = (e, c, i);
+        }
+    }
+    if best.1 < min_step as f64 {
+        return None;
+    }
+    let i = best.2;
+    let mut delta = i as f64 * 0.1;
+    if i > -steps && i < steps {
+        let (l, c, r) = (
+            sse_at[(i + steps - 1) as usize],
+            sse_at[(i + steps) as usize],
+            sse_at[(i + steps + 1) as usize],
+        );
+        let den = l - 2.0 * c + r;
+        if den > 1e-12 {
+            delta += 0.1 * (0.5 * (l - r) / den).clamp(-0.5, 0.5);
+        }
+    }
+    Some((st.at + st.outward * delta, (best.0 / n as f64).sqrt()))
+}
+
+/// Solves the `m` x `m` system in place by Gaussian elimination with partial pivoting.
+fn solve(a: &mut [[f64; 8]; 8], b: &mut [f64; 8], m: usize) -> [f64; 8] {
+    for c in 0..m {
+        let p = (c..m).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs())).unwrap_or(c);
+        a.swap(c, p);
+        b.swap(c, p);
+        let d = a[c][c];
+        if d.abs() < 1e-300 {
+            continue;
+        }
+        for r in c + 1..m {
+            let f = a[r][c] / d;
+            for k in c..m {
+                a[r][k] -= f * a[c][k];
+            }
+            b[r] -= f * b[c];
+        }
+    }
+    let mut x = [0.0; 8];
+    for c in (0..m).rev() {
+        let mut v = b[c];
+        for k in c + 1..m {
+            v -= a[c][k] * x[k];
+        }
+        x[c] = if a[c][c].abs() > 1e-300 { v / a[c][c] } else { 0.0 };
+    }
+    x
+}

@@ -1,0 +1,531 @@
+//! Runway detection and runway-relative pose for a fixed-wing approach.
+//!
+//! * the default method ([`RunwayDetector`]): the horizon first (the region detector), runway
+//!   strips whose edges meet on it ([`search`]), then for each strip a pose refined by
+//!   Gauss-Newton against sub-pixel edge points of the side edges and the threshold and the
+//!   horizon's own points ([`measure`], `alight_geometry::runway`); the strip whose pose fits best
+//!   and whose inside is darker than the ground beside it is the runway. In tracking mode the last
+//!   pose predicts where to measure, and the search runs again only when the fit fails.
+//! * document 000's pipeline ([`paper`]): dilation, Otsu (or local) threshold, Sobel edges,
+//!   small-region removal, the 3x3 line masks, the Hough transform and its two bounding peaks.
+
+pub mod measure;
+pub mod paper;
+pub mod search;
+
+use crate::horizon::region::{RegionDetector, RegionParams};
+use crate::horizon::Horizon;
+use crate::DetectError;
+use alight_geometry::frames::Mount;
+use alight_geometry::runway::{
+    approach_sigmas, approach_state, initial_pose, refine_pose, vanishing_state, ApproachState,
+    Boundary, Corner, Feature, PoseFit, RefineParams, RunwayModel, RunwayPose,
+};
+use alight_geometry::vanishing::{intersect_lines, VanishingPoint};
+use alight_geometry::{fit::fit_line_tls, Camera, Line2};
+use alight_image::GrayImage;
+use measure::{
+    measure, measure_template, stations, template_stations, MeasureParams, Pattern, Station,
+};
+use nalgebra::{Point2, Vector2, Vector3};
+use search::{HorizonFrame, SearchParams, Strip, StripSearch};
+
+/// A detected runway, in image pixels (the frame's own, distorted, coordinates for points;
+/// lines in ideal pinhole pixels, equal to the frame's for a camera without distortion).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Runway {
+    /// Left edge line (threshold_left toward far_left).
+    pub left_edge: Line2,
+    /// Right edge line.
+    pub right_edge: Line2,
+    /// The threshold line.
+    pub threshold: Line2,
+    /// The centreline.
+    pub centreline: Line2,
+    /// Vanishing point of the two measured edge lines, with its covariance.
+    pub vanishing_point: Option<VanishingPoint>,
+    /// Corners in view: the threshold pair always, the far pair when on the image.
+    pub corners_px: Vec<(Corner, Point2<f64>)>,
+    /// The full pose fit.
+    pub fit: PoseFit,
+    /// Approach state of the full pose.
+    pub state: ApproachState,
+    /// Its standard deviations: angles (heading, elevation, lateral, roll, pitch) in radians and
+    /// (distance, lateral, height) in metres.
+    pub sigmas: ([f64; 5], [f64; 3]),
+    /// Document 000's state from the same vanishing point, threshold centre and horizon.
+    pub document_state: Option<ApproachState>,
+    /// The horizon used, when one was found.
+    pub horizon: Option<Horizon>,
+    /// Confidence in [0, 1].
+    pub confidence: f64,
+    /// Edge points the fit used, per boundary, ideal pixels.
+    pub edge_points: Vec<(Boundary, Vec<Point2<f64>>)>,
+}
+
+/// The runway's paint, as ICAO Annex 14 lays it out for a runway 30 m wide or more; the edge
+/// measurement fits this pattern so that the outer boundary is found, not the strongest step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Markings {
+    /// Width of the side stripe along each edge, metres (0 for none).
+    pub side_stripe_m: f64,
+    /// Threshold bars: where they start and end past the threshold, metres.
+    pub threshold_bars_m: Option<(f64, f64)>,
+    /// No other paint within this distance inward of an edge (bars and aiming points keep
+    /// 3 m clear), metres.
+    pub edge_clear_m: f64,
+    /// No other paint within this distance past the threshold (the centreline starts at 60 m
+    /// or later), metres.
+    pub threshold_clear_m: f64,
+}
+
+impl Default for Markings {
+    fn default() -> Self {
+        Markings {
+            side_stripe_m: 0.9,
+            threshold_bars_m: Some((6.0, 36.0)),
+            edge_clear_m: 2.7,
+            threshold_clear_m: 55.0,
+        }
+    }
+}
+
+impl Markings {
+    fn pattern(&self, b: Boundary) -> Pattern {
+        let mut inward_m = vec![0.0];
+        let mut levels = vec![0, 1];
+        let clear_m = match b {
+            Boundary::Threshold | Boundary::FarEnd => self.threshold_clear_m,
+            _ => self.edge_clear_m,
+        };
+        match b {
+            // land | stripe | asphalt
+            Boundary::Left | Boundary::Right if self.side_stripe_m > 0.0 => {
+                inward_m.push(self.side_stripe_m);
+                levels.push(2);
+            }
+            // grass | asphalt | bars (or the gap between them) | the same asphalt
+            Boundary::Threshold => {
+                if let Some((a, e)) = self.threshold_bars_m {
+                    inward_m.extend([a, e]);
+                    levels.extend([2, 1]);
+                }
+            }
+            _ => {}
+        }
+        Pattern {
+            inward_m,
+            levels,
+            clear_m,
+        }
+    }
+}
+
+/// Tuning of the default detector.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunwayParams {
+    /// Runway dimensions.
+    pub model: RunwayModel,
+    /// Runway paint.
+    pub markings: Markings,
+    /// Blur of the edge template (optics and pixel together), pixels.
+    pub edge_sigma_px: f64,
+    /// Acquisition search.
+    pub search: SearchParams,
+    /// Edge measurement.
+    pub measure: MeasureParams,
+    /// Pose refinement.
+    pub refine: RefineParams,
+    /// Measure-and-refit rounds per hypothesis.
+    pub rounds: usize,
+    /// A runway is reported when its confidence reaches this.
+    pub min_confidence: f64,
+    /// Camera mount.
+    pub mount: Mount,
+}
+
+impl Default for RunwayParams {
+    fn default() -> Self {
+        RunwayParams {
+            model: RunwayModel {
+                width_m: 30.0,
+                length_m: 1000.0,
+            },
+            markings: Markings::default(),
+            edge_sigma_px: 0.7,
+            search: SearchParams::default(),
+            measure: MeasureParams::default(),
+            refine: RefineParams::default(),
+            rounds: 4,
+            min_confidence: 0.5,
+            mount: Mount::Forward,
+        }
+    }
+}
+
+/// The default runway detector and tracker, owning its buffers for one camera.
+pub struct RunwayDetector {
+    p: RunwayParams,
+    camera: Camera,
+    horizon: RegionDetector,
+    search: StripSearch,
+    profile: Vec<f32>,
+    last: Option<Runway>,
+}
+
+impl RunwayDetector {
+    /// A detector for frames of `camera`.
+    pub fn new(p: RunwayParams, camera: Camera) -> Self {
+        RunwayDetector {
+            p,
+            camera,
+            horizon: RegionDetector::new(RegionParams::default(), camera.width, camera.height),
+            search: StripSearch::new(p.search, camera.width, camera.height),
+            profile: Vec::new(),
+            last: None,
+        }
+    }
+
+    fn check(&self, frame: &GrayImage) -> Result<(), DetectError> {
+        if frame.dimensions() != (self.camera.width, self.camera.height) {
+            return Err(DetectError::FrameSize {
+                width: frame.width(),
+                height: frame.height(),
+                expected_width: self.camera.width,
+                expected_height: self.camera.height,
+            });
+        }
+        Ok(())
+    }
+
+    /// Detects the runway in one frame from scratch.
+    ///
+    /// # Errors
+    /// [`DetectError::FrameSize`] for a frame of another size than the camera's.
+    pub fn detect(&mut self, frame: &GrayImage) -> Result<Option<Runway>, DetectError> {
+        self.check(frame)?;
+        let Some(hz) = self.horizon.detect(frame)? else {
+            return Ok(None);
+        };
+        let Some(hf) = horizon_frame(&hz, &self.camera) else {
+            return Ok(None);
+        };
+        let strips = self.search.strips(frame, &hf);
+        let mut best: Option<Runway> = None;
+        for s in &strips {
+            if let Some(r) = self.from_strip(frame, s, &hz) {
+                if best.as_ref().is_none_or(|b| r.confidence > b.confidence) {
+                    best = Some(r);
+                }
+            }
+        }
+        Ok(best.filter(|r| r.confidence >= self.p.min_confidence))
+    }
+
+    /// Tracking: refines from the last fix when there is one, searching afresh when there is
+    /// none or the refinement fails; the fix is kept for the next frame.
+    ///
+    /// # Errors
+    /// As [`RunwayDetector::detect`].
+    pub fn track(&mut self, frame: &GrayImage) -> Result<Option<Runway>, DetectError> {
+        self.check(frame)?;
+        if let Some(last) = self.last.take() {
+            let hz_points = self.horizon_points(frame, &last.fit.pose);
+            let r = self.refine_from(frame, &last.fit.pose, hz_points, None, 4.0);
+            if let Some(r) = r.filter(|r| r.confidence >= self.p.min_confidence) {
+                self.last = Some(r.clone());
+                return Ok(Some(r));
+            }
+        }
+        let r = self.detect(frame)?;
+        self.last = r.clone();
+        Ok(r)
+    }
+
+    /// Forgets the last fix.
+    pub fn reset(&mut self) {
+        self.last = None;
+    }
+
+    fn from_strip(&mut self, frame: &GrayImage, s: &Strip, hz: &Horizon) -> Option<Runway> {
+        let cam = self.camera;
+        let vp_ray = cam.back_project(&s.vp)?.into_inner();
+        let tl = cam.undistort_pixel(&s.threshold_left)?;
+        let tr = cam.undistort_pixel(&s.threshold_right)?;
+        let down = horizon_down(&cam, hz)?;
+        let init = initial_pose(&cam, &self.p.model, &vp_ray, &tl, &tr, Some(&down))?;
+        let hz_points: Vec<Point2<f64>> = hz
+            .inliers
+            .iter()
+            .filter_map(|p| cam.undistort_pixel(p))
+            .collect();
+        self.refine_from(frame, &init, hz_points, Some(hz.clone()), 5.0)
+    }
+
+    /// Points on the horizon predicted by `pose`, measured (strongest step) across it.
+    fn horizon_points(&mut self, frame: &GrayImage, pose: &RunwayPose) -> Vec<Point2<f64>> {
+        let cam = self.camera;
+        let height = -pose.camera_position().z;
+        let dip = alight_geometry::frames::dip_angle(height.max(0.0));
+        let mut out = Vec::new();
+        let mp = MeasureParams {
+            search_px: 4.0,
+            relative: 1.0,
+            ..self.p.measure
+        };
+        for k in -40..=40 {
+            let a = (k as f64 * 0.75).to_radians();
+            let dir = Vector3::new(a.cos() * dip.cos(), a.sin() * dip.cos(), dip.sin());
+            let (Some(p), Some(q)) = (
+                cam.project(&(pose.rotation * dir)),
+                cam.project(&(pose.rotation * (dir + Vector3::z() * 0.001))),
+            ) else {
+                continue;
+            };
+            let st = Station {
+                at: p,
+                outward: (q - p).normalize(),
+            };
+            if !cam.contains(&p) {
+                continue;
+            }
+            if let Some(m) = measure(frame, &st, &mp, &mut self.profile) {
+                if let Some(m) = cam.undistort_pixel(&m) {
+                    out.push(m);
+                }
+            }
+        }
+        out
+    }
+
+    /// Measure-and-refit rounds from `init`; the first round searches `search_px` across.
+    fn refine_from(
+        &mut self,
+        frame: &GrayImage,
+        init: &RunwayPose,
+        hz_points: Vec<Point2<f64>>,
+        horizon: Option<Horizon>,
+        search_px: f64,
+    ) -> Option<Runway> {
+        let cam = self.camera;
+        let model = self.p.model;
+        let mut pose = *init;
+        let mut fit = None;
+        let mut measured: Vec<(Boundary, Vec<Point2<f64>>, usize)> = Vec::new();
+        for round in 0..self.p.rounds {
+            let mp = MeasureParams {
+                search_px: if round == 0 {
+                    search_px
+                } else {
+                    self.p.measure.search_px.min(2.0)
+                },
+                ..self.p.measure
+            };
+            measured.clear();
+            for b in [Boundary::Left, Boundary::Right, Boundary::Threshold] {
+                let margin = mp.search_px + 8.0;
+                let template_search = if round == 1 { 3.0 } else { 1.5 };
+                let (pts, n) = if round == 0 {
+                    // first round: the outermost step, wide, to pull a rough start in
+                    let st = stations(&cam, &model, &pose, b, mp.station_px, margin, 3.0);
+                    let pts: Vec<Point2<f64>> = st
+                        .iter()
+                        .filter_map(|s| measure(frame, s, &mp, &mut self.profile))
+                        .filter_map(|p| cam.undistort_pixel(&p))
+                        .collect();
+                    (pts, st.len())
+                } else {
+                    let pattern = self.p.markings.pattern(b);
+                    let st = template_stations(
+                        &cam, &model, &pose, b, &pattern, mp.station_px, margin, 3.0,
+                    );
+                    let pts: Vec<Point2<f64>> = st
+                        .iter()
+                        .filter_map(|s| {
+                            measure_template(frame, s, self.p.edge_sigma_px, template_search, mp.min_step)
+                        })
+                        .filter_map(|(p, _)| cam.undistort_pixel(&p))
+                        .collect();
+                    (pts, st.len())
+                };
+                measured.push((b, pts, n));
+            }
+            let mut features: Vec<Feature> = measured
+                .iter()
+                .filter(|(_, pts, _)| pts.len() >= 2)
+                .map(|(b, pts, _)| Feature::Edge {
+                    boundary: *b,
+                    points: pts.clone(),
+                })
+                .collect();
+            if features.len() < 3 {
+                return None;
+            }
+            if hz_points.len() >= 2 {
+                features.push(Feature::HorizonTilt {
+                    points: hz_points.clone(),
+                });
+            }
+            let f = refine_pose(&cam, &model, &pose, &features, &self.p.refine).ok()?;
+            pose = f.pose;
+            fit = Some(f);
+        }
+        let fit = fit?;
+        self.assemble(frame, fit, &measured, horizon)
+    }
+
+    fn assemble(
+        &self,
+        frame: &GrayImage,
+        fit: PoseFit,
+        measured: &[(Boundary, Vec<Point2<f64>>, usize)],
+        horizon: Option<Horizon>,
+    ) -> Option<Runway> {
+        let cam = self.camera;
+        let model = self.p.model;
+        let pose = fit.pose;
+        let line = |b: Boundary| {
+            let (p, d) = model.boundary(b);
+            pose.project_line(&cam, &p, &d)
+        };
+        let state = approach_state(&pose, &self.p.mount);
+        if !(state.height_m? > 0.0 && state.distance_m? > 0.0) {
+            return None;
+        }
+        let corners_px: Vec<(Corner, Point2<f64>)> = Corner::ALL
+            .iter()
+            .filter_map(|&c| cam.project(&pose.to_cam(&model.corner(c))).map(|p| (c, p)))
+            .filter(|(c, p)| {
+                matches!(c, Corner::ThresholdLeft | Corner::ThresholdRight) || cam.contains(p)
+            })
+            .collect();
+        if corners_px.len() < 2 || !corners_px[..2].iter().all(|(_, p)| cam.contains(p)) {
+            return None;
+        }
+        // measured edge lines and their intersection (the data's own vanishing point)
+        let mut edge_lines = Vec::new();
+        for (b, pts, _) in measured {
+            if matches!(b, Boundary::Left | Boundary::Right) && pts.len() >= 3 {
+                if let Ok(f) = fit_line_tls(pts) {
+                    let sigma = (f.rms_px / (f.count as f64).sqrt()).max(1e-3);
+                    edge_lines.push((f.line, sigma));
+                }
+            }
+        }
+        let vanishing_point = (edge_lines.len() == 2)
+            .then(|| intersect_lines(&edge_lines, 1e8).ok().flatten())
+            .flatten();
+        // confidence: the share of stations that found an edge, the fit's residual, the darkness
+        let found: usize = measured.iter().map(|(_, p, _)| p.len()).sum();
+        let tried: usize = measured.iter().map(|(_, _, n)| *n).sum();
+        let coverage = found as f64 / tried.max(1) as f64;
+        let rms_term = (1.0 - (fit.rms_px - 0.4).max(0.0) / 1.2).clamp(0.0, 1.0);
+        let dark = self.darkness(frame, &pose);
+        let dark_term = ((dark - 3.0) / 10.0).clamp(0.0, 1.0) as f64;
+        let inlier_term = fit.inliers as f64 / fit.points.max(1) as f64;
+        let confidence = (coverage.min(1.0) * rms_term * dark_term * inlier_term).sqrt();
+        let edge_points = measured.iter().map(|(b, p, _)| (*b, p.clone())).collect();
+        let document_state = match (&horizon, &vanishing_point) {
+            (Some(hz), Some(vp)) => {
+                let att = alight_geometry::attitude::attitude_from_horizon(
+                    &cam,
+                    &self.p.mount,
+                    &hz.line,
+                    &hz.covariance,
+                    &hz.sky_point,
+                    None,
+                );
+                let thr = midpoint(&corners_px[0].1, &corners_px[1].1);
+                att.map(|a| vanishing_state(&cam, &vp.point_px, &thr, a.roll, a.pitch))
+            }
+            _ => None,
+        };
+        Some(Runway {
+            left_edge: line(Boundary::Left)?,
+            right_edge: line(Boundary::Right)?,
+            threshold: line(Boundary::Threshold)?,
+            centreline: line(Boundary::Centreline)?,
+            vanishing_point,
+            corners_px,
+            sigmas: approach_sigmas(&fit, &self.p.mount),
+            fit,
+            state,
+            document_state,
+            horizon,
+            confidence,
+            edge_points,
+        })
+    }
+
+    /// Median darkness of the runway's inside against the ground on both sides, gray levels,
+    /// sampled across the runway between the threshold and a third of the way to the far end.
+    fn darkness(&self, frame: &GrayImage, pose: &RunwayPose) -> f32 {
+        let cam = self.camera;
+        let w2 = self.p.model.width_m / 2.0;
+        let mut diffs = Vec::new();
+        for k in 0..24 {
+            let x = 40.0 + k as f64 * (self.p.model.length_m / 3.0) / 24.0;
+            let sample = |y: f64| {
+                cam.project(&pose.to_cam(&Vector3::new(x, y, 0.0)))
+                    .and_then(|p| bilinear_or_none(frame, &p))
+            };
+            let inside: Vec<f32> = [-0.3, -0.15, 0.15, 0.3]
+                .iter()
+                .filter_map(|f| sample(f * 2.0 * w2))
+                .collect();
+            let (Some(l), Some(r)) = (sample(-1.6 * w2), sample(1.6 * w2)) else {
+                continue;
+            };
+            if inside.is_empty() {
+                continue;
+            }
+            let mi = inside.iter().sum::<f32>() / inside.len() as f32;
+            diffs.push(l.min(r) - mi);
+        }
+        if diffs.is_empty() {
+            return 0.0;
+        }
+        diffs.sort_by(f32::total_cmp);
+        diffs[diffs.len() / 2]
+    }
+}
+
+fn bilinear_or_none(frame: &GrayImage, p: &Point2<f64>) -> Option<f32> {
+    crate::horizon::profile::bilinear(frame, p.x, p.y)
+}
+
+fn midpoint(a: &Point2<f64>, b: &Point2<f64>) -> Point2<f64> {
+    Point2::from((a.coords + b.coords) / 2.0)
+}
+
+/// The horizon's frame for the search: a point, the direction along it (u increasing) and the
+/// normal toward the ground.
+pub fn horizon_frame(hz: &Horizon, camera: &Camera) -> Option<HorizonFrame> {
+    let c = Point2::new(camera.cx, camera.cy);
+    let line = hz.line;
+    let origin = c - line.normal() * line.signed_distance(&c);
+    let down = -hz.sky_normal();
+    let mut along = line.direction();
+    if along.x < 0.0 {
+        along = -along;
+    }
+    Some(HorizonFrame {
+        origin,
+        along,
+        down: Vector2::new(down.x, down.y),
+    })
+}
+
+/// The ground's down direction in the camera from a horizon taken as level (the refinement adds
+/// the dip).
+fn horizon_down(camera: &Camera, hz: &Horizon) -> Option<Vector3<f64>> {
+    let (p0, p1) = hz.line.clip(camera.width, camera.height)?;
+    let r0 = camera.back_project(&p0)?.into_inner();
+    let r1 = camera.back_project(&p1)?.into_inner();
+    let mut n = r0.cross(&r1).try_normalize(1e-12)?;
+    let sky = camera.back_project(&hz.sky_point)?.into_inner();
+    if n.dot(&sky) > 0.0 {
+        n = -n;
+    }
+    Some(n)
+}

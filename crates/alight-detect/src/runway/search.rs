@@ -1,0 +1,386 @@
+//! Acquisition: runway hypotheses from the whole frame, given the horizon.
+//!
+//! The runway's edges are parallel on the ground, so in the image they meet at a vanishing point
+//! on the ground's vanishing line, a few pixels above the visible horizon. The search:
+//! 1. Canny edges below the horizon; each edge pixel's tangent is extended to the horizon and
+//!    votes, weighted by its gradient, for where it meets it, in two tallies by polarity (brighter
+//!    on the left or on the right of the line seen from below, i.e. a left or a right edge of a
+//!    dark strip).
+//! 2. For each vanishing-point candidate, the pencil of lines through it: the pixels whose tangent
+//!    points at it vote for their line's slope, again by polarity.
+//! 3. Each pair of a left-type and a right-type line is a strip; it is scored along its depth by
+//!    how much darker its inside is than the ground beside it and by the edge support along both
+//!    lines. The strip's near end (the threshold) is where both stop.
+//!
+//! The best few strips go on to the pose refinement, which decides.
+
+use crate::horizon::profile::bilinear;
+use alight_image::canny::{Canny, CannyParams};
+use alight_image::GrayImage;
+use nalgebra::{Point2, Vector2};
+
+/// Tuning of the acquisition search.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SearchParams {
+    /// Canny thresholds (L1 Sobel units).
+    pub canny: CannyParams,
+    /// Bin of the vanishing-point tally along the horizon, pixels.
+    pub vp_bin_px: f64,
+    /// Vanishing-point candidates kept.
+    pub vp_candidates: usize,
+    /// A pixel's tangent must point within this angle of a candidate vanishing point, degrees.
+    pub pencil_tolerance_deg: f64,
+    /// Strips kept for refinement.
+    pub strips: usize,
+    /// Least darkness of a strip's inside against its sides, gray levels.
+    pub min_contrast: f32,
+}
+
+impl Default for SearchParams {
+    fn default() -> Self {
+        SearchParams {
+            canny: CannyParams {
+                low: 24.0,
+                high: 60.0,
+                norm: alight_image::canny::Norm::L1,
+            },
+            vp_bin_px: 2.0,
+            vp_candidates: 4,
+            pencil_tolerance_deg: 4.0,
+            strips: 3,
+            min_contrast: 5.0,
+        }
+    }
+}
+
+/// A runway hypothesis: a vanishing point, two lines through it and the threshold depth.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Strip {
+    /// Vanishing point, pixels.
+    pub vp: Point2<f64>,
+    /// Left threshold corner, pixels.
+    pub threshold_left: Point2<f64>,
+    /// Right threshold corner, pixels.
+    pub threshold_right: Point2<f64>,
+    /// Score: summed darkness contrast times depth, gray levels x pixels.
+    pub score: f64,
+}
+
+struct EdgePixel {
+    p: Point2<f64>,
+    tangent: Vector2<f64>,
+    /// Gradient (dark to bright), Sobel units.
+    grad: Vector2<f64>,
+    mag: f64,
+}
+
+/// The search, owning its buffers for one frame size.
+pub struct StripSearch {
+    p: SearchParams,
+    canny: Canny,
+    edges: GrayImage,
+    pixels: Vec<EdgePixel>,
+}
+
+/// Frame of the horizon: `origin` on it, `along` its unit direction (u increasing), `down` its
+/// unit normal toward the ground.
+#[derive(Clone, Copy, Debug)]
+pub struct HorizonFrame {
+    /// A point on the horizon, pixels.
+    pub origin: Point2<f64>,
+    /// Unit direction along the horizon.
+    pub along: Vector2<f64>,
+    /// Unit normal toward the ground.
+    pub down: Vector2<f64>,
+}
+
+impl StripSearch {
+    /// A search for `width` x `height` frames.
+    pub fn new(p: SearchParams, width: u32, height: u32) -> Self {
+        StripSearch {
+            p,
+            canny: Canny::new(width, height),
+            edges: GrayImage::new(width, height),
+            pixels: Vec::new(),
+        }
+    }
+
+    /// Runway strips in `frame` below the horizon `hz`, best first.
+    pub fn strips(&mut self, frame: &GrayImage, hz: &HorizonFrame) -> Vec<Strip> {
+        if self
+            .canny
+            .detect(frame, &mut self.edges, &self.p.canny)
+            .is_err()
+        {
+            return vec![];
+        }
+        self.collect_pixels(hz);
+        let vps = self.vanishing_candidates(frame, hz);
+        let mut strips = Vec::new();
+        for vp in vps {
+            strips.extend(self.strips_at(frame, hz, &vp));
+        }
+        strips.sort_by(|a, b| b.score.total_cmp(&a.score));
+        // drop near-duplicates (the same strip from neighbouring candidates)
+        let mut kept: Vec<Strip> = Vec::new();
+        for s in strips {
+            let dup = kept.iter().any(|k| {
+                (k.threshold_left - s.threshold_left).norm() < 3.0
+                    && (k.threshold_right - s.threshold_right).norm() < 3.0
+            });
+            if !dup {
+                kept.push(s);
+            }
+            if kept.len() == self.p.strips {
+                break;
+            }
+        }
+        kept
+    }
+
+    fn collect_pixels(&mut self, hz: &HorizonFrame) {
+        self.pixels.clear();
+        let (gx, gy) = self.canny.gradients();
+        let (w, h) = self.edges.dimensions();
+        for v in 1..h - 1 {
+            for u in 1..w - 1 {
+                if self.edges.get_pixel(u, v)[0] == 0 {
+                    continue;
+                }
+                let p = Point2::new(u as f64, v as f64);
+                if hz.down.dot(&(p - hz.origin)) < 2.0 {
+                    continue;
+                }
+                let g = Vector2::new(gx.get_pixel(u, v)[0] as f64, gy.get_pixel(u, v)[0] as f64);
+                let mag = g.norm();
+                if mag < 1.0 {
+                    continue;
+                }
+                self.pixels.push(EdgePixel {
+                    p,
+                    tangent: Vector2::new(-g.y, g.x) / mag,
+                    grad: g,
+                    mag,
+                });
+            }
+        }
+    }
+
+    /// Stage 1: where the edge pixels' tangents meet the horizon, by polarity.
+    fn vanishing_candidates(&self, frame: &GrayImage, hz: &HorizonFrame) -> Vec<Point2<f64>> {
+        let (w, _) = frame.dimensions();
+        let lo = -(w as f64) * 1.5;
+        let hi = (w as f64) * 1.5;
+        let bins = ((hi - lo) / self.p.vp_bin_px) as usize + 1;
+        let mut left = vec![0.0f64; bins];
+        let mut right = vec![0.0f64; bins];
+        let min_sin = 8f64.to_radians().sin();
+        let c = Point2::new(w as f64 / 2.0, 0.0);
+        // horizon coordinate of the image centre column, so the tally is centred on the image
+        let s_c = hz.along.dot(&(c - hz.origin));
+        for e in &self.pixels {
+            let mut t = e.tangent;
+            if t.dot(&hz.down) > 0.0 {
+                t = -t; // toward the horizon
+            }
+            let tn = t.dot(&hz.down);
+            if -tn < min_sin {
+                continue;
+            }
+            let y = hz.down.dot(&(e.p - hz.origin));
+            let lambda = -y / tn;
+            let s = hz.along.dot(&(e.p - hz.origin)) + lambda * t.dot(&hz.along) - s_c;
+            if s < lo || s >= hi {
+                continue;
+            }
+            let left_side = Vector2::new(t.y, -t.x);
+            let b = ((s - lo) / self.p.vp_bin_px) as usize;
+            if e.grad.dot(&left_side) > 0.0 {
+                left[b] += e.mag;
+            } else {
+                right[b] += e.mag;
+            }
+        }
+        let left = smooth(&left, 3);
+        let right = smooth(&right, 3);
+        let score: Vec<f64> = left.iter().zip(&right).map(|(a, b)| (a * b).sqrt()).collect();
+        peaks(&score, self.p.vp_candidates, (10.0 / self.p.vp_bin_px) as usize)
+            .into_iter()
+            .map(|i| {
+                let s = lo + (i as f64 + 0.5) * self.p.vp_bin_px + s_c;
+                hz.origin + hz.along * s
+            })
+            .collect()
+    }
+
+    /// Stages 2-3 at one vanishing point.
+    fn strips_at(&self, frame: &GrayImage, hz: &HorizonFrame, vp: &Point2<f64>) -> Vec<Strip> {
+        // slope q = 100 * along / down of (p - vp): the line's offset at 100 px below the VP
+        const QMAX: f64 = 400.0;
+        const QBIN: f64 = 0.5;
+        let bins = (2.0 * QMAX / QBIN) as usize;
+        let mut left = vec![0.0f64; bins];
+        let mut right = vec![0.0f64; bins];
+        let tol = self.p.pencil_tolerance_deg.to_radians().sin();
+        for e in &self.pixels {
+            let r = e.p - vp;
+            let y = r.dot(&hz.down);
+            if y < 3.0 {
+                continue;
+            }
+            let up = -r / r.norm();
+            if (e.tangent.x * up.y - e.tangent.y * up.x).abs() > tol {
+                continue;
+            }
+            let q = 100.0 * r.dot(&hz.along) / y;
+            if q.abs() >= QMAX {
+                continue;
+            }
+            let b = ((q + QMAX) / QBIN) as usize;
+            let left_side = Vector2::new(up.y, -up.x);
+            if e.grad.dot(&left_side) > 0.0 {
+                left[b] += e.mag;
+            } else {
+                right[b] += e.mag;
+            }
+        }
+        let left = smooth(&left, 2);
+        let right = smooth(&right, 2);
+        let lp = peaks(&left, 8, 2);
+        let rp = peaks(&right, 8, 2);
+        let q_of = |i: usize| (i as f64 + 0.5) * QBIN - QMAX;
+        let mut out = Vec::new();
+        for &i in &lp {
+            for &j in &rp {
+                let (ql, qr) = (q_of(i), q_of(j));
+                if qr - ql < 1.0 {
+                    continue;
+                }
+                if let Some(s) = self.score_strip(frame, hz, vp, ql, qr) {
+                    out.push(s);
+                }
+            }
+        }
+        out
+    }
+
+    /// Darkness and edge support of the strip between slopes `ql < qr` below `vp`.
+    fn score_strip(
+        &self,
+        frame: &GrayImage,
+        hz: &HorizonFrame,
+        vp: &Point2<f64>,
+        ql: f64,
+        qr: f64,
+    ) -> Option<Strip> {
+        let (w, h) = frame.dimensions();
+        let at = |y: f64, q: f64| vp + hz.down * y + hz.along * (q * y / 100.0);
+        let inside = |p: &Point2<f64>| {
+            p.x >= 1.0 && p.y >= 1.0 && p.x <= w as f64 - 2.0 && p.y <= h as f64 - 2.0
+        };
+        let mean = |y: f64, qa: f64, qb: f64| -> Option<f32> {
+            let (a, b) = (at(y, qa), at(y, qb));
+            let n = ((b - a).norm().ceil() as usize).clamp(2, 64);
+            let mut sum = 0.0;
+            for k in 0..n {
+                let p = a + (b - a) * ((k as f64 + 0.5) / n as f64);
+                sum += bilinear(frame, p.x, p.y)?;
+            }
+            Some(sum / n as f32)
+        };
+        let mut contrast = Vec::new();
+        let mut y = 2.0;
+        loop {
+            let (a, b) = (at(y, ql), at(y, qr));
+            if !inside(&a) || !inside(&b) {
+                break;
+            }
+            let width_px = (b - a).norm();
+            // flanks a strip-width wide (1 to 12 px), one pixel off the lines
+            let f = (width_px.clamp(1.0, 12.0) + 1.0) * 100.0 / y;
+            let g = 100.0 / y;
+            let inner = (width_px > 2.5).then_some(g).unwrap_or(0.0);
+            let (Some(mi), Some(ml), Some(mr)) = (
+                mean(y, ql + inner, qr - inner),
+                mean(y, ql - f, ql - g),
+                mean(y, qr + g, qr + f),
+            ) else {
+                break;
+            };
+            contrast.push(ml.min(mr) - mi);
+            y += 1.0;
+        }
+        // the dark run between the far end and the threshold; gaps of markings allowed
+        let tau = self.p.min_contrast;
+        let mut last = None;
+        let mut first = None;
+        let mut gap = 0usize;
+        let mut sum = 0.0f64;
+        for (k, &c) in contrast.iter().enumerate() {
+            if c > tau {
+                first.get_or_insert(k);
+                last = Some(k);
+                gap = 0;
+                sum += c as f64;
+            } else if first.is_some() {
+                gap += 1;
+                let len = k - first.unwrap();
+                if gap > 3usize.max(len / 4) {
+                    break;
+                }
+            }
+        }
+        let (first, last) = (first?, last?);
+        let len = last - first + 1;
+        if len < 4 || first as f64 > 0.8 * last as f64 {
+            return None;
+        }
+        let y_thr = 2.0 + last as f64 + 0.5;
+        Some(Strip {
+            vp: *vp,
+            threshold_left: at(y_thr, ql),
+            threshold_right: at(y_thr, qr),
+            score: sum,
+        })
+    }
+}
+
+fn smooth(v: &[f64], r: usize) -> Vec<f64> {
+    // triangular kernel of half-width r
+    let n = v.len();
+    let mut out = vec![0.0; n];
+    for i in 0..n {
+        let mut s = 0.0;
+        let mut wsum = 0.0;
+        for k in i.saturating_sub(r)..(i + r + 1).min(n) {
+            let w = (r + 1 - i.abs_diff(k)) as f64;
+            s += v[k] * w;
+            wsum += w;
+        }
+        out[i] = s / wsum;
+    }
+    out
+}
+
+/// Indices of up to `count` local maxima of `v`, largest first, at least `sep` bins apart and
+/// above a tenth of the largest.
+fn peaks(v: &[f64], count: usize, sep: usize) -> Vec<usize> {
+    let max = v.iter().cloned().fold(0.0, f64::max);
+    if max <= 0.0 {
+        return vec![];
+    }
+    let mut idx: Vec<usize> = (1..v.len().saturating_sub(1))
+        .filter(|&i| v[i] >= v[i - 1] && v[i] > v[i + 1] && v[i] > 0.1 * max)
+        .collect();
+    idx.sort_by(|&a, &b| v[b].total_cmp(&v[a]));
+    let mut out: Vec<usize> = Vec::new();
+    for i in idx {
+        if out.iter().all(|&o| o.abs_diff(i) >= sep) {
+            out.push(i);
+            if out.len() == count {
+                break;
+            }
+        }
+    }
+    out
+}

@@ -1,0 +1,573 @@
+//! Runway-relative state of a fixed-wing approach (CONVENTIONS.md runway frame).
+//!
+//! Two estimates live here, side by side:
+//! - [`vanishing_state`]: document 000's strategy. Pitch and bank come from the horizon; heading,
+//!   elevation and course from the runway's vanishing point and the threshold centre under the
+//!   small-angle, wings-level assumption; distance is not observed.
+//! - [`refine_pose`]: the full 6-DOF pose `R_cam_from_runway`, `t_cam_m` by Gauss-Newton on
+//!   image-plane distances of measured edge points to the projected model lines (side edges,
+//!   threshold, far end) and of horizon points to the dip cone, started from [`initial_pose`].
+//!
+//! All image points handed in here are *ideal* pinhole pixels (undistorted with
+//! [`Camera::undistort_pixel`]); the projection below applies no distortion.
+
+use crate::frames::{attitude_from_world_from_cam, dip_angle, Mount};
+use crate::{Camera, GeometryError, Line2};
+use nalgebra::{Matrix3, Matrix6, Point2, Rotation3, Vector2, Vector3, Vector6};
+
+/// Runway dimensions, metres.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunwayModel {
+    /// Width between the edge lines, metres.
+    pub width_m: f64,
+    /// Length from the threshold to the far end, metres.
+    pub length_m: f64,
+}
+
+/// The four named corners of CONVENTIONS.md, in their JSON order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Corner {
+    /// Left end of the landing threshold.
+    ThresholdLeft,
+    /// Right end of the landing threshold.
+    ThresholdRight,
+    /// Right end of the far runway end.
+    FarRight,
+    /// Left end of the far runway end.
+    FarLeft,
+}
+
+impl Corner {
+    /// All corners in JSON order.
+    pub const ALL: [Corner; 4] = [
+        Corner::ThresholdLeft,
+        Corner::ThresholdRight,
+        Corner::FarRight,
+        Corner::FarLeft,
+    ];
+
+    /// The JSON name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Corner::ThresholdLeft => "threshold_left",
+            Corner::ThresholdRight => "threshold_right",
+            Corner::FarRight => "far_right",
+            Corner::FarLeft => "far_left",
+        }
+    }
+}
+
+impl RunwayModel {
+    /// A corner in the runway frame, metres.
+    pub fn corner(&self, c: Corner) -> Vector3<f64> {
+        let w2 = self.width_m / 2.0;
+        let l = self.length_m;
+        match c {
+            Corner::ThresholdLeft => Vector3::new(0.0, -w2, 0.0),
+            Corner::ThresholdRight => Vector3::new(0.0, w2, 0.0),
+            Corner::FarRight => Vector3::new(l, w2, 0.0),
+            Corner::FarLeft => Vector3::new(l, -w2, 0.0),
+        }
+    }
+
+    /// One of the runway's straight boundaries as a 3D line (point, direction), runway frame.
+    pub fn boundary(&self, b: Boundary) -> (Vector3<f64>, Vector3<f64>) {
+        let w2 = self.width_m / 2.0;
+        match b {
+            Boundary::Left => (Vector3::new(0.0, -w2, 0.0), Vector3::x()),
+            Boundary::Right => (Vector3::new(0.0, w2, 0.0), Vector3::x()),
+            Boundary::Threshold => (Vector3::zeros(), Vector3::y()),
+            Boundary::FarEnd => (Vector3::new(self.length_m, 0.0, 0.0), Vector3::y()),
+            Boundary::Centreline => (Vector3::zeros(), Vector3::x()),
+        }
+    }
+}
+
+/// A straight runway boundary (or the centreline).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Boundary {
+    /// Left edge, `y = -W/2`.
+    Left,
+    /// Right edge, `y = +W/2`.
+    Right,
+    /// The landing threshold, `x = 0`.
+    Threshold,
+    /// The far end, `x = L`.
+    FarEnd,
+    /// The centreline, `y = 0`.
+    Centreline,
+}
+
+/// A camera pose in the runway frame: `X_cam = rotation * X_runway + translation`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunwayPose {
+    /// `R_cam_from_runway`.
+    pub rotation: Rotation3<f64>,
+    /// `t_cam_m`: the runway origin in camera coordinates, metres.
+    pub translation: Vector3<f64>,
+}
+
+impl RunwayPose {
+    /// A runway-frame point in camera coordinates, metres.
+    pub fn to_cam(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        self.rotation * p + self.translation
+    }
+
+    /// The camera centre in the runway frame, metres.
+    pub fn camera_position(&self) -> Vector3<f64> {
+        -(self.rotation.inverse() * self.translation)
+    }
+
+    /// Ideal pinhole pixel of a runway-frame point; `None` behind the camera.
+    pub fn project(&self, camera: &Camera, p: &Vector3<f64>) -> Option<Point2<f64>> {
+        ideal_project(camera, &self.to_cam(p))
+    }
+
+    /// Image line (ideal pixels) of a 3D line `point + s * direction` in the runway frame;
+    /// `None` when it passes through the camera centre.
+    pub fn project_line(
+        &self,
+        camera: &Camera,
+        point: &Vector3<f64>,
+        direction: &Vector3<f64>,
+    ) -> Option<Line2> {
+        let k = intrinsics(camera);
+        let a = k * self.to_cam(point);
+        let d = k * (self.rotation * direction);
+        line_from_homogeneous(&a.cross(&d))
+    }
+
+    /// Left-multiplied update: the camera turned by `omega` (rotation vector, camera frame)
+    /// about its centre, then the runway origin moved by `dt` (camera frame).
+    fn perturbed(&self, delta: &Vector6<f64>) -> RunwayPose {
+        let turn = Rotation3::new(Vector3::new(delta[0], delta[1], delta[2]));
+        RunwayPose {
+            rotation: turn * self.rotation,
+            translation: turn * self.translation + Vector3::new(delta[3], delta[4], delta[5]),
+        }
+    }
+}
+
+fn intrinsics(camera: &Camera) -> Matrix3<f64> {
+    Matrix3::new(
+        camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0,
+    )
+}
+
+/// Ideal pinhole projection of a camera-frame point (no distortion); `None` behind the camera.
+pub fn ideal_project(camera: &Camera, p_cam: &Vector3<f64>) -> Option<Point2<f64>> {
+    (p_cam.z > 1e-9).then(|| camera.pinhole_pixel(&Vector2::new(p_cam.x / p_cam.z, p_cam.y / p_cam.z)))
+}
+
+/// Ray of an ideal pinhole pixel, camera frame (not normalised).
+pub fn ideal_ray(camera: &Camera, p: &Point2<f64>) -> Vector3<f64> {
+    Vector3::new((p.x - camera.cx) / camera.fx, (p.y - camera.cy) / camera.fy, 1.0)
+}
+
+fn line_from_homogeneous(l: &Vector3<f64>) -> Option<Line2> {
+    // a u + b v + c = 0 with unit (a, b): rho = -c
+    let n = (l.x * l.x + l.y * l.y).sqrt();
+    (n > 1e-12 && l.iter().all(|x| x.is_finite())).then(|| Line2::new(-l.z / n, l.y.atan2(l.x)))
+}
+
+/// The approach state of CONVENTIONS.md from a pose; angles in radians.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ApproachState {
+    /// Body yaw relative to the runway axis, radians (positive: nose right of the runway direction).
+    pub heading: f64,
+    /// `atan2(height, distance)`, radians.
+    pub elevation: f64,
+    /// `atan2(lateral, distance)`, radians.
+    pub lateral: f64,
+    /// Vehicle roll relative to the runway plane, radians.
+    pub roll: f64,
+    /// Vehicle pitch relative to the runway plane, radians.
+    pub pitch: f64,
+    /// Camera position along -x of the runway frame, metres (`None` when not observed).
+    pub distance_m: Option<f64>,
+    /// Camera position along y, metres.
+    pub lateral_m: Option<f64>,
+    /// Camera height above the runway plane, metres.
+    pub height_m: Option<f64>,
+}
+
+/// The approach state of a full pose, through the camera `mount`.
+pub fn approach_state(pose: &RunwayPose, mount: &Mount) -> ApproachState {
+    let c = pose.camera_position();
+    let (distance, lateral, height) = (-c.x, c.y, -c.z);
+    let att = attitude_from_world_from_cam(&pose.rotation.inverse(), mount);
+    ApproachState {
+        heading: att.yaw,
+        elevation: height.atan2(distance),
+        lateral: lateral.atan2(distance),
+        roll: att.roll,
+        pitch: att.pitch,
+        distance_m: Some(distance),
+        lateral_m: Some(lateral),
+        height_m: Some(height),
+    }
+}
+
+/// Document 000's state: roll and pitch from the horizon (`roll`, `pitch` given, radians);
+/// heading, elevation and course from the vanishing point `vp` and the threshold centre `thr`
+/// (ideal pixels) with the small-angle approximation of a level aircraft: both points are turned
+/// by the roll about the principal point, then their offsets read as angles.
+pub fn vanishing_state(
+    camera: &Camera,
+    vp: &Point2<f64>,
+    thr: &Point2<f64>,
+    roll: f64,
+    pitch: f64,
+) -> ApproachState {
+    let (s, c) = roll.sin_cos();
+    // image rotated by -roll about the principal point (right roll tilts the scene left-down)
+    let level = |p: &Point2<f64>| {
+        let (du, dv) = (p.x - camera.cx, p.y - camera.cy);
+        (c * du + s * dv, -s * du + c * dv)
+    };
+    let (uv, vv) = level(vp);
+    let (ut, vt) = level(thr);
+    let az_vp = (uv / camera.fx).atan();
+    let az_thr = (ut / camera.fx).atan();
+    ApproachState {
+        heading: -az_vp,
+        elevation: (vt / camera.fy).atan() - (vv / camera.fy).atan(),
+        lateral: az_vp - az_thr,
+        roll,
+        pitch,
+        distance_m: None,
+        lateral_m: None,
+        height_m: None,
+    }
+}
+
+/// A first pose from the runway direction `vp_ray` (camera frame, toward the far end), the two
+/// threshold corners (ideal pixels) and the runway width. The runway's y axis is the direction of
+/// the threshold line in 3D, which lies in the plane through the camera and its image and is
+/// orthogonal to x; the height follows from the corners' separation on that plane. When a
+/// ground `down` direction (camera frame, e.g. from the horizon) is given, it replaces the
+/// threshold line's direction, which is poorly measured when the threshold is short in the image.
+pub fn initial_pose(
+    camera: &Camera,
+    model: &RunwayModel,
+    vp_ray: &Vector3<f64>,
+    threshold_left: &Point2<f64>,
+    threshold_right: &Point2<f64>,
+    down: Option<&Vector3<f64>>,
+) -> Option<RunwayPose> {
+    let x = vp_ray.try_normalize(1e-12)?;
+    let rl = ideal_ray(camera, threshold_left);
+    let rr = ideal_ray(camera, threshold_right);
+    let z = match down {
+        Some(d) => (d - x * x.dot(d)).try_normalize(1e-9)?,
+        None => {
+            // y lies in the threshold plane and is orthogonal to x
+            let n_thr = rl.cross(&rr);
+            let mut y = n_thr.cross(&x).try_normalize(1e-9)?;
+            if y.dot(&(rr - rl)) < 0.0 {
+                y = -y;
+            }
+            x.cross(&y)
+        }
+    };
+    // the ground is below the camera: the corners' rays must point to z's side
+    if z.dot(&rl) <= 0.0 || z.dot(&rr) <= 0.0 {
+        return None;
+    }
+    let y = z.cross(&x);
+    // points on the plane z . X = h: X = h r / (z . r)
+    let pl = rl / z.dot(&rl);
+    let pr = rr / z.dot(&rr);
+    let sep = (pr - pl).norm();
+    if sep < 1e-12 {
+        return None;
+    }
+    let h = model.width_m / sep;
+    let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    let translation = (pl + pr) * (h / 2.0);
+    Some(RunwayPose {
+        rotation,
+        translation,
+    })
+}
+
+/// Measurements for [`refine_pose`], ideal pixels.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Feature {
+    /// Points measured on the image of a runway boundary.
+    Edge {
+        /// Which boundary.
+        boundary: Boundary,
+        /// Measured points.
+        points: Vec<Point2<f64>>,
+    },
+    /// Points on the visible horizon (the earth's dip cone at the camera's height).
+    Horizon {
+        /// Measured points.
+        points: Vec<Point2<f64>>,
+    },
+    /// Points on the visible horizon whose common offset is free: only the horizon's tilt and
+    /// curve constrain the pose. Haze hides the farthest ground, so the visible edge of the sky
+    /// sits a fraction of a pixel below the geometric horizon, varying with visibility; its
+    /// direction is not biased that way.
+    HorizonTilt {
+        /// Measured points.
+        points: Vec<Point2<f64>>,
+    },
+}
+
+/// A refined pose with its covariance.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PoseFit {
+    /// The pose.
+    pub pose: RunwayPose,
+    /// Covariance of the left perturbation `(omega, dt)` (camera frame; radians and metres),
+    /// scaled by the residuals' own variance.
+    pub covariance: Matrix6<f64>,
+    /// RMS image residual over the inlying points, pixels.
+    pub rms_px: f64,
+    /// Points counted as inliers (within 3 robust sigmas).
+    pub inliers: usize,
+    /// Points used.
+    pub points: usize,
+}
+
+/// Tuning of [`refine_pose`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefineParams {
+    /// Gauss-Newton iterations at most.
+    pub iterations: usize,
+    /// Huber threshold of the robust weights, pixels.
+    pub huber_px: f64,
+    /// Weight of a horizon point relative to an edge point (the horizon is a softer feature).
+    pub horizon_weight: f64,
+}
+
+impl Default for RefineParams {
+    fn default() -> Self {
+        RefineParams {
+            iterations: 15,
+            huber_px: 1.0,
+            horizon_weight: 0.5,
+        }
+    }
+}
+
+fn residuals(
+    camera: &Camera,
+    model: &RunwayModel,
+    pose: &RunwayPose,
+    features: &[Feature],
+    out: &mut Vec<f64>,
+) -> bool {
+    out.clear();
+    for f in features {
+        match f {
+            Feature::Edge { boundary, points } => {
+                let (p, d) = model.boundary(*boundary);
+                let Some(line) = pose.project_line(camera, &p, &d) else {
+                    return false;
+                };
+                out.extend(points.iter().map(|q| line.signed_distance(q)));
+            }
+            Feature::Horizon { points } | Feature::HorizonTilt { points } => {
+                let down = pose.rotation * Vector3::z();
+                let height = -pose.camera_position().z;
+                let dip = dip_angle(height);
+                let start = out.len();
+                out.extend(points.iter().map(|q| {
+                    let r = ideal_ray(camera, q).normalize();
+                    (down.dot(&r).clamp(-1.0, 1.0).asin() - dip) * camera.fy
+                }));
+                if matches!(f, Feature::HorizonTilt { .. }) && !points.is_empty() {
+                    let mean = out[start..].iter().sum::<f64>() / points.len() as f64;
+                    out[start..].iter_mut().for_each(|r| *r -= mean);
+                }
+            }
+        }
+    }
+    out.iter().all(|r| r.is_finite())
+}
+
+fn weights_of(features: &[Feature], params: &RefineParams) -> Vec<f64> {
+    let mut w = Vec::new();
+    for f in features {
+        match f {
+            Feature::Edge { points, .. } => w.extend(std::iter::repeat_n(1.0, points.len())),
+            Feature::Horizon { points } | Feature::HorizonTilt { points } => {
+                w.extend(std::iter::repeat_n(params.horizon_weight, points.len()))
+            }
+        }
+    }
+    w
+}
+
+/// Gauss-Newton (Levenberg-damped, Huber-weighted) refinement of `init` against `features`.
+///
+/// # Errors
+/// [`GeometryError::Degenerate`] with fewer than seven points, or when the pose puts the runway
+/// behind the camera or the normal equations are singular.
+pub fn refine_pose(
+    camera: &Camera,
+    model: &RunwayModel,
+    init: &RunwayPose,
+    features: &[Feature],
+    params: &RefineParams,
+) -> Result<PoseFit, GeometryError> {
+    let base_w = weights_of(features, params);
+    let n = base_w.len();
+    if n < 7 {
+        return Err(GeometryError::Degenerate {
+            reason: "a runway pose needs at least seven measured points",
+        });
+    }
+    let bad = GeometryError::Degenerate {
+        reason: "runway pose does not project",
+    };
+    let mut pose = *init;
+    let mut r = Vec::with_capacity(n);
+    let mut rp = Vec::with_capacity(n);
+    let mut rm = Vec::with_capacity(n);
+    if !residuals(camera, model, &pose, features, &mut r) {
+        return Err(bad);
+    }
+    let scale = pose.translation.norm().max(1.0);
+    // perturbation steps: radians for the turn, metres scaled to the range for the shift
+    let steps = [1e-6, 1e-6, 1e-6, 1e-6 * scale, 1e-6 * scale, 1e-6 * scale];
+    let mut lambda = 1e-3;
+    let mut jac = vec![[0.0f64; 6]; n];
+    let mut w = base_w.clone();
+    let cost = |r: &[f64], w: &[f64]| r.iter().zip(w).map(|(a, b)| a * a * b).sum::<f64>();
+    for _ in 0..params.iterations {
+        for (wi, (ri, bi)) in w.iter_mut().zip(r.iter().zip(&base_w)) {
+            let a = ri.abs() * bi.sqrt();
+            *wi = bi * if a <= params.huber_px { 1.0 } else { params.huber_px / a };
+        }
+        for k in 0..6 {
+            let mut d = Vector6::zeros();
+            d[k] = steps[k];
+            if !residuals(camera, model, &pose.perturbed(&d), features, &mut rp)
+                || !residuals(camera, model, &pose.perturbed(&-d), features, &mut rm)
+            {
+                return Err(bad);
+            }
+            for i in 0..n {
+                jac[i][k] = (rp[i] - rm[i]) / (2.0 * steps[k]);
+            }
+        }
+        let (h, g) = normal_equations(&jac, &r, &w);
+        let c0 = cost(&r, &w);
+        let mut improved = false;
+        let mut converged = false;
+        for _ in 0..8 {
+            let mut hd = h;
+            for k in 0..6 {
+                hd[(k, k)] += lambda * h[(k, k)].max(1e-12);
+            }
+            let Some(step) = hd.cholesky().map(|c| c.solve(&(-g))) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let cand = pose.perturbed(&step);
+            if residuals(camera, model, &cand, features, &mut rp) && cost(&rp, &w) < c0 {
+                pose = cand;
+                std::mem::swap(&mut r, &mut rp);
+                lambda = (lambda * 0.3).max(1e-9);
+                improved = true;
+                // converged when the step is a thousandth of the differentiation steps' scale
+                converged = step.iter().zip(&steps).all(|(s, h)| s.abs() < h * 1e-1);
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved || converged {
+            break;
+        }
+    }
+    // covariance from the final Jacobian and the inliers' residual variance
+    for k in 0..6 {
+        let mut d = Vector6::zeros();
+        d[k] = steps[k];
+        if !residuals(camera, model, &pose.perturbed(&d), features, &mut rp)
+            || !residuals(camera, model, &pose.perturbed(&-d), features, &mut rm)
+        {
+            return Err(bad);
+        }
+        for i in 0..n {
+            jac[i][k] = (rp[i] - rm[i]) / (2.0 * steps[k]);
+        }
+    }
+    let (h, _) = normal_equations(&jac, &r, &w);
+    let inl: Vec<f64> = r
+        .iter()
+        .zip(&base_w)
+        .filter(|(ri, bi)| ri.abs() * bi.sqrt() <= 3.0 * params.huber_px)
+        .map(|(ri, bi)| ri * ri * bi)
+        .collect();
+    let inliers = inl.len();
+    let rms = (inl.iter().sum::<f64>() / inliers.max(1) as f64).sqrt();
+    let sigma2 = inl.iter().sum::<f64>() / (inliers.saturating_sub(6).max(1)) as f64;
+    let covariance = h
+        .try_inverse()
+        .ok_or(GeometryError::Degenerate {
+            reason: "runway pose normal equations are singular",
+        })?
+        * sigma2;
+    Ok(PoseFit {
+        pose,
+        covariance,
+        rms_px: rms,
+        inliers,
+        points: n,
+    })
+}
+
+fn normal_equations(jac: &[[f64; 6]], r: &[f64], w: &[f64]) -> (Matrix6<f64>, Vector6<f64>) {
+    let mut h = Matrix6::zeros();
+    let mut g = Vector6::zeros();
+    for ((j, ri), wi) in jac.iter().zip(r).zip(w) {
+        let jv = Vector6::from_row_slice(j);
+        h += jv * jv.transpose() * *wi;
+        g += jv * (ri * wi);
+    }
+    (h, g)
+}
+
+/// Standard deviations of the approach state from a pose covariance, by a numerical Jacobian:
+/// `(heading, elevation, lateral, roll, pitch)` in radians and `(distance, lateral, height)` in
+/// metres.
+pub fn approach_sigmas(fit: &PoseFit, mount: &Mount) -> ([f64; 5], [f64; 3]) {
+    let f = |p: &RunwayPose| {
+        let s = approach_state(p, mount);
+        [
+            s.heading,
+            s.elevation,
+            s.lateral,
+            s.roll,
+            s.pitch,
+            s.distance_m.unwrap_or(0.0),
+            s.lateral_m.unwrap_or(0.0),
+            s.height_m.unwrap_or(0.0),
+        ]
+    };
+    let scale = fit.pose.translation.norm().max(1.0);
+    let steps = [1e-6, 1e-6, 1e-6, 1e-6 * scale, 1e-6 * scale, 1e-6 * scale];
+    let mut jac = nalgebra::SMatrix::<f64, 8, 6>::zeros();
+    for k in 0..6 {
+        let mut d = Vector6::zeros();
+        d[k] = steps[k];
+        let a = f(&fit.pose.perturbed(&d));
+        let b = f(&fit.pose.perturbed(&-d));
+        for i in 0..8 {
+            let mut diff = a[i] - b[i];
+            if i < 5 {
+                diff = (diff + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
+                    - std::f64::consts::PI;
+            }
+            jac[(i, k)] = diff / (2.0 * steps[k]);
+        }
+    }
+    let cov = jac * fit.covariance * jac.transpose();
+    let s = |i: usize| cov[(i, i)].max(0.0).sqrt();
+    ([s(0), s(1), s(2), s(3), s(4)], [s(5), s(6), s(7)])
+}
