@@ -95,8 +95,8 @@ fn main() {
                     (s.distance_m.unwrap() / d - 1.0).abs() * 100.0,
                 ]);
                 if std::env::var("QUIET").is_err() { println!(
-                    "{frame} present={present} conf={:.2} corner_err={:.2},{:.2} d={:.0} derr={:+.1}% head={:+.2} elev={:+.3} lat={:+.3} rms={:.2} n={} doc: head={:+.2} elev={:+.3} lat={:+.3}",
-                    r.confidence,
+                    "{frame} sigma={:.2} present={present} conf={:.2} corner_err={:.2},{:.2} d={:.0} derr={:+.1}% head={:+.2} elev={:+.3} lat={:+.3} rms={:.2} n={} doc: head={:+.2} elev={:+.3} lat={:+.3}",
+                    r.edge_sigma_px, r.confidence,
                     e(0),
                     e(1),
                     d,

@@ -26,6 +26,7 @@ use alight_geometry::{fit::fit_line_tls, Camera, Line2};
 use alight_image::GrayImage;
 use measure::{
     measure, measure_template, stations, template_stations, MeasureParams, Pattern, Station,
+    TemplateStation,
 };
 use nalgebra::{Point2, Vector2, Vector3};
 use search::{HorizonFrame, SearchParams, Strip, StripSearch};
@@ -59,6 +60,8 @@ pub struct Runway {
     pub horizon: Option<Horizon>,
     /// Confidence in [0, 1].
     pub confidence: f64,
+    /// Blur of the edges, estimated from the template fits (optics and pixel), pixels.
+    pub edge_sigma_px: f64,
     /// Edge points the fit used, per boundary, ideal pixels.
     pub edge_points: Vec<(Boundary, Vec<Point2<f64>>)>,
 }
@@ -128,7 +131,7 @@ pub struct RunwayParams {
     pub model: RunwayModel,
     /// Runway paint.
     pub markings: Markings,
-    /// Blur of the edge template (optics and pixel together), pixels.
+    /// Blur of the edge template when it is not estimated (optics and pixel together), pixels.
     pub edge_sigma_px: f64,
     /// Acquisition search.
     pub search: SearchParams,
@@ -204,22 +207,47 @@ impl RunwayDetector {
     /// [`DetectError::FrameSize`] for a frame of another size than the camera's.
     pub fn detect(&mut self, frame: &GrayImage) -> Result<Option<Runway>, DetectError> {
         self.check(frame)?;
-        let Some(hz) = self.horizon.detect(frame)? else {
-            return Ok(None);
-        };
-        let Some(hf) = horizon_frame(&hz, &self.camera) else {
-            return Ok(None);
-        };
-        let strips = self.search.strips(frame, &hf);
-        let mut best: Option<Runway> = None;
-        for s in &strips {
-            if let Some(r) = self.from_strip(frame, s, &hz) {
-                if best.as_ref().is_none_or(|b| r.confidence > b.confidence) {
-                    best = Some(r);
+        let first = self.horizon.detect(frame)?;
+        if let Some(hz) = &first {
+            if let Some(r) = self.detect_below(frame, hz) {
+                return Ok(Some(r));
+            }
+        }
+        // the region criterion's best split is sometimes a field boundary: try its runners-up
+        for c in self.horizon.coarse_candidates(frame, 3) {
+            let Some(hz) = self.horizon.refine(frame, &c.line, &c.sky_point, 16) else {
+                continue;
+            };
+            let same = first.as_ref().is_some_and(|f| {
+                (f.line.theta - hz.line.theta).abs() < 0.02 && (f.line.rho - hz.line.rho).abs() < 3.0
+            });
+            if !same {
+                if let Some(r) = self.detect_below(frame, &hz) {
+                    return Ok(Some(r));
                 }
             }
         }
-        Ok(best.filter(|r| r.confidence >= self.p.min_confidence))
+        Ok(None)
+    }
+
+    /// The best runway below horizon `hz`, if one passes.
+    fn detect_below(&mut self, frame: &GrayImage, hz: &Horizon) -> Option<Runway> {
+        let hf = horizon_frame(hz, &self.camera)?;
+        let strips = self.search.strips(frame, &hf);
+        // the strip's own evidence (darkness over its depth) times the fit's confidence
+        let mut best: Option<(f64, Runway)> = None;
+        for s in &strips {
+            if let Some(r) = self.from_strip(frame, s, hz) {
+                if r.confidence < self.p.min_confidence {
+                    continue;
+                }
+                let rank = r.confidence * s.score;
+                if best.as_ref().is_none_or(|(b, _)| rank > *b) {
+                    best = Some((rank, r));
+                }
+            }
+        }
+        best.map(|(_, r)| r)
     }
 
     /// Tracking: refines from the last fix when there is one, searching afresh when there is
@@ -231,7 +259,14 @@ impl RunwayDetector {
         self.check(frame)?;
         if let Some(last) = self.last.take() {
             let hz_points = self.horizon_points(frame, &last.fit.pose);
-            let r = self.refine_from(frame, &last.fit.pose, hz_points, None, 4.0);
+            let r = self.refine_from(
+                frame,
+                &last.fit.pose,
+                hz_points,
+                None,
+                4.0,
+                Some(last.edge_sigma_px),
+            );
             if let Some(r) = r.filter(|r| r.confidence >= self.p.min_confidence) {
                 self.last = Some(r.clone());
                 return Ok(Some(r));
@@ -259,7 +294,7 @@ impl RunwayDetector {
             .iter()
             .filter_map(|p| cam.undistort_pixel(p))
             .collect();
-        self.refine_from(frame, &init, hz_points, Some(hz.clone()), 5.0)
+        self.refine_from(frame, &init, hz_points, Some(hz.clone()), 5.0, None)
     }
 
     /// Points on the horizon predicted by `pose`, measured (strongest step) across it.
@@ -306,12 +341,14 @@ impl RunwayDetector {
         hz_points: Vec<Point2<f64>>,
         horizon: Option<Horizon>,
         search_px: f64,
+        known_sigma: Option<f64>,
     ) -> Option<Runway> {
         let cam = self.camera;
         let model = self.p.model;
         let mut pose = *init;
         let mut fit = None;
         let mut measured: Vec<(Boundary, Vec<Point2<f64>>, usize)> = Vec::new();
+        let mut sigma = known_sigma;
         for round in 0..self.p.rounds {
             let mp = MeasureParams {
                 search_px: if round == 0 {
@@ -322,33 +359,40 @@ impl RunwayDetector {
                 ..self.p.measure
             };
             measured.clear();
-            for b in [Boundary::Left, Boundary::Right, Boundary::Threshold] {
-                let margin = mp.search_px + 8.0;
-                let template_search = if round == 1 { 3.0 } else { 1.5 };
-                let (pts, n) = if round == 0 {
-                    // first round: the outermost step, wide, to pull a rough start in
+            let margin = mp.search_px + 8.0;
+            let bounds = [Boundary::Left, Boundary::Right, Boundary::Threshold];
+            if round == 0 {
+                // first round: the outermost step, wide, to pull a rough start in
+                for b in bounds {
                     let st = stations(&cam, &model, &pose, b, mp.station_px, margin, 3.0);
                     let pts: Vec<Point2<f64>> = st
                         .iter()
                         .filter_map(|s| measure(frame, s, &mp, &mut self.profile))
                         .filter_map(|p| cam.undistort_pixel(&p))
                         .collect();
-                    (pts, st.len())
-                } else {
-                    let pattern = self.p.markings.pattern(b);
-                    let st = template_stations(
-                        &cam, &model, &pose, b, &pattern, mp.station_px, margin, 3.0,
-                    );
+                    measured.push((b, pts, st.len()));
+                }
+            } else {
+                let template_search = if round == 1 { 3.0 } else { 1.5 };
+                let st: Vec<Vec<TemplateStation>> = bounds
+                    .iter()
+                    .map(|&b| {
+                        let pattern = self.p.markings.pattern(b);
+                        template_stations(&cam, &model, &pose, b, &pattern, mp.station_px, margin, 3.0)
+                    })
+                    .collect();
+                if sigma.is_none() {
+                    sigma = Some(estimate_blur(frame, &st, template_search, mp.min_step));
+                }
+                let sg = sigma.unwrap_or(self.p.edge_sigma_px);
+                for (b, st) in bounds.iter().zip(&st) {
                     let pts: Vec<Point2<f64>> = st
                         .iter()
-                        .filter_map(|s| {
-                            measure_template(frame, s, self.p.edge_sigma_px, template_search, mp.min_step)
-                        })
+                        .filter_map(|s| measure_template(frame, s, sg, template_search, mp.min_step))
                         .filter_map(|(p, _)| cam.undistort_pixel(&p))
                         .collect();
-                    (pts, st.len())
-                };
-                measured.push((b, pts, n));
+                    measured.push((*b, pts, st.len()));
+                }
             }
             let mut features: Vec<Feature> = measured
                 .iter()
@@ -371,7 +415,9 @@ impl RunwayDetector {
             fit = Some(f);
         }
         let fit = fit?;
-        self.assemble(frame, fit, &measured, horizon)
+        let mut r = self.assemble(frame, fit, &measured, horizon)?;
+        r.edge_sigma_px = sigma.unwrap_or(self.p.edge_sigma_px);
+        Some(r)
     }
 
     fn assemble(
@@ -453,6 +499,7 @@ impl RunwayDetector {
             document_state,
             horizon,
             confidence,
+            edge_sigma_px: self.p.edge_sigma_px,
             edge_points,
         })
     }
@@ -528,4 +575,50 @@ fn horizon_down(camera: &Camera, hz: &Horizon) -> Option<Vector3<f64>> {
         n = -n;
     }
     Some(n)
+}
+
+/// The edge blur that makes the template fit best over all stations: a grid over plausible
+/// blurs (optics from sharp to a pixel and a half), refined by a parabola, pixels.
+fn estimate_blur(
+    frame: &GrayImage,
+    stations: &[Vec<TemplateStation>],
+    search_px: f64,
+    min_step: f32,
+) -> f64 {
+    const GRID: [f64; 7] = [0.4, 0.55, 0.7, 0.85, 1.0, 1.2, 1.45];
+    // every third station is enough to tell the blur
+    let cost: Vec<f64> = GRID
+        .iter()
+        .map(|&sg| {
+            let (mut sum, mut n) = (0.0, 0usize);
+            for st in stations.iter().flat_map(|v| v.iter().step_by(3)) {
+                if let Some((_, rms)) = measure_template(frame, st, sg, search_px, min_step) {
+                    sum += rms * rms;
+                    n += 1;
+                }
+            }
+            if n == 0 {
+                f64::INFINITY
+            } else {
+                sum / n as f64
+            }
+        })
+        .collect();
+    let i = (0..GRID.len())
+        .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))
+        .unwrap_or(2);
+    if i == 0 || i == GRID.len() - 1 || !cost[i].is_finite() {
+        return GRID[i];
+    }
+    // parabola through the three grid points around the minimum (uneven spacing)
+    let (x0, x1, x2) = (GRID[i - 1], GRID[i], GRID[i + 1]);
+    let (y0, y1, y2) = (cost[i - 1], cost[i], cost[i + 1]);
+    let den = (x0 - x1) * (x0 - x2) * (x1 - x2);
+    let a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den;
+    let b = (x2 * x2 * (y0 - y1) + x1 * x1 * (y2 - y0) + x0 * x0 * (y1 - y2)) / den;
+    if a > 0.0 {
+        (-b / (2.0 * a)).clamp(x0, x2)
+    } else {
+        x1
+    }
 }
