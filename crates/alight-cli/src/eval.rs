@@ -20,6 +20,8 @@ use std::path::{Path, PathBuf};
 pub enum What {
     /// Horizon detection.
     Horizon,
+    /// Runway detection and runway-relative pose (`alight render runway` sets).
+    Runway,
 }
 
 #[derive(Args, Debug)]
@@ -28,19 +30,20 @@ pub struct EvalArgs {
     #[arg(value_enum)]
     what: What,
     /// The labelled set.
-    dir: PathBuf,
-    /// Method (as `alight horizon`).
-    #[arg(long, value_enum, default_value = "auto")]
-    method: MethodArg,
+    pub dir: PathBuf,
+    /// Method, as the subcommand takes it (horizon: auto, edge, prior, region; runway:
+    /// default, paper).
+    #[arg(long)]
+    pub method: Option<String>,
     /// Track through the set in file order (a sequence).
     #[arg(long)]
-    track: bool,
+    pub track: bool,
     /// Print the summary as one JSON object.
     #[arg(long)]
-    json: bool,
+    pub json: bool,
     /// Write per-frame results as JSON Lines to this file.
     #[arg(long)]
-    frames_out: Option<PathBuf>,
+    pub frames_out: Option<PathBuf>,
 }
 
 struct Item {
@@ -180,7 +183,7 @@ fn mean_vertical_error(det: &Line2, pts: &[(f64, f64)]) -> f64 {
     errs.iter().sum::<f64>() / errs.len().max(1) as f64
 }
 
-fn median(v: &mut [f64]) -> f64 {
+pub fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;
     }
@@ -188,13 +191,35 @@ fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
-fn mean(v: &[f64]) -> f64 {
+pub fn mean(v: &[f64]) -> f64 {
     v.iter().sum::<f64>() / v.len().max(1) as f64
 }
 
 pub fn run(a: &EvalArgs) -> Result<()> {
+    match a.what {
+        What::Horizon => run_horizon(a),
+        What::Runway => crate::eval_runway::run(a),
+    }
+}
+
+/// Parses `--method` for a subcommand's method type.
+pub fn method_of<M: ValueEnum>(s: &Option<String>, default: M) -> Result<M> {
+    match s {
+        None => Ok(default),
+        Some(s) => M::from_str(s, true).map_err(|_| {
+            let names: Vec<String> = M::value_variants()
+                .iter()
+                .filter_map(|v| v.to_possible_value().map(|p| p.get_name().to_string()))
+                .collect();
+            anyhow::anyhow!("--method {s}: expected one of {}", names.join(", "))
+        }),
+    }
+}
+
+fn run_horizon(a: &EvalArgs) -> Result<()> {
     let (items, camera, kind) = load(&a.dir)?;
-    let mut det = Detectors::new(a.method);
+    let method = method_of(&a.method, MethodArg::Auto)?;
+    let mut det = Detectors::new(method);
     let mut said = true; // evaluation: the default camera is documented, no need to repeat it
     let mut frames_out = a
         .frames_out
@@ -292,7 +317,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let summary = serde_json::json!({
         "set": a.dir.display().to_string(),
         "kind": kind,
-        "method": format!("{:?}", a.method).to_lowercase(),
+        "method": format!("{method:?}").to_lowercase(),
         "track": a.track,
         "frames": items.len(),
         "with_horizon": total,

@@ -2,10 +2,12 @@
 
 mod camera_file;
 mod eval;
+mod eval_runway;
 mod frames;
 mod horizon;
 mod overlay;
 mod render;
+mod runway;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -25,6 +27,8 @@ struct Cli {
 enum Command {
     /// Find the horizon and roll and pitch from it, in images or a Y4M stream.
     Horizon(horizon::HorizonArgs),
+    /// Find the runway and the runway-relative state (angles and 6-DOF pose) in images or a Y4M stream.
+    Runway(runway::RunwayArgs),
     /// Score a detector on a labelled set (real frames or `alight render` output).
     Eval(eval::EvalArgs),
     /// Render scenes with exact truth: horizon, runway approach or landing target.
@@ -35,6 +39,7 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Horizon(args) => horizon::run(&args),
+        Command::Runway(args) => runway::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),
     };

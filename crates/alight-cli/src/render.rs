@@ -4,8 +4,9 @@ use crate::{camera_file, overlay};
 use alight_geometry::Camera;
 use alight_sim::render::RenderParams;
 use alight_sim::scenario::{
-    frame_rng, horizon_scene, runway_scene, shoot, target_scene, HorizonOptions, Look, Occlusion,
-    RunwayOptions, SensorChoice, Surface, TargetOptions,
+    frame_rng, horizon_scene, runway_scene, runway_sequence_scene, shoot, target_scene,
+    HorizonOptions, Look, Occlusion, RunwayOptions, SensorChoice, SequenceStep, Surface,
+    TargetOptions,
 };
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
@@ -104,6 +105,13 @@ pub struct RenderArgs {
     /// Runway: length, metres.
     #[arg(long, default_value_t = 1000.0)]
     runway_length_m: f64,
+    /// Runway: fraction of frames with no runway on the ground.
+    #[arg(long, default_value_t = 0.0)]
+    no_runway_fraction: f64,
+    /// Runway: a sequence, the aircraft this many metres closer each frame along a straight
+    /// approach (for tracking); default independent frames.
+    #[arg(long)]
+    sequence_step_m: Option<f64>,
     /// Target: fraction of frames without the T.
     #[arg(long, default_value_t = 0.15)]
     no_target_fraction: f64,
@@ -200,9 +208,21 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         sensor,
         ..HorizonOptions::default()
     };
+    if !(0.0..=1.0).contains(&a.no_runway_fraction) {
+        bail!(
+            "--no-runway-fraction {}: must be a fraction in [0, 1]",
+            a.no_runway_fraction
+        );
+    }
+    if let Some(s) = a.sequence_step_m {
+        if !(s.is_finite() && s >= 0.0) {
+            bail!("--sequence-step-m {s}: must be a distance in metres, 0 or more");
+        }
+    }
     let runway = RunwayOptions {
         width_m: a.runway_width_m,
         length_m: a.runway_length_m,
+        no_runway_fraction: a.no_runway_fraction,
         sensor,
         ..RunwayOptions::default()
     };
@@ -230,7 +250,17 @@ pub fn run(a: &RenderArgs) -> Result<()> {
                 (s, serde_json::to_value(t)?)
             }
             Kind::Runway => {
-                let (s, t) = runway_scene(&camera, &runway, &mut rng, &name);
+                let (s, t) = match a.sequence_step_m {
+                    None => runway_scene(&camera, &runway, &mut rng, &name),
+                    Some(step_m) => runway_sequence_scene(
+                        &camera,
+                        &runway,
+                        &frame_rng(a.seed, u64::MAX),
+                        &mut rng,
+                        SequenceStep { index: i, step_m },
+                        &name,
+                    ),
+                };
                 (s, serde_json::to_value(t)?)
             }
             Kind::Target => {

@@ -597,6 +597,8 @@ pub struct RunwayOptions {
     pub max_roll_deg: f64,
     /// Pitch range, degrees.
     pub pitch_deg: (f64, f64),
+    /// Fraction of frames with no runway on the ground (the same fields, unpaved).
+    pub no_runway_fraction: f64,
     /// Sensor effects.
     pub sensor: SensorChoice,
 }
@@ -612,9 +614,21 @@ impl Default for RunwayOptions {
             max_heading_deg: 10.0,
             max_roll_deg: 15.0,
             pitch_deg: (-6.0, 2.0),
+            no_runway_fraction: 0.0,
             sensor: SensorChoice::default(),
         }
     }
+}
+
+/// Where frame `index` of an approach sequence is: `step_m` closer along a straight line to the
+/// threshold each frame (the lateral angle and glide angle held), with slow swings of heading,
+/// roll and pitch about the start's attitude.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SequenceStep {
+    /// Frame index in the sequence.
+    pub index: u64,
+    /// Distance flown toward the threshold per frame, metres.
+    pub step_m: f64,
 }
 
 /// Draws a runway approach scene and its truth. World frame = runway frame.
@@ -624,17 +638,57 @@ pub fn runway_scene(
     rng: &mut ChaCha8Rng,
     frame: &str,
 ) -> (Scene, RunwayTruth) {
-    let sensor = sample_sensor(rng, &o.sensor);
-    let dist = uni(rng, o.distance_m.0, o.distance_m.1);
+    runway_scene_in(camera, o, rng, None, frame)
+}
+
+/// Frame `step.index` of an approach sequence: the world and the start are drawn from
+/// `base` (the same generator for every frame of the sequence), the sensor's noise and the
+/// attitude sensor's vibration from `rng` (this frame's own).
+pub fn runway_sequence_scene(
+    camera: &Camera,
+    o: &RunwayOptions,
+    base: &ChaCha8Rng,
+    rng: &mut ChaCha8Rng,
+    step: SequenceStep,
+    frame: &str,
+) -> (Scene, RunwayTruth) {
+    let mut world_rng = base.clone();
+    runway_scene_in(camera, o, &mut world_rng, Some((rng, step)), frame)
+}
+
+fn runway_scene_in(
+    camera: &Camera,
+    o: &RunwayOptions,
+    rng: &mut ChaCha8Rng,
+    sequence: Option<(&mut ChaCha8Rng, SequenceStep)>,
+    frame: &str,
+) -> (Scene, RunwayTruth) {
+    let mut sensor = sample_sensor(rng, &o.sensor);
+    let dist0 = uni(rng, o.distance_m.0, o.distance_m.1);
     let glide = uni(rng, o.glide_deg.0, o.glide_deg.1).to_radians();
-    let lateral = uni(rng, -o.lateral_fraction, o.lateral_fraction) * dist;
-    let height = dist * glide.tan();
-    let prior = Euler {
+    let lateral0 = uni(rng, -o.lateral_fraction, o.lateral_fraction) * dist0;
+    let mut prior = Euler {
         roll: uni(rng, -o.max_roll_deg, o.max_roll_deg).to_radians(),
         pitch: uni(rng, o.pitch_deg.0, o.pitch_deg.1).to_radians(),
         yaw: uni(rng, -o.max_heading_deg, o.max_heading_deg).to_radians(),
     };
-    let att = vibrate(rng, &prior, o.sensor.clean);
+    let paved = rng.random::<f64>() >= o.no_runway_fraction;
+    let (dist, att) = match sequence {
+        None => (dist0, vibrate(rng, &prior, o.sensor.clean)),
+        Some((frame_rng, step)) => {
+            let k = step.index as f64;
+            // at least 60 m out: the approach ends where the threshold leaves the view
+            let dist = (dist0 - k * step.step_m).max(60.0);
+            let phase = |period: f64| (2.0 * std::f64::consts::PI * k / period).sin();
+            prior.yaw += 2f64.to_radians() * phase(40.0);
+            prior.roll *= (2.0 * std::f64::consts::PI * k / 60.0).cos();
+            prior.pitch += 0.5f64.to_radians() * phase(25.0);
+            sensor = sample_sensor(frame_rng, &o.sensor);
+            (dist, vibrate(frame_rng, &prior, o.sensor.clean))
+        }
+    };
+    let lateral = lateral0 * dist / dist0;
+    let height = dist * glide.tan();
     let wfc = world_from_cam(&att, &Mount::Forward);
     let position = Vector3::new(-dist, lateral, -height);
     let pose = CameraPose {
@@ -668,7 +722,11 @@ pub fn runway_scene(
             gradient_rad: uni(rng, 0.2, 0.5),
             clouds,
         },
-        ground: Ground::Airfield { land, runway },
+        ground: if paved {
+            Ground::Airfield { land, runway }
+        } else {
+            Ground::Land(land)
+        },
         silhouettes: vec![],
         haze: Haze {
             visibility_m: uni(rng, 5_000.0, 30_000.0),
@@ -702,7 +760,8 @@ pub fn runway_scene(
         .map(|p| px(&p));
     let truth = RunwayTruth {
         frame: frame.to_string(),
-        present: in_view[0] && in_view[1],
+        present: paved && in_view[0] && in_view[1],
+        paved,
         corners_px,
         corners_in_view: in_view,
         left_edge: edge(pts[0], pts[3]),

@@ -96,8 +96,11 @@ pub struct HorizonTruth {
 pub struct RunwayTruth {
     /// Image file name.
     pub frame: String,
-    /// Both threshold corners are in view.
+    /// Both threshold corners are in view (and the runway is there).
     pub present: bool,
+    /// The ground has a runway (false on the frames made without one; the corners are then
+    /// where it would be).
+    pub paved: bool,
     /// Corners in pixels: threshold_left, threshold_right, far_right, far_left (may lie outside).
     pub corners_px: [[f64; 2]; 4],
     /// Which corners are on the image.

@@ -278,6 +278,17 @@ fn locate_on_boundary(
     Some((dr * ar - rr * ad) / det)
 }
 
+/// The result of a template measurement.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TemplateFit {
+    /// The boundary's position, image pixels.
+    pub point: Point2<f64>,
+    /// RMS residual of the fit, gray levels.
+    pub rms: f64,
+    /// Fitted levels by label (outside first), gray levels.
+    pub levels: [f64; 4],
+}
+
 /// Measures the boundary offset at a template station: the shift `delta` (pixels along the
 /// outward normal, within `search_px`) at which the blurred step pattern, with its levels free,
 /// fits the profile best, and that fit's RMS residual (gray levels). Transitions farther inward
@@ -289,7 +300,7 @@ pub fn measure_template(
     sigma_px: f64,
     search_px: f64,
     min_step: f32,
-) -> Option<(Point2<f64>, f64)> {
+) -> Option<TemplateFit> {
     // the profile reaches `reach_px` inward of the farthest shift; transitions within it are
     // modelled
     let st = &ts.station;
@@ -319,7 +330,7 @@ pub fn measure_template(
     let m = labels.iter().max().map_or(1, |l| l + 1).min(4);
     // stretch j lies between transitions j-1 (outer) and j (inner); its blurred indicator at s is
     // Phi((s - inner)/sigma) - Phi((s - outer)/sigma) with the outside open-ended
-    let fit = |delta: f64| -> (f64, f64) {
+    let fit = |delta: f64| -> (f64, [f64; 4]) {
         let mut ata = [[0.0f64; 8]; 8];
         let mut atb = [0.0f64; 8];
         let mut cdf = [0.0f64; 8];
@@ -356,12 +367,10 @@ pub fn measure_template(
             let v: f64 = (0..m).map(|a| x[a] * sse_rows[i][a]).sum();
             sse += (v - f[i]) * (v - f[i]);
         }
-        // the boundary's own contrast: outside against the first stretch inside
-        let inside = labels.get(1).copied().unwrap_or(0).min(3);
-        (sse, (x[0] - x[inside]).abs())
+        (sse, [x[0], x[1], x[2], x[3]])
     };
     let steps = (search_px / 0.1).round() as i32;
-    let mut best = (f64::INFINITY, 0.0, 0i32);
+    let mut best = (f64::INFINITY, [0.0; 4], 0i32);
     let mut sse_at = vec![0.0; (2 * steps + 1) as usize];
     for i in -steps..=steps {
         let (e, c) = fit(i as f64 * 0.1);
@@ -370,7 +379,9 @@ pub fn measure_template(
             best = (e, c, i);
         }
     }
-    if best.1 < min_step as f64 {
+    // the boundary's own contrast: outside against the first stretch inside
+    let inside = labels.get(1).copied().unwrap_or(0).min(3);
+    if (best.1[0] - best.1[inside]).abs() < min_step as f64 {
         return None;
     }
     let i = best.2;
@@ -386,7 +397,11 @@ pub fn measure_template(
             delta += 0.1 * (0.5 * (l - r) / den).clamp(-0.5, 0.5);
         }
     }
-    Some((st.at + st.outward * delta, (best.0 / n as f64).sqrt()))
+    Some(TemplateFit {
+        point: st.at + st.outward * delta,
+        rms: (best.0 / n as f64).sqrt(),
+        levels: best.1,
+    })
 }
 
 /// Solves the `m` x `m` system in place by Gaussian elimination with partial pivoting.

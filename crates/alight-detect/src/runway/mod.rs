@@ -143,6 +143,8 @@ pub struct RunwayParams {
     pub rounds: usize,
     /// A runway is reported when its confidence reaches this.
     pub min_confidence: f64,
+    /// The same below a runner-up horizon (when the best horizon showed no runway).
+    pub min_runner_up_confidence: f64,
     /// Camera mount.
     pub mount: Mount,
 }
@@ -161,6 +163,7 @@ impl Default for RunwayParams {
             refine: RefineParams::default(),
             rounds: 4,
             min_confidence: 0.5,
+            min_runner_up_confidence: 0.9,
             mount: Mount::Forward,
         }
     }
@@ -209,12 +212,12 @@ impl RunwayDetector {
         self.check(frame)?;
         let first = self.horizon.detect(frame)?;
         if let Some(hz) = &first {
-            if let Some(r) = self.detect_below(frame, hz) {
+            if let Some(r) = self.detect_below(frame, hz, self.p.min_confidence) {
                 return Ok(Some(r));
             }
         }
         // the region criterion's best split is sometimes a field boundary: try its runners-up
-        for c in self.horizon.coarse_candidates(frame, 3) {
+        for c in self.horizon.coarse_candidates(frame, 5) {
             let Some(hz) = self.horizon.refine(frame, &c.line, &c.sky_point, 16) else {
                 continue;
             };
@@ -222,7 +225,8 @@ impl RunwayDetector {
                 (f.line.theta - hz.line.theta).abs() < 0.02 && (f.line.rho - hz.line.rho).abs() < 3.0
             });
             if !same {
-                if let Some(r) = self.detect_below(frame, &hz) {
+                // a runner-up horizon is less likely: its runway must be surer
+                if let Some(r) = self.detect_below(frame, &hz, self.p.min_runner_up_confidence) {
                     return Ok(Some(r));
                 }
             }
@@ -231,14 +235,14 @@ impl RunwayDetector {
     }
 
     /// The best runway below horizon `hz`, if one passes.
-    fn detect_below(&mut self, frame: &GrayImage, hz: &Horizon) -> Option<Runway> {
+    fn detect_below(&mut self, frame: &GrayImage, hz: &Horizon, min_conf: f64) -> Option<Runway> {
         let hf = horizon_frame(hz, &self.camera)?;
         let strips = self.search.strips(frame, &hf);
         // the strip's own evidence (darkness over its depth) times the fit's confidence
         let mut best: Option<(f64, Runway)> = None;
         for s in &strips {
             if let Some(r) = self.from_strip(frame, s, hz) {
-                if r.confidence < self.p.min_confidence {
+                if r.confidence < min_conf {
                     continue;
                 }
                 let rank = r.confidence * s.score;
@@ -386,10 +390,13 @@ impl RunwayDetector {
                 }
                 let sg = sigma.unwrap_or(self.p.edge_sigma_px);
                 for (b, st) in bounds.iter().zip(&st) {
-                    let pts: Vec<Point2<f64>> = st
+                    let fits: Vec<_> = st
                         .iter()
                         .filter_map(|s| measure_template(frame, s, sg, template_search, mp.min_step))
-                        .filter_map(|(p, _)| cam.undistort_pixel(&p))
+                        .collect();
+                    let pts: Vec<Point2<f64>> = fits
+                        .iter()
+                        .filter_map(|f| cam.undistort_pixel(&f.point))
                         .collect();
                     measured.push((*b, pts, st.len()));
                 }
@@ -592,8 +599,8 @@ fn estimate_blur(
         .map(|&sg| {
             let (mut sum, mut n) = (0.0, 0usize);
             for st in stations.iter().flat_map(|v| v.iter().step_by(3)) {
-                if let Some((_, rms)) = measure_template(frame, st, sg, search_px, min_step) {
-                    sum += rms * rms;
+                if let Some(f) = measure_template(frame, st, sg, search_px, min_step) {
+                    sum += f.rms * f.rms;
                     n += 1;
                 }
             }

@@ -47,7 +47,7 @@ impl Default for SearchParams {
             vp_bin_px: 2.0,
             vp_candidates: 4,
             pencil_tolerance_deg: 4.0,
-            strips: 3,
+            strips: 4,
             min_contrast: 5.0,
         }
     }
@@ -62,7 +62,7 @@ pub struct Strip {
     pub threshold_left: Point2<f64>,
     /// Right threshold corner, pixels.
     pub threshold_right: Point2<f64>,
-    /// Score: summed darkness contrast times depth, gray levels x pixels.
+    /// Score: mean darkness contrast (gray levels) times the square root of the depth (pixels).
     pub score: f64,
 }
 
@@ -128,7 +128,9 @@ impl StripSearch {
                 (k.threshold_left - s.threshold_left).norm() < 3.0
                     && (k.threshold_right - s.threshold_right).norm() < 3.0
             });
-            if !dup {
+            // at most two strips from one vanishing point, so others get their turn
+            let same_vp = kept.iter().filter(|k| (k.vp - s.vp).norm() < 1.0).count();
+            if !dup && same_vp < 2 {
                 kept.push(s);
             }
             if kept.len() == self.p.strips {
@@ -310,27 +312,34 @@ impl StripSearch {
             contrast.push(ml.min(mr) - mi);
             y += 1.0;
         }
-        // the dark run between the far end and the threshold; gaps of markings allowed
+        // the dark run between the far end and the threshold, gaps of markings allowed: the
+        // run of most contrast (a stray dark blip nearer the vanishing point does not start it)
         let tau = self.p.min_contrast;
-        let mut last = None;
-        let mut first = None;
+        let mut best: Option<(usize, usize, f64)> = None;
+        let mut run: Option<(usize, usize, f64)> = None;
         let mut gap = 0usize;
-        let mut sum = 0.0f64;
         for (k, &c) in contrast.iter().enumerate() {
             if c > tau {
-                first.get_or_insert(k);
-                last = Some(k);
+                let r = run.get_or_insert((k, k, 0.0));
+                r.1 = k;
+                r.2 += c as f64;
                 gap = 0;
-                sum += c as f64;
-            } else if first.is_some() {
+            } else if let Some(r) = run {
                 gap += 1;
-                let len = k - first.unwrap();
-                if gap > 3usize.max(len / 4) {
-                    break;
+                if gap > 3usize.max((k - r.0) / 4) {
+                    if best.is_none_or(|b| r.2 > b.2) {
+                        best = Some(r);
+                    }
+                    run = None;
                 }
             }
         }
-        let (first, last) = (first?, last?);
+        if let Some(r) = run {
+            if best.is_none_or(|b| r.2 > b.2) {
+                best = Some(r);
+            }
+        }
+        let (first, last, sum) = best?;
         let len = last - first + 1;
         if len < 4 || first as f64 > 0.8 * last as f64 {
             return None;
@@ -340,7 +349,9 @@ impl StripSearch {
             vp: *vp,
             threshold_left: at(y_thr, ql),
             threshold_right: at(y_thr, qr),
-            score: sum,
+            // mean contrast times the root of the depth: deep strips (big fields) do not crowd
+            // out a small dark runway
+            score: sum / (len as f64).sqrt(),
         })
     }
 }

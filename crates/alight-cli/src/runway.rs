@@ -1,0 +1,348 @@
+//! `alight runway`: the runway, its vanishing point and threshold, and the runway-relative
+//! state (document 000's angles and the full 6-DOF pose) in image files or a Y4M stream.
+
+use crate::horizon::camera_for;
+use crate::{camera_file, frames, overlay};
+use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
+use alight_detect::runway::paper::{PaperDetector, PaperParams, PaperRunway};
+use alight_detect::runway::{Runway, RunwayDetector, RunwayParams};
+use alight_geometry::attitude::attitude_from_horizon;
+use alight_geometry::frames::Mount;
+use alight_geometry::runway::{vanishing_state, ApproachState, RunwayModel};
+use alight_geometry::{Camera, Line2};
+use alight_image::GrayImage;
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use serde_json::{json, Value};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Runway method.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RunwayMethod {
+    /// Horizon, strips meeting on it, pose refined on template edges (default).
+    Default,
+    /// Document 000: dilation, Otsu, Sobel, small regions, line masks, Hough peaks.
+    Paper,
+}
+
+#[derive(Args, Debug)]
+pub struct RunwayArgs {
+    /// Image files (PNG, JPEG, PGM/PPM) or `-` for a Y4M stream on standard input.
+    #[arg(required = true)]
+    inputs: Vec<PathBuf>,
+    /// Camera file (TOML); default: centred principal point, 60 deg horizontal field of view.
+    #[arg(long)]
+    camera: Option<PathBuf>,
+    /// Runway width, metres.
+    #[arg(long, default_value_t = 30.0)]
+    runway_width_m: f64,
+    /// Runway length, metres.
+    #[arg(long, default_value_t = 1000.0)]
+    runway_length_m: f64,
+    /// Method.
+    #[arg(long, value_enum, default_value = "default")]
+    method: RunwayMethod,
+    /// Track from frame to frame (inputs are a sequence): the last fix predicts the next.
+    #[arg(long)]
+    track: bool,
+    /// Write each frame with the runway, its edge points and the horizon drawn into this folder.
+    #[arg(long)]
+    overlay: Option<PathBuf>,
+    /// Print one JSON object per frame (JSON Lines).
+    #[arg(long)]
+    json: bool,
+}
+
+/// A runway found by either method, with what each reports.
+pub enum Found {
+    /// The default method's result.
+    Model(Box<Runway>),
+    /// Document 000's result with its angles (none when no horizon was found).
+    Paper(PaperRunway, Option<ApproachState>),
+}
+
+/// The detectors, made lazily for the first frame's size.
+pub struct RunwayDetectors {
+    method: RunwayMethod,
+    params: RunwayParams,
+    size: (u32, u32),
+    default: Option<RunwayDetector>,
+    paper: Option<(PaperDetector, EdgeDetector)>,
+}
+
+impl RunwayDetectors {
+    /// Detectors for `method` with a runway of `model`'s size.
+    pub fn new(method: RunwayMethod, model: RunwayModel) -> Self {
+        RunwayDetectors {
+            method,
+            params: RunwayParams {
+                model,
+                ..RunwayParams::default()
+            },
+            size: (0, 0),
+            default: None,
+            paper: None,
+        }
+    }
+
+    /// Runs the chosen method on a frame seen by `cam`.
+    pub fn run(&mut self, img: &GrayImage, cam: &Camera, track: bool) -> Result<Option<Found>> {
+        if img.dimensions() != self.size {
+            self.size = img.dimensions();
+            let (w, h) = self.size;
+            self.default = Some(RunwayDetector::new(self.params, *cam));
+            self.paper = Some((
+                PaperDetector::new(PaperParams::default(), w, h),
+                EdgeDetector::new(EdgeParams::default(), w, h)?,
+            ));
+        }
+        Ok(match self.method {
+            RunwayMethod::Default => {
+                let d = self.default.as_mut().context("runway detector")?;
+                let r = if track { d.track(img)? } else { d.detect(img)? };
+                r.map(|r| Found::Model(Box::new(r)))
+            }
+            RunwayMethod::Paper => {
+                let (p, e) = self.paper.as_mut().context("paper detector")?;
+                match p.detect(img)? {
+                    None => None,
+                    Some(r) => {
+                        // document 000: pitch and bank from its own edge-Hough horizon
+                        let state = e.detect(img)?.and_then(|hz| {
+                            let att = attitude_from_horizon(
+                                cam,
+                                &Mount::Forward,
+                                &hz.line,
+                                &hz.covariance,
+                                &hz.sky_point,
+                                None,
+                            )?;
+                            let thr = nalgebra::Point2::from(
+                                (r.threshold_left.coords + r.threshold_right.coords) / 2.0,
+                            );
+                            Some(vanishing_state(cam, &r.vanishing_point, &thr, att.roll, att.pitch))
+                        });
+                        Some(Found::Paper(r, state))
+                    }
+                }
+            }
+        })
+    }
+}
+
+fn line_json(l: &Line2, cam: &Camera) -> Value {
+    let (p0, p1) = l
+        .clip(cam.width, cam.height)
+        .map_or(([f64::NAN; 2], [f64::NAN; 2]), |(a, b)| {
+            ([a.x, a.y], [b.x, b.y])
+        });
+    json!({"rho": l.rho, "theta": l.theta, "p0": p0, "p1": p1})
+}
+
+fn angles_json(s: &ApproachState) -> Value {
+    json!({
+        "heading_deg": s.heading.to_degrees(),
+        "elevation_deg": s.elevation.to_degrees(),
+        "lateral_deg": s.lateral.to_degrees(),
+        "roll_deg": s.roll.to_degrees(),
+        "pitch_deg": s.pitch.to_degrees(),
+    })
+}
+
+/// The JSON record of one frame (CONVENTIONS.md and issue fields).
+pub fn record(name: &str, cam: &Camera, found: Option<&Found>) -> Value {
+    let Some(found) = found else {
+        return json!({"frame": name, "found": false});
+    };
+    match found {
+        Found::Model(r) => {
+            let s = &r.state;
+            let rows = |m: &nalgebra::Matrix3<f64>| {
+                (0..3)
+                    .map(|i| (0..3).map(|j| m[(i, j)]).collect::<Vec<f64>>())
+                    .collect::<Vec<_>>()
+            };
+            let (ang, lin) = r.sigmas;
+            let t = r.fit.pose.translation;
+            let mut v = json!({
+                "frame": name,
+                "found": true,
+                "method": "default",
+                "left_edge": line_json(&r.left_edge, cam),
+                "right_edge": line_json(&r.right_edge, cam),
+                "threshold": line_json(&r.threshold, cam),
+                "centreline": line_json(&r.centreline, cam),
+                "corners_px": r.corners_px.iter().map(|(_, p)| [p.x, p.y]).collect::<Vec<_>>(),
+                "corner_names": r.corners_px.iter().map(|(c, _)| c.name()).collect::<Vec<_>>(),
+                "heading_deg": s.heading.to_degrees(),
+                "elevation_deg": s.elevation.to_degrees(),
+                "lateral_deg": s.lateral.to_degrees(),
+                "roll_deg": s.roll.to_degrees(),
+                "pitch_deg": s.pitch.to_degrees(),
+                "distance_m": s.distance_m,
+                "lateral_m": s.lateral_m,
+                "height_m": s.height_m,
+                "heading_sigma_deg": ang[0].to_degrees(),
+                "elevation_sigma_deg": ang[1].to_degrees(),
+                "lateral_sigma_deg": ang[2].to_degrees(),
+                "distance_sigma_m": lin[0],
+                "lateral_sigma_m": lin[1],
+                "height_sigma_m": lin[2],
+                "R_cam_from_runway": rows(r.fit.pose.rotation.matrix()),
+                "t_cam_m": [t.x, t.y, t.z],
+                "reprojection_rms_px": r.fit.rms_px,
+                "edge_sigma_px": r.edge_sigma_px,
+                "confidence": r.confidence,
+            });
+            if let Some(vp) = &r.vanishing_point {
+                v["vanishing_point_px"] = json!([vp.point_px.x, vp.point_px.y]);
+                let c = vp.covariance;
+                v["vanishing_point_cov_px2"] =
+                    json!([[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]]);
+            }
+            if let Some(d) = &r.document_state {
+                v["document"] = angles_json(d);
+            }
+            v
+        }
+        Found::Paper(r, state) => {
+            let mut v = json!({
+                "frame": name,
+                "found": true,
+                "method": "paper",
+                "left_edge": line_json(&r.left_edge, cam),
+                "right_edge": line_json(&r.right_edge, cam),
+                "vanishing_point_px": [r.vanishing_point.x, r.vanishing_point.y],
+                "corners_px": [[r.threshold_left.x, r.threshold_left.y], [r.threshold_right.x, r.threshold_right.y]],
+                "corner_names": ["threshold_left", "threshold_right"],
+                "votes": [r.votes.0, r.votes.1],
+            });
+            if let Some(s) = state {
+                for (k, x) in angles_json(s).as_object().into_iter().flatten() {
+                    v[k] = x.clone();
+                }
+            }
+            v
+        }
+    }
+}
+
+/// Draws a result over a frame.
+pub fn draw(img: &GrayImage, found: Option<&Found>) -> image::RgbImage {
+    let mut rgb = overlay::to_rgb(img);
+    let (w, h) = (rgb.width(), rgb.height());
+    let line = |rgb: &mut image::RgbImage, l: &Line2, c| {
+        if let Some((a, b)) = l.clip(w, h) {
+            overlay::segment(rgb, [a.x, a.y], [b.x, b.y], c);
+        }
+    };
+    match found {
+        Some(Found::Model(r)) => {
+            if let Some(hz) = &r.horizon {
+                line(&mut rgb, &hz.line, overlay::CYAN);
+            }
+            for (_, pts) in &r.edge_points {
+                for p in pts {
+                    overlay::dot(&mut rgb, [p.x, p.y], overlay::YELLOW);
+                }
+            }
+            let mut poly: Vec<[f64; 2]> = r.corners_px.iter().map(|(_, p)| [p.x, p.y]).collect();
+            if poly.len() == 2 {
+                // far end not in view: draw the edges up to the vanishing point
+                if let Some(vp) = &r.vanishing_point {
+                    poly.push([vp.point_px.x, vp.point_px.y]);
+                }
+            }
+            overlay::polygon(&mut rgb, &poly, overlay::GREEN);
+            for (_, p) in r.corners_px.iter().take(2) {
+                overlay::point(&mut rgb, [p.x, p.y], overlay::RED);
+            }
+        }
+        Some(Found::Paper(r, _)) => {
+            line(&mut rgb, &r.left_edge, overlay::GREEN);
+            line(&mut rgb, &r.right_edge, overlay::GREEN);
+            for p in [r.threshold_left, r.threshold_right] {
+                overlay::point(&mut rgb, [p.x, p.y], overlay::RED);
+            }
+        }
+        None => {}
+    }
+    rgb
+}
+
+/// Checks the runway dimensions given on the command line.
+pub fn model_of(width_m: f64, length_m: f64) -> Result<RunwayModel> {
+    if !(width_m.is_finite() && width_m > 0.0) {
+        bail!("--runway-width-m {width_m}: must be a width in metres above 0");
+    }
+    if !(length_m.is_finite() && length_m > 0.0) {
+        bail!("--runway-length-m {length_m}: must be a length in metres above 0");
+    }
+    Ok(RunwayModel { width_m, length_m })
+}
+
+pub fn run(a: &RunwayArgs) -> Result<()> {
+    let model = model_of(a.runway_width_m, a.runway_length_m)?;
+    let camera_file = a
+        .camera
+        .as_ref()
+        .map(|p| camera_file::read(p))
+        .transpose()?;
+    if let Some(dir) = &a.overlay {
+        std::fs::create_dir_all(dir)
+            .with_context(|| format!("{}: cannot create overlay folder", dir.display()))?;
+    }
+    let mut det = RunwayDetectors::new(a.method, model);
+    let mut said = false;
+    let stdout = std::io::stdout();
+    let mut out = stdout.lock();
+    let errors = frames::for_each_frame(&a.inputs, |f| {
+        let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)?;
+        let found = det.run(f.image, &cam, a.track)?;
+        let rec = record(&f.name, &cam, found.as_ref());
+        if a.json {
+            writeln!(out, "{}", serde_json::to_string(&rec)?)?;
+        } else if rec["found"].as_bool() == Some(true) {
+            let num = |k: &str| rec[k].as_f64().unwrap_or(f64::NAN);
+            write!(
+                out,
+                "{}: runway heading {:.2} deg, elevation {:.2} deg, lateral {:.2} deg",
+                f.name,
+                num("heading_deg"),
+                num("elevation_deg"),
+                num("lateral_deg")
+            )?;
+            if rec["distance_m"].is_number() {
+                write!(
+                    out,
+                    ", distance {:.0} m, lateral {:.1} m, height {:.1} m",
+                    num("distance_m"),
+                    num("lateral_m"),
+                    num("height_m")
+                )?;
+            }
+            if rec["confidence"].is_number() {
+                write!(out, ", confidence {:.2}", num("confidence"))?;
+            }
+            writeln!(out)?;
+        } else {
+            writeln!(out, "{}: no runway", f.name)?;
+        }
+        out.flush()?;
+        if let Some(dir) = &a.overlay {
+            let rgb = draw(f.image, found.as_ref());
+            let name = std::path::Path::new(&f.name).with_extension("png");
+            rgb.save(dir.join(&name))
+                .with_context(|| format!("{}: cannot write overlay", name.display()))?;
+        }
+        Ok(())
+    })?;
+    if !errors.is_empty() {
+        for e in &errors {
+            eprintln!("alight: {e}");
+        }
+        std::process::exit(2);
+    }
+    Ok(())
+}
