@@ -57,7 +57,10 @@ fn load(dir: &std::path::Path) -> Result<(Vec<Row>, alight_geometry::Camera, Run
         rows.push(Row {
             frame: v["frame"].as_str().with_context(at)?.to_string(),
             present: v["present"].as_bool().unwrap_or(false),
-            corners: [corner(0).unwrap_or([f64::NAN; 2]), corner(1).unwrap_or([f64::NAN; 2])],
+            corners: [
+                corner(0).unwrap_or([f64::NAN; 2]),
+                corner(1).unwrap_or([f64::NAN; 2]),
+            ],
             heading: num("heading_deg")?,
             elevation: num("elevation_deg")?,
             lateral: num("lateral_deg")?,
@@ -107,7 +110,11 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         let f = det.run(&img, &cam, a.track)?;
         times.push(t0.elapsed().as_secs_f64() * 1e3);
         if let Some(out) = frames_out.as_mut() {
-            writeln!(out, "{}", serde_json::to_string(&record(&r.frame, &cam, f.as_ref()))?)?;
+            writeln!(
+                out,
+                "{}",
+                serde_json::to_string(&record(&r.frame, &cam, f.as_ref()))?
+            )?;
         }
         if !r.present {
             absent += 1;
@@ -182,8 +189,14 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         present,
         absent
     );
-    println!("  found                      {:.1}%", 100.0 * f("found_rate"));
-    println!("  false runways              {:.1}%", 100.0 * f("false_runway_rate"));
+    println!(
+        "  found                      {:.1}%",
+        100.0 * f("found_rate")
+    );
+    println!(
+        "  false runways              {:.1}%",
+        100.0 * f("false_runway_rate")
+    );
     println!(
         "  threshold corner error     median {:.2} px (worse corner {:.2} px)",
         f("median_corner_error_px"),
@@ -207,6 +220,9 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         f("median_distance_error_pct"),
         "-"
     );
-    println!("  time                       {:.1} ms a frame", f("mean_ms_per_frame"));
+    println!(
+        "  time                       {:.1} ms a frame",
+        f("mean_ms_per_frame")
+    );
     Ok(())
 }

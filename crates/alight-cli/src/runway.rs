@@ -121,7 +121,13 @@ impl RunwayDetectors {
                             let thr = nalgebra::Point2::from(
                                 (r.threshold_left.coords + r.threshold_right.coords) / 2.0,
                             );
-                            Some(vanishing_state(cam, &r.vanishing_point, &thr, att.roll, att.pitch))
+                            Some(vanishing_state(
+                                cam,
+                                &r.vanishing_point,
+                                &thr,
+                                att.roll,
+                                att.pitch,
+                            ))
                         });
                         Some(Found::Paper(r, state))
                     }

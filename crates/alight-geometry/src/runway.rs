@@ -156,12 +156,17 @@ fn intrinsics(camera: &Camera) -> Matrix3<f64> {
 
 /// Ideal pinhole projection of a camera-frame point (no distortion); `None` behind the camera.
 pub fn ideal_project(camera: &Camera, p_cam: &Vector3<f64>) -> Option<Point2<f64>> {
-    (p_cam.z > 1e-9).then(|| camera.pinhole_pixel(&Vector2::new(p_cam.x / p_cam.z, p_cam.y / p_cam.z)))
+    (p_cam.z > 1e-9)
+        .then(|| camera.pinhole_pixel(&Vector2::new(p_cam.x / p_cam.z, p_cam.y / p_cam.z)))
 }
 
 /// Ray of an ideal pinhole pixel, camera frame (not normalised).
 pub fn ideal_ray(camera: &Camera, p: &Point2<f64>) -> Vector3<f64> {
-    Vector3::new((p.x - camera.cx) / camera.fx, (p.y - camera.cy) / camera.fy, 1.0)
+    Vector3::new(
+        (p.x - camera.cx) / camera.fx,
+        (p.y - camera.cy) / camera.fy,
+        1.0,
+    )
 }
 
 fn line_from_homogeneous(l: &Vector3<f64>) -> Option<Line2> {
@@ -441,7 +446,12 @@ pub fn refine_pose(
     for _ in 0..params.iterations {
         for (wi, (ri, bi)) in w.iter_mut().zip(r.iter().zip(&base_w)) {
             let a = ri.abs() * bi.sqrt();
-            *wi = bi * if a <= params.huber_px { 1.0 } else { params.huber_px / a };
+            *wi = bi
+                * if a <= params.huber_px {
+                    1.0
+                } else {
+                    params.huber_px / a
+                };
         }
         for k in 0..6 {
             let mut d = Vector6::zeros();
@@ -507,12 +517,9 @@ pub fn refine_pose(
     let inliers = inl.len();
     let rms = (inl.iter().sum::<f64>() / inliers.max(1) as f64).sqrt();
     let sigma2 = inl.iter().sum::<f64>() / (inliers.saturating_sub(6).max(1)) as f64;
-    let covariance = h
-        .try_inverse()
-        .ok_or(GeometryError::Degenerate {
-            reason: "runway pose normal equations are singular",
-        })?
-        * sigma2;
+    let covariance = h.try_inverse().ok_or(GeometryError::Degenerate {
+        reason: "runway pose normal equations are singular",
+    })? * sigma2;
     Ok(PoseFit {
         pose,
         covariance,

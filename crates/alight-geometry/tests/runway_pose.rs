@@ -30,7 +30,14 @@ fn pose(d: f64, lat: f64, h: f64, att: &Euler) -> RunwayPose {
     }
 }
 
-fn points_on(pose: &RunwayPose, cam: &Camera, b: Boundary, s: &[f64], noise: f64, rng: &mut ChaCha8Rng) -> Vec<Point2<f64>> {
+fn points_on(
+    pose: &RunwayPose,
+    cam: &Camera,
+    b: Boundary,
+    s: &[f64],
+    noise: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Point2<f64>> {
     let (p, d) = MODEL.boundary(b);
     let line = pose.project_line(cam, &p, &d).unwrap();
     s.iter()
@@ -44,7 +51,13 @@ fn points_on(pose: &RunwayPose, cam: &Camera, b: Boundary, s: &[f64], noise: f64
 }
 
 /// Points of the visible horizon: rays at the dip below the runway plane, with noise.
-fn horizon_points(pose: &RunwayPose, cam: &Camera, h: f64, noise: f64, rng: &mut ChaCha8Rng) -> Vec<Point2<f64>> {
+fn horizon_points(
+    pose: &RunwayPose,
+    cam: &Camera,
+    h: f64,
+    noise: f64,
+    rng: &mut ChaCha8Rng,
+) -> Vec<Point2<f64>> {
     let dip = alight_geometry::frames::dip_angle(h);
     (-40..=40)
         .filter_map(|k| {
@@ -87,8 +100,12 @@ fn initial_pose_is_exact_on_exact_inputs() {
         );
         let truth = pose(d, lat, d * glide.tan(), &att);
         let vp = truth.rotation * Vector3::x();
-        let tl = truth.project(&cam, &MODEL.corner(Corner::ThresholdLeft)).unwrap();
-        let tr = truth.project(&cam, &MODEL.corner(Corner::ThresholdRight)).unwrap();
+        let tl = truth
+            .project(&cam, &MODEL.corner(Corner::ThresholdLeft))
+            .unwrap();
+        let tr = truth
+            .project(&cam, &MODEL.corner(Corner::ThresholdRight))
+            .unwrap();
         for down in [None, Some(truth.rotation * Vector3::z())] {
             let p = initial_pose(&cam, &MODEL, &vp, &tl, &tr, down.as_ref()).unwrap();
             let e = (p.rotation.matrix() - truth.rotation.matrix()).norm();
@@ -142,14 +159,28 @@ fn refinement_recovers_the_pose_from_noisy_edge_points() {
         let t = approach_state(&truth, &Mount::Forward);
         dist_err.push((s.distance_m.unwrap() / d - 1.0).abs());
         assert!((s.heading - t.heading).abs().to_degrees() < 0.5, "heading");
-        assert!((s.elevation - t.elevation).abs().to_degrees() < 0.1, "elevation {} vs {} d {d} rms {} n {}", s.elevation.to_degrees(), t.elevation.to_degrees(), fit.rms_px, fit.points);
+        assert!(
+            (s.elevation - t.elevation).abs().to_degrees() < 0.1,
+            "elevation {} vs {} d {d} rms {} n {}",
+            s.elevation.to_degrees(),
+            t.elevation.to_degrees(),
+            fit.rms_px,
+            fit.points
+        );
         assert!(fit.rms_px < 0.5, "rms {}", fit.rms_px);
         // the reported sigma is of the right size: the error within 5 sigma
         let (_, m) = approach_sigmas(&fit, &Mount::Forward);
-        assert!((s.distance_m.unwrap() - d).abs() < 5.0 * m[0] + 1e-3 * d, "distance sigma");
+        assert!(
+            (s.distance_m.unwrap() - d).abs() < 5.0 * m[0] + 1e-3 * d,
+            "distance sigma"
+        );
     }
     dist_err.sort_by(f64::total_cmp);
-    assert!(dist_err[dist_err.len() / 2] < 0.02, "median distance error {}", dist_err[20]);
+    assert!(
+        dist_err[dist_err.len() / 2] < 0.02,
+        "median distance error {}",
+        dist_err[20]
+    );
 }
 
 #[test]

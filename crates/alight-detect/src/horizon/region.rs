@@ -153,6 +153,37 @@ impl RegionDetector {
         Ok(best.map(|(_, h)| h))
     }
 
+    /// Stages 1-6 for the `count` best coarse splits, whatever their separation: the refined
+    /// horizons, best first by the region criterion (for callers that verify a horizon by what
+    /// lies below it, such as the runway search).
+    pub fn candidates(
+        &mut self,
+        frame: &GrayImage,
+        count: usize,
+    ) -> Result<Vec<Horizon>, DetectError> {
+        self.check(frame)?;
+        let half = if self.p.profile_half_px > 0 {
+            self.p.profile_half_px
+        } else {
+            2 * self.factor as i32 + 8
+        };
+        let mut out: Vec<(f64, Horizon)> = Vec::new();
+        for coarse in self.coarse_candidates(frame, count.max(1)) {
+            if let Some(h) = self.refine_split(frame, &coarse, half) {
+                let j = self.criterion(&h.line);
+                let dup = out.iter().any(|(_, o)| {
+                    (o.line.theta - h.line.theta).abs() < 0.02
+                        && (o.line.rho - h.line.rho).abs() < 3.0
+                });
+                if !dup {
+                    out.push((j, h));
+                }
+            }
+        }
+        out.sort_by(|a, b| b.0.total_cmp(&a.0));
+        Ok(out.into_iter().map(|(_, h)| h).collect())
+    }
+
     /// Stages 4-6 for one coarse split: from the cues' sky side, then from the other side (from
     /// the wrong side the sky's edge is not found), then in a band a fifth of the frame high (a
     /// faint horizon under a sky gradient, as in thermal images, may lie away from the split).

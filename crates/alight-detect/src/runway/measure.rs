@@ -145,7 +145,9 @@ pub fn measure(
     }
     // central differences, gray levels per pixel
     let n = scratch.len();
-    let d: Vec<f32> = (1..n - 1).map(|i| scratch[i + 1] - scratch[i - 1]).collect();
+    let d: Vec<f32> = (1..n - 1)
+        .map(|i| scratch[i + 1] - scratch[i - 1])
+        .collect();
     let max = d.iter().fold(0.0f32, |m, x| m.max(x.abs()));
     if max < p.min_step {
         return None;
@@ -190,7 +192,8 @@ fn phi(x: f64) -> f64 {
     let z = x.abs() / std::f64::consts::SQRT_2;
     let t = 1.0 / (1.0 + 0.3275911 * z);
     let poly = t
-        * (0.254829592 + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))));
+        * (0.254829592
+            + t * (-0.284496736 + t * (1.421413741 + t * (-1.453152027 + t * 1.061405429))));
     let erf = 1.0 - poly * (-z * z).exp();
     if x >= 0.0 {
         0.5 * (1.0 + erf)
@@ -328,16 +331,32 @@ pub fn measure_template(
     }
     let labels = &ts.levels[..trans.len() + 1];
     let m = labels.iter().max().map_or(1, |l| l + 1).min(4);
-    // stretch j lies between transitions j-1 (outer) and j (inner); its blurred indicator at s is
-    // Phi((s - inner)/sigma) - Phi((s - outer)/sigma) with the outside open-ended
-    let fit = |delta: f64| -> (f64, [f64; 4]) {
+    // shifts are tenths of a pixel and samples half pixels apart, so every argument of the CDF
+    // is `lo + t_j + 0.1 g` for an integer g: one table per transition instead of an erf per
+    // sample, shift and transition
+    let steps = (search_px / 0.1).round() as i32;
+    let g0 = -steps;
+    let glen = (5 * (n as i32 - 1) + 2 * steps + 1).max(1) as usize;
+    let tables: Vec<Vec<f64>> = trans
+        .iter()
+        .map(|t| {
+            (0..glen)
+                .map(|g| phi((lo + t + 0.1 * (g as i32 + g0) as f64) / sigma_px))
+                .collect()
+        })
+        .collect();
+    let ff: f64 = f[..n].iter().map(|v| v * v).sum();
+    // stretch j lies between transitions j-1 (outer) and j (inner); its blurred indicator is the
+    // difference of their CDFs, the outside open-ended
+    let fit = |k: i32| -> (f64, [f64; 4]) {
         let mut ata = [[0.0f64; 8]; 8];
         let mut atb = [0.0f64; 8];
         let mut cdf = [0.0f64; 8];
-        let mut sse_rows = [[0.0f64; 4]; 96];
         for i in 0..n {
-            for (j, t) in trans.iter().enumerate() {
-                cdf[j] = phi((s[i] - (delta - t)) / sigma_px);
+            // s_i - delta + t_j = lo + t_j + 0.1 (5 i - k)
+            let g = (5 * i as i32 - k - g0) as usize;
+            for (j, tab) in tables.iter().enumerate() {
+                cdf[j] = tab[g];
             }
             let mut row = [0.0f64; 4];
             for (j, &l) in labels.iter().enumerate() {
@@ -356,24 +375,20 @@ pub fn measure_template(
                     ata[a][b] += row[a] * row[b];
                 }
             }
-            sse_rows[i] = row;
         }
         for (a, r) in ata.iter_mut().enumerate().take(m) {
             r[a] += 1e-6;
         }
+        let rhs = atb;
         let x = solve(&mut ata, &mut atb, m);
-        let mut sse = 0.0;
-        for i in 0..n {
-            let v: f64 = (0..m).map(|a| x[a] * sse_rows[i][a]).sum();
-            sse += (v - f[i]) * (v - f[i]);
-        }
+        // residual sum of squares from the normal equations: f.f - x.(A^T f)
+        let sse = (ff - (0..m).map(|a| x[a] * rhs[a]).sum::<f64>()).max(0.0);
         (sse, [x[0], x[1], x[2], x[3]])
     };
-    let steps = (search_px / 0.1).round() as i32;
     let mut best = (f64::INFINITY, [0.0; 4], 0i32);
     let mut sse_at = vec![0.0; (2 * steps + 1) as usize];
     for i in -steps..=steps {
-        let (e, c) = fit(i as f64 * 0.1);
+        let (e, c) = fit(i);
         sse_at[(i + steps) as usize] = e;
         if e < best.0 {
             best = (e, c, i);
@@ -407,7 +422,9 @@ pub fn measure_template(
 /// Solves the `m` x `m` system in place by Gaussian elimination with partial pivoting.
 fn solve(a: &mut [[f64; 8]; 8], b: &mut [f64; 8], m: usize) -> [f64; 8] {
     for c in 0..m {
-        let p = (c..m).max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs())).unwrap_or(c);
+        let p = (c..m)
+            .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
+            .unwrap_or(c);
         a.swap(c, p);
         b.swap(c, p);
         let d = a[c][c];
@@ -428,7 +445,11 @@ fn solve(a: &mut [[f64; 8]; 8], b: &mut [f64; 8], m: usize) -> [f64; 8] {
         for k in c + 1..m {
             v -= a[c][k] * x[k];
         }
-        x[c] = if a[c][c].abs() > 1e-300 { v / a[c][c] } else { 0.0 };
+        x[c] = if a[c][c].abs() > 1e-300 {
+            v / a[c][c]
+        } else {
+            0.0
+        };
     }
     x
 }

@@ -25,10 +25,9 @@ use alight_geometry::vanishing::{intersect_lines, VanishingPoint};
 use alight_geometry::{fit::fit_line_tls, Camera, Line2};
 use alight_image::GrayImage;
 use measure::{
-    measure, measure_template, stations, template_stations, MeasureParams, Pattern, Station,
-    TemplateStation,
+    measure, measure_template, stations, template_stations, MeasureParams, Pattern, TemplateStation,
 };
-use nalgebra::{Point2, Vector2, Vector3};
+use nalgebra::{Point2, Rotation3, Unit, Vector2, Vector3};
 use search::{HorizonFrame, SearchParams, Strip, StripSearch};
 
 /// A detected runway, in image pixels (the frame's own, distorted, coordinates for points;
@@ -124,6 +123,20 @@ impl Markings {
     }
 }
 
+/// How a hypothesis is refined: a first round that pulls a rough start in, then template
+/// rounds, each measuring the edges afresh around the last pose.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Schedule {
+    /// The first round takes the outermost step within this distance (0: no such round).
+    pub coarse_search_px: f64,
+    /// Search across the predicted boundary of each template round, pixels.
+    pub template_search_px: [f64; 3],
+    /// Template rounds (at most three).
+    pub template_rounds: usize,
+    /// Spacing of the edge stations along the boundaries, pixels.
+    pub station_px: f64,
+}
+
 /// Tuning of the default detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunwayParams {
@@ -139,12 +152,18 @@ pub struct RunwayParams {
     pub measure: MeasureParams,
     /// Pose refinement.
     pub refine: RefineParams,
-    /// Measure-and-refit rounds per hypothesis.
-    pub rounds: usize,
+    /// Refinement of a fresh hypothesis (acquisition).
+    pub acquire: Schedule,
+    /// Refinement from the last fix (tracking).
+    pub track: Schedule,
     /// A runway is reported when its confidence reaches this.
     pub min_confidence: f64,
     /// The same below a runner-up horizon (when the best horizon showed no runway).
     pub min_runner_up_confidence: f64,
+    /// Horizon candidates searched below, best first.
+    pub horizon_candidates: usize,
+    /// Tracking: half-width of the band the horizon is refined in around the last, pixels.
+    pub track_horizon_px: i32,
     /// Camera mount.
     pub mount: Mount,
 }
@@ -161,9 +180,22 @@ impl Default for RunwayParams {
             search: SearchParams::default(),
             measure: MeasureParams::default(),
             refine: RefineParams::default(),
-            rounds: 4,
+            acquire: Schedule {
+                coarse_search_px: 5.0,
+                template_search_px: [3.0, 1.5, 1.5],
+                template_rounds: 3,
+                station_px: 1.5,
+            },
+            track: Schedule {
+                coarse_search_px: 0.0,
+                template_search_px: [2.5, 1.0, 1.0],
+                template_rounds: 2,
+                station_px: 3.0,
+            },
             min_confidence: 0.5,
             min_runner_up_confidence: 0.9,
+            horizon_candidates: 5,
+            track_horizon_px: 12,
             mount: Mount::Forward,
         }
     }
@@ -177,6 +209,8 @@ pub struct RunwayDetector {
     search: StripSearch,
     profile: Vec<f32>,
     last: Option<Runway>,
+    /// The fix before the last, for the motion between them.
+    previous: Option<RunwayPose>,
 }
 
 impl RunwayDetector {
@@ -189,6 +223,7 @@ impl RunwayDetector {
             search: StripSearch::new(p.search, camera.width, camera.height),
             profile: Vec::new(),
             last: None,
+            previous: None,
         }
     }
 
@@ -210,25 +245,17 @@ impl RunwayDetector {
     /// [`DetectError::FrameSize`] for a frame of another size than the camera's.
     pub fn detect(&mut self, frame: &GrayImage) -> Result<Option<Runway>, DetectError> {
         self.check(frame)?;
-        let first = self.horizon.detect(frame)?;
-        if let Some(hz) = &first {
-            if let Some(r) = self.detect_below(frame, hz, self.p.min_confidence) {
-                return Ok(Some(r));
-            }
-        }
-        // the region criterion's best split is sometimes a field boundary: try its runners-up
-        for c in self.horizon.coarse_candidates(frame, 5) {
-            let Some(hz) = self.horizon.refine(frame, &c.line, &c.sky_point, 16) else {
-                continue;
+        // the best horizon first; the region criterion's best split is sometimes a field
+        // boundary, so its runners-up follow, held to a higher confidence
+        let horizons = self.horizon.candidates(frame, self.p.horizon_candidates)?;
+        for (k, hz) in horizons.iter().enumerate() {
+            let min = if k == 0 {
+                self.p.min_confidence
+            } else {
+                self.p.min_runner_up_confidence
             };
-            let same = first.as_ref().is_some_and(|f| {
-                (f.line.theta - hz.line.theta).abs() < 0.02 && (f.line.rho - hz.line.rho).abs() < 3.0
-            });
-            if !same {
-                // a runner-up horizon is less likely: its runway must be surer
-                if let Some(r) = self.detect_below(frame, &hz, self.p.min_runner_up_confidence) {
-                    return Ok(Some(r));
-                }
+            if let Some(r) = self.detect_below(frame, hz, min) {
+                return Ok(Some(r));
             }
         }
         Ok(None)
@@ -262,28 +289,112 @@ impl RunwayDetector {
     pub fn track(&mut self, frame: &GrayImage) -> Result<Option<Runway>, DetectError> {
         self.check(frame)?;
         if let Some(last) = self.last.take() {
-            let hz_points = self.horizon_points(frame, &last.fit.pose);
+            // the horizon tracked in a narrow band around the last one
+            let horizon = last.horizon.as_ref().and_then(|h| {
+                self.horizon
+                    .refine(frame, &h.line, &h.sky_point, self.p.track_horizon_px)
+            });
+            let hz_points: Vec<Point2<f64>> = horizon
+                .iter()
+                .flat_map(|h| h.inliers.iter())
+                .filter_map(|p| self.camera.undistort_pixel(p))
+                .collect();
+            let schedule = self.p.track;
+            let mut predicted = predict(&last.fit.pose, self.previous.as_ref());
+            if let (Some(old), Some(new)) = (last.horizon.as_ref(), horizon.as_ref()) {
+                predicted = self.realign(frame, &predicted, old, new);
+            }
             let r = self.refine_from(
                 frame,
-                &last.fit.pose,
+                &predicted,
                 hz_points,
-                None,
-                4.0,
+                horizon,
+                &schedule,
+                // the blur is the frame's own (focus, motion): estimated afresh near the last
                 Some(last.edge_sigma_px),
             );
             if let Some(r) = r.filter(|r| r.confidence >= self.p.min_confidence) {
+                self.previous = Some(last.fit.pose);
                 self.last = Some(r.clone());
                 return Ok(Some(r));
             }
         }
+        self.previous = None;
         let r = self.detect(frame)?;
         self.last = r.clone();
         Ok(r)
     }
 
+    /// The predicted pose turned as the horizon turned since the last frame (roll and pitch),
+    /// then about the vertical to where the runway is darkest against its sides and its edges
+    /// strongest (heading): the attitude changes more between fixes than the template search
+    /// reaches.
+    fn realign(
+        &self,
+        frame: &GrayImage,
+        predicted: &RunwayPose,
+        old: &Horizon,
+        new: &Horizon,
+    ) -> RunwayPose {
+        let cam = self.camera;
+        let (Some(a), Some(b)) = (horizon_down(&cam, old), horizon_down(&cam, new)) else {
+            return *predicted;
+        };
+        let tilt = Rotation3::rotation_between(&a, &b).unwrap_or_else(Rotation3::identity);
+        let tilted = turned(predicted, &tilt);
+        let about = |psi: f64| {
+            turned(
+                &tilted,
+                &Rotation3::from_axis_angle(&Unit::new_normalize(b), psi),
+            )
+        };
+        // coarse: darkness over +-4 degrees
+        let coarse = (-40..=40)
+            .map(|k| k as f64 * 0.1f64.to_radians())
+            .max_by(|x, y| {
+                self.darkness(frame, &about(*x))
+                    .total_cmp(&self.darkness(frame, &about(*y)))
+            })
+            .unwrap_or(0.0);
+        // fine: the gradient across the predicted side edges
+        let fine = (-10..=10)
+            .map(|k| coarse + k as f64 * 0.01f64.to_radians())
+            .max_by(|x, y| {
+                self.edge_energy(frame, &about(*x))
+                    .total_cmp(&self.edge_energy(frame, &about(*y)))
+            })
+            .unwrap_or(coarse);
+        about(fine)
+    }
+
+    /// Mean gradient magnitude across the predicted side edges, gray levels per pixel.
+    fn edge_energy(&self, frame: &GrayImage, pose: &RunwayPose) -> f64 {
+        let cam = self.camera;
+        let mut sum = 0.0;
+        let mut n = 0usize;
+        for b in [Boundary::Left, Boundary::Right] {
+            for st in stations(&cam, &self.p.model, pose, b, 3.0, 3.0, 3.0) {
+                let at = |o: f64| {
+                    let q = st.at + st.outward * o;
+                    crate::horizon::profile::bilinear(frame, q.x, q.y)
+                };
+                if let (Some(i), Some(o)) = (at(-0.75), at(0.75)) {
+                    sum += ((o - i) / 1.5).abs() as f64;
+                    n += 1;
+                }
+            }
+        }
+        if n == 0 {
+            0.0
+        } else {
+            sum / n as f64
+        }
+    }
+
     /// Forgets the last fix.
     pub fn reset(&mut self) {
         self.last = None;
+        self.previous = None;
     }
 
     fn from_strip(&mut self, frame: &GrayImage, s: &Strip, hz: &Horizon) -> Option<Runway> {
@@ -298,75 +409,38 @@ impl RunwayDetector {
             .iter()
             .filter_map(|p| cam.undistort_pixel(p))
             .collect();
-        self.refine_from(frame, &init, hz_points, Some(hz.clone()), 5.0, None)
+        let schedule = self.p.acquire;
+        self.refine_from(frame, &init, hz_points, Some(hz.clone()), &schedule, None)
     }
 
-    /// Points on the horizon predicted by `pose`, measured (strongest step) across it.
-    fn horizon_points(&mut self, frame: &GrayImage, pose: &RunwayPose) -> Vec<Point2<f64>> {
-        let cam = self.camera;
-        let height = -pose.camera_position().z;
-        let dip = alight_geometry::frames::dip_angle(height.max(0.0));
-        let mut out = Vec::new();
-        let mp = MeasureParams {
-            search_px: 4.0,
-            relative: 1.0,
-            ..self.p.measure
-        };
-        for k in -40..=40 {
-            let a = (k as f64 * 0.75).to_radians();
-            let dir = Vector3::new(a.cos() * dip.cos(), a.sin() * dip.cos(), dip.sin());
-            let (Some(p), Some(q)) = (
-                cam.project(&(pose.rotation * dir)),
-                cam.project(&(pose.rotation * (dir + Vector3::z() * 0.001))),
-            ) else {
-                continue;
-            };
-            let st = Station {
-                at: p,
-                outward: (q - p).normalize(),
-            };
-            if !cam.contains(&p) {
-                continue;
-            }
-            if let Some(m) = measure(frame, &st, &mp, &mut self.profile) {
-                if let Some(m) = cam.undistort_pixel(&m) {
-                    out.push(m);
-                }
-            }
-        }
-        out
-    }
-
-    /// Measure-and-refit rounds from `init`; the first round searches `search_px` across.
+    /// Measure-and-refit rounds from `init` by `schedule`.
     fn refine_from(
         &mut self,
         frame: &GrayImage,
         init: &RunwayPose,
         hz_points: Vec<Point2<f64>>,
         horizon: Option<Horizon>,
-        search_px: f64,
-        known_sigma: Option<f64>,
+        schedule: &Schedule,
+        blur_hint: Option<f64>,
     ) -> Option<Runway> {
         let cam = self.camera;
         let model = self.p.model;
         let mut pose = *init;
         let mut fit = None;
         let mut measured: Vec<(Boundary, Vec<Point2<f64>>, usize)> = Vec::new();
-        let mut sigma = known_sigma;
-        for round in 0..self.p.rounds {
-            let mp = MeasureParams {
-                search_px: if round == 0 {
-                    search_px
-                } else {
-                    self.p.measure.search_px.min(2.0)
-                },
-                ..self.p.measure
-            };
+        let mut sigma: Option<f64> = None;
+        let coarse = usize::from(schedule.coarse_search_px > 0.0);
+        let bounds = [Boundary::Left, Boundary::Right, Boundary::Threshold];
+        for round in 0..coarse + schedule.template_rounds.min(3) {
             measured.clear();
-            let margin = mp.search_px + 8.0;
-            let bounds = [Boundary::Left, Boundary::Right, Boundary::Threshold];
-            if round == 0 {
-                // first round: the outermost step, wide, to pull a rough start in
+            if round < coarse {
+                // the outermost step, wide, to pull a rough start in
+                let mp = MeasureParams {
+                    search_px: schedule.coarse_search_px,
+                    station_px: schedule.station_px,
+                    ..self.p.measure
+                };
+                let margin = mp.search_px + 8.0;
                 for b in bounds {
                     let st = stations(&cam, &model, &pose, b, mp.station_px, margin, 3.0);
                     let pts: Vec<Point2<f64>> = st
@@ -377,25 +451,33 @@ impl RunwayDetector {
                     measured.push((b, pts, st.len()));
                 }
             } else {
-                let template_search = if round == 1 { 3.0 } else { 1.5 };
+                let search = schedule.template_search_px[round - coarse];
+                let margin = search + 10.0;
                 let st: Vec<Vec<TemplateStation>> = bounds
                     .iter()
                     .map(|&b| {
                         let pattern = self.p.markings.pattern(b);
-                        template_stations(&cam, &model, &pose, b, &pattern, mp.station_px, margin, 3.0)
+                        template_stations(
+                            &cam,
+                            &model,
+                            &pose,
+                            b,
+                            &pattern,
+                            schedule.station_px,
+                            margin,
+                            3.0,
+                        )
                     })
                     .collect();
-                if sigma.is_none() {
-                    sigma = Some(estimate_blur(frame, &st, template_search, mp.min_step));
-                }
-                let sg = sigma.unwrap_or(self.p.edge_sigma_px);
+                let min_step = self.p.measure.min_step;
+                let sg = *sigma.get_or_insert_with(|| match blur_hint {
+                    Some(b) => estimate_blur_near(frame, &st, search, min_step, b),
+                    None => estimate_blur(frame, &st, search, min_step),
+                });
                 for (b, st) in bounds.iter().zip(&st) {
-                    let fits: Vec<_> = st
+                    let pts: Vec<Point2<f64>> = st
                         .iter()
-                        .filter_map(|s| measure_template(frame, s, sg, template_search, mp.min_step))
-                        .collect();
-                    let pts: Vec<Point2<f64>> = fits
-                        .iter()
+                        .filter_map(|s| measure_template(frame, s, sg, search, min_step))
                         .filter_map(|f| cam.undistort_pixel(&f.point))
                         .collect();
                     measured.push((*b, pts, st.len()));
@@ -552,6 +634,27 @@ fn midpoint(a: &Point2<f64>, b: &Point2<f64>) -> Point2<f64> {
     Point2::from((a.coords + b.coords) / 2.0)
 }
 
+/// A pose with the camera turned by `turn` (camera frame) about its centre.
+fn turned(pose: &RunwayPose, turn: &Rotation3<f64>) -> RunwayPose {
+    RunwayPose {
+        rotation: turn * pose.rotation,
+        translation: turn * pose.translation,
+    }
+}
+
+/// The pose expected at the next frame: the camera moved on as far as it moved between the last
+/// two fixes (constant velocity in the runway frame), turned as at the last.
+fn predict(last: &RunwayPose, previous: Option<&RunwayPose>) -> RunwayPose {
+    let Some(prev) = previous else {
+        return *last;
+    };
+    let c = last.camera_position() * 2.0 - prev.camera_position();
+    RunwayPose {
+        rotation: last.rotation,
+        translation: -(last.rotation * c),
+    }
+}
+
 /// The horizon's frame for the search: a point, the direction along it (u increasing) and the
 /// normal toward the ground.
 pub fn horizon_frame(hz: &Horizon, camera: &Camera) -> Option<HorizonFrame> {
@@ -584,41 +687,51 @@ fn horizon_down(camera: &Camera, hz: &Horizon) -> Option<Vector3<f64>> {
     Some(n)
 }
 
-/// The edge blur that makes the template fit best over all stations: a grid over plausible
-/// blurs (optics from sharp to a pixel and a half), refined by a parabola, pixels.
-fn estimate_blur(
+/// The edge blur near `hint` that makes the template fit best: three blurs a sixth apart and
+/// a parabola (tracking; the blur changes little from frame to frame), pixels.
+fn estimate_blur_near(
     frame: &GrayImage,
     stations: &[Vec<TemplateStation>],
     search_px: f64,
     min_step: f32,
+    hint: f64,
 ) -> f64 {
-    const GRID: [f64; 7] = [0.4, 0.55, 0.7, 0.85, 1.0, 1.2, 1.45];
-    // every third station is enough to tell the blur
-    let cost: Vec<f64> = GRID
-        .iter()
-        .map(|&sg| {
-            let (mut sum, mut n) = (0.0, 0usize);
-            for st in stations.iter().flat_map(|v| v.iter().step_by(3)) {
-                if let Some(f) = measure_template(frame, st, sg, search_px, min_step) {
-                    sum += f.rms * f.rms;
-                    n += 1;
-                }
-            }
-            if n == 0 {
-                f64::INFINITY
-            } else {
-                sum / n as f64
-            }
-        })
-        .collect();
-    let i = (0..GRID.len())
-        .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))
-        .unwrap_or(2);
-    if i == 0 || i == GRID.len() - 1 || !cost[i].is_finite() {
-        return GRID[i];
+    let grid = [hint / 1.18, hint, hint * 1.18];
+    let cost = grid.map(|sg| blur_cost(frame, stations, search_px, min_step, sg));
+    best_on_grid(&grid, &cost).clamp(0.3, 2.0)
+}
+
+/// Mean squared template residual at blur `sg` over every third station.
+fn blur_cost(
+    frame: &GrayImage,
+    stations: &[Vec<TemplateStation>],
+    search_px: f64,
+    min_step: f32,
+    sg: f64,
+) -> f64 {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for st in stations.iter().flat_map(|v| v.iter().step_by(3)) {
+        if let Some(f) = measure_template(frame, st, sg, search_px, min_step) {
+            sum += f.rms * f.rms;
+            n += 1;
+        }
     }
-    // parabola through the three grid points around the minimum (uneven spacing)
-    let (x0, x1, x2) = (GRID[i - 1], GRID[i], GRID[i + 1]);
+    if n == 0 {
+        f64::INFINITY
+    } else {
+        sum / n as f64
+    }
+}
+
+/// The abscissa of the least cost on a grid, refined by a parabola through its neighbours.
+fn best_on_grid(grid: &[f64], cost: &[f64]) -> f64 {
+    let i = (0..grid.len())
+        .min_by(|&a, &b| cost[a].total_cmp(&cost[b]))
+        .unwrap_or(0);
+    if i == 0 || i == grid.len() - 1 || !cost[i].is_finite() {
+        return grid[i];
+    }
+    let (x0, x1, x2) = (grid[i - 1], grid[i], grid[i + 1]);
     let (y0, y1, y2) = (cost[i - 1], cost[i], cost[i + 1]);
     let den = (x0 - x1) * (x0 - x2) * (x1 - x2);
     let a = (x2 * (y1 - y0) + x1 * (y0 - y2) + x0 * (y2 - y1)) / den;
@@ -628,4 +741,17 @@ fn estimate_blur(
     } else {
         x1
     }
+}
+
+/// The edge blur that makes the template fit best over all stations: a grid over plausible
+/// blurs (optics from sharp to a pixel and a half), refined by a parabola, pixels.
+fn estimate_blur(
+    frame: &GrayImage,
+    stations: &[Vec<TemplateStation>],
+    search_px: f64,
+    min_step: f32,
+) -> f64 {
+    const GRID: [f64; 7] = [0.4, 0.55, 0.7, 0.85, 1.0, 1.2, 1.45];
+    let cost = GRID.map(|sg| blur_cost(frame, stations, search_px, min_step, sg));
+    best_on_grid(&GRID, &cost)
 }

@@ -245,7 +245,8 @@ impl PaperDetector {
                 if !(vp.x > -(w as f64) && vp.x < 2.0 * w as f64 && vp.y < h as f64) {
                     continue;
                 }
-                let (Some(pa), Some(pb)) = (self.lowest_on(a, vp.y), self.lowest_on(b, vp.y)) else {
+                let (Some(pa), Some(pb)) = (self.lowest_on(a, vp.y), self.lowest_on(b, vp.y))
+                else {
                     continue;
                 };
                 let (left, right, tl, tr) = if pa.x < pb.x {

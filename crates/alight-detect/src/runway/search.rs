@@ -205,14 +205,22 @@ impl StripSearch {
         }
         let left = smooth(&left, 3);
         let right = smooth(&right, 3);
-        let score: Vec<f64> = left.iter().zip(&right).map(|(a, b)| (a * b).sqrt()).collect();
-        peaks(&score, self.p.vp_candidates, (10.0 / self.p.vp_bin_px) as usize)
-            .into_iter()
-            .map(|i| {
-                let s = lo + (i as f64 + 0.5) * self.p.vp_bin_px + s_c;
-                hz.origin + hz.along * s
-            })
-            .collect()
+        let score: Vec<f64> = left
+            .iter()
+            .zip(&right)
+            .map(|(a, b)| (a * b).sqrt())
+            .collect();
+        peaks(
+            &score,
+            self.p.vp_candidates,
+            (10.0 / self.p.vp_bin_px) as usize,
+        )
+        .into_iter()
+        .map(|i| {
+            let s = lo + (i as f64 + 0.5) * self.p.vp_bin_px + s_c;
+            hz.origin + hz.along * s
+        })
+        .collect()
     }
 
     /// Stages 2-3 at one vanishing point.
