@@ -199,6 +199,7 @@ pub fn record(name: &str, cam: &Camera, found: Option<&Found>) -> Value {
                 "t_cam_m": [t.x, t.y, t.z],
                 "reprojection_rms_px": r.fit.rms_px,
                 "edge_sigma_px": r.edge_sigma_px,
+                "edge_consistency": r.edge_consistency,
                 "confidence": r.confidence,
             });
             if let Some(vp) = &r.vanishing_point {

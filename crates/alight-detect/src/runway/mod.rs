@@ -59,6 +59,10 @@ pub struct Runway {
     pub horizon: Option<Horizon>,
     /// Confidence in [0, 1].
     pub confidence: f64,
+    /// Share of the side-edge stations whose step from the ground to the asphalt has the
+    /// usual sign and lies within a factor of two of the median step: a runway's edges are
+    /// alike along their length, the edge of a patch of trees is not.
+    pub edge_consistency: f64,
     /// Blur of the edges, estimated from the template fits (optics and pixel), pixels.
     pub edge_sigma_px: f64,
     /// Edge points the fit used, per boundary, ideal pixels.
@@ -137,6 +141,29 @@ pub struct Schedule {
     pub station_px: f64,
 }
 
+/// The approach a runway is looked for in: a fit outside it is a strip of something else
+/// (a road, a field's edge) that happens to fit, and is not reported.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Envelope {
+    /// Largest |heading| relative to the runway, degrees.
+    pub max_heading_deg: f64,
+    /// Largest |lateral angle| seen from the threshold, degrees.
+    pub max_lateral_deg: f64,
+    /// Elevation (glide-path angle) range, degrees.
+    pub elevation_deg: (f64, f64),
+}
+
+impl Default for Envelope {
+    fn default() -> Self {
+        // about twice the envelope of a straight-in approach (heading 10, lateral 3.4 deg)
+        Envelope {
+            max_heading_deg: 20.0,
+            max_lateral_deg: 10.0,
+            elevation_deg: (0.5, 15.0),
+        }
+    }
+}
+
 /// Tuning of the default detector.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RunwayParams {
@@ -166,6 +193,8 @@ pub struct RunwayParams {
     pub track_horizon_px: i32,
     /// Camera mount.
     pub mount: Mount,
+    /// The approach a runway is reported in.
+    pub envelope: Envelope,
 }
 
 impl Default for RunwayParams {
@@ -197,6 +226,7 @@ impl Default for RunwayParams {
             horizon_candidates: 5,
             track_horizon_px: 12,
             mount: Mount::Forward,
+            envelope: Envelope::default(),
         }
     }
 }
@@ -300,23 +330,33 @@ impl RunwayDetector {
                 .filter_map(|p| self.camera.undistort_pixel(p))
                 .collect();
             let schedule = self.p.track;
-            let mut predicted = predict(&last.fit.pose, self.previous.as_ref());
-            if let (Some(old), Some(new)) = (last.horizon.as_ref(), horizon.as_ref()) {
-                predicted = self.realign(frame, &predicted, old, new);
-            }
-            let r = self.refine_from(
-                frame,
-                &predicted,
-                hz_points,
-                horizon,
-                &schedule,
-                // the blur is the frame's own (focus, motion): estimated afresh near the last
-                Some(last.edge_sigma_px),
-            );
-            if let Some(r) = r.filter(|r| r.confidence >= self.p.min_confidence) {
-                self.previous = Some(last.fit.pose);
-                self.last = Some(r.clone());
-                return Ok(Some(r));
+            // from the predicted pose, else from the last one (a poor velocity), then afresh
+            let starts = [
+                predict(&last.fit.pose, self.previous.as_ref()),
+                last.fit.pose,
+            ];
+            for (k, start) in starts.iter().enumerate() {
+                if k == 1 && self.previous.is_none() {
+                    break;
+                }
+                let mut start = *start;
+                if let (Some(old), Some(new)) = (last.horizon.as_ref(), horizon.as_ref()) {
+                    start = self.realign(frame, &start, old, new);
+                }
+                let r = self.refine_from(
+                    frame,
+                    &start,
+                    hz_points.clone(),
+                    horizon.clone(),
+                    &schedule,
+                    // the blur is the frame's own (focus, motion): estimated afresh near the last
+                    Some(last.edge_sigma_px),
+                );
+                if let Some(r) = r.filter(|r| r.confidence >= self.p.min_confidence) {
+                    self.previous = Some(last.fit.pose);
+                    self.last = Some(r.clone());
+                    return Ok(Some(r));
+                }
             }
         }
         self.previous = None;
@@ -351,19 +391,15 @@ impl RunwayDetector {
         // coarse: darkness over +-4 degrees
         let coarse = (-40..=40)
             .map(|k| k as f64 * 0.1f64.to_radians())
-            .max_by(|x, y| {
-                self.darkness(frame, &about(*x))
-                    .total_cmp(&self.darkness(frame, &about(*y)))
-            })
-            .unwrap_or(0.0);
+            .map(|psi| (psi, self.darkness(frame, &about(psi))))
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+            .map_or(0.0, |(psi, _)| psi);
         // fine: the gradient across the predicted side edges
         let fine = (-10..=10)
             .map(|k| coarse + k as f64 * 0.01f64.to_radians())
-            .max_by(|x, y| {
-                self.edge_energy(frame, &about(*x))
-                    .total_cmp(&self.edge_energy(frame, &about(*y)))
-            })
-            .unwrap_or(coarse);
+            .map(|psi| (psi, self.edge_energy(frame, &about(psi))))
+            .max_by(|x, y| x.1.total_cmp(&y.1))
+            .map_or(coarse, |(psi, _)| psi);
         about(fine)
     }
 
@@ -389,6 +425,18 @@ impl RunwayDetector {
         } else {
             sum / n as f64
         }
+    }
+
+    /// The last fix the tracker holds.
+    pub fn fix(&self) -> Option<&Runway> {
+        self.last.as_ref()
+    }
+
+    /// Resumes tracking from `fix` (a fix of this detector, or one carried over from elsewhere),
+    /// with no motion known yet.
+    pub fn resume(&mut self, fix: Runway) {
+        self.last = Some(fix);
+        self.previous = None;
     }
 
     /// Forgets the last fix.
@@ -429,6 +477,7 @@ impl RunwayDetector {
         let mut fit = None;
         let mut measured: Vec<(Boundary, Vec<Point2<f64>>, usize)> = Vec::new();
         let mut sigma: Option<f64> = None;
+        let mut steps: Vec<f64> = Vec::new();
         let coarse = usize::from(schedule.coarse_search_px > 0.0);
         let bounds = [Boundary::Left, Boundary::Right, Boundary::Threshold];
         for round in 0..coarse + schedule.template_rounds.min(3) {
@@ -474,10 +523,18 @@ impl RunwayDetector {
                     Some(b) => estimate_blur_near(frame, &st, search, min_step, b),
                     None => estimate_blur(frame, &st, search, min_step),
                 });
+                steps.clear();
                 for (b, st) in bounds.iter().zip(&st) {
-                    let pts: Vec<Point2<f64>> = st
+                    let fits: Vec<_> = st
                         .iter()
                         .filter_map(|s| measure_template(frame, s, sg, search, min_step))
+                        .collect();
+                    if matches!(b, Boundary::Left | Boundary::Right) {
+                        // the step from the ground outside to the asphalt inside
+                        steps.extend(fits.iter().map(|f| f.levels[0] - f.levels[1]));
+                    }
+                    let pts: Vec<Point2<f64>> = fits
+                        .iter()
                         .filter_map(|f| cam.undistort_pixel(&f.point))
                         .collect();
                     measured.push((*b, pts, st.len()));
@@ -504,7 +561,7 @@ impl RunwayDetector {
             fit = Some(f);
         }
         let fit = fit?;
-        let mut r = self.assemble(frame, fit, &measured, horizon)?;
+        let mut r = self.assemble(frame, fit, &measured, horizon, edge_consistency(&mut steps))?;
         r.edge_sigma_px = sigma.unwrap_or(self.p.edge_sigma_px);
         Some(r)
     }
@@ -515,6 +572,7 @@ impl RunwayDetector {
         fit: PoseFit,
         measured: &[(Boundary, Vec<Point2<f64>>, usize)],
         horizon: Option<Horizon>,
+        consistency: f64,
     ) -> Option<Runway> {
         let cam = self.camera;
         let model = self.p.model;
@@ -525,6 +583,19 @@ impl RunwayDetector {
         };
         let state = approach_state(&pose, &self.p.mount);
         if !(state.height_m? > 0.0 && state.distance_m? > 0.0) {
+            return None;
+        }
+        // edges that wander and differ along their length: a patch of trees or a track, not
+        // a runway (the edge steps of a far runway are noisy, so this asks for both)
+        if fit.rms_px > 0.9 || (fit.rms_px > 0.6 && consistency < 0.4) {
+            return None;
+        }
+        let e = &self.p.envelope;
+        let elevation = state.elevation.to_degrees();
+        if state.heading.to_degrees().abs() > e.max_heading_deg
+            || state.lateral.to_degrees().abs() > e.max_lateral_deg
+            || !(e.elevation_deg.0..=e.elevation_deg.1).contains(&elevation)
+        {
             return None;
         }
         let corners_px: Vec<(Corner, Point2<f64>)> = Corner::ALL
@@ -588,6 +659,7 @@ impl RunwayDetector {
             document_state,
             horizon,
             confidence,
+            edge_consistency: consistency,
             edge_sigma_px: self.p.edge_sigma_px,
             edge_points,
         })
@@ -642,13 +714,36 @@ fn turned(pose: &RunwayPose, turn: &Rotation3<f64>) -> RunwayPose {
     }
 }
 
+/// The share of `steps` with the sign of their median and within a factor of two of it.
+fn edge_consistency(steps: &mut [f64]) -> f64 {
+    if steps.is_empty() {
+        return 0.0;
+    }
+    steps.sort_by(f64::total_cmp);
+    let m = steps[steps.len() / 2];
+    let alike = steps
+        .iter()
+        .filter(|s| {
+            s.signum() == m.signum() && s.abs() >= m.abs() / 2.0 && s.abs() <= m.abs() * 2.0
+        })
+        .count();
+    alike as f64 / steps.len() as f64
+}
+
 /// The pose expected at the next frame: the camera moved on as far as it moved between the last
 /// two fixes (constant velocity in the runway frame), turned as at the last.
 fn predict(last: &RunwayPose, previous: Option<&RunwayPose>) -> RunwayPose {
     let Some(prev) = previous else {
         return *last;
     };
-    let c = last.camera_position() * 2.0 - prev.camera_position();
+    let here = last.camera_position();
+    let mut step = here - prev.camera_position();
+    // no more than a tenth of the range a frame: a jump between two fixes is not a velocity
+    let limit = 0.1 * here.norm();
+    if step.norm() > limit {
+        step *= limit / step.norm();
+    }
+    let c = here + step;
     RunwayPose {
         rotation: last.rotation,
         translation: -(last.rotation * c),
@@ -697,20 +792,21 @@ fn estimate_blur_near(
     hint: f64,
 ) -> f64 {
     let grid = [hint / 1.18, hint, hint * 1.18];
-    let cost = grid.map(|sg| blur_cost(frame, stations, search_px, min_step, sg));
+    let cost = grid.map(|sg| blur_cost(frame, stations, search_px, min_step, sg, 5));
     best_on_grid(&grid, &cost).clamp(0.3, 2.0)
 }
 
-/// Mean squared template residual at blur `sg` over every third station.
+/// Mean squared template residual at blur `sg` over every `stride`th station.
 fn blur_cost(
     frame: &GrayImage,
     stations: &[Vec<TemplateStation>],
     search_px: f64,
     min_step: f32,
     sg: f64,
+    stride: usize,
 ) -> f64 {
     let (mut sum, mut n) = (0.0, 0usize);
-    for st in stations.iter().flat_map(|v| v.iter().step_by(3)) {
+    for st in stations.iter().flat_map(|v| v.iter().step_by(stride)) {
         if let Some(f) = measure_template(frame, st, sg, search_px, min_step) {
             sum += f.rms * f.rms;
             n += 1;
@@ -752,6 +848,6 @@ fn estimate_blur(
     min_step: f32,
 ) -> f64 {
     const GRID: [f64; 7] = [0.4, 0.55, 0.7, 0.85, 1.0, 1.2, 1.45];
-    let cost = GRID.map(|sg| blur_cost(frame, stations, search_px, min_step, sg));
+    let cost = GRID.map(|sg| blur_cost(frame, stations, search_px, min_step, sg, 3));
     best_on_grid(&GRID, &cost)
 }
