@@ -14,6 +14,7 @@ use alight_geometry::Line2;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use nalgebra::Point2;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -252,7 +253,6 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
         times.push(t0.elapsed().as_secs_f64() * 1e3);
         let rec = record(&it.name, &cam, h.as_ref(), height);
         if let Some(f) = frames_out.as_mut() {
-            use std::io::Write;
             writeln!(f, "{}", serde_json::to_string(&rec)?)?;
         }
         match (&it.truth, &h) {
@@ -314,6 +314,7 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
         }
     }
     let n_present = total.max(1) as f64;
+    let mut stdout = std::io::stdout().lock();
     let summary = serde_json::json!({
         "set": a.dir.display().to_string(),
         "kind": kind,
@@ -337,17 +338,18 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
         "mean_ms_per_frame": mean(&times),
     });
     if a.json {
-        println!("{}", serde_json::to_string(&summary)?);
+        writeln!(stdout, "{}", serde_json::to_string(&summary)?)?;
     } else {
-        println!(
+        writeln!(
+            stdout,
             "{} ({kind}), method {}, {} frames",
             a.dir.display(),
             summary["method"].as_str().unwrap_or(""),
             items.len()
-        );
+        )?;
         for (k, v) in summary.as_object().into_iter().flatten() {
             if let Some(x) = v.as_f64() {
-                println!("  {k:28} {x:.4}");
+                writeln!(stdout, "  {k:28} {x:.4}")?;
             }
         }
     }

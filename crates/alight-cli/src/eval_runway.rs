@@ -156,6 +156,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     }
     bar.finish_and_clear();
     let med = |v: &[f64]| median(&mut v.to_vec());
+    let mut stdout = std::io::stdout().lock();
     let summary = json!({
         "set": a.dir.display().to_string(),
         "method": format!("{method:?}").to_lowercase(),
@@ -177,52 +178,62 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         "mean_ms_per_frame": mean(&times),
     });
     if a.json {
-        println!("{}", serde_json::to_string(&summary)?);
+        writeln!(stdout, "{}", serde_json::to_string(&summary)?)?;
         return Ok(());
     }
     let f = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
-    println!(
+    writeln!(
+        stdout,
         "{}: method {}, {} frames, {} with a runway, {} without",
         a.dir.display(),
         summary["method"].as_str().unwrap_or(""),
         rows.len(),
         present,
         absent
-    );
-    println!(
+    )?;
+    writeln!(
+        stdout,
         "  found                      {:.1}%",
         100.0 * f("found_rate")
-    );
-    println!(
+    )?;
+    writeln!(
+        stdout,
         "  false runways              {:.1}%",
         100.0 * f("false_runway_rate")
-    );
-    println!(
+    )?;
+    writeln!(
+        stdout,
         "  threshold corner error     median {:.2} px (worse corner {:.2} px)",
         f("median_corner_error_px"),
         f("median_worse_corner_error_px")
-    );
-    println!("  median errors              full pose   document (vanishing point)");
+    )?;
+    writeln!(
+        stdout,
+        "  median errors              full pose   document (vanishing point)"
+    )?;
     for (name, k) in [
         ("heading, deg", "heading"),
         ("elevation, deg", "elevation"),
         ("lateral angle, deg", "lateral"),
     ] {
-        println!(
+        writeln!(
+            stdout,
             "    {name:24} {:>9.3}   {:>9.3}",
             f(&format!("median_{k}_error_deg")),
             f(&format!("document_median_{k}_error_deg"))
-        );
+        )?;
     }
-    println!(
+    writeln!(
+        stdout,
         "    {:24} {:>9.2}   {:>9}",
         "distance, %",
         f("median_distance_error_pct"),
         "-"
-    );
-    println!(
+    )?;
+    writeln!(
+        stdout,
         "  time                       {:.1} ms a frame",
         f("mean_ms_per_frame")
-    );
+    )?;
     Ok(())
 }

@@ -35,10 +35,10 @@ pub struct RunwayArgs {
     #[arg(long)]
     camera: Option<PathBuf>,
     /// Runway width, metres.
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
     runway_width_m: f64,
     /// Runway length, metres.
-    #[arg(long, default_value_t = 1000.0)]
+    #[arg(long, default_value_t = 1000.0, allow_hyphen_values = true)]
     runway_length_m: f64,
     /// Method.
     #[arg(long, value_enum, default_value = "default")]

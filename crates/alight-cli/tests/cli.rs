@@ -1,18 +1,9 @@
 //! The `alight` binary end to end: outputs, the JSON contract, and errors on bad input.
 
+mod common;
+
+use common::{alight, tmp};
 use std::path::{Path, PathBuf};
-use std::process::Command;
-
-fn alight() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_alight"))
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("alight-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
-}
 
 fn small_camera(dir: &Path) -> PathBuf {
     let p = dir.join("cam.toml");

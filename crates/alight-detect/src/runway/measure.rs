@@ -67,18 +67,27 @@ fn outward_dir(b: Boundary) -> Vector3<f64> {
     }
 }
 
-/// Stations along the image of boundary `b` under `pose`, about `step_px` apart, inside the
-/// frame by `margin_px`, skipping the stretch within `vp_gap_px` of the vanishing point (where the
-/// side edges merge) and the corners.
+/// Where stations go along a boundary, pixels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spacing {
+    /// Distance between stations in the image.
+    pub step_px: f64,
+    /// Least distance from the frame's border.
+    pub margin_px: f64,
+    /// No stations this close to the vanishing point, where the side edges merge.
+    pub vp_gap_px: f64,
+}
+
+/// Stations along the image of boundary `b` under `pose`, spaced as `sp` says, skipping the
+/// corners.
 pub fn stations(
     camera: &Camera,
     model: &RunwayModel,
     pose: &RunwayPose,
     b: Boundary,
-    step_px: f64,
-    margin_px: f64,
-    vp_gap_px: f64,
+    sp: &Spacing,
 ) -> Vec<Station> {
+    let (step_px, margin_px, vp_gap_px) = (sp.step_px, sp.margin_px, sp.vp_gap_px);
     let (p0, dir) = model.boundary(b);
     let (s0, s1) = span(model, b);
     let out3 = outward_dir(b);
@@ -223,13 +232,11 @@ pub fn template_stations(
     pose: &RunwayPose,
     b: Boundary,
     pattern: &Pattern,
-    step_px: f64,
-    margin_px: f64,
-    vp_gap_px: f64,
+    sp: &Spacing,
 ) -> Vec<TemplateStation> {
     let (p0, dir) = model.boundary(b);
     let out3 = outward_dir(b);
-    stations(camera, model, pose, b, step_px, margin_px, vp_gap_px)
+    stations(camera, model, pose, b, sp)
         .into_iter()
         .filter_map(|st| {
             // the ground point under the station: nearest along the boundary by projection
@@ -352,7 +359,7 @@ pub fn measure_template(
         let mut ata = [[0.0f64; 8]; 8];
         let mut atb = [0.0f64; 8];
         let mut cdf = [0.0f64; 8];
-        for i in 0..n {
+        for (i, fi) in f.iter().enumerate().take(n) {
             // s_i - delta + t_j = lo + t_j + 0.1 (5 i - k)
             let g = (5 * i as i32 - k - g0) as usize;
             for (j, tab) in tables.iter().enumerate() {
@@ -370,7 +377,7 @@ pub fn measure_template(
                 row[l.min(3)] += ind;
             }
             for a in 0..m {
-                atb[a] += row[a] * f[i];
+                atb[a] += row[a] * fi;
                 for b in 0..m {
                     ata[a][b] += row[a] * row[b];
                 }
@@ -433,8 +440,9 @@ fn solve(a: &mut [[f64; 8]; 8], b: &mut [f64; 8], m: usize) -> [f64; 8] {
         }
         for r in c + 1..m {
             let f = a[r][c] / d;
-            for k in c..m {
-                a[r][k] -= f * a[c][k];
+            let (top, bottom) = a.split_at_mut(r);
+            for (x, p) in bottom[0][c..m].iter_mut().zip(&top[c][c..m]) {
+                *x -= f * p;
             }
             b[r] -= f * b[c];
         }

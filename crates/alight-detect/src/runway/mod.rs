@@ -25,7 +25,8 @@ use alight_geometry::vanishing::{intersect_lines, VanishingPoint};
 use alight_geometry::{fit::fit_line_tls, Camera, Line2};
 use alight_image::GrayImage;
 use measure::{
-    measure, measure_template, stations, template_stations, MeasureParams, Pattern, TemplateStation,
+    measure, measure_template, stations, template_stations, MeasureParams, Pattern, Spacing,
+    TemplateStation,
 };
 use nalgebra::{Point2, Rotation3, Unit, Vector2, Vector3};
 use search::{HorizonFrame, SearchParams, Strip, StripSearch};
@@ -298,7 +299,7 @@ impl RunwayDetector {
         // the strip's own evidence (darkness over its depth) times the fit's confidence
         let mut best: Option<(f64, Runway)> = None;
         for s in &strips {
-            if let Some(r) = self.from_strip(frame, s, hz) {
+            if let Some(r) = self.refine_strip(frame, s, hz) {
                 if r.confidence < min_conf {
                     continue;
                 }
@@ -409,7 +410,12 @@ impl RunwayDetector {
         let mut sum = 0.0;
         let mut n = 0usize;
         for b in [Boundary::Left, Boundary::Right] {
-            for st in stations(&cam, &self.p.model, pose, b, 3.0, 3.0, 3.0) {
+            let sp = Spacing {
+                step_px: 3.0,
+                margin_px: 3.0,
+                vp_gap_px: 3.0,
+            };
+            for st in stations(&cam, &self.p.model, pose, b, &sp) {
                 let at = |o: f64| {
                     let q = st.at + st.outward * o;
                     crate::horizon::profile::bilinear(frame, q.x, q.y)
@@ -445,7 +451,7 @@ impl RunwayDetector {
         self.previous = None;
     }
 
-    fn from_strip(&mut self, frame: &GrayImage, s: &Strip, hz: &Horizon) -> Option<Runway> {
+    fn refine_strip(&mut self, frame: &GrayImage, s: &Strip, hz: &Horizon) -> Option<Runway> {
         let cam = self.camera;
         let vp_ray = cam.back_project(&s.vp)?.into_inner();
         let tl = cam.undistort_pixel(&s.threshold_left)?;
@@ -491,7 +497,12 @@ impl RunwayDetector {
                 };
                 let margin = mp.search_px + 8.0;
                 for b in bounds {
-                    let st = stations(&cam, &model, &pose, b, mp.station_px, margin, 3.0);
+                    let sp = Spacing {
+                        step_px: mp.station_px,
+                        margin_px: margin,
+                        vp_gap_px: 3.0,
+                    };
+                    let st = stations(&cam, &model, &pose, b, &sp);
                     let pts: Vec<Point2<f64>> = st
                         .iter()
                         .filter_map(|s| measure(frame, s, &mp, &mut self.profile))
@@ -506,16 +517,12 @@ impl RunwayDetector {
                     .iter()
                     .map(|&b| {
                         let pattern = self.p.markings.pattern(b);
-                        template_stations(
-                            &cam,
-                            &model,
-                            &pose,
-                            b,
-                            &pattern,
-                            schedule.station_px,
-                            margin,
-                            3.0,
-                        )
+                        let sp = Spacing {
+                            step_px: schedule.station_px,
+                            margin_px: margin,
+                            vp_gap_px: 3.0,
+                        };
+                        template_stations(&cam, &model, &pose, b, &pattern, &sp)
                     })
                     .collect();
                 let min_step = self.p.measure.min_step;
@@ -738,8 +745,8 @@ fn predict(last: &RunwayPose, previous: Option<&RunwayPose>) -> RunwayPose {
     };
     let here = last.camera_position();
     let mut step = here - prev.camera_position();
-    // no more than a tenth of the range a frame: a jump between two fixes is not a velocity
-    let limit = 0.1 * here.norm();
+    // no more than a sixth of the range a frame: a jump between two fixes is not a velocity
+    let limit = 0.16 * here.norm();
     if step.norm() > limit {
         step *= limit / step.norm();
     }

@@ -309,7 +309,7 @@ impl StripSearch {
             // flanks a strip-width wide (1 to 12 px), one pixel off the lines
             let f = (width_px.clamp(1.0, 12.0) + 1.0) * 100.0 / y;
             let g = 100.0 / y;
-            let inner = (width_px > 2.5).then_some(g).unwrap_or(0.0);
+            let inner = if width_px > 2.5 { g } else { 0.0 };
             let (Some(mi), Some(ml), Some(mr)) = (
                 mean(y, ql + inner, qr - inner),
                 mean(y, ql - f, ql - g),
@@ -367,18 +367,20 @@ impl StripSearch {
 fn smooth(v: &[f64], r: usize) -> Vec<f64> {
     // triangular kernel of half-width r
     let n = v.len();
-    let mut out = vec![0.0; n];
-    for i in 0..n {
-        let mut s = 0.0;
-        let mut wsum = 0.0;
-        for k in i.saturating_sub(r)..(i + r + 1).min(n) {
-            let w = (r + 1 - i.abs_diff(k)) as f64;
-            s += v[k] * w;
-            wsum += w;
-        }
-        out[i] = s / wsum;
-    }
-    out
+    (0..n)
+        .map(|i| {
+            let lo = i.saturating_sub(r);
+            let (s, wsum) =
+                v[lo..(i + r + 1).min(n)]
+                    .iter()
+                    .enumerate()
+                    .fold((0.0, 0.0), |(s, ws), (k, x)| {
+                        let w = (r + 1 - i.abs_diff(lo + k)) as f64;
+                        (s + x * w, ws + w)
+                    });
+            s / wsum
+        })
+        .collect()
 }
 
 /// Indices of up to `count` local maxima of `v`, largest first, at least `sep` bins apart and

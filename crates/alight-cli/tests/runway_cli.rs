@@ -1,0 +1,162 @@
+//! `alight runway` and `alight eval runway` end to end: the JSON contract on rendered frames,
+//! errors on bad input, the evaluation summary, and no false runway on real frames.
+
+mod common;
+
+use common::{alight, json_lines, run_ok, tmp};
+use std::path::{Path, PathBuf};
+
+fn render(dir: &Path, count: u32, extra: &[&str]) {
+    run_ok(
+        alight()
+            .args(["render", "runway", "--count", &count.to_string()])
+            .args(["--seed", "12", "--supersample", "2", "--out"])
+            .arg(dir)
+            .args(extra),
+    );
+}
+
+#[test]
+fn runway_prints_the_json_contract() {
+    let d = tmp("json");
+    render(&d, 4, &[]);
+    let frames: Vec<PathBuf> = (0..4).map(|i| d.join(format!("{i:04}.png"))).collect();
+    let ov = d.join("overlay-out");
+    let recs = json_lines(
+        alight()
+            .args(["runway", "--json", "--camera"])
+            .arg(d.join("camera.toml"))
+            .arg("--overlay")
+            .arg(&ov)
+            .args(&frames),
+    );
+    assert_eq!(recs.len(), 4);
+    let mut found = 0;
+    for r in &recs {
+        assert!(r["frame"].is_string() && r["found"].is_boolean(), "{r}");
+        if r["found"] == true {
+            found += 1;
+            for k in [
+                "left_edge",
+                "right_edge",
+                "vanishing_point_px",
+                "corners_px",
+                "heading_deg",
+                "elevation_deg",
+                "lateral_deg",
+                "distance_m",
+                "lateral_m",
+                "height_m",
+                "R_cam_from_runway",
+                "t_cam_m",
+                "confidence",
+            ] {
+                assert!(!r[k].is_null(), "{k} missing in {r}");
+            }
+            for k in ["rho", "theta", "p0", "p1"] {
+                assert!(!r["left_edge"][k].is_null(), "left_edge.{k}");
+            }
+            assert!(r["corners_px"].as_array().unwrap().len() >= 2);
+            assert_eq!(r["R_cam_from_runway"].as_array().unwrap().len(), 3);
+        }
+        assert!(
+            ov.join(r["frame"].as_str().unwrap()).exists(),
+            "overlay written"
+        );
+    }
+    assert!(found >= 3, "found {found} of 4");
+    // the document's pipeline answers in the same contract
+    let paper = json_lines(
+        alight()
+            .args(["runway", "--json", "--method", "paper", "--camera"])
+            .arg(d.join("camera.toml"))
+            .args(&frames),
+    );
+    for r in paper.iter().filter(|r| r["found"] == true) {
+        assert!(r["vanishing_point_px"].is_array() && r["left_edge"]["rho"].is_number());
+    }
+}
+
+#[test]
+fn runway_bad_input_gives_one_line_error_and_keeps_output() {
+    let d = tmp("bad");
+    render(&d, 1, &[]);
+    let bad = d.join("broken.png");
+    std::fs::write(&bad, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    let out = alight()
+        .args(["runway", "--json", "--camera"])
+        .arg(d.join("camera.toml"))
+        .arg(d.join("0000.png"))
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("broken.png") && err.lines().count() == 1,
+        "{err}"
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).lines().count(),
+        1,
+        "the good frame's line"
+    );
+    for (flag, v) in [("--runway-width-m", "-3"), ("--runway-length-m", "nan")] {
+        let out = alight()
+            .args(["runway", flag, v])
+            .arg(d.join("0000.png"))
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2));
+        assert!(String::from_utf8_lossy(&out.stderr).contains(flag));
+    }
+}
+
+#[test]
+fn eval_runway_prints_the_summary() {
+    let d = tmp("eval");
+    render(&d, 6, &["--no-runway-fraction", "0.3"]);
+    let s = json_lines(alight().args(["eval", "runway"]).arg(&d).arg("--json")).remove(0);
+
+    for k in [
+        "found_rate",
+        "false_runway_rate",
+        "median_corner_error_px",
+        "median_heading_error_deg",
+        "median_elevation_error_deg",
+        "median_lateral_error_deg",
+        "median_distance_error_pct",
+        "document_median_heading_error_deg",
+    ] {
+        assert!(s[k].is_number(), "{k} in {s}");
+    }
+    assert_eq!(s["frames"], 6);
+    // a horizon set is refused with a message naming it
+    let out = alight()
+        .args(["eval", "runway", "/nonexistent-set"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("nonexistent-set"));
+}
+
+#[test]
+fn no_false_runway_on_the_real_uav_frames() {
+    // Horizon-UAV (../shared/data): frames near an airfield, some with a runway in view, but
+    // none on a straight-in approach inside the detector's envelope. Measured: 1 of 277 frames
+    // reports a runway (a strip beside the real one, e11 00.04.43); the bar allows 2.
+    let dir =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/horizon-uav/images");
+    assert!(dir.exists(), "missing data set {}", dir.display());
+    let mut frames: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    frames.sort();
+    assert_eq!(frames.len(), 277);
+    let found = json_lines(alight().args(["runway", "--json"]).args(&frames))
+        .iter()
+        .filter(|r| r["found"] == true)
+        .count();
+    assert!(found <= 2, "{found} frames report a runway");
+}

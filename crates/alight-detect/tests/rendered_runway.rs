@@ -1,0 +1,224 @@
+//! Runway detection and runway-relative pose on rendered approaches (720x480, 50 deg, the
+//! issue's ranges, noise, blur and JPEG) against the renderer's exact truth; and the edge
+//! template and document 000's pipeline against analytic images.
+
+use alight_detect::runway::measure::{measure_template, Station, TemplateStation};
+use alight_detect::runway::paper::{PaperDetector, PaperParams};
+use alight_detect::runway::{RunwayDetector, RunwayParams};
+use alight_geometry::Camera;
+use alight_image::GrayImage;
+use alight_sim::render::RenderParams;
+use alight_sim::scenario::{
+    frame_rng, runway_scene, runway_sequence_scene, shoot, RunwayOptions, SequenceStep,
+};
+use alight_sim::truth::RunwayTruth;
+use nalgebra::{Point2, Vector2};
+
+fn camera() -> Camera {
+    Camera::from_hfov(720, 480, 50.0).unwrap()
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+/// Errors of one detection against its truth: worse threshold corner (px), heading, elevation,
+/// lateral angle (deg), distance (%), and the document method's heading, elevation, lateral.
+fn errors(r: &alight_detect::runway::Runway, t: &RunwayTruth) -> ([f64; 5], Option<[f64; 3]>) {
+    let corner = (0..2)
+        .map(|k| {
+            let p = r.corners_px[k].1;
+            ((p.x - t.corners_px[k][0]).powi(2) + (p.y - t.corners_px[k][1]).powi(2)).sqrt()
+        })
+        .fold(0.0, f64::max);
+    let s = r.state;
+    let full = [
+        corner,
+        (s.heading.to_degrees() - t.heading_deg).abs(),
+        (s.elevation.to_degrees() - t.elevation_deg).abs(),
+        (s.lateral.to_degrees() - t.lateral_deg).abs(),
+        (s.distance_m.unwrap() / t.distance_m - 1.0).abs() * 100.0,
+    ];
+    let doc = r.document_state.map(|d| {
+        [
+            (d.heading.to_degrees() - t.heading_deg).abs(),
+            (d.elevation.to_degrees() - t.elevation_deg).abs(),
+            (d.lateral.to_degrees() - t.lateral_deg).abs(),
+        ]
+    });
+    (full, doc)
+}
+
+#[test]
+fn default_method_meets_the_approach_figures_and_abstains_without_a_runway() {
+    let cam = camera();
+    let o = RunwayOptions {
+        no_runway_fraction: 0.2,
+        ..RunwayOptions::default()
+    };
+    let mut det = RunwayDetector::new(RunwayParams::default(), cam);
+    let (mut present, mut found, mut absent, mut false_runways) = (0, 0, 0, 0);
+    let mut full: [Vec<f64>; 5] = Default::default();
+    let mut doc: [Vec<f64>; 3] = Default::default();
+    for i in 0..70 {
+        let mut rng = frame_rng(2027, i);
+        let (scene, truth) = runway_scene(&cam, &o, &mut rng, "f");
+        let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
+        let r = det.detect(&img).unwrap();
+        if !truth.present {
+            absent += 1;
+            false_runways += r.is_some() as usize;
+            continue;
+        }
+        present += 1;
+        let Some(r) = r else { continue };
+        found += 1;
+        let (f, d) = errors(&r, &truth);
+        for (v, x) in full.iter_mut().zip(f) {
+            v.push(x);
+        }
+        if let Some(d) = d {
+            for (v, x) in doc.iter_mut().zip(d) {
+                v.push(x);
+            }
+        }
+    }
+    let rate = found as f64 / present as f64;
+    let m: Vec<f64> = full.iter_mut().map(|v| median(v)).collect();
+    let md: Vec<f64> = doc.iter_mut().map(|v| median(v)).collect();
+    eprintln!(
+        "runway: found {found}/{present}, false {false_runways}/{absent}; medians: corner {:.2} px, \
+         heading {:.3}, elevation {:.3}, lateral {:.3} deg, distance {:.2}%; document: heading \
+         {:.3}, elevation {:.3}, lateral {:.3} deg",
+        m[0], m[1], m[2], m[3], m[4], md[0], md[1], md[2]
+    );
+    assert!(absent >= 8, "the set holds frames without a runway");
+    assert_eq!(
+        false_runways, 0,
+        "no runway is reported where there is none"
+    );
+    assert!(rate >= 0.93, "found {rate}");
+    assert!(m[0] <= 0.8, "corner median {}", m[0]);
+    assert!(m[1] <= 0.1, "heading median {}", m[1]);
+    assert!(m[2] <= 0.1, "elevation median {}", m[2]);
+    assert!(m[3] <= 0.1, "lateral median {}", m[3]);
+    assert!(m[4] <= 3.0, "distance median {}%", m[4]);
+    // the document's small-angle vanishing-point angles, from the same detections, are coarser
+    assert!(md[0] > m[1] && md[1] > m[2] && md[2] > m[3]);
+}
+
+#[test]
+fn tracking_holds_through_an_approach() {
+    let cam = camera();
+    // from 900-1500 m in 25 m steps: the approach stays in the issue's range (to 300 m or so)
+    let o = RunwayOptions {
+        distance_m: (900.0, 1500.0),
+        ..RunwayOptions::default()
+    };
+    let base = frame_rng(2028, u64::MAX);
+    let mut det = RunwayDetector::new(RunwayParams::default(), cam);
+    let (mut corner, mut dist) = (Vec::new(), Vec::new());
+    let mut found = 0;
+    let n = 24;
+    for i in 0..n {
+        let mut rng = frame_rng(2028, i);
+        let step = SequenceStep {
+            index: i,
+            step_m: 25.0,
+        };
+        let (scene, truth) = runway_sequence_scene(&cam, &o, &base, &mut rng, step, "f");
+        let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
+        let Some(r) = det.track(&img).unwrap() else {
+            continue;
+        };
+        found += 1;
+        let (f, _) = errors(&r, &truth);
+        corner.push(f[0]);
+        dist.push(f[4]);
+    }
+    let (c, d) = (median(&mut corner), median(&mut dist));
+    eprintln!("tracking: found {found}/{n}, median corner {c:.2} px, distance {d:.2}%");
+    assert_eq!(found, n);
+    assert!(c <= 0.8, "corner median {c}");
+    assert!(d <= 3.0, "distance median {d}%");
+}
+
+/// A vertical boundary at `u0` (outside to the right): land 120 | stripe 200 (`w` px) |
+/// asphalt 40, blurred by a Gaussian of `sigma` px, sampled at pixel centres.
+fn stripe_edge(u0: f64, w: f64, sigma: f64) -> GrayImage {
+    let phi = |x: f64| 0.5 * (1.0 + erf_oracle(x / (sigma * std::f64::consts::SQRT_2)));
+    GrayImage::from_fn(64, 16, |u, _| {
+        let x = u as f64;
+        // asphalt left of u0 - w, stripe between, land right of u0
+        let v = 40.0 + (200.0 - 40.0) * phi(x - (u0 - w)) + (120.0 - 200.0) * phi(x - u0);
+        image::Luma([v.round().clamp(0.0, 255.0) as u8])
+    })
+}
+
+/// erf by Simpson's rule on its integral (the test's oracle, independent of the detector's
+/// rational approximation).
+fn erf_oracle(x: f64) -> f64 {
+    let n = 2000;
+    let h = x / n as f64;
+    let f = |t: f64| (-t * t).exp();
+    let mut s = f(0.0) + f(x);
+    for k in 1..n {
+        s += f(k as f64 * h) * if k % 2 == 1 { 4.0 } else { 2.0 };
+    }
+    s * h / 3.0 * 2.0 / std::f64::consts::PI.sqrt()
+}
+
+#[test]
+fn template_finds_the_outer_side_of_an_edge_stripe() {
+    // stripes from resolved (3 px) to far below a pixel, blurs from sharp to soft: the outer
+    // boundary, not the strongest step, to a tenth of a pixel
+    for (w, sigma) in [(3.0, 0.6), (1.5, 0.8), (0.6, 0.7), (0.4, 1.0)] {
+        for u0 in [30.0, 30.3, 30.5, 30.8] {
+            let img = stripe_edge(u0, w, sigma);
+            let ts = TemplateStation {
+                station: Station {
+                    at: Point2::new(31.0, 8.0),
+                    outward: Vector2::new(1.0, 0.0),
+                },
+                inward_px: vec![0.0, w],
+                levels: vec![0, 2, 1],
+                reach_px: 6.0,
+            };
+            let f = measure_template(&img, &ts, sigma, 3.0, 4.0).unwrap();
+            // a stripe narrower than the blur is a bump whose two sides trade off: looser there
+            let tol = if w < sigma { 0.15 } else { 0.06 };
+            assert!(
+                (f.point.x - u0).abs() < tol,
+                "stripe {w} px, blur {sigma}: found {} for {u0}",
+                f.point.x
+            );
+        }
+    }
+}
+
+#[test]
+fn document_pipeline_finds_the_two_bounding_lines_of_a_plain_runway() {
+    // a dark trapezoid on bright ground: its two long sides meet at (200, 40)
+    let (w, h) = (400u32, 300u32);
+    let vp = Point2::new(200.0, 40.0);
+    let (bl, br) = (Point2::new(120.0, 280.0), Point2::new(260.0, 280.0));
+    let side =
+        |a: Point2<f64>, p: Point2<f64>| (a.x - vp.x) * (p.y - vp.y) - (a.y - vp.y) * (p.x - vp.x);
+    let img = GrayImage::from_fn(w, h, |u, v| {
+        let p = Point2::new(u as f64, v as f64);
+        let inside =
+            v as f64 >= 120.0 && v as f64 <= 280.0 && side(bl, p) <= 0.0 && side(br, p) >= 0.0;
+        image::Luma([if inside { 50 } else { 170 }])
+    });
+    let mut det = PaperDetector::new(PaperParams::default(), w, h);
+    let r = det.detect(&img).unwrap().expect("the runway");
+    assert!(
+        (r.vanishing_point - vp).norm() < 6.0,
+        "vp {:?}",
+        r.vanishing_point
+    );
+    for (p, q) in [(r.threshold_left, bl), (r.threshold_right, br)] {
+        assert!((p - q).norm() < 4.0, "corner {p:?} for {q:?}");
+    }
+}
