@@ -143,8 +143,9 @@ fn eval_runway_prints_the_summary() {
 #[test]
 fn no_false_runway_on_the_real_uav_frames() {
     // Horizon-UAV (../shared/data): frames near an airfield, some with a runway in view, but
-    // none on a straight-in approach inside the detector's envelope. Measured: 1 of 277 frames
-    // reports a runway (a strip beside the real one, e11 00.04.43); the bar allows 2.
+    // none on a straight-in approach inside the detector's envelope. Measured: no frame of the
+    // 277 reports a runway (before the envelope and the straightness veto, 49 did: strips of
+    // trees, tracks and roads); the bar allows one.
     let dir =
         PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/horizon-uav/images");
     assert!(dir.exists(), "missing data set {}", dir.display());
@@ -158,5 +159,5 @@ fn no_false_runway_on_the_real_uav_frames() {
         .iter()
         .filter(|r| r["found"] == true)
         .count();
-    assert!(found <= 2, "{found} frames report a runway");
+    assert!(found <= 1, "{found} frames report a runway");
 }

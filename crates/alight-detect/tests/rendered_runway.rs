@@ -98,12 +98,14 @@ fn default_method_meets_the_approach_figures_and_abstains_without_a_runway() {
         false_runways, 0,
         "no runway is reported where there is none"
     );
-    assert!(rate >= 0.93, "found {rate}");
-    assert!(m[0] <= 0.8, "corner median {}", m[0]);
-    assert!(m[1] <= 0.1, "heading median {}", m[1]);
-    assert!(m[2] <= 0.1, "elevation median {}", m[2]);
-    assert!(m[3] <= 0.1, "lateral median {}", m[3]);
-    assert!(m[4] <= 3.0, "distance median {}%", m[4]);
+    // measured on this set: 60/60 found, 0/10 false; corner 0.49 px, heading 0.021, elevation
+    // 0.063, lateral 0.035 deg, distance 1.93% (on 200 other frames: 98.0% found, corner 0.32 px)
+    assert!(rate >= 0.95, "found {rate}");
+    assert!(m[0] <= 0.7, "corner median {}", m[0]);
+    assert!(m[1] <= 0.05, "heading median {}", m[1]);
+    assert!(m[2] <= 0.09, "elevation median {}", m[2]);
+    assert!(m[3] <= 0.06, "lateral median {}", m[3]);
+    assert!(m[4] <= 2.6, "distance median {}%", m[4]);
     // the document's small-angle vanishing-point angles, from the same detections, are coarser
     assert!(md[0] > m[1] && md[1] > m[2] && md[2] > m[3]);
 }
@@ -139,9 +141,10 @@ fn tracking_holds_through_an_approach() {
     }
     let (c, d) = (median(&mut corner), median(&mut dist));
     eprintln!("tracking: found {found}/{n}, median corner {c:.2} px, distance {d:.2}%");
+    // measured: 24/24, corner 0.51 px, distance 1.34%
     assert_eq!(found, n);
-    assert!(c <= 0.8, "corner median {c}");
-    assert!(d <= 3.0, "distance median {d}%");
+    assert!(c <= 0.7, "corner median {c}");
+    assert!(d <= 2.0, "distance median {d}%");
 }
 
 /// A vertical boundary at `u0` (outside to the right): land 120 | stripe 200 (`w` px) |

@@ -160,7 +160,7 @@ impl Default for Envelope {
         Envelope {
             max_heading_deg: 20.0,
             max_lateral_deg: 10.0,
-            elevation_deg: (0.5, 15.0),
+            elevation_deg: (0.5, 10.0),
         }
     }
 }
@@ -594,7 +594,7 @@ impl RunwayDetector {
         }
         // edges that wander and differ along their length: a patch of trees or a track, not
         // a runway (the edge steps of a far runway are noisy, so this asks for both)
-        if fit.rms_px > 0.9 || (fit.rms_px > 0.6 && consistency < 0.4) {
+        if fit.rms_px > 0.8 || (fit.rms_px > 0.6 && consistency < 0.4) {
             return None;
         }
         let e = &self.p.envelope;

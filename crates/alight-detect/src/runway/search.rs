@@ -28,6 +28,10 @@ pub struct SearchParams {
     pub vp_bin_px: f64,
     /// Vanishing-point candidates kept.
     pub vp_candidates: usize,
+    /// More from the edge pixels within `near_band` of the frame's height below the horizon.
+    pub near_vp_candidates: usize,
+    /// Depth of that band, as a fraction of the frame's height.
+    pub near_band: f64,
     /// A pixel's tangent must point within this angle of a candidate vanishing point, degrees.
     pub pencil_tolerance_deg: f64,
     /// Strips kept for refinement.
@@ -46,6 +50,8 @@ impl Default for SearchParams {
             },
             vp_bin_px: 2.0,
             vp_candidates: 4,
+            near_vp_candidates: 2,
+            near_band: 0.2,
             pencil_tolerance_deg: 4.0,
             strips: 4,
             min_contrast: 5.0,
@@ -170,12 +176,17 @@ impl StripSearch {
 
     /// Stage 1: where the edge pixels' tangents meet the horizon, by polarity.
     fn vanishing_candidates(&self, frame: &GrayImage, hz: &HorizonFrame) -> Vec<Point2<f64>> {
-        let (w, _) = frame.dimensions();
+        let (w, h) = frame.dimensions();
         let lo = -(w as f64) * 1.5;
         let hi = (w as f64) * 1.5;
         let bins = ((hi - lo) / self.p.vp_bin_px) as usize + 1;
-        let mut left = vec![0.0f64; bins];
-        let mut right = vec![0.0f64; bins];
+        // two tallies: every edge pixel, and those near the horizon only, where a far runway's
+        // short edges are not outvoted by the long edges of the fields in front
+        let near = self.p.near_band * h as f64;
+        let mut tally = [
+            [vec![0.0f64; bins], vec![0.0f64; bins]],
+            [vec![0.0f64; bins], vec![0.0f64; bins]],
+        ];
         let min_sin = 8f64.to_radians().sin();
         let c = Point2::new(w as f64 / 2.0, 0.0);
         // horizon coordinate of the image centre column, so the tally is centred on the image
@@ -197,30 +208,41 @@ impl StripSearch {
             }
             let left_side = Vector2::new(t.y, -t.x);
             let b = ((s - lo) / self.p.vp_bin_px) as usize;
-            if e.grad.dot(&left_side) > 0.0 {
-                left[b] += e.mag;
-            } else {
-                right[b] += e.mag;
+            let side = usize::from(e.grad.dot(&left_side) <= 0.0);
+            // weighted by 1/depth, a line votes by the log of its extent in depth: a far
+            // runway's short edges near the horizon count as much as a field's long ones
+            let vote = e.mag / y.max(4.0);
+            tally[0][side][b] += vote;
+            if y <= near {
+                tally[1][side][b] += vote;
             }
         }
-        let left = smooth(&left, 3);
-        let right = smooth(&right, 3);
-        let score: Vec<f64> = left
-            .iter()
-            .zip(&right)
-            .map(|(a, b)| (a * b).sqrt())
-            .collect();
-        peaks(
-            &score,
-            self.p.vp_candidates,
-            (10.0 / self.p.vp_bin_px) as usize,
-        )
-        .into_iter()
-        .map(|i| {
-            let s = lo + (i as f64 + 0.5) * self.p.vp_bin_px + s_c;
-            hz.origin + hz.along * s
-        })
-        .collect()
+        let sep = (10.0 / self.p.vp_bin_px) as usize;
+        let mut out: Vec<usize> = Vec::new();
+        for (k, [left, right]) in tally.iter().enumerate() {
+            let (left, right) = (smooth(left, 3), smooth(right, 3));
+            let score: Vec<f64> = left
+                .iter()
+                .zip(&right)
+                .map(|(a, b)| (a * b).sqrt())
+                .collect();
+            let count = if k == 0 {
+                self.p.vp_candidates
+            } else {
+                self.p.near_vp_candidates
+            };
+            for i in peaks(&score, count, sep) {
+                if out.iter().all(|&o| o.abs_diff(i) >= sep) {
+                    out.push(i);
+                }
+            }
+        }
+        out.into_iter()
+            .map(|i| {
+                let s = lo + (i as f64 + 0.5) * self.p.vp_bin_px + s_c;
+                hz.origin + hz.along * s
+            })
+            .collect()
     }
 
     /// Stages 2-3 at one vanishing point.
@@ -248,10 +270,12 @@ impl StripSearch {
             }
             let b = ((q + QMAX) / QBIN) as usize;
             let left_side = Vector2::new(up.y, -up.x);
+            // by 1/depth, as the vanishing-point tally
+            let vote = e.mag / y;
             if e.grad.dot(&left_side) > 0.0 {
-                left[b] += e.mag;
+                left[b] += vote;
             } else {
-                right[b] += e.mag;
+                right[b] += vote;
             }
         }
         let left = smooth(&left, 2);
