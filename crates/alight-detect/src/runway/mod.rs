@@ -13,6 +13,7 @@ pub mod measure;
 pub mod paper;
 pub mod search;
 
+use crate::horizon::prior::{PriorDetector, PriorParams};
 use crate::horizon::region::{RegionDetector, RegionParams};
 use crate::horizon::Horizon;
 use crate::DetectError;
@@ -237,6 +238,7 @@ pub struct RunwayDetector {
     p: RunwayParams,
     camera: Camera,
     horizon: RegionDetector,
+    columns: PriorDetector,
     search: StripSearch,
     profile: Vec<f32>,
     last: Option<Runway>,
@@ -251,6 +253,10 @@ impl RunwayDetector {
             p,
             camera,
             horizon: RegionDetector::new(RegionParams::default(), camera.width, camera.height),
+            columns: PriorDetector::new(PriorParams {
+                band_px: 0.45 * camera.height as f64,
+                ..PriorParams::default()
+            }),
             search: StripSearch::new(p.search, camera.width, camera.height),
             profile: Vec::new(),
             last: None,
@@ -286,6 +292,22 @@ impl RunwayDetector {
                 self.p.min_runner_up_confidence
             };
             if let Some(r) = self.detect_below(frame, hz, min) {
+                return Ok(Some(r));
+            }
+        }
+        // last, the strongest vertical step of every column over the whole frame, fitted by
+        // RANSAC (the prior method with no prior to speak of): a hazy land horizon under a
+        // graded sky that the region criterion splits elsewhere
+        let level = Line2::new(self.camera.cy, std::f64::consts::FRAC_PI_2);
+        let sky = Point2::new(self.camera.cx, 0.0);
+        let columns = self.columns.detect(frame, Some((level, sky)), false)?;
+        if let Some(hz) = columns.filter(|h| {
+            !horizons.iter().any(|o| {
+                (o.line.theta - h.line.theta).abs() < 0.02 && (o.line.rho - h.line.rho).abs() < 3.0
+            })
+        }) {
+            let min = self.p.min_runner_up_confidence;
+            if let Some(r) = self.detect_below(frame, &hz, min) {
                 return Ok(Some(r));
             }
         }
@@ -592,11 +614,6 @@ impl RunwayDetector {
         if !(state.height_m? > 0.0 && state.distance_m? > 0.0) {
             return None;
         }
-        // edges that wander and differ along their length: a patch of trees or a track, not
-        // a runway (the edge steps of a far runway are noisy, so this asks for both)
-        if fit.rms_px > 0.8 || (fit.rms_px > 0.6 && consistency < 0.4) {
-            return None;
-        }
         let e = &self.p.envelope;
         let elevation = state.elevation.to_degrees();
         if state.heading.to_degrees().abs() > e.max_heading_deg
@@ -613,6 +630,13 @@ impl RunwayDetector {
             })
             .collect();
         if corners_px.len() < 2 || !corners_px[..2].iter().all(|(_, p)| cam.contains(p)) {
+            return None;
+        }
+        // edges that wander and differ along their length: a patch of trees or a track, not a
+        // runway. The steps along a runway under some 18 px wide are too few and too noisy to
+        // tell alike from not, so there only the wandering counts.
+        let wide = (corners_px[1].1 - corners_px[0].1).norm() >= 18.0;
+        if fit.rms_px > 0.8 || (wide && fit.rms_px > 0.6 && consistency < 0.4) {
             return None;
         }
         // measured edge lines and their intersection (the data's own vanishing point)
