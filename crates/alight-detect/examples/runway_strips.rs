@@ -32,7 +32,24 @@ fn main() {
         cam.width,
         cam.height,
     );
-    for hz in hd.candidates(&img, 5).unwrap_or_default() {
+    let mut columns = alight_detect::horizon::prior::PriorDetector::new(
+        alight_detect::horizon::prior::PriorParams {
+            band_px: 0.45 * cam.height as f64,
+            ..Default::default()
+        },
+    );
+    let level = alight_geometry::Line2::new(cam.cy, std::f64::consts::FRAC_PI_2);
+    let sky = nalgebra::Point2::new(cam.cx, 0.0);
+    let col = columns
+        .detect(&img, Some((level, sky)), false)
+        .ok()
+        .flatten();
+    let mut horizons = hd.candidates(&img, 5).unwrap_or_default();
+    if let Some(c) = col {
+        println!("(column-step horizon last)");
+        horizons.push(c);
+    }
+    for hz in horizons {
         println!("horizon {:?} confidence {:.2}", hz.line, hz.confidence);
         let Some(hf) = horizon_frame(&hz, &cam) else {
             continue;
