@@ -63,3 +63,15 @@ pub fn for_each_frame(
     }
     Ok(errors)
 }
+
+/// Ends the run after every frame was handled: the bad inputs met, one line each on standard
+/// error, and exit status 2 when there were any (the output of the good ones is already out).
+pub fn finish(errors: &[String]) -> anyhow::Result<()> {
+    if !errors.is_empty() {
+        for e in errors {
+            eprintln!("alight: {e}");
+        }
+        std::process::exit(2);
+    }
+    Ok(())
+}

@@ -202,19 +202,11 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
                     overlay::segment(&mut rgb, [p0.x, p0.y], [p1.x, p1.y], overlay::GREEN);
                 }
             }
-            let name = std::path::Path::new(&f.name).with_extension("png");
-            rgb.save(dir.join(&name))
-                .with_context(|| format!("{}: cannot write overlay", name.display()))?;
+            overlay::save(&rgb, dir, &f.name)?;
         }
         Ok(())
     })?;
-    if !errors.is_empty() {
-        for e in &errors {
-            eprintln!("alight: {e}");
-        }
-        std::process::exit(2);
-    }
-    Ok(())
+    frames::finish(&errors)
 }
 
 /// The JSON record of one frame (CONVENTIONS.md fields).

@@ -62,3 +62,15 @@ pub fn dot(img: &mut RgbImage, p: [f64; 2], c: Rgb<u8>) {
         }
     }
 }
+
+/// Writes an overlay of the frame named `frame` into `dir` as PNG (the frame's name with a
+/// `.png` extension).
+///
+/// # Errors
+/// A one-line error naming the file when it cannot be written.
+pub fn save(img: &RgbImage, dir: &std::path::Path, frame: &str) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let name = std::path::Path::new(frame).with_extension("png");
+    img.save(dir.join(&name))
+        .with_context(|| format!("{}: cannot write overlay", name.display()))
+}

@@ -275,8 +275,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         if a.overlay {
             let mut rgb = overlay::to_rgb(&frame);
             draw_truth(&mut rgb, &truth_json);
-            rgb.save(a.out.join("overlay").join(&name))
-                .with_context(|| format!("{}: cannot write overlay", name))?;
+            overlay::save(&rgb, &a.out.join("overlay"), &name)?;
         }
         writeln!(truth_file, "{}", serde_json::to_string(&truth_json)?).context("truth.jsonl")?;
         truth_file.flush().context("truth.jsonl")?;

@@ -339,17 +339,9 @@ pub fn run(a: &RunwayArgs) -> Result<()> {
         out.flush()?;
         if let Some(dir) = &a.overlay {
             let rgb = draw(f.image, found.as_ref());
-            let name = std::path::Path::new(&f.name).with_extension("png");
-            rgb.save(dir.join(&name))
-                .with_context(|| format!("{}: cannot write overlay", name.display()))?;
+            overlay::save(&rgb, dir, &f.name)?;
         }
         Ok(())
     })?;
-    if !errors.is_empty() {
-        for e in &errors {
-            eprintln!("alight: {e}");
-        }
-        std::process::exit(2);
-    }
-    Ok(())
+    frames::finish(&errors)
 }

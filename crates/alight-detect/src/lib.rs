@@ -1,5 +1,6 @@
 //! Detectors for alight: the horizon (edge-Hough, prior + RANSAC + TLS, region statistics) and
-//! its tracker. Each detector owns its scratch buffers, runs numbered stages, and returns
+//! its tracker; the runway (document 000's pipeline, and the default strip search with pose
+//! refinement) and its tracker. Each detector owns its scratch buffers, runs numbered stages, and returns
 //! `Ok(None)` when there is nothing to find.
 #![deny(missing_docs)]
 

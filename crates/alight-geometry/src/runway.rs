@@ -453,17 +453,16 @@ pub fn refine_pose(
                     params.huber_px / a
                 };
         }
-        for k in 0..6 {
-            let mut d = Vector6::zeros();
-            d[k] = steps[k];
-            if !residuals(camera, model, &pose.perturbed(&d), features, &mut rp)
-                || !residuals(camera, model, &pose.perturbed(&-d), features, &mut rm)
-            {
-                return Err(bad);
-            }
-            for i in 0..n {
-                jac[i][k] = (rp[i] - rm[i]) / (2.0 * steps[k]);
-            }
+        if !jacobian(
+            camera,
+            model,
+            &pose,
+            features,
+            &steps,
+            &mut jac,
+            (&mut rp, &mut rm),
+        ) {
+            return Err(bad);
         }
         let (h, g) = normal_equations(&jac, &r, &w);
         let c0 = cost(&r, &w);
@@ -495,17 +494,16 @@ pub fn refine_pose(
         }
     }
     // covariance from the final Jacobian and the inliers' residual variance
-    for k in 0..6 {
-        let mut d = Vector6::zeros();
-        d[k] = steps[k];
-        if !residuals(camera, model, &pose.perturbed(&d), features, &mut rp)
-            || !residuals(camera, model, &pose.perturbed(&-d), features, &mut rm)
-        {
-            return Err(bad);
-        }
-        for i in 0..n {
-            jac[i][k] = (rp[i] - rm[i]) / (2.0 * steps[k]);
-        }
+    if !jacobian(
+        camera,
+        model,
+        &pose,
+        features,
+        &steps,
+        &mut jac,
+        (&mut rp, &mut rm),
+    ) {
+        return Err(bad);
     }
     let (h, _) = normal_equations(&jac, &r, &w);
     let inl: Vec<f64> = r
@@ -527,6 +525,33 @@ pub fn refine_pose(
         inliers,
         points: n,
     })
+}
+
+/// Central-difference Jacobian of the residuals over the left perturbation; false when a
+/// perturbed pose does not project. `scratch` holds the plus and minus residuals.
+fn jacobian(
+    camera: &Camera,
+    model: &RunwayModel,
+    pose: &RunwayPose,
+    features: &[Feature],
+    steps: &[f64; 6],
+    jac: &mut [[f64; 6]],
+    scratch: (&mut Vec<f64>, &mut Vec<f64>),
+) -> bool {
+    let (rp, rm) = scratch;
+    for k in 0..6 {
+        let mut d = Vector6::zeros();
+        d[k] = steps[k];
+        if !residuals(camera, model, &pose.perturbed(&d), features, rp)
+            || !residuals(camera, model, &pose.perturbed(&-d), features, rm)
+        {
+            return false;
+        }
+        for (row, (p, m)) in jac.iter_mut().zip(rp.iter().zip(rm.iter())) {
+            row[k] = (p - m) / (2.0 * steps[k]);
+        }
+    }
+    true
 }
 
 fn normal_equations(jac: &[[f64; 6]], r: &[f64], w: &[f64]) -> (Matrix6<f64>, Vector6<f64>) {

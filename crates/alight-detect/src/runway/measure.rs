@@ -316,13 +316,19 @@ pub fn measure_template(
     let st = &ts.station;
     let lo = -(ts.reach_px + search_px);
     let hi = search_px + 2.0 * sigma_px + 1.0;
-    let trans: Vec<f64> = ts
+    // at most six transitions, in fixed buffers: this runs for every station of every frame
+    let mut tbuf = [0.0f64; 6];
+    let mut nt = 0;
+    for &t in ts
         .inward_px
         .iter()
-        .cloned()
-        .filter(|t| *t <= -lo + 2.0 * sigma_px)
+        .filter(|t| **t <= -lo + 2.0 * sigma_px)
         .take(6)
-        .collect();
+    {
+        tbuf[nt] = t;
+        nt += 1;
+    }
+    let trans = &tbuf[..nt];
     let mut n = 0;
     let mut s = [0.0f64; 96];
     let mut f = [0.0f64; 96];
@@ -344,14 +350,17 @@ pub fn measure_template(
     let steps = (search_px / 0.1).round() as i32;
     let g0 = -steps;
     let glen = (5 * (n as i32 - 1) + 2 * steps + 1).max(1) as usize;
-    let tables: Vec<Vec<f64>> = trans
-        .iter()
-        .map(|t| {
-            (0..glen)
-                .map(|g| phi((lo + t + 0.1 * (g as i32 + g0) as f64) / sigma_px))
-                .collect()
-        })
-        .collect();
+    const GMAX: usize = 640;
+    if glen > GMAX {
+        return None; // a search wider than the profile buffer holds (over 8 px)
+    }
+    let mut tables = [[0.0f64; GMAX]; 6];
+    for (tab, t) in tables.iter_mut().zip(trans) {
+        for (g, v) in tab[..glen].iter_mut().enumerate() {
+            *v = phi((lo + t + 0.1 * (g as i32 + g0) as f64) / sigma_px);
+        }
+    }
+    let tables = &tables[..nt];
     let ff: f64 = f[..n].iter().map(|v| v * v).sum();
     // stretch j lies between transitions j-1 (outer) and j (inner); its blurred indicator is the
     // difference of their CDFs, the outside open-ended

@@ -177,7 +177,8 @@ pub struct RunwayParams {
     pub edge_sigma_px: f64,
     /// Acquisition search.
     pub search: SearchParams,
-    /// Edge measurement.
+    /// Edge measurement: its thresholds (`relative`, `min_step`); the search and the station
+    /// spacing come from the schedules below.
     pub measure: MeasureParams,
     /// Pose refinement.
     pub refine: RefineParams,
