@@ -167,7 +167,8 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let errors = frames::for_each_frame(&a.inputs, |f| {
-        let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)?;
+        let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)
+            .with_context(|| f.name.clone())?;
         let prior = match (a.prior_roll_deg, a.prior_pitch_deg, a.height_m) {
             (Some(r), Some(p), Some(h)) => {
                 predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), h)

@@ -305,7 +305,8 @@ pub fn run(a: &RunwayArgs) -> Result<()> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let errors = frames::for_each_frame(&a.inputs, |f| {
-        let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)?;
+        let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)
+            .with_context(|| f.name.clone())?;
         let found = det.run(f.image, &cam, a.track)?;
         let rec = record(&f.name, &cam, found.as_ref());
         if a.json {
