@@ -23,6 +23,8 @@ pub enum What {
     Horizon,
     /// Runway detection and runway-relative pose (`alight render runway` sets).
     Runway,
+    /// Landing-target identification and pose (`alight render target` sets).
+    Target,
 }
 
 #[derive(Args, Debug)]
@@ -32,8 +34,8 @@ pub struct EvalArgs {
     what: What,
     /// The labelled set.
     pub dir: PathBuf,
-    /// Method, as the subcommand takes it (horizon: auto, edge, prior, region; runway:
-    /// default, paper).
+    /// Method, as the subcommand takes it (horizon: auto, edge, prior, region; runway and
+    /// target: default, paper).
     #[arg(long)]
     pub method: Option<String>,
     /// Track through the set in file order (a sequence).
@@ -200,6 +202,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     match a.what {
         What::Horizon => run_horizon(a),
         What::Runway => crate::eval_runway::run(a),
+        What::Target => crate::eval_target::run(a),
     }
 }
 

@@ -3,11 +3,13 @@
 mod camera_file;
 mod eval;
 mod eval_runway;
+mod eval_target;
 mod frames;
 mod horizon;
 mod overlay;
 mod render;
 mod runway;
+mod target;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -29,6 +31,8 @@ enum Command {
     Horizon(horizon::HorizonArgs),
     /// Find the runway and the runway-relative state (angles and 6-DOF pose) in images or a Y4M stream.
     Runway(runway::RunwayArgs),
+    /// Recognise the landing marker (the T) and the vehicle's 6-DOF pose relative to it, in images or a Y4M stream.
+    Target(target::TargetArgs),
     /// Score a detector on a labelled set (real frames or `alight render` output).
     Eval(eval::EvalArgs),
     /// Render scenes with exact truth: horizon, runway approach or landing target.
@@ -40,6 +44,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Horizon(args) => horizon::run(&args),
         Command::Runway(args) => runway::run(&args),
+        Command::Target(args) => target::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),
     };

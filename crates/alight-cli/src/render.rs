@@ -118,6 +118,10 @@ pub struct RenderArgs {
     /// Target: camera altitude range, metres, as MIN,MAX.
     #[arg(long, default_value = "2,5")]
     altitude_range_m: String,
+    /// Target: the marker painted, a marker file or `t` (default) or `h` (written to
+    /// `marker.toml` beside the frames).
+    #[arg(long, default_value = "t")]
+    marker: String,
 }
 
 fn default_camera(kind: Kind) -> Result<Camera> {
@@ -226,7 +230,13 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         sensor,
         ..RunwayOptions::default()
     };
+    let marker = crate::target::marker_of(&a.marker)?;
+    if matches!(a.kind, Kind::Target) {
+        std::fs::write(a.out.join("marker.toml"), marker.to_toml_string())
+            .with_context(|| format!("{}: cannot write marker.toml", a.out.display()))?;
+    }
     let target = TargetOptions {
+        outline: marker.outline.iter().map(|p| [p.x, p.y]).collect(),
         altitude_m: altitude,
         no_target_fraction: a.no_target_fraction,
         sensor,

@@ -1,11 +1,13 @@
 //! Detectors for alight: the horizon (edge-Hough, prior + RANSAC + TLS, region statistics) and
 //! its tracker; the runway (document 000's pipeline, and the default strip search with pose
-//! refinement) and its tracker. Each detector owns its scratch buffers, runs numbered stages, and returns
+//! refinement) and its tracker; the landing target (document 001's moments and vanishing points,
+//! and the default outline, edge and pose fit). Each detector owns its scratch buffers, runs numbered stages, and returns
 //! `Ok(None)` when there is nothing to find.
 #![deny(missing_docs)]
 
 pub mod horizon;
 pub mod runway;
+pub mod target;
 
 /// What went wrong in a detector (bad parameters or buffers; "nothing found" is not an error).
 #[derive(Debug, thiserror::Error)]
@@ -17,6 +19,12 @@ pub enum DetectError {
         stage: &'static str,
         /// The kernel's error.
         source: alight_image::ImageError,
+    },
+    /// A detector that cannot be set up as asked.
+    #[error("{reason}")]
+    Target {
+        /// Why.
+        reason: &'static str,
     },
     /// A frame of another size than the detector was made for.
     #[error("frame is {width}x{height}, detector made for {expected_width}x{expected_height}")]

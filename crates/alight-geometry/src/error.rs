@@ -19,6 +19,12 @@ pub enum GeometryError {
         /// Why it cannot be used.
         reason: &'static str,
     },
+    /// A marker file that cannot be used (syntax, missing keys, or a polygon that is not simple).
+    #[error("marker file: {reason}")]
+    Marker {
+        /// What is wrong.
+        reason: String,
+    },
     /// Too few or degenerate inputs for a fit.
     #[error("degenerate input: {reason}")]
     Degenerate {

@@ -10,7 +10,10 @@ pub mod fit;
 pub mod frames;
 pub mod horizon;
 pub mod line;
+pub mod polygon;
+pub mod pose;
 pub mod runway;
+pub mod target;
 pub mod vanishing;
 
 pub use camera::{Camera, Distortion};

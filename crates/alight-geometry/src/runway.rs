@@ -12,8 +12,10 @@
 //! [`Camera::undistort_pixel`]); the projection below applies no distortion.
 
 use crate::frames::{attitude_from_world_from_cam, dip_angle, Mount};
-use crate::{Camera, GeometryError, Line2};
-use nalgebra::{Matrix3, Matrix6, Point2, Rotation3, Vector2, Vector3, Vector6};
+use crate::pose::{self, LmParams};
+pub use crate::pose::{ideal_project, ideal_ray, Pose, PoseFit};
+use crate::{Camera, GeometryError};
+use nalgebra::{Matrix3, Point2, Rotation3, Vector3};
 
 /// Runway dimensions, metres.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -99,81 +101,7 @@ pub enum Boundary {
 }
 
 /// A camera pose in the runway frame: `X_cam = rotation * X_runway + translation`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RunwayPose {
-    /// `R_cam_from_runway`.
-    pub rotation: Rotation3<f64>,
-    /// `t_cam_m`: the runway origin in camera coordinates, metres.
-    pub translation: Vector3<f64>,
-}
-
-impl RunwayPose {
-    /// A runway-frame point in camera coordinates, metres.
-    pub fn to_cam(&self, p: &Vector3<f64>) -> Vector3<f64> {
-        self.rotation * p + self.translation
-    }
-
-    /// The camera centre in the runway frame, metres.
-    pub fn camera_position(&self) -> Vector3<f64> {
-        -(self.rotation.inverse() * self.translation)
-    }
-
-    /// Ideal pinhole pixel of a runway-frame point; `None` behind the camera.
-    pub fn project(&self, camera: &Camera, p: &Vector3<f64>) -> Option<Point2<f64>> {
-        ideal_project(camera, &self.to_cam(p))
-    }
-
-    /// Image line (ideal pixels) of a 3D line `point + s * direction` in the runway frame;
-    /// `None` when it passes through the camera centre.
-    pub fn project_line(
-        &self,
-        camera: &Camera,
-        point: &Vector3<f64>,
-        direction: &Vector3<f64>,
-    ) -> Option<Line2> {
-        let k = intrinsics(camera);
-        let a = k * self.to_cam(point);
-        let d = k * (self.rotation * direction);
-        line_from_homogeneous(&a.cross(&d))
-    }
-
-    /// Left-multiplied update: the camera turned by `omega` (rotation vector, camera frame)
-    /// about its centre, then the runway origin moved by `dt` (camera frame).
-    fn perturbed(&self, delta: &Vector6<f64>) -> RunwayPose {
-        let turn = Rotation3::new(Vector3::new(delta[0], delta[1], delta[2]));
-        RunwayPose {
-            rotation: turn * self.rotation,
-            translation: turn * self.translation + Vector3::new(delta[3], delta[4], delta[5]),
-        }
-    }
-}
-
-fn intrinsics(camera: &Camera) -> Matrix3<f64> {
-    Matrix3::new(
-        camera.fx, 0.0, camera.cx, 0.0, camera.fy, camera.cy, 0.0, 0.0, 1.0,
-    )
-}
-
-/// Ideal pinhole projection of a camera-frame point (no distortion); `None` behind the camera.
-pub fn ideal_project(camera: &Camera, p_cam: &Vector3<f64>) -> Option<Point2<f64>> {
-    (p_cam.z > 1e-9)
-        .then(|| camera.pinhole_pixel(&Vector2::new(p_cam.x / p_cam.z, p_cam.y / p_cam.z)))
-}
-
-/// Ray of an ideal pinhole pixel, camera frame (not normalised).
-pub fn ideal_ray(camera: &Camera, p: &Point2<f64>) -> Vector3<f64> {
-    Vector3::new(
-        (p.x - camera.cx) / camera.fx,
-        (p.y - camera.cy) / camera.fy,
-        1.0,
-    )
-}
-
-fn line_from_homogeneous(l: &Vector3<f64>) -> Option<Line2> {
-    // a u + b v + c = 0 with unit (a, b): rho = -c
-    let n = (l.x * l.x + l.y * l.y).sqrt();
-    (n > 1e-12 && l.iter().all(|x| x.is_finite())).then(|| Line2::new(-l.z / n, l.y.atan2(l.x)))
-}
+pub type RunwayPose = Pose;
 
 /// The approach state of CONVENTIONS.md from a pose; angles in radians.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -321,22 +249,6 @@ pub enum Feature {
     },
 }
 
-/// A refined pose with its covariance.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PoseFit {
-    /// The pose.
-    pub pose: RunwayPose,
-    /// Covariance of the left perturbation `(omega, dt)` (camera frame; radians and metres),
-    /// scaled by the residuals' own variance.
-    pub covariance: Matrix6<f64>,
-    /// RMS image residual over the inlying points, pixels.
-    pub rms_px: f64,
-    /// Points counted as inliers (within 3 robust sigmas).
-    pub inliers: usize,
-    /// Points used.
-    pub points: usize,
-}
-
 /// Tuning of [`refine_pose`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RefineParams {
@@ -420,156 +332,29 @@ pub fn refine_pose(
     params: &RefineParams,
 ) -> Result<PoseFit, GeometryError> {
     let base_w = weights_of(features, params);
-    let n = base_w.len();
-    if n < 7 {
+    if base_w.len() < 7 {
         return Err(GeometryError::Degenerate {
             reason: "a runway pose needs at least seven measured points",
         });
     }
-    let bad = GeometryError::Degenerate {
-        reason: "runway pose does not project",
+    let lm = LmParams {
+        iterations: params.iterations,
+        huber_px: params.huber_px,
     };
-    let mut pose = *init;
-    let mut r = Vec::with_capacity(n);
-    let mut rp = Vec::with_capacity(n);
-    let mut rm = Vec::with_capacity(n);
-    if !residuals(camera, model, &pose, features, &mut r) {
-        return Err(bad);
-    }
-    let scale = pose.translation.norm().max(1.0);
-    // perturbation steps: radians for the turn, metres scaled to the range for the shift
-    let steps = [1e-6, 1e-6, 1e-6, 1e-6 * scale, 1e-6 * scale, 1e-6 * scale];
-    let mut lambda = 1e-3;
-    let mut jac = vec![[0.0f64; 6]; n];
-    let mut w = base_w.clone();
-    let cost = |r: &[f64], w: &[f64]| r.iter().zip(w).map(|(a, b)| a * a * b).sum::<f64>();
-    for _ in 0..params.iterations {
-        for (wi, (ri, bi)) in w.iter_mut().zip(r.iter().zip(&base_w)) {
-            let a = ri.abs() * bi.sqrt();
-            *wi = bi
-                * if a <= params.huber_px {
-                    1.0
-                } else {
-                    params.huber_px / a
-                };
-        }
-        if !jacobian(
-            camera,
-            model,
-            &pose,
-            features,
-            &steps,
-            &mut jac,
-            (&mut rp, &mut rm),
-        ) {
-            return Err(bad);
-        }
-        let (h, g) = normal_equations(&jac, &r, &w);
-        let c0 = cost(&r, &w);
-        let mut improved = false;
-        let mut converged = false;
-        for _ in 0..8 {
-            let mut hd = h;
-            for k in 0..6 {
-                hd[(k, k)] += lambda * h[(k, k)].max(1e-12);
-            }
-            let Some(step) = hd.cholesky().map(|c| c.solve(&(-g))) else {
-                lambda *= 10.0;
-                continue;
-            };
-            let cand = pose.perturbed(&step);
-            if residuals(camera, model, &cand, features, &mut rp) && cost(&rp, &w) < c0 {
-                pose = cand;
-                std::mem::swap(&mut r, &mut rp);
-                lambda = (lambda * 0.3).max(1e-9);
-                improved = true;
-                // converged when the step is a thousandth of the differentiation steps' scale
-                converged = step.iter().zip(&steps).all(|(s, h)| s.abs() < h * 1e-1);
-                break;
-            }
-            lambda *= 10.0;
-        }
-        if !improved || converged {
-            break;
-        }
-    }
-    // covariance from the final Jacobian and the inliers' residual variance
-    if !jacobian(
-        camera,
-        model,
-        &pose,
-        features,
-        &steps,
-        &mut jac,
-        (&mut rp, &mut rm),
-    ) {
-        return Err(bad);
-    }
-    let (h, _) = normal_equations(&jac, &r, &w);
-    let inl: Vec<f64> = r
-        .iter()
-        .zip(&base_w)
-        .filter(|(ri, bi)| ri.abs() * bi.sqrt() <= 3.0 * params.huber_px)
-        .map(|(ri, bi)| ri * ri * bi)
-        .collect();
-    let inliers = inl.len();
-    let rms = (inl.iter().sum::<f64>() / inliers.max(1) as f64).sqrt();
-    let sigma2 = inl.iter().sum::<f64>() / (inliers.saturating_sub(6).max(1)) as f64;
-    let covariance = h.try_inverse().ok_or(GeometryError::Degenerate {
-        reason: "runway pose normal equations are singular",
-    })? * sigma2;
-    Ok(PoseFit {
-        pose,
-        covariance,
-        rms_px: rms,
-        inliers,
-        points: n,
-    })
-}
-
-/// Central-difference Jacobian of the residuals over the left perturbation; false when a
-/// perturbed pose does not project. `scratch` holds the plus and minus residuals.
-fn jacobian(
-    camera: &Camera,
-    model: &RunwayModel,
-    pose: &RunwayPose,
-    features: &[Feature],
-    steps: &[f64; 6],
-    jac: &mut [[f64; 6]],
-    scratch: (&mut Vec<f64>, &mut Vec<f64>),
-) -> bool {
-    let (rp, rm) = scratch;
-    for k in 0..6 {
-        let mut d = Vector6::zeros();
-        d[k] = steps[k];
-        if !residuals(camera, model, &pose.perturbed(&d), features, rp)
-            || !residuals(camera, model, &pose.perturbed(&-d), features, rm)
-        {
-            return false;
-        }
-        for (row, (p, m)) in jac.iter_mut().zip(rp.iter().zip(rm.iter())) {
-            row[k] = (p - m) / (2.0 * steps[k]);
-        }
-    }
-    true
-}
-
-fn normal_equations(jac: &[[f64; 6]], r: &[f64], w: &[f64]) -> (Matrix6<f64>, Vector6<f64>) {
-    let mut h = Matrix6::zeros();
-    let mut g = Vector6::zeros();
-    for ((j, ri), wi) in jac.iter().zip(r).zip(w) {
-        let jv = Vector6::from_row_slice(j);
-        h += jv * jv.transpose() * *wi;
-        g += jv * (ri * wi);
-    }
-    (h, g)
+    pose::refine(
+        init,
+        &base_w,
+        |p, out| residuals(camera, model, p, features, out),
+        &lm,
+        "runway pose does not project",
+    )
 }
 
 /// Standard deviations of the approach state from a pose covariance, by a numerical Jacobian:
 /// `(heading, elevation, lateral, roll, pitch)` in radians and `(distance, lateral, height)` in
 /// metres.
 pub fn approach_sigmas(fit: &PoseFit, mount: &Mount) -> ([f64; 5], [f64; 3]) {
-    let f = |p: &RunwayPose| {
+    let s = pose::propagate(fit, 0..5, |p| {
         let s = approach_state(p, mount);
         [
             s.heading,
@@ -581,25 +366,6 @@ pub fn approach_sigmas(fit: &PoseFit, mount: &Mount) -> ([f64; 5], [f64; 3]) {
             s.lateral_m.unwrap_or(0.0),
             s.height_m.unwrap_or(0.0),
         ]
-    };
-    let scale = fit.pose.translation.norm().max(1.0);
-    let steps = [1e-6, 1e-6, 1e-6, 1e-6 * scale, 1e-6 * scale, 1e-6 * scale];
-    let mut jac = nalgebra::SMatrix::<f64, 8, 6>::zeros();
-    for k in 0..6 {
-        let mut d = Vector6::zeros();
-        d[k] = steps[k];
-        let a = f(&fit.pose.perturbed(&d));
-        let b = f(&fit.pose.perturbed(&-d));
-        for i in 0..8 {
-            let mut diff = a[i] - b[i];
-            if i < 5 {
-                diff = (diff + std::f64::consts::PI).rem_euclid(2.0 * std::f64::consts::PI)
-                    - std::f64::consts::PI;
-            }
-            jac[(i, k)] = diff / (2.0 * steps[k]);
-        }
-    }
-    let cov = jac * fit.covariance * jac.transpose();
-    let s = |i: usize| cov[(i, i)].max(0.0).sqrt();
-    ([s(0), s(1), s(2), s(3), s(4)], [s(5), s(6), s(7)])
+    });
+    ([s[0], s[1], s[2], s[3], s[4]], [s[5], s[6], s[7]])
 }

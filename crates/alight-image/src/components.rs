@@ -214,6 +214,17 @@ impl Components {
         Ok(())
     }
 
+    /// Binary moments of component `label` of the last call (every pixel weighs 1).
+    pub fn moments(&self, label: u32) -> crate::moments::Moments {
+        let mut acc = crate::moments::MomentAccumulator::default();
+        for (run, &l) in self.runs.iter().zip(&self.run_label) {
+            if l == label {
+                acc.add_run(run.y, run.x0, run.x1);
+            }
+        }
+        acc.finish()
+    }
+
     /// Calls `f(u, v)` for every pixel of component `label` of the last call, in raster order.
     pub fn for_each_pixel(&self, label: u32, mut f: impl FnMut(u32, u32)) {
         for (run, &l) in self.runs.iter().zip(&self.run_label) {

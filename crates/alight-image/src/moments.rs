@@ -104,6 +104,45 @@ impl MomentAccumulator {
 }
 
 impl Moments {
+    /// Completes the moments from raw ones `[m00, m10, m01, m20, m11, m02, m30, m21, m12, m03]`
+    /// (for instance a polygon's exact moments).
+    pub fn from_raw(r: [f64; 10]) -> Moments {
+        MomentAccumulator {
+            m: Moments {
+                m00: r[0],
+                m10: r[1],
+                m01: r[2],
+                m20: r[3],
+                m11: r[4],
+                m02: r[5],
+                m30: r[6],
+                m21: r[7],
+                m12: r[8],
+                m03: r[9],
+                ..Moments::default()
+            },
+        }
+        .finish()
+    }
+
+    /// The moments of the same region with its coordinates scaled by `sx` along x and `sy`
+    /// along y (`m_pq` times `sx^(p+1) sy^(q+1)`): corrects non-square pixels before invariants.
+    pub fn scaled(&self, sx: f64, sy: f64) -> Moments {
+        let k = |p: i32, q: i32| sx.powi(p + 1) * sy.powi(q + 1);
+        Moments::from_raw([
+            self.m00 * k(0, 0),
+            self.m10 * k(1, 0),
+            self.m01 * k(0, 1),
+            self.m20 * k(2, 0),
+            self.m11 * k(1, 1),
+            self.m02 * k(0, 2),
+            self.m30 * k(3, 0),
+            self.m21 * k(2, 1),
+            self.m12 * k(1, 2),
+            self.m03 * k(0, 3),
+        ])
+    }
+
     /// Moments of a whole image; `binary` counts every non-zero pixel as 1 (OpenCV's `binaryImage`).
     pub fn of_image(src: &GrayImage, binary: bool) -> Moments {
         let w = src.width() as usize;

@@ -1,0 +1,168 @@
+//! Sub-pixel edge points along a marker's projected sides.
+//!
+//! Each side is sampled at stations about a pixel apart, keeping clear of its corners; at each
+//! station the image is read along the side's outward normal and the edge placed where the
+//! profile crosses halfway between its inside and outside levels. For a blur that is symmetric
+//! about the edge that crossing *is* the edge, whatever the blur's width, where the peak of a
+//! derivative filter is biased by sampling; the levels come from each profile's own ends, so a
+//! gradient of light across the marker (glare) does not move it.
+
+use crate::horizon::profile::sample;
+use alight_geometry::pose::Pose;
+use alight_geometry::target::{Marker, SidePoints};
+use alight_geometry::Camera;
+use alight_image::GrayImage;
+use nalgebra::{Point2, Vector2, Vector3};
+
+/// How edges are searched.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EdgeSearch {
+    /// Half-length of the profile across the predicted side, pixels.
+    pub reach_px: i32,
+    /// Station spacing along a side, pixels.
+    pub step_px: f64,
+    /// Smallest inside-minus-outside contrast of a profile, gray levels.
+    pub min_contrast: f32,
+}
+
+/// Edge points of every side of `marker` seen at `pose` (distorted pixels are read from the
+/// frame; the points returned are ideal pixels), and the share of stations that gave a point,
+/// side by side.
+pub fn measure_sides(
+    frame: &GrayImage,
+    camera: &Camera,
+    marker: &Marker,
+    pose: &Pose,
+    search: &EdgeSearch,
+) -> (Vec<SidePoints>, Vec<f64>) {
+    let n = marker.outline.len();
+    let mut sides = Vec::with_capacity(n);
+    let mut support = Vec::with_capacity(n);
+    let mut prof = Vec::new();
+    let r = search.reach_px;
+    for s in 0..n {
+        let (a, d) = marker.side(s);
+        let pix = |f: f64| camera.project(&pose.to_cam(&(a + d * f)));
+        let (Some(p0), Some(p1)) = (pix(0.0), pix(1.0)) else {
+            sides.push(SidePoints {
+                side: s,
+                points: vec![],
+            });
+            support.push(0.0);
+            continue;
+        };
+        let len = (p1 - p0).norm();
+        // keep a profile's reach (and a pixel) away from the corners, where sides meet
+        let clear = (r as f64 + 1.0) / len.max(1e-9);
+        let count = ((len * (1.0 - 2.0 * clear)) / search.step_px).floor() as usize;
+        let mut points = Vec::with_capacity(count + 1);
+        let mut tried = 0usize;
+        for k in 0..=count {
+            let f = if count == 0 {
+                0.5
+            } else {
+                clear + (1.0 - 2.0 * clear) * k as f64 / count as f64
+            };
+            if !(0.0..=1.0).contains(&f) {
+                continue;
+            }
+            tried += 1;
+            let (Some(c), Some(c2)) = (pix(f), pix(f + 1e-3)) else {
+                continue;
+            };
+            let t = (c2 - c).normalize();
+            // outward normal of a clockwise outline on a y-down screen
+            let out = Vector2::new(t.y, -t.x);
+            if !sample(frame, &c, &out, r, &mut prof) {
+                continue;
+            }
+            if let Some(off) = half_crossing(&prof, search.min_contrast) {
+                let q = c + out * (off - r as f64);
+                if let Some(ideal) = camera.undistort_pixel(&q) {
+                    points.push(ideal);
+                }
+            }
+        }
+        support.push(if tried == 0 {
+            0.0
+        } else {
+            points.len() as f64 / tried as f64
+        });
+        sides.push(SidePoints { side: s, points });
+    }
+    (sides, support)
+}
+
+/// Where a profile running from inside (bright) to outside (dark) crosses halfway between its
+/// end levels, as an index offset from the first sample; `None` when the contrast is below
+/// `min_contrast` or the crossing is not unique near the steepest descent.
+fn half_crossing(p: &[f32], min_contrast: f32) -> Option<f64> {
+    let n = p.len();
+    if n < 5 {
+        return None;
+    }
+    let inside = (p[0] + p[1]) / 2.0;
+    let outside = (p[n - 1] + p[n - 2]) / 2.0;
+    if inside - outside < min_contrast {
+        return None;
+    }
+    let mid = (inside + outside) / 2.0;
+    // the steepest descent, then the crossing next to it
+    let (k, _) = (1..n - 1)
+        .map(|i| (i, p[i - 1] - p[i + 1]))
+        .max_by(|a, b| a.1.total_cmp(&b.1))?;
+    let mut crossings = (0..n - 1).filter(|&i| (p[i] >= mid) != (p[i + 1] >= mid));
+    let first = crossings.next()?;
+    if crossings.next().is_some() {
+        // a second crossing is another edge inside the reach (a nearby marking): not clean
+        return None;
+    }
+    if first + 1 < k.saturating_sub(1) || first > k + 1 {
+        return None;
+    }
+    let (a, b) = (p[first], p[first + 1]);
+    Some(first as f64 + ((a - mid) / (a - b)) as f64)
+}
+
+/// Image points (distorted pixels) of a marker-frame point at `pose`.
+pub fn project(camera: &Camera, pose: &Pose, p: &Vector3<f64>) -> Option<Point2<f64>> {
+    camera.project(&pose.to_cam(p))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn half_crossing_of_a_blurred_step_is_the_edge() {
+        // a step at x0 blurred by a Gaussian of 1 px, sampled at integers
+        for x0 in [3.0, 3.25, 3.5, 3.8] {
+            let p: Vec<f32> = (0..9)
+                .map(|i| {
+                    let z = (i as f64 - x0) / (2f64.sqrt());
+                    (200.0 - 150.0 * 0.5 * (1.0 + erf(z))) as f32
+                })
+                .collect();
+            let got = half_crossing(&p, 20.0).unwrap();
+            assert!((got - x0).abs() < 0.02, "{got} vs {x0}");
+        }
+    }
+
+    fn erf(x: f64) -> f64 {
+        // Abramowitz and Stegun 7.1.26, |error| < 1.5e-7
+        let t = 1.0 / (1.0 + 0.3275911 * x.abs());
+        let y = 1.0
+            - (((((1.061405429 * t - 1.453152027) * t) + 1.421413741) * t - 0.284496736) * t
+                + 0.254829592)
+                * t
+                * (-x * x).exp();
+        y.copysign(x)
+    }
+
+    #[test]
+    fn low_contrast_and_double_edges_give_nothing() {
+        assert!(half_crossing(&[100.0, 100.0, 95.0, 92.0, 92.0], 20.0).is_none());
+        let double = [200.0, 200.0, 50.0, 50.0, 200.0, 200.0, 50.0, 50.0, 50.0];
+        assert!(half_crossing(&double, 20.0).is_none());
+    }
+}

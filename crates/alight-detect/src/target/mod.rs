@@ -1,0 +1,510 @@
+//! The landing target: recognising a planar marker (the T by default) seen from above, and its
+//! 6-DOF pose.
+//!
+//! Two methods:
+//! - [`paper::PaperTargetDetector`]: document 001 stage by stage (median filter twice, threshold
+//!   near the maximum, labelling, area filter, Hu moments, Canny and Hough on the target, the two
+//!   sets of parallel edges and their vanishing points).
+//! - [`TargetDetector`], the default:
+//!   1. *filtering and thresholding*: the frame halved (2x2 means), then a local-mean threshold, so
+//!      that a marker brighter than what surrounds it stands out under glare and uneven light;
+//!   2. *labelling*: 8-connected components, kept within an area range derived from the camera,
+//!      the marker, the altitude range and the tilt (with a margin either way);
+//!   3. *moments*: Hu's invariants of each survivor against the marker's exact ones (reported,
+//!      and used to try the likeliest first);
+//!   4. *attitude*: each survivor's outer border becomes a polygon with the marker's vertex count;
+//!      the cyclic correspondence with the best homography gives a first pose; sub-pixel edge
+//!      points along every projected side (two rounds) refine it by robust Gauss-Newton. The region
+//!      is the marker only when every side is seen, the edges fit, and the correspondence is
+//!      clearly better than any other; the pose is withheld when its mirror-image planar solution
+//!      fits about as well, since the data cannot tell them apart.
+
+pub mod edges;
+pub mod outline;
+pub mod paper;
+
+use crate::DetectError;
+use alight_geometry::frames::{Euler, Mount};
+use alight_geometry::pose::{LmParams, Pose, PoseFit};
+use alight_geometry::target::{
+    area_range_px, mirrored_pose, pose_from_homography, refine_marker_pose, side_residuals,
+    vehicle_attitude, Marker, SidePoints,
+};
+use alight_geometry::Camera;
+use alight_image::components::{ComponentStats, Components, Connectivity};
+use alight_image::moments::Moments;
+use alight_image::threshold::AdaptiveMean;
+use alight_image::GrayImage;
+use edges::{measure_sides, EdgeSearch};
+use nalgebra::{Point2, Vector3};
+use std::time::{Duration, Instant};
+
+/// Tuning of the default detector.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetParams {
+    /// The marker (default: the T of CONVENTIONS.md).
+    pub marker: Marker,
+    /// Likely camera heights above the marker, metres (min, max).
+    pub altitude_m: (f64, f64),
+    /// Likely largest roll and pitch, degrees.
+    pub max_tilt_deg: f64,
+    /// Regions down to `area_margin` times the smallest expected area and up to its inverse
+    /// times the largest are kept.
+    pub area_margin: f64,
+    /// Local-mean window of the threshold, as a share of the halved frame's width.
+    pub window_share: f64,
+    /// How much brighter than the local mean a marker pixel is, gray levels: a ladder tried in
+    /// order until a marker is found (higher levels split a marker from glare beside it).
+    pub threshold_offsets: Vec<f64>,
+    /// Smallest contrast of an edge profile, gray levels.
+    pub min_edge_contrast: f32,
+    /// Largest RMS edge residual of an accepted marker, pixels.
+    pub max_rms_px: f64,
+    /// Smallest share of a side's stations with an edge point, on every side.
+    pub min_side_support: f64,
+    /// Smallest share over all stations.
+    pub min_support: f64,
+    /// A mirror solution closer than this many squared sigmas in summed residual withholds the
+    /// pose.
+    pub ambiguity_chi2: f64,
+    /// ... unless the two rotations are within this angle anyway, degrees.
+    pub ambiguity_min_deg: f64,
+}
+
+impl Default for TargetParams {
+    fn default() -> Self {
+        TargetParams {
+            marker: Marker::default_t(),
+            altitude_m: (2.0, 5.0),
+            max_tilt_deg: 10.0,
+            area_margin: 0.4,
+            window_share: 0.25,
+            threshold_offsets: vec![20.0, 45.0, 80.0],
+            min_edge_contrast: 20.0,
+            max_rms_px: 0.6,
+            min_side_support: 0.5,
+            min_support: 0.7,
+            ambiguity_chi2: 9.0,
+            ambiguity_min_deg: 1.0,
+        }
+    }
+}
+
+/// Time spent in each stage of the last frame, in the paper's breakdown.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct StageTimes {
+    /// Filtering and thresholding.
+    pub filter_threshold: Duration,
+    /// Connected-component labelling and the area filter.
+    pub labelling: Duration,
+    /// Invariant moments.
+    pub moments: Duration,
+    /// Edges, lines and attitude (pose).
+    pub attitude: Duration,
+}
+
+/// Why a recognised marker's pose is not reported.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum PoseWithheld {
+    /// The mirror-image planar solution fits within `ambiguity_chi2`; its rotation differs by
+    /// `apart_deg`.
+    Ambiguous {
+        /// Angle between the two solutions' rotations, degrees.
+        apart_deg: f64,
+        /// Summed-residual difference, squared sigmas.
+        chi2: f64,
+    },
+}
+
+/// A recognised marker.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Target {
+    /// The refined pose and covariance (also when withheld, for diagnostics).
+    pub fit: PoseFit,
+    /// Set when the pose must not be used.
+    pub withheld: Option<PoseWithheld>,
+    /// The marker's vertices at the fitted pose, pixels (distorted, as in the frame).
+    pub corners_px: Vec<Point2<f64>>,
+    /// The marker origin's pixel.
+    pub origin_px: Point2<f64>,
+    /// The marker's area centroid's pixel.
+    pub centroid_px: Point2<f64>,
+    /// Image area of the fitted outline, pixels.
+    pub area_px: f64,
+    /// Hu's seven invariants of the region (pixel aspect corrected).
+    pub hu: [f64; 7],
+    /// Document 001's match error: the mean relative difference of the first four invariants from
+    /// the marker's.
+    pub match_error: f64,
+    /// Share of edge stations that gave a point.
+    pub support: f64,
+    /// RMS of the marker vertices mapped by the first homography from the region's polygon,
+    /// pixels.
+    pub outline_rms_px: f64,
+    /// Edge points used in the fit (ideal pixels), for overlays.
+    pub edge_points: Vec<Point2<f64>>,
+    /// 0-1.
+    pub confidence: f64,
+}
+
+impl Target {
+    /// The pose when it is reported.
+    pub fn pose(&self) -> Option<&Pose> {
+        self.withheld.is_none().then_some(&self.fit.pose)
+    }
+
+    /// Vehicle attitude relative to the marker frame through `mount`, when the pose is reported.
+    pub fn attitude(&self, mount: &Mount) -> Option<Euler> {
+        self.pose().map(|p| vehicle_attitude(p, mount))
+    }
+}
+
+/// The outcome of one frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TargetFrame {
+    /// The marker, when recognised.
+    pub target: Option<Target>,
+    /// Regions that survived the area filter.
+    pub candidates: usize,
+    /// Regions tried and refused: their centroid (pixels) and why.
+    pub rejected: Vec<(Point2<f64>, &'static str)>,
+    /// Time per stage.
+    pub times: StageTimes,
+}
+
+/// Hu's invariants of `m` after correcting non-square pixels (`x / fx`, `y / fy`).
+pub fn hu_of(m: &Moments, camera: &Camera) -> [f64; 7] {
+    m.scaled(1.0 / camera.fx, 1.0 / camera.fy).hu()
+}
+
+/// The marker's exact invariants (from its polygon).
+pub fn marker_hu(marker: &Marker) -> [f64; 7] {
+    Moments::from_raw(alight_geometry::polygon::raw_moments(&marker.outline)).hu()
+}
+
+/// Document 001's identification error: the mean over the first four invariants of
+/// `|phi - phi_ref| / |phi_ref|` (a reference of zero, as for a centrally symmetric marker's
+/// odd-order invariants, counts as a small floor).
+pub fn match_error(hu: &[f64; 7], reference: &[f64; 7]) -> f64 {
+    (0..4)
+        .map(|i| (hu[i] - reference[i]).abs() / reference[i].abs().max(1e-6))
+        .sum::<f64>()
+        / 4.0
+}
+
+/// The default detector, owning its scratch buffers for one camera.
+pub struct TargetDetector {
+    p: TargetParams,
+    camera: Camera,
+    half: GrayImage,
+    binary: GrayImage,
+    adaptive: AdaptiveMean,
+    comps: Components,
+    labels: Vec<u32>,
+    area_px: (f64, f64),
+    reference_hu: [f64; 7],
+}
+
+impl TargetDetector {
+    /// A detector for frames of `camera`.
+    ///
+    /// # Errors
+    /// [`DetectError::Target`] when no view within the altitude and tilt ranges shows the whole
+    /// marker (the area range is then undefined).
+    pub fn new(camera: &Camera, p: TargetParams) -> Result<Self, DetectError> {
+        let (lo, hi) = area_range_px(camera, &p.marker, p.altitude_m, p.max_tilt_deg.to_radians())
+            .ok_or(DetectError::Target {
+                reason: "no view in the altitude and tilt ranges shows the whole marker",
+            })?;
+        let (hw, hh) = (camera.width / 2, camera.height / 2);
+        Ok(TargetDetector {
+            reference_hu: marker_hu(&p.marker),
+            area_px: (lo * p.area_margin, hi / p.area_margin),
+            p,
+            camera: camera.clone(),
+            half: GrayImage::new(hw, hh),
+            binary: GrayImage::new(hw, hh),
+            adaptive: AdaptiveMean::new(hw, hh),
+            comps: Components::new(),
+            labels: vec![0; (hw * hh) as usize],
+        })
+    }
+
+    /// The kept range of region areas, full-frame pixels.
+    pub fn area_range_px(&self) -> (f64, f64) {
+        self.area_px
+    }
+
+    /// The parameters.
+    pub fn params(&self) -> &TargetParams {
+        &self.p
+    }
+
+    /// Recognises the marker in `frame` and fits its pose.
+    ///
+    /// # Errors
+    /// [`DetectError::FrameSize`] for a frame of another size than the camera's;
+    /// [`DetectError::Kernel`] when a kernel refuses it.
+    pub fn detect(&mut self, frame: &GrayImage) -> Result<TargetFrame, DetectError> {
+        let cam = &self.camera;
+        if frame.dimensions() != (cam.width, cam.height) {
+            return Err(DetectError::FrameSize {
+                width: frame.width(),
+                height: frame.height(),
+                expected_width: cam.width,
+                expected_height: cam.height,
+            });
+        }
+        let mut times = StageTimes::default();
+        let t0 = Instant::now();
+        halve(frame, &mut self.half);
+        times.filter_threshold += t0.elapsed();
+        let mut out = TargetFrame::default();
+        for level in 0..self.p.threshold_offsets.len() {
+            let offset = self.p.threshold_offsets[level];
+            let found = self.detect_at(frame, offset, &mut times, &mut out)?;
+            if level == 0 {
+                out.candidates = found;
+            }
+            if out.target.is_some() {
+                break;
+            }
+        }
+        out.times = times;
+        Ok(out)
+    }
+
+    /// One threshold level: labelling, moments and verification; returns the number of
+    /// regions that passed the area filter.
+    fn detect_at(
+        &mut self,
+        frame: &GrayImage,
+        offset: f64,
+        times: &mut StageTimes,
+        out: &mut TargetFrame,
+    ) -> Result<usize, DetectError> {
+        let k = |stage: &'static str| move |source| DetectError::Kernel { stage, source };
+        let cam = &self.camera;
+        let t0 = Instant::now();
+        let hw = self.half.width();
+        let block = ((hw as f64 * self.p.window_share) as u32 | 1).max(3);
+        self.adaptive
+            .apply(&self.half, &mut self.binary, block, -offset, 255)
+            .map_err(k("threshold"))?;
+        times.filter_threshold += t0.elapsed();
+
+        let t1 = Instant::now();
+        let (lo, hi) = (self.area_px.0 / 4.0, self.area_px.1 / 4.0);
+        let (w, h) = (self.half.width(), self.half.height());
+        let kept: Vec<ComponentStats> = self
+            .comps
+            .label(&self.binary, Connectivity::Eight)
+            .iter()
+            .filter(|s| (lo..=hi).contains(&(s.area_px as f64)))
+            .copied()
+            .collect();
+        self.comps
+            .write_labels(&mut self.labels, w, h)
+            .map_err(k("labelling"))?;
+        times.labelling += t1.elapsed();
+
+        let t2 = Instant::now();
+        let mut ranked: Vec<(ComponentStats, [f64; 7], f64)> = kept
+            .iter()
+            .map(|s| {
+                let hu = hu_of(&self.comps.moments(s.label), cam);
+                (*s, hu, match_error(&hu, &self.reference_hu))
+            })
+            .collect();
+        ranked.sort_by(|a, b| a.2.total_cmp(&b.2));
+        times.moments += t2.elapsed();
+
+        let t3 = Instant::now();
+        for (s, hu, err) in &ranked {
+            let touches = s.left == 0 || s.top == 0 || s.left + s.width >= w || s.top + s.height >= h;
+            let at = Point2::new(2.0 * s.centroid.0 + 0.5, 2.0 * s.centroid.1 + 0.5);
+            if touches {
+                out.rejected.push((at, "touches the frame's edge"));
+                continue;
+            }
+            match self.verify(frame, s, *hu, *err) {
+                Ok(t) => {
+                    if out.target.as_ref().is_none_or(|b| t.confidence > b.confidence) {
+                        out.target = Some(t);
+                    }
+                }
+                Err(why) => out.rejected.push((at, why)),
+            }
+        }
+        times.attitude += t3.elapsed();
+        Ok(kept.len())
+    }
+
+    /// Polygon, correspondence, pose and edge check of one region; the reason when it is not
+    /// the marker.
+    fn verify(
+        &self,
+        frame: &GrayImage,
+        s: &ComponentStats,
+        hu: [f64; 7],
+        match_error: f64,
+    ) -> Result<Target, &'static str> {
+        let cam = &self.camera;
+        let marker = &self.p.marker;
+        let n = marker.outline.len();
+        let stride = self.half.width() as usize;
+        let border = outline::outer_border(
+            &self.labels,
+            stride,
+            s.label,
+            (s.left, s.top, s.width, s.height),
+        );
+        let poly_half =
+            outline::polygon_of(&border, n, 0.7).ok_or("outline has fewer corners than the marker")?;
+        // half-frame pixel centres to full-frame ideal pixels
+        let poly: Vec<Point2<f64>> = poly_half
+            .iter()
+            .map(|p| cam.undistort_pixel(&Point2::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5)))
+            .collect::<Option<_>>()
+            .ok_or("outline outside the camera model")?;
+        let c = outline::correspond(marker, &poly).ok_or("no homography")?;
+        let size = (4.0 * s.area_px as f64).sqrt();
+        if c.rms_px > (0.06 * size).max(2.0) {
+            return Err("outline is not the marker's shape");
+        }
+        if c.runner_up_rms_px < 2.0 * c.rms_px {
+            return Err("outline matches the marker turned as well");
+        }
+        let mut pose = pose_from_homography(cam, &c.homography).ok_or("homography has no pose")?;
+        let lm = LmParams {
+            iterations: 20,
+            huber_px: 0.5,
+        };
+        let mut fit = None;
+        let mut sides: Vec<SidePoints> = vec![];
+        let mut support = vec![];
+        for reach in [4, 2] {
+            let search = EdgeSearch {
+                reach_px: reach,
+                step_px: 1.0,
+                min_contrast: self.p.min_edge_contrast,
+            };
+            (sides, support) = measure_sides(frame, cam, marker, &pose, &search);
+            let f = refine_marker_pose(cam, marker, &pose, &sides, &lm)
+                .map_err(|_| "too few edge points")?;
+            pose = f.pose;
+            fit = Some(f);
+        }
+        let fit = fit.ok_or("no fit")?;
+        let mean_support = support.iter().sum::<f64>() / n as f64;
+        let min_side = support.iter().cloned().fold(f64::INFINITY, f64::min);
+        if fit.rms_px > self.p.max_rms_px {
+            return Err("edges do not fit the marker");
+        }
+        if mean_support < self.p.min_support || min_side < self.p.min_side_support {
+            return Err("sides without edges");
+        }
+        // the marker must face the camera: its z axis (into the ground) points away
+        if (fit.pose.rotation * Vector3::z()).dot(&fit.pose.translation) <= 0.0 {
+            return Err("seen from below");
+        }
+        let (fit, withheld) = self.resolve_mirror(&fit, &sides, &lm);
+        let corners_px: Vec<Point2<f64>> = (0..n)
+            .map(|i| cam.project(&fit.pose.to_cam(&marker.vertex(i))))
+            .collect::<Option<_>>()
+            .ok_or("behind the camera")?;
+        let origin_px = cam.project(&fit.pose.translation).ok_or("behind the camera")?;
+        let ctr = alight_geometry::polygon::centroid(&marker.outline).ok_or("marker has no area")?;
+        let centroid_px = cam
+            .project(&fit.pose.to_cam(&Vector3::new(ctr.x, ctr.y, 0.0)))
+            .ok_or("behind the camera")?;
+        let area_px = alight_geometry::polygon::signed_area(&corners_px).abs();
+        let confidence = (mean_support * (-(fit.rms_px / (2.0 * self.p.max_rms_px)).powi(2)).exp())
+            .clamp(0.0, 1.0);
+        Ok(Target {
+            edge_points: sides.iter().flat_map(|s| s.points.iter().copied()).collect(),
+            fit,
+            withheld,
+            corners_px,
+            origin_px,
+            centroid_px,
+            area_px,
+            hu,
+            match_error,
+            support: mean_support,
+            outline_rms_px: c.rms_px,
+            confidence,
+        })
+    }
+
+    /// Refines the mirror-image planar solution too; keeps the better of the two and withholds
+    /// the pose when the other is nearly as good and really different.
+    fn resolve_mirror(
+        &self,
+        fit: &PoseFit,
+        sides: &[SidePoints],
+        lm: &LmParams,
+    ) -> (PoseFit, Option<PoseWithheld>) {
+        let cam = &self.camera;
+        let marker = &self.p.marker;
+        let ctr = alight_geometry::polygon::centroid(&marker.outline)
+            .map_or(Vector3::zeros(), |c| Vector3::new(c.x, c.y, 0.0));
+        let seed = mirrored_pose(&fit.pose, &ctr);
+        let Ok(alt) = refine_marker_pose(cam, marker, &seed, sides, lm) else {
+            return (*fit, None);
+        };
+        let sse = |p: &Pose| {
+            let mut r = Vec::new();
+            side_residuals(cam, marker, p, sides, &mut r)
+                .then(|| huber_sum(&r, lm.huber_px))
+                .unwrap_or(f64::INFINITY)
+        };
+        let (a, b) = (sse(&fit.pose), sse(&alt.pose));
+        let (best, other, sa, sb) = if b < a {
+            (alt, *fit, b, a)
+        } else {
+            (*fit, alt, a, b)
+        };
+        let apart = alight_geometry::pose::rotation_error(&best.pose.rotation, &other.pose.rotation)
+            .norm()
+            .to_degrees();
+        let sigma2 = (best.rms_px * best.rms_px).max(1e-4);
+        let chi2 = (sb - sa) / sigma2;
+        let withheld = (apart > self.p.ambiguity_min_deg && chi2 < self.p.ambiguity_chi2)
+            .then_some(PoseWithheld::Ambiguous {
+                apart_deg: apart,
+                chi2,
+            });
+        (best, withheld)
+    }
+}
+
+/// Huber cost of residuals: `r^2` inside `k`, `2 k |r| - k^2` outside.
+fn huber_sum(r: &[f64], k: f64) -> f64 {
+    r.iter()
+        .map(|x| {
+            let a = x.abs();
+            if a <= k {
+                a * a
+            } else {
+                2.0 * k * a - k * k
+            }
+        })
+        .sum()
+}
+
+/// 2x2 means of `src` into `dst` (half the size, rounded down), rounding to nearest.
+pub fn halve(src: &GrayImage, dst: &mut GrayImage) {
+    let (w, h) = (dst.width() as usize, dst.height() as usize);
+    let sw = src.width() as usize;
+    let s = src.as_raw();
+    let d: &mut [u8] = dst.as_mut();
+    for y in 0..h {
+        let (r0, r1) = (&s[2 * y * sw..], &s[(2 * y + 1) * sw..]);
+        let out = &mut d[y * w..(y + 1) * w];
+        for (x, o) in out.iter_mut().enumerate() {
+            let sum = r0[2 * x] as u32 + r0[2 * x + 1] as u32 + r1[2 * x] as u32 + r1[2 * x + 1] as u32;
+            *o = ((sum + 2) / 4) as u8;
+        }
+    }
+}

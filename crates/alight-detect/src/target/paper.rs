@@ -1,0 +1,312 @@
+//! Document 001's landing-target recognition and attitude, stage by stage:
+//! 1. gray frame; a 5x5 median filter applied twice;
+//! 2. binary image: pixels within 30% of the maximum intensity (level `0.7 max`);
+//! 3. 8-connected component labelling;
+//! 4. regions outside the area range expected of the T at the likely altitudes and attitudes
+//!    rejected (derived from the camera, the marker and the ranges; the paper quotes 1500-15000 px
+//!    for its T and camera);
+//! 5. Hu's invariants, the first four, against the marker's exact ones: the target is the region
+//!    of smallest mean relative error;
+//! 6. Canny and the Hough transform on the target; the two strongest lines along each of the
+//!    marker's axes are set A (crossbar, marker x) and set B (stem, marker y);
+//! 7. each set's vanishing point gives that axis' direction in the camera (equations 8-9), z is
+//!    their cross product, and equation 10 gives the angles.
+//!
+//! The paper does not say how sets A and B are told apart, nor which way each axis points: here
+//! the region's principal axes do it (the stem lies along the principal axis of largest
+//! third-order moment, pointing the way that moment is positive), with moments taken in
+//! aspect-corrected coordinates since this camera's pixels are not square. Lens distortion is
+//! ignored, as in the paper.
+
+use super::{hu_of, marker_hu, match_error, StageTimes};
+use crate::DetectError;
+use alight_geometry::target::{area_range_px, vanishing_attitude, Marker, VanishingAttitude};
+use alight_geometry::{Camera, Line2};
+use alight_image::canny::{Canny, CannyParams};
+use alight_image::components::{Components, Connectivity};
+use alight_image::hough::{HoughAccumulator, HoughParams, PeakParams, Suppression};
+use alight_image::median::MedianFilter;
+use alight_image::moments::Moments;
+use alight_image::threshold::threshold_fraction_of_max;
+use alight_image::GrayImage;
+use nalgebra::{Point2, Vector2, Vector3};
+use std::time::Instant;
+
+/// Tuning of the paper's pipeline.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PaperParams {
+    /// The marker (the paper's is the T).
+    pub marker: Marker,
+    /// Likely camera heights, metres (the paper: 2-5 m).
+    pub altitude_m: (f64, f64),
+    /// Likely largest roll and pitch, degrees (the paper: 10).
+    pub max_tilt_deg: f64,
+    /// Pixels within this share of the maximum intensity are foreground (the paper: 30%).
+    pub from_max: f64,
+    /// Canny thresholds.
+    pub canny: CannyParams,
+}
+
+impl Default for PaperParams {
+    fn default() -> Self {
+        PaperParams {
+            marker: Marker::default_t(),
+            altitude_m: (2.0, 5.0),
+            max_tilt_deg: 10.0,
+            from_max: 0.3,
+            canny: CannyParams {
+                low: 100.0,
+                high: 250.0,
+                norm: alight_image::canny::Norm::L1,
+            },
+        }
+    }
+}
+
+/// What the paper's pipeline found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PaperTarget {
+    /// Region centroid, pixels.
+    pub centroid_px: Point2<f64>,
+    /// Region area, pixels.
+    pub area_px: f64,
+    /// Hu's invariants of the region.
+    pub hu: [f64; 7],
+    /// Mean relative error of the first four from the marker's.
+    pub match_error: f64,
+    /// Set A (along the marker's x axis) and set B (along y), two lines each, when found.
+    pub lines: Option<([Line2; 2], [Line2; 2])>,
+    /// Vanishing points of sets A and B, homogeneous pixels.
+    pub vanishing_points: Option<(Vector3<f64>, Vector3<f64>)>,
+    /// The attitude from them.
+    pub attitude: Option<VanishingAttitude>,
+}
+
+/// The outcome of one frame.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PaperFrame {
+    /// The target, when a region passed the area filter.
+    pub target: Option<PaperTarget>,
+    /// Regions that survived the area filter.
+    pub candidates: usize,
+    /// Time per stage.
+    pub times: StageTimes,
+}
+
+/// The paper's detector, owning its scratch buffers for one camera.
+pub struct PaperTargetDetector {
+    p: PaperParams,
+    camera: Camera,
+    median: MedianFilter,
+    once: GrayImage,
+    filtered: GrayImage,
+    binary: GrayImage,
+    edges: GrayImage,
+    comps: Components,
+    canny: Canny,
+    hough: HoughAccumulator,
+    area_px: (f64, f64),
+    reference_hu: [f64; 7],
+}
+
+impl PaperTargetDetector {
+    /// A detector for frames of `camera`.
+    ///
+    /// # Errors
+    /// [`DetectError::Target`] when no view in the ranges shows the whole marker.
+    pub fn new(camera: &Camera, p: PaperParams) -> Result<Self, DetectError> {
+        let area_px = area_range_px(camera, &p.marker, p.altitude_m, p.max_tilt_deg.to_radians())
+            .ok_or(DetectError::Target {
+                reason: "no view in the altitude and tilt ranges shows the whole marker",
+            })?;
+        let (w, h) = (camera.width, camera.height);
+        let g = || GrayImage::new(w, h);
+        Ok(PaperTargetDetector {
+            reference_hu: marker_hu(&p.marker),
+            p,
+            camera: camera.clone(),
+            median: MedianFilter::new(5, w).map_err(|source| DetectError::Kernel {
+                stage: "median",
+                source,
+            })?,
+            once: g(),
+            filtered: g(),
+            binary: g(),
+            edges: g(),
+            comps: Components::new(),
+            canny: Canny::new(w, h),
+            hough: HoughAccumulator::new(HoughParams::default(), w, h)
+                .expect("default Hough parameters are valid"),
+            area_px,
+        })
+    }
+
+    /// The area range of stage 4, pixels.
+    pub fn area_range_px(&self) -> (f64, f64) {
+        self.area_px
+    }
+
+    /// Runs stages 1-7 on `frame`.
+    ///
+    /// # Errors
+    /// [`DetectError::FrameSize`] for a frame of another size; [`DetectError::Kernel`].
+    pub fn detect(&mut self, frame: &GrayImage) -> Result<PaperFrame, DetectError> {
+        let cam = &self.camera;
+        if frame.dimensions() != (cam.width, cam.height) {
+            return Err(DetectError::FrameSize {
+                width: frame.width(),
+                height: frame.height(),
+                expected_width: cam.width,
+                expected_height: cam.height,
+            });
+        }
+        let k = |stage: &'static str| move |source| DetectError::Kernel { stage, source };
+        let mut times = StageTimes::default();
+        let t0 = Instant::now();
+        self.median
+            .apply(frame, &mut self.once)
+            .map_err(k("median"))?;
+        self.median
+            .apply(&self.once, &mut self.filtered)
+            .map_err(k("median"))?;
+        threshold_fraction_of_max(&self.filtered, &mut self.binary, 1.0 - self.p.from_max, 255)
+            .map_err(k("threshold"))?;
+        times.filter_threshold = t0.elapsed();
+
+        let t1 = Instant::now();
+        let (lo, hi) = self.area_px;
+        let kept: Vec<_> = self
+            .comps
+            .label(&self.binary, Connectivity::Eight)
+            .iter()
+            .filter(|s| (lo..=hi).contains(&(s.area_px as f64)))
+            .copied()
+            .collect();
+        times.labelling = t1.elapsed();
+
+        let t2 = Instant::now();
+        let best = kept
+            .iter()
+            .map(|s| {
+                let m = self.comps.moments(s.label);
+                let hu = hu_of(&m, cam);
+                (*s, m, hu, match_error(&hu, &self.reference_hu))
+            })
+            .min_by(|a, b| a.3.total_cmp(&b.3));
+        times.moments = t2.elapsed();
+
+        let t3 = Instant::now();
+        let target = match best {
+            None => None,
+            Some((s, m, hu, err)) => {
+                let (cu, cv) = m.centroid().unwrap_or(s.centroid);
+                let mut t = PaperTarget {
+                    centroid_px: Point2::new(cu, cv),
+                    area_px: s.area_px as f64,
+                    hu,
+                    match_error: err,
+                    lines: None,
+                    vanishing_points: None,
+                    attitude: None,
+                };
+                self.attitude(&m, (s.left, s.top, s.width, s.height), &mut t)?;
+                Some(t)
+            }
+        };
+        times.attitude = t3.elapsed();
+        Ok(PaperFrame {
+            target,
+            candidates: kept.len(),
+            times,
+        })
+    }
+
+    /// Stages 6-7 for the chosen region.
+    fn attitude(
+        &mut self,
+        m: &Moments,
+        bbox: (u32, u32, u32, u32),
+        t: &mut PaperTarget,
+    ) -> Result<(), DetectError> {
+        let cam = &self.camera;
+        let Some((x_pix, y_pix)) = axes(m, cam) else {
+            return Ok(());
+        };
+        self.canny
+            .detect(&self.filtered, &mut self.edges, &self.p.canny)
+            .map_err(|source| DetectError::Kernel {
+                stage: "canny",
+                source,
+            })?;
+        let (l, tp, w, h) = bbox;
+        let pad = 3;
+        let (u0, v0) = (l.saturating_sub(pad), tp.saturating_sub(pad));
+        let u1 = (l + w + pad).min(cam.width);
+        let v1 = (tp + h + pad).min(cam.height);
+        let mut pts = Vec::new();
+        for v in v0..v1 {
+            for u in u0..u1 {
+                if self.edges.get_pixel(u, v)[0] != 0 {
+                    pts.push((u as f32, v as f32, 1.0f32));
+                }
+            }
+        }
+        self.hough.clear();
+        self.hough.accumulate_points(&pts);
+        let peaks = self.hough.peaks(&PeakParams {
+            min_votes: 5.0,
+            max_lines: 12,
+            suppression: Suppression::Window {
+                theta_bins: 3,
+                rho_bins: 3,
+            },
+        });
+        // a line's direction is its normal turned by 90 degrees
+        let along = |theta: f64, d: &Vector2<f64>| {
+            let dir = Vector2::new(-theta.sin(), theta.cos());
+            dir.dot(&d.normalize()).abs() > 20f64.to_radians().cos()
+        };
+        let pick = |d: &Vector2<f64>| -> Option<[Line2; 2]> {
+            let set: Vec<Line2> = peaks
+                .iter()
+                .filter(|p| along(p.theta_rad, d))
+                .map(|p| Line2::new(p.rho_px, p.theta_rad))
+                .take(2)
+                .collect();
+            (set.len() == 2).then(|| [set[0], set[1]])
+        };
+        let (Some(a), Some(b)) = (pick(&x_pix), pick(&y_pix)) else {
+            return Ok(());
+        };
+        let vp_a = a[0].homogeneous().cross(&a[1].homogeneous());
+        let vp_b = b[0].homogeneous().cross(&b[1].homogeneous());
+        t.lines = Some((a, b));
+        t.vanishing_points = Some((vp_a, vp_b));
+        t.attitude = vanishing_attitude(cam, &vp_a, &vp_b, &t.centroid_px, &x_pix, &y_pix);
+        Ok(())
+    }
+}
+
+/// The marker's x and y axes as image directions (pixels) from a region's moments: y along the
+/// principal axis of largest third-order moment, toward its positive side; x a quarter turn
+/// from y (clockwise on a y-down screen). `None` for a region without a clear skew.
+pub fn axes(m: &Moments, cam: &Camera) -> Option<(Vector2<f64>, Vector2<f64>)> {
+    let n = m.scaled(1.0 / cam.fx, 1.0 / cam.fy);
+    let theta = 0.5 * (2.0 * n.mu11).atan2(n.mu20 - n.mu02);
+    let skew = |e: Vector2<f64>| {
+        let (x, y) = (e.x, e.y);
+        x * x * x * n.mu30 + 3.0 * x * x * y * n.mu21 + 3.0 * x * y * y * n.mu12 + y * y * y * n.mu03
+    };
+    let e1 = Vector2::new(theta.cos(), theta.sin());
+    let e2 = Vector2::new(-theta.sin(), theta.cos());
+    let (s1, s2) = (skew(e1), skew(e2));
+    let (axis, s) = if s1.abs() > s2.abs() { (e1, s1) } else { (e2, s2) };
+    if s == 0.0 || !s.is_finite() {
+        return None;
+    }
+    let y = axis * s.signum();
+    let x = Vector2::new(y.y, -y.x);
+    // back to pixel directions
+    let to_px = |d: Vector2<f64>| Vector2::new(d.x * cam.fx, d.y * cam.fy).normalize();
+    Some((to_px(x), to_px(y)))
+}
