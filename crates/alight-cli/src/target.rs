@@ -202,6 +202,12 @@ fn default_json(v: &mut Value, t: &Target, marker: &Marker) {
     v["reprojection_rms_px"] = json!(t.fit.rms_px);
     v["edge_points"] = json!(t.fit.points);
     v["support"] = json!(t.support);
+    v["side_support"] = json!(t
+        .side_support
+        .iter()
+        .map(|x| if x.is_finite() { json!(x) } else { Value::Null })
+        .collect::<Vec<_>>());
+    v["partial"] = json!(t.partial);
     v["confidence"] = json!(t.confidence);
     if let Some(a) = marker.yaw_ambiguity_deg() {
         v["yaw_ambiguity_deg"] = json!(a);

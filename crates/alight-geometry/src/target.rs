@@ -19,7 +19,7 @@ use crate::frames::{attitude_from_world_from_cam, Euler, Mount};
 use crate::polygon;
 use crate::pose::{self, ideal_ray, intrinsics, LmParams, Pose, PoseFit};
 use crate::{Camera, GeometryError};
-use nalgebra::{DMatrix, Matrix3, Point2, Rotation3, Unit, Vector2, Vector3};
+use nalgebra::{Matrix3, Point2, Rotation3, Unit, Vector2, Vector3};
 use serde::Deserialize;
 
 /// A planar marker: a simple polygon in the marker frame, metres.
@@ -190,19 +190,16 @@ pub fn homography_dlt(src: &[Point2<f64>], dst: &[Point2<f64>]) -> Option<Matrix
         return None;
     }
     let (ts, td) = (normaliser(src)?, normaliser(dst)?);
-    let mut a = DMatrix::<f64>::zeros(2 * n, 9);
+    // A^T A accumulated row pair by row pair (fixed size: no allocation)
+    let mut ata = nalgebra::SMatrix::<f64, 9, 9>::zeros();
     for i in 0..n {
         let p = ts * Vector3::new(src[i].x, src[i].y, 1.0);
         let q = td * Vector3::new(dst[i].x, dst[i].y, 1.0);
         let (x, y, u, v) = (p.x, p.y, q.x, q.y);
-        let r0 = [-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u];
-        let r1 = [0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v];
-        for k in 0..9 {
-            a[(2 * i, k)] = r0[k];
-            a[(2 * i + 1, k)] = r1[k];
-        }
+        let r0 = nalgebra::SVector::<f64, 9>::from([-x, -y, -1.0, 0.0, 0.0, 0.0, u * x, u * y, u]);
+        let r1 = nalgebra::SVector::<f64, 9>::from([0.0, 0.0, 0.0, -x, -y, -1.0, v * x, v * y, v]);
+        ata += r0 * r0.transpose() + r1 * r1.transpose();
     }
-    let ata = a.transpose() * &a;
     let eig = ata.symmetric_eigen();
     let (k, _) = eig
         .eigenvalues

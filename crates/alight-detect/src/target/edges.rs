@@ -12,7 +12,10 @@ use alight_geometry::pose::Pose;
 use alight_geometry::target::{Marker, SidePoints};
 use alight_geometry::Camera;
 use alight_image::GrayImage;
-use nalgebra::{Point2, Vector2, Vector3};
+use nalgebra::Vector2;
+
+/// A gray level at which the sensor is taken to be saturated.
+const SATURATED: f32 = 250.0;
 
 /// How edges are searched.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -25,16 +28,46 @@ pub struct EdgeSearch {
     pub min_contrast: f32,
 }
 
+/// What the stations of one side saw.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct SideStats {
+    /// Stations placed along the side.
+    pub stations: usize,
+    /// Stations where an edge could be seen: the profile inside the frame and not saturated.
+    pub observable: usize,
+    /// Stations that gave an edge point.
+    pub found: usize,
+}
+
+impl SideStats {
+    /// Share of the observable stations that gave a point (0 when none is observable).
+    pub fn support(&self) -> f64 {
+        if self.observable == 0 {
+            0.0
+        } else {
+            self.found as f64 / self.observable as f64
+        }
+    }
+
+    /// Share of the stations that were observable.
+    pub fn coverage(&self) -> f64 {
+        if self.stations == 0 {
+            0.0
+        } else {
+            self.observable as f64 / self.stations as f64
+        }
+    }
+}
+
 /// Edge points of every side of `marker` seen at `pose` (distorted pixels are read from the
-/// frame; the points returned are ideal pixels), and the share of stations that gave a point,
-/// side by side.
+/// frame; the points returned are ideal pixels), and what each side's stations saw.
 pub fn measure_sides(
     frame: &GrayImage,
     camera: &Camera,
     marker: &Marker,
     pose: &Pose,
     search: &EdgeSearch,
-) -> (Vec<SidePoints>, Vec<f64>) {
+) -> (Vec<SidePoints>, Vec<SideStats>) {
     let n = marker.outline.len();
     let mut sides = Vec::with_capacity(n);
     let mut support = Vec::with_capacity(n);
@@ -48,15 +81,24 @@ pub fn measure_sides(
                 side: s,
                 points: vec![],
             });
-            support.push(0.0);
+            support.push(SideStats::default());
             continue;
         };
         let len = (p1 - p0).norm();
+        if !(len.is_finite() && len <= 2.0 * (frame.width() + frame.height()) as f64) {
+            // a side longer than the frame's perimeter twice over is no side of this view
+            sides.push(SidePoints {
+                side: s,
+                points: vec![],
+            });
+            support.push(SideStats::default());
+            continue;
+        }
         // keep a profile's reach (and a pixel) away from the corners, where sides meet
         let clear = (r as f64 + 1.0) / len.max(1e-9);
         let count = ((len * (1.0 - 2.0 * clear)) / search.step_px).floor() as usize;
         let mut points = Vec::with_capacity(count + 1);
-        let mut tried = 0usize;
+        let mut st = SideStats::default();
         for k in 0..=count {
             let f = if count == 0 {
                 0.5
@@ -66,7 +108,7 @@ pub fn measure_sides(
             if !(0.0..=1.0).contains(&f) {
                 continue;
             }
-            tried += 1;
+            st.stations += 1;
             let (Some(c), Some(c2)) = (pix(f), pix(f + 1e-3)) else {
                 continue;
             };
@@ -76,18 +118,22 @@ pub fn measure_sides(
             if !sample(frame, &c, &out, r, &mut prof) {
                 continue;
             }
+            // a saturated profile hides whatever edge there is (glare)
+            let contrast = prof.iter().cloned().fold(f32::MIN, f32::max)
+                - prof.iter().cloned().fold(f32::MAX, f32::min);
+            if prof.iter().any(|&v| v >= SATURATED) && contrast < search.min_contrast {
+                continue;
+            }
+            st.observable += 1;
             if let Some(off) = half_crossing(&prof, search.min_contrast) {
                 let q = c + out * (off - r as f64);
                 if let Some(ideal) = camera.undistort_pixel(&q) {
                     points.push(ideal);
+                    st.found += 1;
                 }
             }
         }
-        support.push(if tried == 0 {
-            0.0
-        } else {
-            points.len() as f64 / tried as f64
-        });
+        support.push(st);
         sides.push(SidePoints { side: s, points });
     }
     (sides, support)
@@ -122,11 +168,6 @@ fn half_crossing(p: &[f32], min_contrast: f32) -> Option<f64> {
     }
     let (a, b) = (p[first], p[first + 1]);
     Some(first as f64 + ((a - mid) / (a - b)) as f64)
-}
-
-/// Image points (distorted pixels) of a marker-frame point at `pose`.
-pub fn project(camera: &Camera, pose: &Pose, p: &Vector3<f64>) -> Option<Point2<f64>> {
-    camera.project(&pose.to_cam(p))
 }
 
 #[cfg(test)]

@@ -35,7 +35,8 @@ use alight_image::components::{ComponentStats, Components, Connectivity};
 use alight_image::moments::Moments;
 use alight_image::threshold::AdaptiveMean;
 use alight_image::GrayImage;
-use edges::{measure_sides, EdgeSearch};
+use edges::{measure_sides, EdgeSearch, SideStats};
+use outline::Corners;
 use nalgebra::{Point2, Vector3};
 use std::time::{Duration, Instant};
 
@@ -62,8 +63,10 @@ pub struct TargetParams {
     pub max_rms_px: f64,
     /// Smallest share of a side's stations with an edge point, on every side.
     pub min_side_support: f64,
-    /// Smallest share over all stations.
+    /// Smallest share over the visible sides' stations.
     pub min_support: f64,
+    /// Sides that may be hidden (saturated or outside the frame) in a partial view.
+    pub max_hidden_sides: usize,
     /// A mirror solution closer than this many squared sigmas in summed residual withholds the
     /// pose.
     pub ambiguity_chi2: f64,
@@ -82,8 +85,9 @@ impl Default for TargetParams {
             threshold_offsets: vec![20.0, 45.0, 80.0],
             min_edge_contrast: 20.0,
             max_rms_px: 0.6,
-            min_side_support: 0.5,
+            min_side_support: 0.85,
             min_support: 0.7,
+            max_hidden_sides: 2,
             ambiguity_chi2: 9.0,
             ambiguity_min_deg: 1.0,
         }
@@ -136,8 +140,13 @@ pub struct Target {
     /// Document 001's match error: the mean relative difference of the first four invariants from
     /// the marker's.
     pub match_error: f64,
-    /// Share of edge stations that gave a point.
+    /// Share of the visible sides' edge stations that gave a point.
     pub support: f64,
+    /// Per side: share of its observable stations with an edge point (`NaN` for a hidden side).
+    pub side_support: Vec<f64>,
+    /// Part of the outline was hidden (glare, occlusion, the frame's edge); the pose rests on
+    /// the sides seen.
+    pub partial: bool,
     /// RMS of the marker vertices mapped by the first homography from the region's polygon,
     /// pixels.
     pub outline_rms_px: f64,
@@ -321,12 +330,7 @@ impl TargetDetector {
 
         let t3 = Instant::now();
         for (s, hu, err) in &ranked {
-            let touches = s.left == 0 || s.top == 0 || s.left + s.width >= w || s.top + s.height >= h;
             let at = Point2::new(2.0 * s.centroid.0 + 0.5, 2.0 * s.centroid.1 + 0.5);
-            if touches {
-                out.rejected.push((at, "touches the frame's edge"));
-                continue;
-            }
             match self.verify(frame, s, *hu, *err) {
                 Ok(t) => {
                     if out.target.as_ref().is_none_or(|b| t.confidence > b.confidence) {
@@ -359,51 +363,104 @@ impl TargetDetector {
             s.label,
             (s.left, s.top, s.width, s.height),
         );
-        let poly_half =
-            outline::polygon_of(&border, n, 0.7).ok_or("outline has fewer corners than the marker")?;
+        // a border much longer than the marker's perimeter for its area is ragged (ground
+        // texture, noise): refuse it before simplifying, which costs the square of its length
+        let q = marker_roundness(marker);
+        if (border.len() as f64).powi(2) > 4.0 * q * s.area_px as f64 {
+            return Err("ragged outline");
+        }
+        let corners = outline::corners_of(&border, 0.7).ok_or("outline too small")?;
         // half-frame pixel centres to full-frame ideal pixels
-        let poly: Vec<Point2<f64>> = poly_half
-            .iter()
-            .map(|p| cam.undistort_pixel(&Point2::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5)))
-            .collect::<Option<_>>()
-            .ok_or("outline outside the camera model")?;
-        let c = outline::correspond(marker, &poly).ok_or("no homography")?;
+        let to_full = |pts: Vec<Point2<f64>>| -> Option<Vec<Point2<f64>>> {
+            pts.iter()
+                .map(|p| cam.undistort_pixel(&Point2::new(2.0 * p.x + 0.5, 2.0 * p.y + 0.5)))
+                .collect()
+        };
         let size = (4.0 * s.area_px as f64).sqrt();
-        if c.rms_px > (0.06 * size).max(2.0) {
-            return Err("outline is not the marker's shape");
+        let tol = (0.06 * size).max(2.0);
+        // the whole outline first, then (glare, occlusion, the frame's edge) a part of it
+        let mut whole = Err("outline has fewer corners than the marker");
+        let mut reduced = Corners {
+            curve: corners.curve.clone(),
+            idx: corners.idx.clone(),
+        };
+        if reduced.reduce_to(n) {
+            let poly = to_full(reduced.refined()).ok_or("outline outside the camera model")?;
+            whole = match outline::correspond(marker, &poly) {
+                None => Err("no homography"),
+                Some(c) if c.rms_px > tol => Err("outline is not the marker's shape"),
+                Some(c) if c.runner_up_rms_px < 2.0 * c.rms_px => {
+                    Err("outline matches the marker turned as well")
+                }
+                Some(c) => Ok((c.homography, c.rms_px, false)),
+            };
         }
-        if c.runner_up_rms_px < 2.0 * c.rms_px {
-            return Err("outline matches the marker turned as well");
+        let (homography, outline_rms, from_part) = match whole {
+            Ok(h) => h,
+            Err(why) => {
+                // the hidden part's border (a glare halo) is ragged: simplify more coarsely,
+                // and give up on a border that stays ragged
+                let coarse = outline::corners_of(&border, 1.5).ok_or(why)?;
+                if coarse.idx.len() > 3 * n + 8 {
+                    return Err(why);
+                }
+                let poly = to_full(coarse.refined()).ok_or("outline outside the camera model")?;
+                let chain = 5.min(n);
+                let need = chain.max(n / 2 + 1);
+                match outline::correspond_partial(marker, &poly, chain, tol) {
+                    Some(m) if m.pairs.len() >= need && m.rms_px <= tol => {
+                        (m.homography, m.rms_px, true)
+                    }
+                    _ => return Err(why),
+                }
+            }
+        };
+        let mut pose = pose_from_homography(cam, &homography).ok_or("homography has no pose")?;
+        // the outline at this pose must cover about the region (a quarter-size count), or for
+        // a partial view a part of it (the rest is glare or occluder merged with it)
+        let region = 4.0 * s.area_px as f64;
+        let least = if from_part { 0.1 } else { 0.5 };
+        match alight_geometry::target::projected_area_px(cam, marker, &pose) {
+            Some(a) if a > least * region && a < 2.0 * region => {}
+            _ => return Err("pose does not match the region"),
         }
-        let mut pose = pose_from_homography(cam, &c.homography).ok_or("homography has no pose")?;
         let lm = LmParams {
             iterations: 20,
             huber_px: 0.5,
         };
         let mut fit = None;
         let mut sides: Vec<SidePoints> = vec![];
-        let mut support = vec![];
+        let mut stats = vec![];
         for reach in [4, 2] {
             let search = EdgeSearch {
                 reach_px: reach,
                 step_px: 1.0,
                 min_contrast: self.p.min_edge_contrast,
             };
-            (sides, support) = measure_sides(frame, cam, marker, &pose, &search);
+            (sides, stats) = measure_sides(frame, cam, marker, &pose, &search);
             let f = refine_marker_pose(cam, marker, &pose, &sides, &lm)
                 .map_err(|_| "too few edge points")?;
             pose = f.pose;
             fit = Some(f);
         }
         let fit = fit.ok_or("no fit")?;
-        let mean_support = support.iter().sum::<f64>() / n as f64;
-        let min_side = support.iter().cloned().fold(f64::INFINITY, f64::min);
         if fit.rms_px > self.p.max_rms_px {
             return Err("edges do not fit the marker");
         }
-        if mean_support < self.p.min_support || min_side < self.p.min_side_support {
+        // every side that could be seen must show its edge; hidden ones (saturated, outside
+        // the frame) are allowed, up to two
+        let seen: Vec<&SideStats> = stats.iter().filter(|st| st.coverage() >= 0.5).collect();
+        if seen.iter().any(|st| st.support() < self.p.min_side_support) {
+            return Err("a visible side without its edge");
+        }
+        if seen.len() + self.p.max_hidden_sides < n {
+            return Err("too much of the outline hidden");
+        }
+        let mean_support = seen.iter().map(|st| st.support()).sum::<f64>() / seen.len().max(1) as f64;
+        if mean_support < self.p.min_support {
             return Err("sides without edges");
         }
+        let partial = from_part || seen.len() < n;
         // the marker must face the camera: its z axis (into the ground) points away
         if (fit.pose.rotation * Vector3::z()).dot(&fit.pose.translation) <= 0.0 {
             return Err("seen from below");
@@ -419,8 +476,11 @@ impl TargetDetector {
             .project(&fit.pose.to_cam(&Vector3::new(ctr.x, ctr.y, 0.0)))
             .ok_or("behind the camera")?;
         let area_px = alight_geometry::polygon::signed_area(&corners_px).abs();
-        let confidence = (mean_support * (-(fit.rms_px / (2.0 * self.p.max_rms_px)).powi(2)).exp())
-            .clamp(0.0, 1.0);
+        let visible = seen.len() as f64 / n as f64;
+        let confidence = (mean_support
+            * visible
+            * (-(fit.rms_px / (2.0 * self.p.max_rms_px)).powi(2)).exp())
+        .clamp(0.0, 1.0);
         Ok(Target {
             edge_points: sides.iter().flat_map(|s| s.points.iter().copied()).collect(),
             fit,
@@ -432,7 +492,12 @@ impl TargetDetector {
             hu,
             match_error,
             support: mean_support,
-            outline_rms_px: c.rms_px,
+            outline_rms_px: outline_rms,
+            side_support: stats
+                .iter()
+                .map(|st| if st.coverage() >= 0.5 { st.support() } else { f64::NAN })
+                .collect(),
+            partial,
             confidence,
         })
     }
@@ -477,6 +542,11 @@ impl TargetDetector {
             });
         (best, withheld)
     }
+}
+
+/// The marker's perimeter squared over its area (36.6 for the T; 4 pi for a disc, the least).
+fn marker_roundness(marker: &Marker) -> f64 {
+    alight_geometry::polygon::perimeter(&marker.outline).powi(2) / marker.area_m2()
 }
 
 /// Huber cost of residuals: `r^2` inside `k`, `2 k |r| - k^2` outside.

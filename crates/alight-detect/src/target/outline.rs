@@ -46,15 +46,18 @@ pub fn outer_border(
         .unwrap_or_default()
 }
 
-/// Polygon of a closed border with exactly `n` vertices: Douglas-Peucker at `eps_px` (imageproc)
-/// for the candidate corners, then the least significant corner (nearest to the chord of its
-/// neighbours) dropped until `n` remain, then each vertex moved to the intersection of total
-/// least-squares lines through the border points of its two sides (their middle 70%). `None`
-/// when Douglas-Peucker already finds fewer than `n` corners or a side is too short to fit.
-/// The border is started at its point farthest from its centroid, a corner of any polygon, so
-/// that the start is not an extra vertex.
-pub fn polygon_of(border: &[Point2<f64>], n: usize, eps_px: f64) -> Option<Vec<Point2<f64>>> {
-    if border.len() < n * 2 {
+/// A closed border and the corners Douglas-Peucker (imageproc) finds on it, as indices.
+pub struct Corners {
+    /// The border, started at its point farthest from its centroid (a corner of any polygon,
+    /// so that the start is not an extra vertex).
+    pub curve: Vec<Point2<f64>>,
+    /// Corner indices into `curve`, in order.
+    pub idx: Vec<usize>,
+}
+
+/// The corners of a closed border at tolerance `eps_px`; `None` for a border too short.
+pub fn corners_of(border: &[Point2<f64>], eps_px: f64) -> Option<Corners> {
+    if border.len() < 8 {
         return None;
     }
     let c = border.iter().fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords) / border.len() as f64;
@@ -66,7 +69,6 @@ pub fn polygon_of(border: &[Point2<f64>], n: usize, eps_px: f64) -> Option<Vec<P
     let curve: Vec<Point2<f64>> = border[start..].iter().chain(&border[..start]).copied().collect();
     let dp_in: Vec<Point<f64>> = curve.iter().map(|p| Point::new(p.x, p.y)).collect();
     let poly = approximate_polygon_dp(&dp_in, eps_px, true);
-    // the corners as indices into the curve, in order
     let mut idx = Vec::with_capacity(poly.len());
     let mut from = 0;
     for q in &poly {
@@ -74,45 +76,75 @@ pub fn polygon_of(border: &[Point2<f64>], n: usize, eps_px: f64) -> Option<Vec<P
         idx.push(k);
         from = k + 1;
     }
-    if idx.len() < n {
-        return None;
-    }
-    while idx.len() > n {
-        let m = idx.len();
-        let (drop, _) = (0..m)
-            .map(|i| {
-                let (a, b, q) = (curve[idx[(i + m - 1) % m]], curve[idx[(i + 1) % m]], curve[idx[i]]);
-                let d = b - a;
-                let dist = ((q - a).perp(&d)).abs() / d.norm().max(1e-9);
-                (i, dist)
-            })
-            .min_by(|a, b| a.1.total_cmp(&b.1))?;
-        idx.remove(drop);
-    }
-    // side lines through the middle of each run of border points
-    let mut lines = Vec::with_capacity(n);
-    for i in 0..n {
-        let (a, b) = (idx[i], idx[(i + 1) % n]);
-        let run: Vec<Point2<f64>> = if b > a {
-            curve[a..=b].to_vec()
-        } else {
-            curve[a..].iter().chain(&curve[..=b]).copied().collect()
-        };
-        let cut = (run.len() as f64 * 0.15).round() as usize;
-        let mid = &run[cut..run.len() - cut];
-        if mid.len() < 2 {
-            return None;
+    Some(Corners { curve, idx })
+}
+
+impl Corners {
+    /// Drops the least significant corner (nearest to the chord of its neighbours) until `n`
+    /// remain; false when there are fewer than `n`.
+    pub fn reduce_to(&mut self, n: usize) -> bool {
+        if self.idx.len() < n || n < 3 {
+            return false;
         }
-        lines.push(alight_geometry::fit::fit_line_tls(mid).ok()?.line);
+        while self.idx.len() > n {
+            let m = self.idx.len();
+            let c = &self.curve;
+            let idx = &self.idx;
+            let drop = (0..m)
+                .map(|i| {
+                    let (a, b, q) = (c[idx[(i + m - 1) % m]], c[idx[(i + 1) % m]], c[idx[i]]);
+                    let d = b - a;
+                    (i, ((q - a).perp(&d)).abs() / d.norm().max(1e-9))
+                })
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .map_or(0, |x| x.0);
+            self.idx.remove(drop);
+        }
+        true
     }
-    (0..n)
-        .map(|i| {
-            let p = lines[(i + n - 1) % n].intersect(&lines[i])?;
-            // a vertex far from its border corner means near-parallel sides: keep the corner
-            let q = curve[idx[i]];
-            Some(if (p - q).norm() > 3.0 * eps_px.max(1.0) { q } else { p })
-        })
-        .collect()
+
+    /// The corners moved to the intersections of total-least-squares lines through the middle
+    /// 70% of the border points of their two sides; a corner whose sides are too short, or whose
+    /// intersection falls far from it (near-parallel sides), stays where it is.
+    pub fn refined(&self) -> Vec<Point2<f64>> {
+        let (c, idx) = (&self.curve, &self.idx);
+        let n = idx.len();
+        let lines: Vec<Option<alight_geometry::Line2>> = (0..n)
+            .map(|i| {
+                let (a, b) = (idx[i], idx[(i + 1) % n]);
+                let run: Vec<Point2<f64>> = if b > a {
+                    c[a..=b].to_vec()
+                } else {
+                    c[a..].iter().chain(&c[..=b]).copied().collect()
+                };
+                let cut = (run.len() as f64 * 0.15).round() as usize;
+                let mid = &run[cut..run.len() - cut];
+                (mid.len() >= 3)
+                    .then(|| alight_geometry::fit::fit_line_tls(mid).ok().map(|f| f.line))
+                    .flatten()
+            })
+            .collect();
+        (0..n)
+            .map(|i| {
+                let q = c[idx[i]];
+                match (&lines[(i + n - 1) % n], &lines[i]) {
+                    (Some(a), Some(b)) => a
+                        .intersect(b)
+                        .filter(|p| (p - q).norm() <= 3.0)
+                        .unwrap_or(q),
+                    _ => q,
+                }
+            })
+            .collect()
+    }
+}
+
+/// Polygon of a closed border with exactly `n` vertices ([`corners_of`], then
+/// [`Corners::reduce_to`], then [`Corners::refined`]); `None` when Douglas-Peucker at `eps_px`
+/// already finds fewer than `n` corners.
+pub fn polygon_of(border: &[Point2<f64>], n: usize, eps_px: f64) -> Option<Vec<Point2<f64>>> {
+    let mut c = corners_of(border, eps_px)?;
+    c.reduce_to(n).then(|| c.refined())
 }
 
 /// The correspondence of a polygon with a marker's outline.
@@ -144,13 +176,7 @@ pub fn correspond(marker: &Marker, poly: &[Point2<f64>]) -> Option<Correspondenc
         .filter_map(|s| {
             let dst: Vec<Point2<f64>> = (0..n).map(|i| p[(s + i) % n]).collect();
             let h = homography_dlt(&marker.outline, &dst)?;
-            let ss: f64 = marker
-                .outline
-                .iter()
-                .zip(&dst)
-                .map(|(m, q)| apply_homography(&h, m).map_or(f64::INFINITY, |r| (r - q).norm_squared()))
-                .sum();
-            Some((s, h, (ss / n as f64).sqrt()))
+            Some((s, h, rms_of(&h, &marker.outline, &dst)))
         })
         .collect();
     fits.sort_by(|a, b| a.2.total_cmp(&b.2));
@@ -177,4 +203,102 @@ pub fn ordered(poly: &[Point2<f64>], c: &Correspondence) -> Vec<Point2<f64>> {
     }
     let n = p.len();
     (0..n).map(|i| p[(c.shift + i) % n]).collect()
+}
+
+/// A correspondence of some of a polygon's vertices with a marker's, for an outline partly
+/// hidden (glare, occlusion, the frame's edge).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PartialMatch {
+    /// Homography from marker metres to pixels, fitted on the matched vertices.
+    pub homography: Matrix3<f64>,
+    /// Matched pairs: marker vertex index and its polygon vertex.
+    pub pairs: Vec<(usize, Point2<f64>)>,
+    /// RMS distance of the matched marker vertices mapped by `homography`, pixels.
+    pub rms_px: f64,
+}
+
+/// Turn direction at each vertex: true where the outline turns the way of its orientation
+/// (a convex corner).
+fn convexity(p: &[Point2<f64>]) -> Vec<bool> {
+    let n = p.len();
+    (0..n)
+        .map(|i| {
+            let (a, b, c) = (p[(i + n - 1) % n], p[i], p[(i + 1) % n]);
+            (b - a).perp(&(c - b)) > 0.0
+        })
+        .collect()
+}
+
+/// The best partial correspondence: every run of `chain` consecutive polygon vertices whose
+/// corner types match a run of the marker's seeds a homography (kept when its RMS is within
+/// `tol_px`); the seed that brings the most other marker vertices within `tol_px` of a polygon
+/// vertex wins, and its homography is refitted on all of them. `None` when no seed holds.
+pub fn correspond_partial(
+    marker: &Marker,
+    poly: &[Point2<f64>],
+    chain: usize,
+    tol_px: f64,
+) -> Option<PartialMatch> {
+    let (n, m) = (marker.outline.len(), poly.len());
+    if m < chain || n < chain || chain < 4 {
+        return None;
+    }
+    let mut p = poly.to_vec();
+    if alight_geometry::polygon::signed_area(&p) < 0.0 {
+        p.reverse();
+    }
+    let (cm, cp) = (convexity(&marker.outline), convexity(&p));
+    let mut best: Option<(usize, f64, Vec<(usize, Point2<f64>)>)> = None;
+    for i in 0..m {
+        for j in 0..n {
+            if !(0..chain).all(|k| cp[(i + k) % m] == cm[(j + k) % n]) {
+                continue;
+            }
+            let src: Vec<Point2<f64>> = (0..chain).map(|k| marker.outline[(j + k) % n]).collect();
+            let dst: Vec<Point2<f64>> = (0..chain).map(|k| p[(i + k) % m]).collect();
+            let Some(h) = homography_dlt(&src, &dst) else {
+                continue;
+            };
+            let rms = rms_of(&h, &src, &dst);
+            if rms > tol_px {
+                continue;
+            }
+            // consensus: marker vertices landing on a polygon vertex
+            let pairs: Vec<(usize, Point2<f64>)> = (0..n)
+                .filter_map(|v| {
+                    let q = apply_homography(&h, &marker.outline[v])?;
+                    p.iter()
+                        .map(|c| (*c, (c - q).norm()))
+                        .filter(|(_, d)| *d <= tol_px)
+                        .min_by(|a, b| a.1.total_cmp(&b.1))
+                        .map(|(c, _)| (v, c))
+                })
+                .collect();
+            let better = best
+                .as_ref()
+                .is_none_or(|b| pairs.len() > b.0 || (pairs.len() == b.0 && rms < b.1));
+            if better {
+                best = Some((pairs.len(), rms, pairs));
+            }
+        }
+    }
+    let (_, _, pairs) = best?;
+    let src: Vec<Point2<f64>> = pairs.iter().map(|(v, _)| marker.outline[*v]).collect();
+    let dst: Vec<Point2<f64>> = pairs.iter().map(|(_, q)| *q).collect();
+    let homography = homography_dlt(&src, &dst)?;
+    let rms_px = rms_of(&homography, &src, &dst);
+    Some(PartialMatch {
+        homography,
+        pairs,
+        rms_px,
+    })
+}
+
+fn rms_of(h: &Matrix3<f64>, src: &[Point2<f64>], dst: &[Point2<f64>]) -> f64 {
+    let ss: f64 = src
+        .iter()
+        .zip(dst)
+        .map(|(m, q)| apply_homography(h, m).map_or(f64::INFINITY, |r| (r - q).norm_squared()))
+        .sum();
+    (ss / src.len().max(1) as f64).sqrt()
 }

@@ -8,7 +8,9 @@
 //! 5. Hu's invariants, the first four, against the marker's exact ones: the target is the region
 //!    of smallest mean relative error;
 //! 6. Canny and the Hough transform on the target; the two strongest lines along each of the
-//!    marker's axes are set A (crossbar, marker x) and set B (stem, marker y);
+//!    marker's axes are set A (crossbar, marker x) and set B (stem, marker y), each refined by a
+//!    least-squares fit to its own edge pixels (the paper does not give its Hough resolution; at
+//!    1 deg and 1 px the quantisation alone makes the vanishing points meaningless);
 //! 7. each set's vanishing point gives that axis' direction in the camera (equations 8-9), z is
 //!    their cross product, and equation 10 gives the angles.
 //!
@@ -266,14 +268,33 @@ impl PaperTargetDetector {
             let dir = Vector2::new(-theta.sin(), theta.cos());
             dir.dot(&d.normalize()).abs() > 20f64.to_radians().cos()
         };
+        // each peak refined by total least squares on the edge pixels within 1.5 px of it: the
+        // Hough bins alone (1 deg, 1 px) leave the two lines of a set up to a degree apart
+        // by quantisation, which puts their vanishing point hundreds of pixels off
+        let refine = |l: Line2| {
+            let near: Vec<Point2<f64>> = pts
+                .iter()
+                .map(|p| Point2::new(p.0 as f64, p.1 as f64))
+                .filter(|q| l.signed_distance(q).abs() <= 1.5)
+                .collect();
+            alight_geometry::fit::fit_line_tls(&near).map_or(l, |f| f.line)
+        };
+        // the strongest line along `d`, then the strongest other one at least 4 px from it at
+        // the region's centroid (two peaks can refine onto the same edge)
+        let c = t.centroid_px;
         let pick = |d: &Vector2<f64>| -> Option<[Line2; 2]> {
-            let set: Vec<Line2> = peaks
+            let mut set = peaks
                 .iter()
                 .filter(|p| along(p.theta_rad, d))
-                .map(|p| Line2::new(p.rho_px, p.theta_rad))
-                .take(2)
-                .collect();
-            (set.len() == 2).then(|| [set[0], set[1]])
+                .map(|p| refine(Line2::new(p.rho_px, p.theta_rad)));
+            let first = set.next()?;
+            // the distance of `l` from `first` where `l` passes the centroid
+            let gap = |l: &Line2| {
+                let q = c - l.normal() * l.signed_distance(&c);
+                first.signed_distance(&q).abs()
+            };
+            let second = set.find(|l| gap(l) >= 4.0)?;
+            Some([first, second])
         };
         let (Some(a), Some(b)) = (pick(&x_pix), pick(&y_pix)) else {
             return Ok(());
