@@ -24,6 +24,9 @@ pub struct EdgeSearch {
     pub reach_px: i32,
     /// Station spacing along a side, pixels.
     pub step_px: f64,
+    /// Distance kept from the corners beyond the reach, pixels (a blurred corner rounds off
+    /// over about twice the blur).
+    pub corner_clear_px: f64,
     /// Smallest inside-minus-outside contrast of a profile, gray levels.
     pub min_contrast: f32,
 }
@@ -67,11 +70,12 @@ pub fn measure_sides(
     marker: &Marker,
     pose: &Pose,
     search: &EdgeSearch,
-) -> (Vec<SidePoints>, Vec<SideStats>) {
+) -> (Vec<SidePoints>, Vec<SideStats>, Option<f64>) {
     let n = marker.outline.len();
     let mut sides = Vec::with_capacity(n);
     let mut support = Vec::with_capacity(n);
     let mut prof = Vec::new();
+    let mut blurs = Vec::new();
     let r = search.reach_px;
     for s in 0..n {
         let (a, d) = marker.side(s);
@@ -95,7 +99,7 @@ pub fn measure_sides(
             continue;
         }
         // keep a profile's reach (and a pixel) away from the corners, where sides meet
-        let clear = (r as f64 + 1.0) / len.max(1e-9);
+        let clear = (r as f64 + search.corner_clear_px) / len.max(1e-9);
         let count = ((len * (1.0 - 2.0 * clear)) / search.step_px).floor() as usize;
         let mut points = Vec::with_capacity(count + 1);
         let mut st = SideStats::default();
@@ -126,6 +130,9 @@ pub fn measure_sides(
             }
             st.observable += 1;
             if let Some(off) = half_crossing(&prof, search.min_contrast) {
+                if let Some(b) = blur_of(&prof, off) {
+                    blurs.push(b);
+                }
                 let q = c + out * (off - r as f64);
                 if let Some(ideal) = camera.undistort_pixel(&q) {
                     points.push(ideal);
@@ -136,7 +143,23 @@ pub fn measure_sides(
         support.push(st);
         sides.push(SidePoints { side: s, points });
     }
-    (sides, support)
+    let blur = (blurs.len() >= 8).then(|| {
+        blurs.sort_by(f64::total_cmp);
+        blurs[blurs.len() / 2]
+    });
+    (sides, support, blur)
+}
+
+/// Gaussian blur of a step from its profile: the steepest slope of an erf step of contrast `c`
+/// is `c / (sigma sqrt(2 pi))`. The slope is the central difference at the sample nearest the
+/// crossing `at`, which underestimates it for sharp edges (a floor, not a measurement, below
+/// about 0.7 px).
+fn blur_of(p: &[f32], at: f64) -> Option<f64> {
+    let n = p.len();
+    let k = (at.round() as usize).clamp(1, n - 2);
+    let slope = ((p[k - 1] - p[k + 1]) / 2.0) as f64;
+    let c = ((p[0] + p[1]) / 2.0 - (p[n - 1] + p[n - 2]) / 2.0) as f64;
+    (slope > 0.0 && c > 0.0).then(|| c / (slope * (2.0 * std::f64::consts::PI).sqrt()))
 }
 
 /// Where a profile running from inside (bright) to outside (dark) crosses halfway between its

@@ -431,17 +431,26 @@ impl TargetDetector {
         let mut fit = None;
         let mut sides: Vec<SidePoints> = vec![];
         let mut stats = vec![];
-        for reach in [4, 2] {
-            let search = EdgeSearch {
-                reach_px: reach,
-                step_px: 1.0,
-                min_contrast: self.p.min_edge_contrast,
-            };
-            (sides, stats) = measure_sides(frame, cam, marker, &pose, &search);
+        // round 1 with a wide reach from the outline's pose; round 2 centred on the refined
+        // sides, its reach and corner clearance scaled to the blur round 1 measured
+        let mut search = EdgeSearch {
+            reach_px: 4,
+            step_px: 1.0,
+            corner_clear_px: 1.0,
+            min_contrast: self.p.min_edge_contrast,
+        };
+        for round in 0..2 {
+            let blur;
+            (sides, stats, blur) = measure_sides(frame, cam, marker, &pose, &search);
             let f = refine_marker_pose(cam, marker, &pose, &sides, &lm)
                 .map_err(|_| "too few edge points")?;
             pose = f.pose;
             fit = Some(f);
+            if round == 0 {
+                let b = blur.unwrap_or(1.0).clamp(0.5, 4.0);
+                search.reach_px = (2.5 * b).ceil().max(3.0) as i32;
+                search.corner_clear_px = 1.0 + 2.0 * b;
+            }
         }
         let fit = fit.ok_or("no fit")?;
         if fit.rms_px > self.p.max_rms_px {
@@ -461,6 +470,18 @@ impl TargetDetector {
             return Err("sides without edges");
         }
         let partial = from_part || seen.len() < n;
+        // a view a hovering vehicle can have: camera height within half the least to one and
+        // a half times the most expected, tilt within the expected plus 25 deg
+        let height = -fit.pose.camera_position().z;
+        let (alo, ahi) = self.p.altitude_m;
+        if !(height >= 0.5 * alo && height <= 1.5 * ahi) {
+            return Err("implausible height");
+        }
+        let att = vehicle_attitude(&fit.pose, &Mount::Downward);
+        let tilt = (att.roll.cos() * att.pitch.cos()).clamp(-1.0, 1.0).acos().to_degrees();
+        if tilt > self.p.max_tilt_deg + 25.0 {
+            return Err("implausible tilt");
+        }
         // the marker must face the camera: its z axis (into the ground) points away
         if (fit.pose.rotation * Vector3::z()).dot(&fit.pose.translation) <= 0.0 {
             return Err("seen from below");
