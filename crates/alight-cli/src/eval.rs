@@ -44,6 +44,9 @@ pub struct EvalArgs {
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Target: likely camera heights above the marker, metres, MIN,MAX.
+    #[arg(long, default_value = "2,5")]
+    pub altitude_range_m: String,
     /// Write per-frame results as JSON Lines to this file.
     #[arg(long)]
     pub frames_out: Option<PathBuf>,

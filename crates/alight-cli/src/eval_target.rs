@@ -93,7 +93,8 @@ fn rms(v: &[f64]) -> f64 {
 pub fn run(a: &EvalArgs) -> Result<()> {
     let method = method_of(&a.method, TargetMethod::Default)?;
     let (rows, cam, marker) = load(&a.dir)?;
-    let mut det = TargetDetectors::new(method, marker.clone(), (2.0, 5.0));
+    let altitude = crate::target::altitude_of(&a.altitude_range_m)?;
+    let mut det = TargetDetectors::new(method, marker.clone(), altitude);
     let mut frames_out = a
         .frames_out
         .as_ref()
@@ -201,9 +202,21 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         present,
         absent
     )?;
-    writeln!(stdout, "  identified                 {:.1}%", 100.0 * f("identified_rate"))?;
-    writeln!(stdout, "  wrong target               {:.1}%", 100.0 * f("wrong_target_rate"))?;
-    writeln!(stdout, "  false positives            {:.1}%", 100.0 * f("false_positive_rate"))?;
+    writeln!(
+        stdout,
+        "  identified                 {:.1}%",
+        100.0 * f("identified_rate")
+    )?;
+    writeln!(
+        stdout,
+        "  wrong target               {:.1}%",
+        100.0 * f("wrong_target_rate")
+    )?;
+    writeln!(
+        stdout,
+        "  false positives            {:.1}%",
+        100.0 * f("false_positive_rate")
+    )?;
     writeln!(
         stdout,
         "  poses                      {} reported, {} withheld as ambiguous",

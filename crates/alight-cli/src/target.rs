@@ -89,9 +89,9 @@ pub fn altitude_of(arg: &str) -> Result<(f64, f64)> {
 /// What either method found in a frame.
 pub enum Outcome {
     /// The default method.
-    Model(TargetFrame),
+    Model(Box<TargetFrame>),
     /// Document 001's method.
-    Paper(PaperFrame),
+    Paper(Box<PaperFrame>),
 }
 
 impl Outcome {
@@ -159,15 +159,15 @@ impl TargetDetectors {
             }
         }
         Ok(match self.method {
-            TargetMethod::Default => Outcome::Model(
+            TargetMethod::Default => Outcome::Model(Box::new(
                 self.default
                     .as_mut()
                     .context("target detector")?
                     .detect(img)?,
-            ),
-            TargetMethod::Paper => {
-                Outcome::Paper(self.paper.as_mut().context("paper detector")?.detect(img)?)
-            }
+            )),
+            TargetMethod::Paper => Outcome::Paper(Box::new(
+                self.paper.as_mut().context("paper detector")?.detect(img)?,
+            )),
         })
     }
 }
@@ -208,6 +208,10 @@ fn default_json(v: &mut Value, t: &Target, marker: &Marker) {
         .map(|x| if x.is_finite() { json!(x) } else { Value::Null })
         .collect::<Vec<_>>());
     v["partial"] = json!(t.partial);
+    if let Some((apart, chi2)) = t.mirror {
+        v["mirror_apart_deg"] = json!(apart);
+        v["mirror_chi2"] = json!(chi2);
+    }
     v["confidence"] = json!(t.confidence);
     if let Some(a) = marker.yaw_ambiguity_deg() {
         v["yaw_ambiguity_deg"] = json!(a);
@@ -232,7 +236,8 @@ fn default_json(v: &mut Value, t: &Target, marker: &Marker) {
             // one-sigma rotation (camera frame) and position of the marker origin
             let c = &t.fit.covariance;
             let s = |i: usize| c[(i, i)].max(0.0).sqrt();
-            v["rotation_sigma_deg"] = json!([s(0).to_degrees(), s(1).to_degrees(), s(2).to_degrees()]);
+            v["rotation_sigma_deg"] =
+                json!([s(0).to_degrees(), s(1).to_degrees(), s(2).to_degrees()]);
             let pos = propagate(&t.fit, 0..0, |q| {
                 let t = q.translation;
                 [t.x, t.y, t.z]
@@ -343,7 +348,11 @@ pub fn draw(img: &GrayImage, outcome: &Outcome, marker: &Marker, cam: &Camera) -
         Outcome::Paper(f) => {
             if let Some(t) = &f.target {
                 if let Some((a, b)) = &t.lines {
-                    for (l, c) in a.iter().map(|l| (l, overlay::RED)).chain(b.iter().map(|l| (l, overlay::CYAN))) {
+                    for (l, c) in a
+                        .iter()
+                        .map(|l| (l, overlay::RED))
+                        .chain(b.iter().map(|l| (l, overlay::CYAN)))
+                    {
                         if let Some((p, q)) = l.clip(w, h) {
                             overlay::segment(&mut rgb, pt(&p), pt(&q), c);
                         }
@@ -371,7 +380,13 @@ pub fn timing_line(t: &StageTimes) -> String {
     let total: f64 = parts.iter().map(|p| ms(p.1)).sum();
     let each: Vec<String> = parts
         .iter()
-        .map(|(n, d)| format!("{n} {:.2} ms ({:.0}%)", ms(*d), 100.0 * ms(*d) / total.max(1e-12)))
+        .map(|(n, d)| {
+            format!(
+                "{n} {:.2} ms ({:.0}%)",
+                ms(*d),
+                100.0 * ms(*d) / total.max(1e-12)
+            )
+        })
         .collect();
     format!("{}; total {total:.2} ms", each.join(", "))
 }

@@ -81,26 +81,7 @@ fn runway_prints_the_json_contract() {
 fn runway_bad_input_gives_one_line_error_and_keeps_output() {
     let d = tmp("bad");
     render(&d, 1, &[]);
-    let bad = d.join("broken.png");
-    std::fs::write(&bad, b"\x89PNG\r\n\x1a\nnot really").unwrap();
-    let out = alight()
-        .args(["runway", "--json", "--camera"])
-        .arg(d.join("camera.toml"))
-        .arg(d.join("0000.png"))
-        .arg(&bad)
-        .output()
-        .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("broken.png") && err.lines().count() == 1,
-        "{err}"
-    );
-    assert_eq!(
-        String::from_utf8_lossy(&out.stdout).lines().count(),
-        1,
-        "the good frame's line"
-    );
+    common::assert_bad_file_reported("runway", &d);
     for (flag, v) in [("--runway-width-m", "-3"), ("--runway-length-m", "nan")] {
         let out = alight()
             .args(["runway", flag, v])

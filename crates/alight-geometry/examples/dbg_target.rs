@@ -8,10 +8,17 @@ fn main() {
     println!("{}", r.matrix());
     let cam = Camera::from_fov(737, 575, 95.0, 59.0).unwrap();
     let t = Marker::default_t();
-    let p = alight_geometry::pose::Pose{rotation: r, translation: Vector3::new(0.1,0.2,3.0)};
-    let img: Vec<Point2<f64>> = (0..8).map(|i| p.project(&cam, &t.vertex(i)).unwrap()).collect();
+    let p = alight_geometry::pose::Pose {
+        rotation: r,
+        translation: Vector3::new(0.1, 0.2, 3.0),
+    };
+    let img: Vec<Point2<f64>> = (0..8)
+        .map(|i| p.project(&cam, &t.vertex(i)).unwrap())
+        .collect();
     let h = homography_dlt(&t.outline, &img).unwrap();
-    for (m, q) in t.outline.iter().zip(&img) { println!("{} {}", apply_homography(&h, m).unwrap(), q); }
+    for (m, q) in t.outline.iter().zip(&img) {
+        println!("{} {}", apply_homography(&h, m).unwrap(), q);
+    }
     let est = pose_from_homography(&cam, &h).unwrap();
     println!("{} {}", est.rotation.matrix(), est.translation);
 }

@@ -117,6 +117,9 @@ pub struct LmParams {
     pub iterations: usize,
     /// Huber threshold of the robust weights, pixels.
     pub huber_px: f64,
+    /// Converged when every component of a step is below this multiple of the
+    /// differentiation steps ([`Pose::steps`]: 1e-6 rad, 1e-6 of the range).
+    pub step_tol: f64,
 }
 
 /// Levenberg-damped, Huber-weighted Gauss-Newton on a pose. `residuals(pose, out)` fills one
@@ -153,7 +156,12 @@ where
     for _ in 0..params.iterations {
         for (wi, (ri, bi)) in w.iter_mut().zip(r.iter().zip(base_w)) {
             let a = ri.abs() * bi.sqrt();
-            *wi = bi * if a <= params.huber_px { 1.0 } else { params.huber_px / a };
+            *wi = bi
+                * if a <= params.huber_px {
+                    1.0
+                } else {
+                    params.huber_px / a
+                };
         }
         if !jacobian(&pose, &steps, &mut residuals, &mut jac, (&mut rp, &mut rm)) {
             return Err(bad);
@@ -177,8 +185,10 @@ where
                 std::mem::swap(&mut r, &mut rp);
                 lambda = (lambda * 0.3).max(1e-9);
                 improved = true;
-                // converged when the step is a tenth of the differentiation steps' scale
-                converged = step.iter().zip(&steps).all(|(s, h)| s.abs() < h * 1e-1);
+                converged = step
+                    .iter()
+                    .zip(&steps)
+                    .all(|(s, h)| s.abs() < h * params.step_tol);
                 break;
             }
             lambda *= 10.0;

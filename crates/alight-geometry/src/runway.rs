@@ -340,6 +340,7 @@ pub fn refine_pose(
     let lm = LmParams {
         iterations: params.iterations,
         huber_px: params.huber_px,
+        step_tol: 0.1,
     };
     pose::refine(
         init,

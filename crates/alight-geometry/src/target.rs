@@ -56,7 +56,10 @@ impl Marker {
                 outline.len()
             )));
         }
-        if let Some(p) = outline.iter().find(|p| !(p[0].is_finite() && p[1].is_finite())) {
+        if let Some(p) = outline
+            .iter()
+            .find(|p| !(p[0].is_finite() && p[1].is_finite()))
+        {
             return Err(bad(format!("vertex {p:?} is not finite")));
         }
         let mut v: Vec<Point2<f64>> = outline.iter().map(|p| Point2::new(p[0], p[1])).collect();
@@ -305,15 +308,21 @@ pub fn side_residuals(
     out: &mut Vec<f64>,
 ) -> bool {
     out.clear();
+    let k = intrinsics(camera);
     for s in sides {
         let (p, d) = marker.side(s.side);
-        if pose.to_cam(&p).z <= 1e-6 || pose.to_cam(&(p + d)).z <= 1e-6 {
+        let (a, b) = (pose.to_cam(&p), pose.to_cam(&(p + d)));
+        if a.z <= 1e-6 || b.z <= 1e-6 {
             return false;
         }
-        let Some(line) = pose.project_line(camera, &p, &d) else {
+        // the image line through both ends, normalised once: distances without trigonometry
+        let l = (k * a).cross(&(k * b));
+        let n = l.xy().norm();
+        if n.is_nan() || n <= 1e-12 {
             return false;
-        };
-        out.extend(s.points.iter().map(|q| line.signed_distance(q)));
+        }
+        let l = l / n;
+        out.extend(s.points.iter().map(|q| l.x * q.x + l.y * q.y + l.z));
     }
     out.iter().all(|r| r.is_finite())
 }
@@ -454,14 +463,15 @@ pub fn area_range_px(
                         pitch,
                         yaw: 0.0,
                     };
-                    let cam_from_world = crate::frames::world_from_cam(&att, &Mount::Downward)
-                        .inverse();
+                    let cam_from_world =
+                        crate::frames::world_from_cam(&att, &Mount::Downward).inverse();
                     let marker_turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
                     for gu in 0..5 {
                         for gv in 0..5 {
                             let (u, v) = (w * (0.1 + 0.2 * gu as f64), h * (0.1 + 0.2 * gv as f64));
                             // the ground point under pixel (u, v), the camera `alt` above it
-                            let ray = cam_from_world.inverse() * ideal_ray(camera, &Point2::new(u, v));
+                            let ray =
+                                cam_from_world.inverse() * ideal_ray(camera, &Point2::new(u, v));
                             if ray.z <= 1e-6 {
                                 continue;
                             }

@@ -18,8 +18,8 @@ fn camera() -> Camera {
 fn pose_at(cam: &Camera, roll: f64, pitch: f64, yaw: f64, altitude: f64, u: f64, v: f64) -> Pose {
     let att = Euler::from_degrees(roll, pitch, yaw);
     let cam_from_world = world_from_cam(&att, &Mount::Downward).inverse();
-    let ray = cam_from_world.inverse()
-        * Vector3::new((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
+    let ray =
+        cam_from_world.inverse() * Vector3::new((u - cam.cx) / cam.fx, (v - cam.cy) / cam.fy, 1.0);
     let ground = ray * (altitude / ray.z);
     Pose {
         rotation: cam_from_world,
@@ -81,10 +81,17 @@ fn refinement_on_edge_points_converges_to_the_truth() {
     for truth in poses(&cam) {
         let sides = side_points(&cam, &t, &truth, 12);
         let init = truth.perturbed(&nalgebra::Vector6::new(0.02, -0.03, 0.05, 0.05, -0.04, 0.1));
-        let fit = refine_marker_pose(&cam, &t, &init, &sides, &LmParams {
-            iterations: 30,
-            huber_px: 1.0,
-        })
+        let fit = refine_marker_pose(
+            &cam,
+            &t,
+            &init,
+            &sides,
+            &LmParams {
+                iterations: 30,
+                huber_px: 1.0,
+                step_tol: 0.1,
+            },
+        )
         .unwrap();
         assert!(rotation_error(&fit.pose.rotation, &truth.rotation).norm() < 1e-7);
         assert!((fit.pose.translation - truth.translation).norm() < 1e-7);
@@ -109,6 +116,7 @@ fn mirrored_solution_is_distinct_and_worse_with_perspective() {
     let lm = LmParams {
         iterations: 40,
         huber_px: 10.0,
+        step_tol: 0.1,
     };
     let fit = refine_marker_pose(&cam, &t, &alt, &sides, &lm).unwrap();
     let mut r = Vec::new();
@@ -136,8 +144,14 @@ fn vanishing_attitude_is_exact_on_exact_lines() {
     let t = Marker::default_t();
     for truth in poses(&cam).into_iter().skip(1) {
         // set A: the crossbar's top (side 0) and its underside (side 6); set B: the stem's sides 3, 5
-        let (a0, a1) = (side_line(&cam, &t, &truth, 0), side_line(&cam, &t, &truth, 6));
-        let (b0, b1) = (side_line(&cam, &t, &truth, 3), side_line(&cam, &t, &truth, 5));
+        let (a0, a1) = (
+            side_line(&cam, &t, &truth, 0),
+            side_line(&cam, &t, &truth, 6),
+        );
+        let (b0, b1) = (
+            side_line(&cam, &t, &truth, 3),
+            side_line(&cam, &t, &truth, 5),
+        );
         let vp_a = a0.homogeneous().cross(&a1.homogeneous());
         let vp_b = b0.homogeneous().cross(&b1.homogeneous());
         let o = truth.project(&cam, &Vector3::zeros()).unwrap();
@@ -177,14 +191,21 @@ fn at_nadir_the_vanishing_points_are_at_infinity_and_the_paper_tilt_is_ill_condi
     let px = truth.project(&cam, &Vector3::new(0.5, 0.0, 0.0)).unwrap() - o;
     let py = truth.project(&cam, &Vector3::new(0.0, 0.5, 0.0)).unwrap() - o;
     let va = vanishing_attitude(&cam, &vp_a, &vp_b, &o, &px, &py).unwrap();
-    let paper_err = rotation_error(&va.rotation, &truth.rotation).norm().to_degrees();
+    let paper_err = rotation_error(&va.rotation, &truth.rotation)
+        .norm()
+        .to_degrees();
     let mut img = corners(&cam, &t, &truth);
     img[4] += Vector2::new(0.05, 0.0);
     let h = homography_dlt(&t.outline, &img).unwrap();
     let est = pose_from_homography(&cam, &h).unwrap();
-    let ours = rotation_error(&est.rotation, &truth.rotation).norm().to_degrees();
+    let ours = rotation_error(&est.rotation, &truth.rotation)
+        .norm()
+        .to_degrees();
     assert!(paper_err > 3.0, "paper {paper_err} deg");
-    assert!(ours < paper_err / 3.0, "ours {ours} deg, paper {paper_err} deg");
+    assert!(
+        ours < paper_err / 3.0,
+        "ours {ours} deg, paper {paper_err} deg"
+    );
 }
 
 #[test]
@@ -229,7 +250,10 @@ fn marker_files_round_trip_and_bad_ones_are_named() {
         "name = \"x\"\noutline = [[0,0],[1,0],[1,1],[0,1]]\nextra = 1",
     ] {
         assert!(
-            matches!(Marker::from_toml_str(bad), Err(GeometryError::Marker { .. })),
+            matches!(
+                Marker::from_toml_str(bad),
+                Err(GeometryError::Marker { .. })
+            ),
             "{bad}"
         );
     }

@@ -36,3 +36,29 @@ pub fn json_lines(c: &mut Command) -> Vec<serde_json::Value> {
         .map(|l| serde_json::from_str(l).unwrap())
         .collect()
 }
+
+/// Runs `subcommand --json --camera DIR/camera.toml DIR/0000.png broken.png` and checks the
+/// contract for a bad input among good ones: exit 2, one line on standard error naming the bad
+/// file, and the good frame's JSON line still printed.
+pub fn assert_bad_file_reported(subcommand: &str, dir: &std::path::Path) {
+    let bad = dir.join("broken.png");
+    std::fs::write(&bad, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    let out = alight()
+        .args([subcommand, "--json", "--camera"])
+        .arg(dir.join("camera.toml"))
+        .arg(dir.join("0000.png"))
+        .arg(&bad)
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("broken.png") && err.lines().count() == 1,
+        "{err}"
+    );
+    assert_eq!(
+        String::from_utf8_lossy(&out.stdout).lines().count(),
+        1,
+        "the good frame's line"
+    );
+}

@@ -36,8 +36,8 @@ use alight_image::moments::Moments;
 use alight_image::threshold::AdaptiveMean;
 use alight_image::GrayImage;
 use edges::{measure_sides, EdgeSearch, SideStats};
-use outline::Corners;
 use nalgebra::{Point2, Vector3};
+use outline::Corners;
 use std::time::{Duration, Instant};
 
 /// Tuning of the default detector.
@@ -88,7 +88,7 @@ impl Default for TargetParams {
             min_side_support: 0.85,
             min_support: 0.7,
             max_hidden_sides: 2,
-            ambiguity_chi2: 9.0,
+            ambiguity_chi2: 25.0,
             ambiguity_min_deg: 1.0,
         }
     }
@@ -127,6 +127,9 @@ pub struct Target {
     pub fit: PoseFit,
     /// Set when the pose must not be used.
     pub withheld: Option<PoseWithheld>,
+    /// The mirror-image planar solution: its angle from the pose (degrees) and how much worse
+    /// it fits (summed squared residual difference over the residual variance).
+    pub mirror: Option<(f64, f64)>,
     /// The marker's vertices at the fitted pose, pixels (distorted, as in the frame).
     pub corners_px: Vec<Point2<f64>>,
     /// The marker origin's pixel.
@@ -230,7 +233,7 @@ impl TargetDetector {
             reference_hu: marker_hu(&p.marker),
             area_px: (lo * p.area_margin, hi / p.area_margin),
             p,
-            camera: camera.clone(),
+            camera: *camera,
             half: GrayImage::new(hw, hh),
             binary: GrayImage::new(hw, hh),
             adaptive: AdaptiveMean::new(hw, hh),
@@ -333,7 +336,11 @@ impl TargetDetector {
             let at = Point2::new(2.0 * s.centroid.0 + 0.5, 2.0 * s.centroid.1 + 0.5);
             match self.verify(frame, s, *hu, *err) {
                 Ok(t) => {
-                    if out.target.as_ref().is_none_or(|b| t.confidence > b.confidence) {
+                    if out
+                        .target
+                        .as_ref()
+                        .is_none_or(|b| t.confidence > b.confidence)
+                    {
                         out.target = Some(t);
                     }
                 }
@@ -424,32 +431,40 @@ impl TargetDetector {
             Some(a) if a > least * region && a < 2.0 * region => {}
             _ => return Err("pose does not match the region"),
         }
+        // a step of 1e-5 rad (0.0006 deg) is well below what the edges resolve
         let lm = LmParams {
             iterations: 20,
             huber_px: 0.5,
+            step_tol: 10.0,
         };
         let mut fit = None;
         let mut sides: Vec<SidePoints> = vec![];
         let mut stats = vec![];
-        // round 1 with a wide reach from the outline's pose; round 2 centred on the refined
-        // sides, its reach and corner clearance scaled to the blur round 1 measured
+        // round 1 with a wide reach from the outline's pose; then rounds centred on the refined
+        // sides, their reach and corner clearance scaled to the blur round 1 measured, until a
+        // round moves the pose by less than 0.01 deg and 0.01% of the range (at most four)
         let mut search = EdgeSearch {
             reach_px: 4,
             step_px: 1.0,
             corner_clear_px: 1.0,
             min_contrast: self.p.min_edge_contrast,
         };
-        for round in 0..2 {
+        for round in 0..4 {
             let blur;
             (sides, stats, blur) = measure_sides(frame, cam, marker, &pose, &search);
             let f = refine_marker_pose(cam, marker, &pose, &sides, &lm)
                 .map_err(|_| "too few edge points")?;
+            let turn =
+                alight_geometry::pose::rotation_error(&f.pose.rotation, &pose.rotation).norm();
+            let shift = (f.pose.translation - pose.translation).norm() / pose.translation.norm();
             pose = f.pose;
             fit = Some(f);
             if round == 0 {
                 let b = blur.unwrap_or(1.0).clamp(0.5, 4.0);
                 search.reach_px = (2.5 * b).ceil().max(3.0) as i32;
                 search.corner_clear_px = 1.0 + 2.0 * b;
+            } else if turn < 0.01f64.to_radians() && shift < 1e-4 {
+                break;
             }
         }
         let fit = fit.ok_or("no fit")?;
@@ -465,7 +480,8 @@ impl TargetDetector {
         if seen.len() + self.p.max_hidden_sides < n {
             return Err("too much of the outline hidden");
         }
-        let mean_support = seen.iter().map(|st| st.support()).sum::<f64>() / seen.len().max(1) as f64;
+        let mean_support =
+            seen.iter().map(|st| st.support()).sum::<f64>() / seen.len().max(1) as f64;
         if mean_support < self.p.min_support {
             return Err("sides without edges");
         }
@@ -478,7 +494,10 @@ impl TargetDetector {
             return Err("implausible height");
         }
         let att = vehicle_attitude(&fit.pose, &Mount::Downward);
-        let tilt = (att.roll.cos() * att.pitch.cos()).clamp(-1.0, 1.0).acos().to_degrees();
+        let tilt = (att.roll.cos() * att.pitch.cos())
+            .clamp(-1.0, 1.0)
+            .acos()
+            .to_degrees();
         if tilt > self.p.max_tilt_deg + 25.0 {
             return Err("implausible tilt");
         }
@@ -486,26 +505,32 @@ impl TargetDetector {
         if (fit.pose.rotation * Vector3::z()).dot(&fit.pose.translation) <= 0.0 {
             return Err("seen from below");
         }
-        let (fit, withheld) = self.resolve_mirror(&fit, &sides, &lm);
+        let (fit, withheld, mirror) = self.resolve_mirror(&fit, &sides, &lm);
         let corners_px: Vec<Point2<f64>> = (0..n)
             .map(|i| cam.project(&fit.pose.to_cam(&marker.vertex(i))))
             .collect::<Option<_>>()
             .ok_or("behind the camera")?;
-        let origin_px = cam.project(&fit.pose.translation).ok_or("behind the camera")?;
-        let ctr = alight_geometry::polygon::centroid(&marker.outline).ok_or("marker has no area")?;
+        let origin_px = cam
+            .project(&fit.pose.translation)
+            .ok_or("behind the camera")?;
+        let ctr =
+            alight_geometry::polygon::centroid(&marker.outline).ok_or("marker has no area")?;
         let centroid_px = cam
             .project(&fit.pose.to_cam(&Vector3::new(ctr.x, ctr.y, 0.0)))
             .ok_or("behind the camera")?;
         let area_px = alight_geometry::polygon::signed_area(&corners_px).abs();
         let visible = seen.len() as f64 / n as f64;
-        let confidence = (mean_support
-            * visible
-            * (-(fit.rms_px / (2.0 * self.p.max_rms_px)).powi(2)).exp())
-        .clamp(0.0, 1.0);
+        let confidence =
+            (mean_support * visible * (-(fit.rms_px / (2.0 * self.p.max_rms_px)).powi(2)).exp())
+                .clamp(0.0, 1.0);
         Ok(Target {
-            edge_points: sides.iter().flat_map(|s| s.points.iter().copied()).collect(),
+            edge_points: sides
+                .iter()
+                .flat_map(|s| s.points.iter().copied())
+                .collect(),
             fit,
             withheld,
+            mirror,
             corners_px,
             origin_px,
             centroid_px,
@@ -516,7 +541,13 @@ impl TargetDetector {
             outline_rms_px: outline_rms,
             side_support: stats
                 .iter()
-                .map(|st| if st.coverage() >= 0.5 { st.support() } else { f64::NAN })
+                .map(|st| {
+                    if st.coverage() >= 0.5 {
+                        st.support()
+                    } else {
+                        f64::NAN
+                    }
+                })
                 .collect(),
             partial,
             confidence,
@@ -530,20 +561,22 @@ impl TargetDetector {
         fit: &PoseFit,
         sides: &[SidePoints],
         lm: &LmParams,
-    ) -> (PoseFit, Option<PoseWithheld>) {
+    ) -> (PoseFit, Option<PoseWithheld>, Option<(f64, f64)>) {
         let cam = &self.camera;
         let marker = &self.p.marker;
         let ctr = alight_geometry::polygon::centroid(&marker.outline)
             .map_or(Vector3::zeros(), |c| Vector3::new(c.x, c.y, 0.0));
         let seed = mirrored_pose(&fit.pose, &ctr);
         let Ok(alt) = refine_marker_pose(cam, marker, &seed, sides, lm) else {
-            return (*fit, None);
+            return (*fit, None, None);
         };
         let sse = |p: &Pose| {
             let mut r = Vec::new();
-            side_residuals(cam, marker, p, sides, &mut r)
-                .then(|| huber_sum(&r, lm.huber_px))
-                .unwrap_or(f64::INFINITY)
+            if side_residuals(cam, marker, p, sides, &mut r) {
+                huber_sum(&r, lm.huber_px)
+            } else {
+                f64::INFINITY
+            }
         };
         let (a, b) = (sse(&fit.pose), sse(&alt.pose));
         let (best, other, sa, sb) = if b < a {
@@ -551,9 +584,10 @@ impl TargetDetector {
         } else {
             (*fit, alt, a, b)
         };
-        let apart = alight_geometry::pose::rotation_error(&best.pose.rotation, &other.pose.rotation)
-            .norm()
-            .to_degrees();
+        let apart =
+            alight_geometry::pose::rotation_error(&best.pose.rotation, &other.pose.rotation)
+                .norm()
+                .to_degrees();
         let sigma2 = (best.rms_px * best.rms_px).max(1e-4);
         let chi2 = (sb - sa) / sigma2;
         let withheld = (apart > self.p.ambiguity_min_deg && chi2 < self.p.ambiguity_chi2)
@@ -561,7 +595,7 @@ impl TargetDetector {
                 apart_deg: apart,
                 chi2,
             });
-        (best, withheld)
+        (best, withheld, Some((apart, chi2)))
     }
 }
 
@@ -594,7 +628,8 @@ pub fn halve(src: &GrayImage, dst: &mut GrayImage) {
         let (r0, r1) = (&s[2 * y * sw..], &s[(2 * y + 1) * sw..]);
         let out = &mut d[y * w..(y + 1) * w];
         for (x, o) in out.iter_mut().enumerate() {
-            let sum = r0[2 * x] as u32 + r0[2 * x + 1] as u32 + r1[2 * x] as u32 + r1[2 * x + 1] as u32;
+            let sum =
+                r0[2 * x] as u32 + r0[2 * x + 1] as u32 + r1[2 * x] as u32 + r1[2 * x + 1] as u32;
             *o = ((sum + 2) / 4) as u8;
         }
     }

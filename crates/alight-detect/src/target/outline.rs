@@ -60,13 +60,20 @@ pub fn corners_of(border: &[Point2<f64>], eps_px: f64) -> Option<Corners> {
     if border.len() < 8 {
         return None;
     }
-    let c = border.iter().fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords) / border.len() as f64;
+    let c = border
+        .iter()
+        .fold(nalgebra::Vector2::zeros(), |a, p| a + p.coords)
+        / border.len() as f64;
     let (start, _) = border
         .iter()
         .enumerate()
         .map(|(i, p)| (i, (p.coords - c).norm_squared()))
         .max_by(|a, b| a.1.total_cmp(&b.1))?;
-    let curve: Vec<Point2<f64>> = border[start..].iter().chain(&border[..start]).copied().collect();
+    let curve: Vec<Point2<f64>> = border[start..]
+        .iter()
+        .chain(&border[..start])
+        .copied()
+        .collect();
     let dp_in: Vec<Point<f64>> = curve.iter().map(|p| Point::new(p.x, p.y)).collect();
     let poly = approximate_polygon_dp(&dp_in, eps_px, true);
     let mut idx = Vec::with_capacity(poly.len());
@@ -185,7 +192,7 @@ pub fn correspond(marker: &Marker, poly: &[Point2<f64>]) -> Option<Correspondenc
     let period = n / marker.symmetry.max(1);
     let runner_up_rms_px = fits
         .iter()
-        .find(|f| (f.0 + n - shift) % period != 0)
+        .find(|f| !(f.0 + n - shift).is_multiple_of(period))
         .map_or(f64::INFINITY, |f| f.2);
     Some(Correspondence {
         shift,
@@ -248,7 +255,9 @@ pub fn correspond_partial(
         p.reverse();
     }
     let (cm, cp) = (convexity(&marker.outline), convexity(&p));
-    let mut best: Option<(usize, f64, Vec<(usize, Point2<f64>)>)> = None;
+    // (matched count, seed RMS, pairs)
+    type Seed = (usize, f64, Vec<(usize, Point2<f64>)>);
+    let mut best: Option<Seed> = None;
     for i in 0..m {
         for j in 0..n {
             if !(0..chain).all(|k| cp[(i + k) % m] == cm[(j + k) % n]) {

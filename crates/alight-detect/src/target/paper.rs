@@ -119,14 +119,14 @@ impl PaperTargetDetector {
     pub fn new(camera: &Camera, p: PaperParams) -> Result<Self, DetectError> {
         let area_px = area_range_px(camera, &p.marker, p.altitude_m, p.max_tilt_deg.to_radians())
             .ok_or(DetectError::Target {
-                reason: "no view in the altitude and tilt ranges shows the whole marker",
-            })?;
+            reason: "no view in the altitude and tilt ranges shows the whole marker",
+        })?;
         let (w, h) = (camera.width, camera.height);
         let g = || GrayImage::new(w, h);
         Ok(PaperTargetDetector {
             reference_hu: marker_hu(&p.marker),
             p,
-            camera: camera.clone(),
+            camera: *camera,
             median: MedianFilter::new(5, w).map_err(|source| DetectError::Kernel {
                 stage: "median",
                 source,
@@ -316,12 +316,19 @@ pub fn axes(m: &Moments, cam: &Camera) -> Option<(Vector2<f64>, Vector2<f64>)> {
     let theta = 0.5 * (2.0 * n.mu11).atan2(n.mu20 - n.mu02);
     let skew = |e: Vector2<f64>| {
         let (x, y) = (e.x, e.y);
-        x * x * x * n.mu30 + 3.0 * x * x * y * n.mu21 + 3.0 * x * y * y * n.mu12 + y * y * y * n.mu03
+        x * x * x * n.mu30
+            + 3.0 * x * x * y * n.mu21
+            + 3.0 * x * y * y * n.mu12
+            + y * y * y * n.mu03
     };
     let e1 = Vector2::new(theta.cos(), theta.sin());
     let e2 = Vector2::new(-theta.sin(), theta.cos());
     let (s1, s2) = (skew(e1), skew(e2));
-    let (axis, s) = if s1.abs() > s2.abs() { (e1, s1) } else { (e2, s2) };
+    let (axis, s) = if s1.abs() > s2.abs() {
+        (e1, s1)
+    } else {
+        (e2, s2)
+    };
     if s == 0.0 || !s.is_finite() {
         return None;
     }
