@@ -77,6 +77,7 @@ pub fn measure_sides(
     let mut prof = Vec::new();
     let mut blurs = Vec::new();
     let r = search.reach_px;
+    let straight = camera.dist.is_zero();
     for s in 0..n {
         let (a, d) = marker.side(s);
         let pix = |f: f64| camera.project(&pose.to_cam(&(a + d * f)));
@@ -113,10 +114,16 @@ pub fn measure_sides(
                 continue;
             }
             st.stations += 1;
-            let (Some(c), Some(c2)) = (pix(f), pix(f + 1e-3)) else {
-                continue;
+            // without distortion the side is the straight segment p0 p1 (any point of it will
+            // do for a station): no projection per station
+            let (c, t) = if straight {
+                (p0 + (p1 - p0) * f, (p1 - p0) / len)
+            } else {
+                let (Some(c), Some(c2)) = (pix(f), pix(f + 1e-3)) else {
+                    continue;
+                };
+                (c, (c2 - c).normalize())
             };
-            let t = (c2 - c).normalize();
             // outward normal of a clockwise outline on a y-down screen
             let out = Vector2::new(t.y, -t.x);
             if !sample(frame, &c, &out, r, &mut prof) {
