@@ -112,6 +112,8 @@ pub struct TargetDetectors {
     camera: Option<Camera>,
     default: Option<TargetDetector>,
     paper: Option<PaperTargetDetector>,
+    /// What the last detector set up derived (the area range), for `--timings`.
+    pub said: String,
 }
 
 impl TargetDetectors {
@@ -124,6 +126,7 @@ impl TargetDetectors {
             camera: None,
             default: None,
             paper: None,
+            said: String::new(),
         }
     }
 
@@ -146,7 +149,10 @@ impl TargetDetectors {
                         altitude_m: self.altitude_m,
                         ..TargetParams::default()
                     };
-                    self.default = Some(TargetDetector::new(cam, p).with_context(context)?);
+                    let d = TargetDetector::new(cam, p).with_context(context)?;
+                    let (lo, hi) = d.area_range_px();
+                    self.said = format!("regions of {lo:.0}-{hi:.0} px are tried");
+                    self.default = Some(d);
                 }
                 TargetMethod::Paper => {
                     let p = PaperParams {
@@ -154,7 +160,10 @@ impl TargetDetectors {
                         altitude_m: self.altitude_m,
                         ..PaperParams::default()
                     };
-                    self.paper = Some(PaperTargetDetector::new(cam, p).with_context(context)?);
+                    let d = PaperTargetDetector::new(cam, p).with_context(context)?;
+                    let (lo, hi) = d.area_range_px();
+                    self.said = format!("area filter {lo:.0}-{hi:.0} px");
+                    self.paper = Some(d);
                 }
             }
         }
@@ -428,6 +437,12 @@ pub fn run(a: &TargetArgs) -> Result<()> {
             .with_context(|| f.name.clone())?;
         let outcome = det.run(f.image, &cam)?;
         let rec = record(&f.name, &outcome, &marker);
+        if a.timings && count == 0 {
+            eprintln!(
+                "alight: {} at {}-{} m: {}",
+                marker.name, altitude.0, altitude.1, det.said
+            );
+        }
         if a.timings {
             eprintln!("{}: {}", f.name, timing_line(&outcome.times()));
             add_times(&mut total, &outcome.times());
