@@ -5,8 +5,11 @@
 //! an [`alight_geometry::Camera`] with box-filtered supersampling ([`render`]), then passed through
 //! a sensor model ([`sensor`]). [`scenario`] draws whole scenes from a seed and returns the frame
 //! with its truth record ([`truth`]); a scene is a pure function of its options, seed and index.
+//! [`fixed_wing`] is the aircraft (a 6-DOF rigid body with the Aerosonde's published data) and
+//! [`wind`] the air it flies in (steady wind and Dryden turbulence).
 #![deny(missing_docs)]
 
+pub mod fixed_wing;
 pub mod marker;
 pub mod noise;
 pub mod render;
@@ -16,6 +19,7 @@ pub mod silhouette;
 pub mod sky;
 pub mod surface;
 pub mod truth;
+pub mod wind;
 pub mod world;
 
 /// What went wrong while making a scene.
