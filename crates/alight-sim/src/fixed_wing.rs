@@ -10,6 +10,7 @@
 //! book's chapter 4.
 
 pub use crate::wind::Wind;
+pub use alight_control::Controls;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// Standard gravity, m/s^2.
@@ -147,19 +148,6 @@ impl Airframe {
             self.jx, 0.0, -self.jxz, 0.0, self.jy, 0.0, -self.jxz, 0.0, self.jz,
         )
     }
-}
-
-/// Control surface deflections (radians) and throttle (0-1).
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct Controls {
-    /// Elevator, radians (positive: trailing edge down, nose-down moment).
-    pub elevator: f64,
-    /// Aileron, radians (positive: right roll moment with this airframe's `C_ell_delta_a`).
-    pub aileron: f64,
-    /// Rudder, radians.
-    pub rudder: f64,
-    /// Throttle, 0-1.
-    pub throttle: f64,
 }
 
 /// Actuator limits and rates.

@@ -10,6 +10,7 @@
 #![deny(missing_docs)]
 
 pub mod fixed_wing;
+pub mod landing;
 pub mod marker;
 pub mod noise;
 pub mod render;

@@ -1,0 +1,313 @@
+//! Document 000's cascaded autopilot for a runway approach.
+//!
+//! - Lateral: course (the lateral angle seen from the threshold) -> heading -> bank -> aileron,
+//!   with roll-rate damping, and a yaw damper on the rudder.
+//! - Longitudinal: elevation (the glide-path angle) -> pitch -> elevator, with pitch-rate
+//!   damping; airspeed -> throttle.
+//!
+//! The document closes the outer loops on the angles with constant gains. An angle error of
+//! one degree is 26 m off the path at 1.5 km but 1.7 m at 100 m, so the loop gain grows as the
+//! runway nears and the approach oscillates before touchdown, as the document reports. With
+//! [`Guidance::Scheduled`] the outer loops act on the offsets in metres (`distance * tan(angle)`),
+//! which is a gain scheduled with distance: the lateral loop steers along a look-ahead
+//! (`heading = -atan(y / L)`), the vertical loop corrects the height error. Below the flare height
+//! the vertical loop tracks a sink rate proportional to the height instead, and the throttle
+//! closes. Both variants share the inner loops.
+
+use crate::pi::{Pi, PiGains};
+use crate::Controls;
+use serde::{Deserialize, Serialize};
+
+/// Which outer loops.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Guidance {
+    /// Document 000: constant-gain PI on the lateral and elevation angles.
+    Document,
+    /// Offsets in metres (a gain scheduled with distance), look-ahead steering and a flare.
+    Scheduled,
+}
+
+/// Gains of the cascade (the scenario file's `[autopilot]` table).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Gains {
+    /// Bank error (rad) to aileron (rad), with roll-rate damping.
+    pub bank: PiGains,
+    /// Heading error (rad) to bank command (rad).
+    pub heading: PiGains,
+    /// Document guidance: lateral-angle error (rad) to heading command (rad).
+    pub course: PiGains,
+    /// Scheduled guidance: cross-track error (m) to a heading correction (rad), integral only,
+    /// which finds the crab angle a crosswind needs.
+    pub crosstrack: PiGains,
+    /// Scheduled guidance, in the flare: heading error (rad) to rudder (rad), to decrab.
+    pub decrab: PiGains,
+    /// Pitch error (rad) to elevator (rad, sign turned: nose-up error gives a negative
+    /// elevator), with pitch-rate damping.
+    pub pitch: PiGains,
+    /// Document guidance: elevation error (rad) to pitch command offset (rad).
+    pub elevation: PiGains,
+    /// Scheduled guidance: height error (m) to pitch command offset (rad).
+    pub height: PiGains,
+    /// Scheduled guidance: sink-rate error (m/s) to pitch command offset (rad) in the flare.
+    pub sink: PiGains,
+    /// Airspeed error (m/s) to throttle offset.
+    pub airspeed: PiGains,
+    /// Yaw damper: rudder (rad) per yaw rate (rad/s).
+    pub yaw_damper: f64,
+    /// Scheduled guidance: look-ahead distance of the lateral steering, metres.
+    pub look_ahead_m: f64,
+    /// Scheduled guidance: below this height the bank command is held within
+    /// `low_bank_limit`, metres.
+    pub low_bank_height_m: f64,
+    /// Scheduled guidance: the bank limit near the ground, radians.
+    pub low_bank_limit: f64,
+    /// Scheduled guidance: height of the flare, metres.
+    pub flare_height_m: f64,
+    /// Scheduled guidance: time constant of the flare's exponential (sink = height / tau), s.
+    pub flare_tau_s: f64,
+}
+
+impl Default for Gains {
+    /// Gains for the Aerosonde at 25 m/s (the inner loops from the book's successive loop
+    /// closure: roll at about 8 rad/s, heading at 0.5 rad/s; pitch at about 6 rad/s).
+    fn default() -> Self {
+        let deg = |d: f64| d.to_radians();
+        Gains {
+            bank: PiGains {
+                kp: 2.0,
+                ki: 0.3,
+                kd: 0.08,
+                min: -deg(25.0),
+                max: deg(25.0),
+            },
+            heading: PiGains {
+                kp: 2.0,
+                ki: 0.05,
+                kd: 0.0,
+                min: -deg(25.0),
+                max: deg(25.0),
+            },
+            course: PiGains {
+                kp: 3.0,
+                ki: 0.1,
+                kd: 0.0,
+                min: -deg(30.0),
+                max: deg(30.0),
+            },
+            crosstrack: PiGains {
+                kp: 0.0,
+                ki: 0.002,
+                kd: 0.0,
+                min: -deg(20.0),
+                max: deg(20.0),
+            },
+            decrab: PiGains {
+                kp: 1.0,
+                ki: 0.2,
+                kd: 0.0,
+                min: -deg(20.0),
+                max: deg(20.0),
+            },
+            pitch: PiGains {
+                kp: 1.5,
+                ki: 0.5,
+                kd: 0.15,
+                min: -deg(25.0),
+                max: deg(25.0),
+            },
+            elevation: PiGains {
+                kp: 3.0,
+                ki: 0.3,
+                kd: 0.0,
+                min: -deg(10.0),
+                max: deg(10.0),
+            },
+            height: PiGains {
+                kp: 0.02,
+                ki: 0.002,
+                kd: 0.0,
+                min: -deg(10.0),
+                max: deg(10.0),
+            },
+            sink: PiGains {
+                kp: 0.08,
+                ki: 0.04,
+                kd: 0.0,
+                min: -deg(5.0),
+                max: deg(12.0),
+            },
+            airspeed: PiGains {
+                kp: 0.05,
+                ki: 0.02,
+                kd: 0.0,
+                min: -1.0,
+                max: 1.0,
+            },
+            yaw_damper: 0.2,
+            look_ahead_m: 60.0,
+            low_bank_height_m: 15.0,
+            low_bank_limit: deg(3.0),
+            flare_height_m: 4.0,
+            flare_tau_s: 3.0,
+        }
+    }
+}
+
+/// What the autopilot knows (estimated, never the truth).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Estimate {
+    /// Heading relative to the runway axis, radians (positive: nose right).
+    pub heading: f64,
+    /// Bank, radians (right wing down positive).
+    pub bank: f64,
+    /// Pitch, radians (nose up positive).
+    pub pitch: f64,
+    /// Elevation above the threshold, radians.
+    pub elevation: f64,
+    /// Lateral angle seen from the threshold, radians (positive: right of the centreline).
+    pub lateral: f64,
+    /// Distance to the threshold along the runway axis, metres (negative past it).
+    pub distance_m: f64,
+    /// Offset right of the centreline, metres.
+    pub lateral_m: f64,
+    /// Height above the runway, metres.
+    pub height_m: f64,
+    /// Vertical speed, m/s (positive climbing).
+    pub climb_mps: f64,
+    /// Airspeed, m/s.
+    pub airspeed: f64,
+    /// Body rates (roll, pitch, yaw), rad/s.
+    pub rates: [f64; 3],
+}
+
+/// What the autopilot is asked to fly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command {
+    /// Glide-path angle, radians (3 deg usual).
+    pub elevation: f64,
+    /// Airspeed, m/s.
+    pub airspeed: f64,
+    /// Scheduled guidance: the glide path's aiming point, metres past the threshold.
+    pub aim_m: f64,
+    /// Scheduled guidance: sink rate held at touchdown, m/s.
+    pub touchdown_sink_mps: f64,
+}
+
+/// The cascade's state: one PI element per loop, plus the trim it works around.
+#[derive(Clone, Debug)]
+pub struct Autopilot {
+    /// Outer loops in use.
+    pub guidance: Guidance,
+    gains: Gains,
+    bank: Pi,
+    heading: Pi,
+    course: Pi,
+    crosstrack: Pi,
+    decrab: Pi,
+    pitch: Pi,
+    elevation: Pi,
+    height: Pi,
+    sink: Pi,
+    airspeed: Pi,
+    trim: Controls,
+    trim_pitch: f64,
+    flaring: bool,
+}
+
+impl Autopilot {
+    /// An autopilot about a trim (the controls and pitch of the trimmed descent), bumpless.
+    pub fn new(guidance: Guidance, gains: Gains, trim: Controls, trim_pitch: f64) -> Autopilot {
+        Autopilot {
+            guidance,
+            bank: Pi::new(gains.bank),
+            heading: Pi::new(gains.heading),
+            course: Pi::new(gains.course),
+            crosstrack: Pi::new(gains.crosstrack),
+            decrab: Pi::new(gains.decrab),
+            pitch: Pi::new(gains.pitch),
+            elevation: Pi::new(gains.elevation),
+            height: Pi::new(gains.height),
+            sink: Pi::new(gains.sink),
+            airspeed: Pi::new(gains.airspeed),
+            gains,
+            trim,
+            trim_pitch,
+            flaring: false,
+        }
+    }
+
+    /// True once the flare has begun (scheduled guidance).
+    pub fn flaring(&self) -> bool {
+        self.flaring
+    }
+
+    /// The actuator commands for the next `dt` seconds.
+    pub fn update(&mut self, e: &Estimate, c: &Command, dt: f64) -> Controls {
+        let [p, q, r] = e.rates;
+        if self.guidance == Guidance::Scheduled && e.height_m < self.gains.flare_height_m {
+            self.flaring = true;
+        }
+        // lateral: course -> heading -> bank -> aileron
+        let y = e.lateral_m;
+        let heading_cmd = match self.guidance {
+            Guidance::Document => self.course.update(-e.lateral, 0.0, dt),
+            Guidance::Scheduled => {
+                -(y / self.gains.look_ahead_m).atan() + self.crosstrack.update(-y, 0.0, dt)
+            }
+        };
+        let mut bank_cmd = self.heading.update(wrap(heading_cmd - e.heading), 0.0, dt);
+        if self.guidance == Guidance::Scheduled && e.height_m < self.gains.low_bank_height_m {
+            // near the ground the wings stay nearly level: a tip strikes at about 10 deg
+            let lim = self.gains.low_bank_limit;
+            bank_cmd = bank_cmd.clamp(-lim, lim);
+        }
+        let aileron = self.bank.update(bank_cmd - e.bank, p, dt);
+        let rudder = self.trim.rudder
+            + self.gains.yaw_damper * r
+            + if self.flaring {
+                // positive rudder yaws left with this airframe: a nose-right heading needs it
+                self.decrab.update(e.heading, 0.0, dt)
+            } else {
+                0.0
+            };
+        // longitudinal: elevation -> pitch -> elevator, airspeed -> throttle
+        let pitch_offset = match self.guidance {
+            Guidance::Document => self.elevation.update(c.elevation - e.elevation, 0.0, dt),
+            Guidance::Scheduled if self.flaring => {
+                let sink_cmd = e.height_m.max(0.0) / self.gains.flare_tau_s + c.touchdown_sink_mps;
+                // sinking faster than asked: pitch up
+                self.sink.update(-e.climb_mps - sink_cmd, 0.0, dt)
+            }
+            Guidance::Scheduled => {
+                let want = (e.distance_m + c.aim_m).max(0.0) * c.elevation.tan();
+                self.height.update(want - e.height_m, 0.0, dt)
+            }
+        };
+        let pitch_cmd = self.trim_pitch + pitch_offset;
+        let elevator = self.trim.elevator - self.pitch.update(pitch_cmd - e.pitch, q, dt);
+        // the airspeed is held through the flare: with the throttle closed this airframe's
+        // speed (and lift) decays faster than the flare can round out
+        let throttle = (self.trim.throttle
+            + self.airspeed.update(c.airspeed - e.airspeed, 0.0, dt))
+        .clamp(0.0, 1.0);
+        Controls {
+            elevator,
+            aileron,
+            rudder,
+            throttle,
+        }
+    }
+}
+
+/// An angle wrapped to (-pi, pi].
+fn wrap(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    let w = (a + PI).rem_euclid(2.0 * PI) - PI;
+    if w == -PI {
+        PI
+    } else {
+        w
+    }
+}

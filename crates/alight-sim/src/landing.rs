@@ -1,0 +1,259 @@
+//! A fixed-wing approach and landing flown by the cascaded autopilot: the loop of flight model,
+//! wind, actuators and autopilot at the control rate, the estimates coming from a caller's
+//! estimator (the truth in tests of the control laws, the vision pipeline in the full loop), and
+//! the touchdown judged from the truth.
+//!
+//! The runway frame is the world frame here: origin at the threshold's centre, x north along the
+//! centreline (the landing direction), y east, z down (CONVENTIONS.md). The gear's contact point
+//! is `gear_height_m` below the centre of gravity.
+
+use crate::fixed_wing::{air_data, rk4_step, trim, Actuators, Airframe, State};
+use crate::wind::{Dryden, Turbulence, Wind, WindModel};
+use alight_control::cascade::{Autopilot, Command, Estimate, Gains, Guidance};
+use alight_control::Controls;
+use nalgebra::Vector3;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+
+/// An approach to fly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Approach {
+    /// Start: distance before the threshold along the centreline, metres.
+    pub start_distance_m: f64,
+    /// Start: offset right of the centreline, metres.
+    pub start_lateral_m: f64,
+    /// Start: height above the glide path, metres.
+    pub start_height_offset_m: f64,
+    /// Glide-path angle, radians.
+    pub glide: f64,
+    /// Approach airspeed, m/s.
+    pub airspeed: f64,
+    /// Aiming point of the glide path past the threshold, metres.
+    pub aim_m: f64,
+    /// Steady wind, NED m/s (east is a crosswind from the left).
+    pub wind_ned: Vector3<f64>,
+    /// Turbulence.
+    pub turbulence: Dryden,
+    /// Seed of the turbulence.
+    pub seed: u64,
+    /// Control rate, Hz.
+    pub control_hz: f64,
+    /// Height of the gear's contact point below the centre of gravity, metres.
+    pub gear_height_m: f64,
+    /// Longest simulated time, seconds.
+    pub max_time_s: f64,
+}
+
+impl Default for Approach {
+    /// The default scenario: 1.5 km out on a 3 deg path at 25 m/s, a 2 m/s crosswind from the
+    /// left and light turbulence, 50 Hz control.
+    fn default() -> Self {
+        Approach {
+            start_distance_m: 1500.0,
+            start_lateral_m: 0.0,
+            start_height_offset_m: 0.0,
+            glide: 3f64.to_radians(),
+            airspeed: 25.0,
+            aim_m: 150.0,
+            wind_ned: Vector3::new(0.0, 2.0, 0.0),
+            turbulence: Dryden::light(),
+            seed: 1,
+            control_hz: 50.0,
+            gear_height_m: 0.25,
+            max_time_s: 200.0,
+        }
+    }
+}
+
+/// How a flight ended.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Outcome {
+    /// Touched down within the gear's and wings' limits.
+    Landed,
+    /// Climbed away (the approach was abandoned).
+    GoAround,
+    /// Touched down too hard, wing or nose first, or hit the ground before the runway.
+    Crash,
+}
+
+/// The touchdown, from the truth.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Touchdown {
+    /// Past the threshold, metres.
+    pub along_m: f64,
+    /// Right of the centreline, metres.
+    pub lateral_m: f64,
+    /// Sink rate, m/s.
+    pub sink_rate_mps: f64,
+    /// Bank, degrees.
+    pub bank_deg: f64,
+    /// Pitch, degrees.
+    pub pitch_deg: f64,
+    /// Heading relative to the runway, degrees.
+    pub heading_deg: f64,
+    /// Time since the start, seconds.
+    pub time_s: f64,
+}
+
+/// One control tick of the log.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Tick {
+    /// Time, seconds.
+    pub time_s: f64,
+    /// True state.
+    pub state: State,
+    /// What the autopilot was told.
+    pub estimate: Estimate,
+    /// What it commanded.
+    pub command: Controls,
+}
+
+/// The flight's result.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Flight {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// The touchdown, when there was one.
+    pub touchdown: Option<Touchdown>,
+    /// Largest |bank| over the last 100 m of ground track before touchdown, degrees.
+    pub max_abs_bank_last_100m_deg: f64,
+    /// The log, one entry per control tick.
+    pub log: Vec<Tick>,
+}
+
+/// The true estimate of a state (what a perfect sensor would report).
+pub fn true_estimate(s: &State, airspeed: f64) -> Estimate {
+    let (roll, pitch, yaw) = s.attitude.euler_angles();
+    let d = -s.position.x;
+    let h = -s.position.z;
+    let v_ned = s.attitude * s.velocity;
+    Estimate {
+        heading: yaw,
+        bank: roll,
+        pitch,
+        elevation: h.atan2(d),
+        lateral: s.position.y.atan2(d),
+        distance_m: d,
+        lateral_m: s.position.y,
+        height_m: h,
+        climb_mps: -v_ned.z,
+        airspeed,
+        rates: [s.rates.x, s.rates.y, s.rates.z],
+    }
+}
+
+/// The trimmed start of an approach, or `None` when the airframe cannot trim at its airspeed
+/// and glide.
+pub fn start(a: &Airframe, ap: &Approach) -> Option<(State, Controls)> {
+    let t = trim(a, ap.airspeed, -ap.glide)?;
+    let h = (ap.start_distance_m + ap.aim_m) * ap.glide.tan() + ap.start_height_offset_m;
+    let mut s = t.state;
+    s.position = Vector3::new(-ap.start_distance_m, ap.start_lateral_m, -h);
+    // in the air mass: the ground velocity differs by the wind, the body keeps its air data
+    s.velocity += s.attitude.inverse() * ap.wind_ned;
+    Some((s, t.controls))
+}
+
+/// Flies `ap` with `guidance`, the autopilot told whatever `estimator(time, state)` returns.
+/// `None` from the estimator holds the last estimate, propagated by nothing (the caller's
+/// estimator owns propagation).
+pub fn fly(
+    a: &Airframe,
+    ap: &Approach,
+    guidance: Guidance,
+    gains: Gains,
+    mut estimator: impl FnMut(f64, &State, f64) -> Option<Estimate>,
+) -> Option<Flight> {
+    let (mut s, trim_controls) = start(a, ap)?;
+    let trim_pitch = s.attitude.euler_angles().1;
+    let mut pilot = Autopilot::new(guidance, gains, trim_controls, trim_pitch);
+    let command = Command {
+        elevation: ap.glide,
+        airspeed: ap.airspeed,
+        aim_m: ap.aim_m,
+        touchdown_sink_mps: 0.3,
+    };
+    let mut wind = WindModel {
+        steady_ned: ap.wind_ned,
+        turbulence: Turbulence::new(ap.turbulence, ChaCha8Rng::seed_from_u64(ap.seed)),
+    };
+    let act = Actuators::default();
+    let dt = 1.0 / ap.control_hz;
+    let mut surfaces = trim_controls;
+    let mut est = true_estimate(&s, ap.airspeed);
+    let mut log = Vec::new();
+    let mut gust = Wind {
+        steady_ned: ap.wind_ned,
+        gust_body: Vector3::zeros(),
+    };
+    let mut t = 0.0;
+    while t < ap.max_time_s {
+        let va = air_data(&s, &gust).airspeed;
+        if let Some(e) = estimator(t, &s, va) {
+            est = e;
+        }
+        let cmd = pilot.update(&est, &command, dt);
+        surfaces = act.step(&surfaces, &cmd, dt);
+        gust = wind.step(va, dt);
+        s = rk4_step(a, &s, &surfaces, &gust, dt);
+        t += dt;
+        log.push(Tick {
+            time_s: t,
+            state: s,
+            estimate: est,
+            command: cmd,
+        });
+        if -s.position.z <= ap.gear_height_m {
+            let td = touchdown(&s, t, ap.gear_height_m);
+            let on_runway = td.along_m >= 0.0;
+            let hard = td.sink_rate_mps > 3.0;
+            // a wing tip at b / 2 strikes before the gear beyond this bank
+            let tip = (ap.gear_height_m / (a.b / 2.0)).asin().to_degrees();
+            let wing = td.bank_deg.abs() > tip;
+            let nose = td.pitch_deg < -3.0;
+            let outcome = if on_runway && !hard && !wing && !nose {
+                Outcome::Landed
+            } else {
+                Outcome::Crash
+            };
+            let last = max_bank_before(&log, s.position.x, 100.0);
+            return Some(Flight {
+                outcome,
+                touchdown: Some(td),
+                max_abs_bank_last_100m_deg: last,
+                log,
+            });
+        }
+        if s.position.x > 2000.0 {
+            break;
+        }
+    }
+    Some(Flight {
+        outcome: Outcome::GoAround,
+        touchdown: None,
+        max_abs_bank_last_100m_deg: f64::NAN,
+        log,
+    })
+}
+
+fn touchdown(s: &State, t: f64, _gear: f64) -> Touchdown {
+    let (roll, pitch, yaw) = s.attitude.euler_angles();
+    let v_ned = s.attitude * s.velocity;
+    Touchdown {
+        along_m: s.position.x,
+        lateral_m: s.position.y,
+        sink_rate_mps: v_ned.z,
+        bank_deg: roll.to_degrees(),
+        pitch_deg: pitch.to_degrees(),
+        heading_deg: yaw.to_degrees(),
+        time_s: t,
+    }
+}
+
+fn max_bank_before(log: &[Tick], x_td: f64, span_m: f64) -> f64 {
+    log.iter()
+        .filter(|k| k.state.position.x >= x_td - span_m)
+        .map(|k| k.state.attitude.euler_angles().0.to_degrees().abs())
+        .fold(0.0, f64::max)
+}
