@@ -103,8 +103,8 @@ pub struct Tick {
     pub time_s: f64,
     /// True state.
     pub state: State,
-    /// What the autopilot was told.
-    pub estimate: Estimate,
+    /// What the autopilot was told (nothing before the first estimate).
+    pub estimate: Option<Estimate>,
     /// What it commanded.
     pub command: Controls,
 }
@@ -181,7 +181,8 @@ pub fn fly(
     let act = Actuators::default();
     let dt = 1.0 / ap.control_hz;
     let mut surfaces = trim_controls;
-    let mut est = true_estimate(&s, ap.airspeed);
+    // no estimate until the estimator has one: the trim is held meanwhile
+    let mut est: Option<Estimate> = None;
     let mut log = Vec::new();
     let mut gust = Wind {
         steady_ned: ap.wind_ned,
@@ -191,9 +192,12 @@ pub fn fly(
     while t < ap.max_time_s {
         let va = air_data(&s, &gust).airspeed;
         if let Some(e) = estimator(t, &s, va) {
-            est = e;
+            est = Some(e);
         }
-        let cmd = pilot.update(&est, &command, dt);
+        let cmd = match &est {
+            Some(e) => pilot.update(e, &command, dt),
+            None => trim_controls,
+        };
         surfaces = act.step(&surfaces, &cmd, dt);
         gust = wind.step(va, dt);
         s = rk4_step(a, &s, &surfaces, &gust, dt);

@@ -20,6 +20,7 @@ pub mod silhouette;
 pub mod sky;
 pub mod surface;
 pub mod truth;
+pub mod vision_nav;
 pub mod wind;
 pub mod world;
 

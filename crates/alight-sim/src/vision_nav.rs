@@ -1,0 +1,354 @@
+//! The autopilot's estimates from vision, in the loop: frames rendered from the true state by
+//! the scene renderer, the runway detector (2 Hz by default: the full pose) and the horizon
+//! detector (10 Hz: roll and pitch) run on them, their fixes applied at capture time after a
+//! latency, and the estimate propagated in between by the rate gyros and the velocity the fixes
+//! imply. The truth is used only to draw the frames and the gyro and airspeed readings (with
+//! noise), never handed to the autopilot.
+//!
+//! Delayed fixes: each fix is compared with the estimate kept for its capture time; the
+//! difference is added to the current estimate (the propagation since capture is kept).
+
+use crate::fixed_wing::State;
+use crate::render::{CameraPose, RenderParams};
+use crate::scenario::{shoot, Scene};
+use crate::sensor::gaussian;
+use alight_control::cascade::Estimate;
+use alight_detect::horizon::region::{RegionDetector, RegionParams};
+use alight_detect::runway::{RunwayDetector, RunwayParams};
+use alight_geometry::attitude::attitude_from_horizon;
+use alight_geometry::frames::{attitude_from_world_from_cam, Euler, Mount};
+use alight_geometry::Camera;
+use nalgebra::{UnitQuaternion, Vector3};
+use rand_chacha::ChaCha8Rng;
+use std::collections::VecDeque;
+
+/// Rates, latency and sensor noise of the vision estimator.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisionParams {
+    /// Runway detection rate, Hz.
+    pub runway_hz: f64,
+    /// Horizon detection rate, Hz (frames are rendered at the faster of the two).
+    pub horizon_hz: f64,
+    /// From capture to a fix's use, seconds.
+    pub latency_s: f64,
+    /// Rate gyro noise, rad/s (one sigma per reading).
+    pub gyro_noise: f64,
+    /// Airspeed sensor noise, m/s.
+    pub airspeed_noise: f64,
+    /// Growth of the dead reckoning's position variance, m^2/s.
+    pub drift_m2_per_s: f64,
+    /// Share of a runway fix's attitude difference taken.
+    pub attitude_gain: f64,
+    /// The aircraft's angle of attack on the approach (from its trim), radians: the dead
+    /// reckoning's flight path is the pitch minus it.
+    pub alpha_trim: f64,
+    /// Share of a fix's position difference per second since the last taken as wind.
+    pub wind_gain: f64,
+    /// Largest roll or pitch difference of a horizon fix from the estimate, radians.
+    pub horizon_gate: f64,
+    /// Share of a horizon fix's roll and pitch difference taken.
+    pub horizon_gain: f64,
+}
+
+impl Default for VisionParams {
+    fn default() -> Self {
+        VisionParams {
+            runway_hz: 2.0,
+            horizon_hz: 10.0,
+            latency_s: 0.05,
+            gyro_noise: 0.002,
+            airspeed_noise: 0.2,
+            drift_m2_per_s: 4.0,
+            attitude_gain: 0.5,
+            alpha_trim: 0.0,
+            wind_gain: 0.1,
+            horizon_gate: 5f64.to_radians(),
+            horizon_gain: 0.3,
+        }
+    }
+}
+
+/// The navigation estimate.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Nav {
+    position: Vector3<f64>,
+    velocity_ned: Vector3<f64>,
+    attitude: UnitQuaternion<f64>,
+    /// Wind estimate, NED m/s (the drift the fixes show beyond the dead reckoning).
+    wind_ned: Vector3<f64>,
+    /// Position variance along x, y, z, m^2.
+    variance: Vector3<f64>,
+}
+
+enum Fix {
+    Pose {
+        position: Vector3<f64>,
+        /// One-sigma position uncertainty along x, y, z, metres.
+        sigma: Vector3<f64>,
+        attitude: Euler,
+    },
+    Level {
+        roll: f64,
+        pitch: f64,
+    },
+}
+
+/// Counters of what vision did.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct VisionStats {
+    /// Frames rendered and looked at.
+    pub frames: usize,
+    /// Runway fixes.
+    pub runway_fixes: usize,
+    /// Horizon fixes.
+    pub horizon_fixes: usize,
+    /// Seconds since the last runway fix (at the last step).
+    pub since_runway_s: f64,
+}
+
+/// The estimator.
+pub struct VisionNav {
+    p: VisionParams,
+    camera: Camera,
+    scene: Scene,
+    quality: RenderParams,
+    runway: RunwayDetector,
+    horizon: RegionDetector,
+    rng: ChaCha8Rng,
+    nav: Option<Nav>,
+    history: VecDeque<(f64, Nav)>,
+    pending: Vec<(f64, f64, Fix)>,
+    next_frame: f64,
+    next_runway: f64,
+    last_runway: f64,
+    last_t: f64,
+    tracking: bool,
+    /// What vision did so far.
+    pub stats: VisionStats,
+}
+
+impl VisionNav {
+    /// An estimator looking through `camera` (forward mount) at `scene`'s world.
+    pub fn new(p: VisionParams, camera: Camera, scene: Scene, rng: ChaCha8Rng) -> VisionNav {
+        VisionNav {
+            p,
+            runway: RunwayDetector::new(RunwayParams::default(), camera),
+            horizon: RegionDetector::new(RegionParams::default(), camera.width, camera.height),
+            camera,
+            scene,
+            quality: RenderParams { supersample: 1 },
+            rng,
+            nav: None,
+            history: VecDeque::new(),
+            pending: Vec::new(),
+            next_frame: 0.0,
+            next_runway: 0.0,
+            last_runway: f64::NEG_INFINITY,
+            last_t: 0.0,
+            tracking: false,
+            stats: VisionStats::default(),
+        }
+    }
+
+    /// The estimate at time `t` (seconds) for an aircraft truly in `truth` at airspeed `va`;
+    /// `None` until the runway has been seen once.
+    pub fn step(&mut self, t: f64, truth: &State, va: f64) -> Option<Estimate> {
+        let dt = (t - self.last_t).max(0.0);
+        self.last_t = t;
+        let gyro = truth.rates
+            + Vector3::new(
+                gaussian(&mut self.rng),
+                gaussian(&mut self.rng),
+                gaussian(&mut self.rng),
+            ) * self.p.gyro_noise;
+        let va_meas = va + gaussian(&mut self.rng) * self.p.airspeed_noise;
+        if let Some(n) = self.nav.as_mut() {
+            n.attitude *= UnitQuaternion::from_scaled_axis(gyro * dt);
+            // dead reckoning: the airspeed at the trim angle of attack in the body frame, plus
+            // the wind so far (which also takes up what the angle of attack is off by)
+            let (sa, ca) = self.p.alpha_trim.sin_cos();
+            n.velocity_ned =
+                n.attitude * Vector3::new(va_meas * ca, 0.0, va_meas * sa) + n.wind_ned;
+            n.position += n.velocity_ned * dt;
+            // the dead reckoning drifts with the unknown wind and gusts
+            n.variance += Vector3::repeat(self.p.drift_m2_per_s * dt);
+        }
+        if t + 1e-9 >= self.next_frame {
+            let period = 1.0 / self.p.horizon_hz.max(self.p.runway_hz);
+            self.next_frame += period;
+            self.look(t, truth);
+        }
+        self.apply_ready(t);
+        let n = self.nav?;
+        self.history.push_back((t, n));
+        while self.history.len() > 200 {
+            self.history.pop_front();
+        }
+        self.stats.since_runway_s = t - self.last_runway;
+        let (roll, pitch, yaw) = n.attitude.euler_angles();
+        let (d, y, h) = (-n.position.x, n.position.y, -n.position.z);
+        Some(Estimate {
+            heading: yaw,
+            bank: roll,
+            pitch,
+            elevation: h.atan2(d),
+            lateral: y.atan2(d),
+            distance_m: d,
+            lateral_m: y,
+            height_m: h,
+            climb_mps: -n.velocity_ned.z,
+            airspeed: va_meas,
+            rates: [gyro.x, gyro.y, gyro.z],
+        })
+    }
+
+    /// Renders the camera's frame from the truth and runs the detectors due.
+    fn look(&mut self, t: f64, truth: &State) {
+        let world_from_body = nalgebra::Rotation3::from(truth.attitude);
+        self.scene.pose = CameraPose {
+            position_m: truth.position,
+            world_from_cam: world_from_body * Mount::Forward.body_from_cam(),
+        };
+        let Ok(frame) = shoot(&self.scene, &self.camera, &self.quality, &mut self.rng) else {
+            return;
+        };
+        self.stats.frames += 1;
+        let ready = t + self.p.latency_s;
+        if t + 1e-9 >= self.next_runway {
+            self.next_runway += 1.0 / self.p.runway_hz;
+            let found = if self.tracking {
+                self.runway.track(&frame)
+            } else {
+                self.runway.detect(&frame)
+            };
+            match found {
+                Ok(Some(r)) => {
+                    self.tracking = true;
+                    let position = r.fit.pose.camera_position();
+                    // runway-frame x, y, z sigmas from distance, lateral, height; doubled, as
+                    // the fit's own covariance ignores correlated edge errors, and floored
+                    let (_, lin) = r.sigmas;
+                    let sigma = Vector3::new(lin[0], lin[1], lin[2]).map(|v| (2.0 * v).max(1.0));
+                    let attitude = attitude_from_world_from_cam(
+                        &r.fit.pose.rotation.inverse(),
+                        &Mount::Forward,
+                    );
+                    self.pending.push((
+                        ready,
+                        t,
+                        Fix::Pose {
+                            position,
+                            sigma,
+                            attitude,
+                        },
+                    ));
+                    self.stats.runway_fixes += 1;
+                }
+                _ => self.tracking = false,
+            }
+            return;
+        }
+        let height = self.nav.map(|n| -n.position.z);
+        if let Ok(Some(hz)) = self.horizon.detect(&frame) {
+            if let Some(a) = attitude_from_horizon(
+                &self.camera,
+                &Mount::Forward,
+                &hz.line,
+                &hz.covariance,
+                &hz.sky_point,
+                height,
+            ) {
+                self.pending.push((
+                    ready,
+                    t,
+                    Fix::Level {
+                        roll: a.roll,
+                        pitch: a.pitch,
+                    },
+                ));
+                self.stats.horizon_fixes += 1;
+            }
+        }
+    }
+
+    /// Applies the fixes whose latency has passed, each against the estimate at its capture.
+    fn apply_ready(&mut self, t: f64) {
+        let mut i = 0;
+        while i < self.pending.len() {
+            if self.pending[i].0 > t + 1e-9 {
+                i += 1;
+                continue;
+            }
+            let (_, captured, fix) = self.pending.remove(i);
+            let then = self
+                .history
+                .iter()
+                .rev()
+                .find(|(tt, _)| *tt <= captured + 1e-9)
+                .map(|(_, n)| *n);
+            match fix {
+                Fix::Pose {
+                    position,
+                    sigma,
+                    attitude,
+                } => {
+                    let q_fix = UnitQuaternion::from_euler_angles(
+                        attitude.roll,
+                        attitude.pitch,
+                        attitude.yaw,
+                    );
+                    match (self.nav.as_mut(), then) {
+                        (Some(n), Some(then)) => {
+                            // a Kalman update per axis: the dead reckoning's variance against
+                            // the fix's; a fix beyond five sigmas of both is refused
+                            let miss = position - then.position;
+                            let mut taken = Vector3::zeros();
+                            for k in 0..3 {
+                                let r = sigma[k] * sigma[k];
+                                if miss[k].abs() > 5.0 * (n.variance[k] + r).sqrt() {
+                                    continue;
+                                }
+                                let gain = n.variance[k] / (n.variance[k] + r);
+                                taken[k] = gain * miss[k];
+                                n.variance[k] *= 1.0 - gain;
+                            }
+                            n.position += taken;
+                            n.attitude = n.attitude.nlerp(
+                                &(q_fix * then.attitude.inverse() * n.attitude),
+                                self.p.attitude_gain,
+                            );
+                            // what keeps being corrected is wind
+                            let since = (captured - self.last_runway).clamp(0.1, 5.0);
+                            n.wind_ned += taken * (self.p.wind_gain / since);
+                        }
+                        _ => {
+                            self.nav = Some(Nav {
+                                position,
+                                velocity_ned: Vector3::zeros(),
+                                attitude: q_fix,
+                                wind_ned: Vector3::zeros(),
+                                variance: sigma.component_mul(&sigma),
+                            });
+                        }
+                    }
+                    self.last_runway = captured;
+                }
+                Fix::Level { roll, pitch } => {
+                    if let (Some(n), Some(then)) = (self.nav.as_mut(), then) {
+                        // a horizon that disagrees with the gyro-held attitude by more than the
+                        // gate is something else (a treeline, the runway's edge): refused
+                        let (r0, p0, y0) = then.attitude.euler_angles();
+                        let gate = self.p.horizon_gate;
+                        if (roll - r0).abs() < gate && (pitch - p0).abs() < gate {
+                            let fixed = UnitQuaternion::from_euler_angles(roll, pitch, y0);
+                            n.attitude = n.attitude.nlerp(
+                                &(fixed * then.attitude.inverse() * n.attitude),
+                                self.p.horizon_gain,
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
