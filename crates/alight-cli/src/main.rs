@@ -8,7 +8,9 @@ mod frames;
 mod horizon;
 mod overlay;
 mod render;
+mod report;
 mod runway;
+mod simulate;
 mod target;
 
 use clap::{Parser, Subcommand};
@@ -33,6 +35,8 @@ enum Command {
     Runway(runway::RunwayArgs),
     /// Recognise the landing marker (the T) and the vehicle's 6-DOF pose relative to it, in images or a Y4M stream.
     Target(target::TargetArgs),
+    /// Fly a vision-guided landing in closed loop (flight model, wind, rendered frames, detectors, autopilot).
+    Simulate(simulate::SimulateArgs),
     /// Score a detector on a labelled set (real frames or `alight render` output).
     Eval(eval::EvalArgs),
     /// Render scenes with exact truth: horizon, runway approach or landing target.
@@ -45,6 +49,7 @@ fn main() -> ExitCode {
         Command::Horizon(args) => horizon::run(&args),
         Command::Runway(args) => runway::run(&args),
         Command::Target(args) => target::run(&args),
+        Command::Simulate(args) => simulate::run(&args),
         Command::Eval(args) => eval::run(&args),
         Command::Render(args) => render::run(&args),
     };

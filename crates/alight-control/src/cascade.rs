@@ -28,9 +28,10 @@ pub enum Guidance {
     Scheduled,
 }
 
-/// Gains of the cascade (the scenario file's `[autopilot]` table).
+/// Gains of the cascade (the scenario file's `[autopilot.gains]` table; any field left out
+/// keeps its default).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(deny_unknown_fields, default)]
 pub struct Gains {
     /// Bank error (rad) to aileron (rad), with roll-rate damping.
     pub bank: PiGains,

@@ -103,6 +103,8 @@ pub struct Tick {
     pub time_s: f64,
     /// True state.
     pub state: State,
+    /// True airspeed, m/s.
+    pub airspeed_mps: f64,
     /// What the autopilot was told (nothing before the first estimate).
     pub estimate: Option<Estimate>,
     /// What it commanded.
@@ -205,6 +207,7 @@ pub fn fly(
         log.push(Tick {
             time_s: t,
             state: s,
+            airspeed_mps: va,
             estimate: est,
             command: cmd,
         });

@@ -93,6 +93,14 @@ enum Fix {
     },
 }
 
+/// The forward camera's pose for an aircraft state (camera at the centre of gravity).
+pub fn camera_pose(s: &State) -> CameraPose {
+    CameraPose {
+        position_m: s.position,
+        world_from_cam: nalgebra::Rotation3::from(s.attitude) * Mount::Forward.body_from_cam(),
+    }
+}
+
 /// Counters of what vision did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct VisionStats {
@@ -104,6 +112,8 @@ pub struct VisionStats {
     pub horizon_fixes: usize,
     /// Seconds since the last runway fix (at the last step).
     pub since_runway_s: f64,
+    /// The wind estimate at the last step, NED m/s.
+    pub wind_ned: [f64; 3],
 }
 
 /// The estimator.
@@ -185,6 +195,7 @@ impl VisionNav {
             self.history.pop_front();
         }
         self.stats.since_runway_s = t - self.last_runway;
+        self.stats.wind_ned = [n.wind_ned.x, n.wind_ned.y, n.wind_ned.z];
         let (roll, pitch, yaw) = n.attitude.euler_angles();
         let (d, y, h) = (-n.position.x, n.position.y, -n.position.z);
         Some(Estimate {
@@ -204,11 +215,7 @@ impl VisionNav {
 
     /// Renders the camera's frame from the truth and runs the detectors due.
     fn look(&mut self, t: f64, truth: &State) {
-        let world_from_body = nalgebra::Rotation3::from(truth.attitude);
-        self.scene.pose = CameraPose {
-            position_m: truth.position,
-            world_from_cam: world_from_body * Mount::Forward.body_from_cam(),
-        };
+        self.scene.pose = camera_pose(truth);
         let Ok(frame) = shoot(&self.scene, &self.camera, &self.quality, &mut self.rng) else {
             return;
         };

@@ -1,0 +1,326 @@
+//! `alight simulate [SCENARIO.toml]`: a vision-guided fixed-wing landing in closed loop. Every
+//! camera frame is rendered from the true state, the runway and horizon detectors run on it,
+//! the autopilot acts on their estimates; the flight model, wind and turbulence do the rest.
+//! Writes the log (CSV and JSON Lines), `summary.json`, annotated frames and `report.html`.
+
+use crate::report;
+use alight_control::cascade::{Gains, Guidance};
+use alight_geometry::Camera;
+use alight_sim::fixed_wing::{trim, Airframe};
+use alight_sim::landing::{fly, Approach, Flight, Tick};
+use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions};
+use alight_sim::vision_nav::{VisionNav, VisionParams};
+use alight_sim::wind::Dryden;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use serde::Deserialize;
+use serde_json::json;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// Scenario file (TOML); default: the built-in approach (1.5 km, 3 deg, 25 m/s, a 2 m/s
+    /// crosswind, light turbulence).
+    scenario: Option<PathBuf>,
+    /// Output folder.
+    #[arg(long, default_value = "alight-sim-out")]
+    out: PathBuf,
+    /// Seed (overrides the scenario's).
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+/// The scenario file: every table and key optional.
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct Scenario {
+    seed: Option<u64>,
+    approach: ApproachFile,
+    vision: VisionFile,
+    autopilot: AutopilotFile,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct ApproachFile {
+    start_distance_m: f64,
+    start_lateral_m: f64,
+    start_height_offset_m: f64,
+    glide_deg: f64,
+    airspeed_mps: f64,
+    aim_m: f64,
+    wind_ned_mps: [f64; 3],
+    turbulence: String,
+    control_hz: f64,
+    max_time_s: f64,
+}
+
+impl Default for ApproachFile {
+    fn default() -> Self {
+        let a = Approach::default();
+        ApproachFile {
+            start_distance_m: a.start_distance_m,
+            start_lateral_m: a.start_lateral_m,
+            start_height_offset_m: a.start_height_offset_m,
+            glide_deg: a.glide.to_degrees(),
+            airspeed_mps: a.airspeed,
+            aim_m: a.aim_m,
+            wind_ned_mps: [a.wind_ned.x, a.wind_ned.y, a.wind_ned.z],
+            turbulence: "light".to_string(),
+            control_hz: a.control_hz,
+            max_time_s: a.max_time_s,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct VisionFile {
+    width: u32,
+    height: u32,
+    hfov_deg: f64,
+    runway_hz: f64,
+    horizon_hz: f64,
+    latency_s: f64,
+}
+
+impl Default for VisionFile {
+    fn default() -> Self {
+        let v = VisionParams::default();
+        VisionFile {
+            width: 360,
+            height: 240,
+            hfov_deg: 50.0,
+            runway_hz: v.runway_hz,
+            horizon_hz: v.horizon_hz,
+            latency_s: v.latency_s,
+        }
+    }
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+struct AutopilotFile {
+    guidance: Guidance,
+    gains: Gains,
+}
+
+impl Default for AutopilotFile {
+    fn default() -> Self {
+        AutopilotFile {
+            guidance: Guidance::Scheduled,
+            gains: Gains::default(),
+        }
+    }
+}
+
+fn read_scenario(path: &Option<PathBuf>) -> Result<Scenario> {
+    let Some(p) = path else {
+        return Ok(Scenario::default());
+    };
+    let text = std::fs::read_to_string(p)
+        .with_context(|| format!("{}: cannot read scenario", p.display()))?;
+    toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", p.display(), e.message()))
+}
+
+fn approach_of(f: &ApproachFile, seed: u64) -> Result<Approach> {
+    let pos = |v: f64, name: &str| -> Result<f64> {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("scenario approach.{name} = {v}: must be above 0");
+        }
+        Ok(v)
+    };
+    let turbulence = match f.turbulence.as_str() {
+        "calm" | "none" => Dryden::calm(),
+        "light" => Dryden::light(),
+        "moderate" => Dryden::moderate(),
+        t => bail!("scenario approach.turbulence = {t:?}: expected calm, light or moderate"),
+    };
+    if !f.wind_ned_mps.iter().all(|v| v.is_finite()) || !f.start_lateral_m.is_finite() {
+        bail!("scenario approach: wind and offsets must be finite");
+    }
+    Ok(Approach {
+        start_distance_m: pos(f.start_distance_m, "start_distance_m")?,
+        start_lateral_m: f.start_lateral_m,
+        start_height_offset_m: f.start_height_offset_m,
+        glide: pos(f.glide_deg, "glide_deg")?.to_radians(),
+        airspeed: pos(f.airspeed_mps, "airspeed_mps")?,
+        aim_m: f.aim_m,
+        wind_ned: nalgebra::Vector3::from(f.wind_ned_mps),
+        turbulence,
+        seed,
+        control_hz: pos(f.control_hz, "control_hz")?,
+        gear_height_m: Approach::default().gear_height_m,
+        max_time_s: pos(f.max_time_s, "max_time_s")?,
+    })
+}
+
+pub fn run(a: &SimulateArgs) -> Result<()> {
+    let sc = read_scenario(&a.scenario)?;
+    let seed = a.seed.or(sc.seed).unwrap_or(1);
+    let named = |e: anyhow::Error| match &a.scenario {
+        Some(p) => e.context(p.display().to_string()),
+        None => e,
+    };
+    let ap = approach_of(&sc.approach, seed).map_err(named)?;
+    let v = &sc.vision;
+    let cam = Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?;
+    let airframe = Airframe::aerosonde();
+    let trimmed = trim(&airframe, ap.airspeed, -ap.glide).with_context(|| {
+        format!(
+            "the Aerosonde cannot trim at {} m/s on a {} deg path",
+            ap.airspeed,
+            ap.glide.to_degrees()
+        )
+    })?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("{}: cannot create output folder", a.out.display()))?;
+    let (scene, _) = runway_scene(&cam, &RunwayOptions::default(), &mut frame_rng(seed, 0), "");
+    let params = VisionParams {
+        runway_hz: v.runway_hz,
+        horizon_hz: v.horizon_hz,
+        latency_s: v.latency_s,
+        alpha_trim: trimmed.alpha,
+        ..VisionParams::default()
+    };
+    let mut nav = VisionNav::new(params, cam, scene.clone(), frame_rng(seed, 1));
+    let bar = indicatif::ProgressBar::new(ap.max_time_s.ceil() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:30}] {pos}/{len} s simulated, {elapsed_precise}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message("simulate");
+    let wall = std::time::Instant::now();
+    let flight = fly(
+        &airframe,
+        &ap,
+        sc.autopilot.guidance,
+        sc.autopilot.gains,
+        |t, s, va| {
+            bar.set_position(t as u64);
+            nav.step(t, s, va)
+        },
+    )
+    .context("the approach does not trim")?;
+    bar.finish_and_clear();
+    let wall_s = wall.elapsed().as_secs_f64();
+    write_logs(&a.out, &flight.log)?;
+    let duration_s = flight.log.last().map_or(0.0, |k| k.time_s);
+    let td = flight.touchdown;
+    let summary = json!({
+        "outcome": flight.outcome,
+        "touchdown_along_m": td.map(|t| t.along_m),
+        "touchdown_lateral_m": td.map(|t| t.lateral_m),
+        "sink_rate_mps": td.map(|t| t.sink_rate_mps),
+        "bank_at_touchdown_deg": td.map(|t| t.bank_deg),
+        "pitch_at_touchdown_deg": td.map(|t| t.pitch_deg),
+        "heading_at_touchdown_deg": td.map(|t| t.heading_deg),
+        "max_abs_bank_last_100m_deg": flight.max_abs_bank_last_100m_deg,
+        "duration_s": duration_s,
+        "wall_s": wall_s,
+        "real_time_factor": duration_s / wall_s.max(1e-9),
+        "seed": seed,
+        "guidance": sc.autopilot.guidance,
+        "vision": {
+            "frames": nav.stats.frames,
+            "runway_fixes": nav.stats.runway_fixes,
+            "horizon_fixes": nav.stats.horizon_fixes,
+            "wind_estimate_ned_mps": nav.stats.wind_ned,
+        },
+    });
+    std::fs::write(
+        a.out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )
+    .with_context(|| format!("{}: cannot write summary.json", a.out.display()))?;
+    let frames = report::annotated_frames(&a.out, &flight, &scene, &cam)?;
+    report::write_html(&a.out, &flight, &ap, &summary, &frames)?;
+    print_summary(&flight, duration_s, wall_s, &a.out);
+    Ok(())
+}
+
+fn print_summary(f: &Flight, duration_s: f64, wall_s: f64, out: &Path) {
+    match f.touchdown {
+        Some(td) => println!(
+            "{:?}: touchdown {:.0} m past the threshold, {:.1} m {} of the centreline, sink {:.2} m/s, bank {:.1} deg; max bank over the last 100 m {:.1} deg",
+            f.outcome,
+            td.along_m,
+            td.lateral_m.abs(),
+            if td.lateral_m >= 0.0 { "right" } else { "left" },
+            td.sink_rate_mps,
+            td.bank_deg,
+            f.max_abs_bank_last_100m_deg
+        ),
+        None => println!("{:?}: no touchdown", f.outcome),
+    }
+    println!(
+        "{duration_s:.1} s simulated in {wall_s:.1} s ({:.1}x real time); {}/report.html",
+        duration_s / wall_s.max(1e-9),
+        out.display()
+    );
+}
+
+fn write_logs(out: &Path, log: &[Tick]) -> Result<()> {
+    let csv_path = out.join("log.csv");
+    let jsonl_path = out.join("log.jsonl");
+    let mut csv = std::io::BufWriter::new(
+        std::fs::File::create(&csv_path).with_context(|| format!("{}", csv_path.display()))?,
+    );
+    let mut jl = std::io::BufWriter::new(
+        std::fs::File::create(&jsonl_path).with_context(|| format!("{}", jsonl_path.display()))?,
+    );
+    writeln!(
+        csv,
+        "time_s,x_m,y_m,height_m,roll_deg,pitch_deg,yaw_deg,airspeed_mps,est_distance_m,est_lateral_m,est_height_m,est_roll_deg,est_pitch_deg,est_heading_deg,elevator_deg,aileron_deg,rudder_deg,throttle"
+    )?;
+    for k in log {
+        let (r, p, y) = k.state.attitude.euler_angles();
+        let pos = k.state.position;
+        let c = k.command;
+        let e = k.estimate;
+        let f = |v: Option<f64>| v.map_or(String::new(), |x| format!("{x:.4}"));
+        writeln!(
+            csv,
+            "{:.3},{:.3},{:.3},{:.3},{:.4},{:.4},{:.4},{:.3},{},{},{},{},{},{},{:.4},{:.4},{:.4},{:.4}",
+            k.time_s,
+            pos.x,
+            pos.y,
+            -pos.z,
+            r.to_degrees(),
+            p.to_degrees(),
+            y.to_degrees(),
+            k.airspeed_mps,
+            f(e.map(|e| e.distance_m)),
+            f(e.map(|e| e.lateral_m)),
+            f(e.map(|e| e.height_m)),
+            f(e.map(|e| e.bank.to_degrees())),
+            f(e.map(|e| e.pitch.to_degrees())),
+            f(e.map(|e| e.heading.to_degrees())),
+            c.elevator.to_degrees(),
+            c.aileron.to_degrees(),
+            c.rudder.to_degrees(),
+            c.throttle
+        )?;
+        let rec = json!({
+            "time_s": k.time_s,
+            "truth": {
+                "position_m": [pos.x, pos.y, pos.z],
+                "roll_deg": r.to_degrees(), "pitch_deg": p.to_degrees(), "yaw_deg": y.to_degrees(),
+                "airspeed_mps": k.airspeed_mps,
+            },
+            "estimate": e.map(|e| json!({
+                "distance_m": e.distance_m, "lateral_m": e.lateral_m, "height_m": e.height_m,
+                "roll_deg": e.bank.to_degrees(), "pitch_deg": e.pitch.to_degrees(),
+                "heading_deg": e.heading.to_degrees(), "airspeed_mps": e.airspeed,
+            })),
+            "command": c,
+        });
+        writeln!(jl, "{}", serde_json::to_string(&rec)?)?;
+    }
+    csv.flush()?;
+    jl.flush()?;
+    Ok(())
+}
