@@ -238,13 +238,14 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     .with_context(|| format!("{}: cannot write summary.json", a.out.display()))?;
     let frames = report::annotated_frames(&a.out, &flight, &scene, &cam)?;
     report::write_html(&a.out, &flight, &ap, &summary, &frames)?;
-    print_summary(&flight, duration_s, wall_s, &a.out);
-    Ok(())
+    print_summary(&flight, duration_s, wall_s, &a.out)
 }
 
-fn print_summary(f: &Flight, duration_s: f64, wall_s: f64, out: &Path) {
+fn print_summary(f: &Flight, duration_s: f64, wall_s: f64, out: &Path) -> Result<()> {
+    let mut o = std::io::stdout().lock();
     match f.touchdown {
-        Some(td) => println!(
+        Some(td) => writeln!(
+            o,
             "{:?}: touchdown {:.0} m past the threshold, {:.1} m {} of the centreline, sink {:.2} m/s, bank {:.1} deg; max bank over the last 100 m {:.1} deg",
             f.outcome,
             td.along_m,
@@ -253,14 +254,16 @@ fn print_summary(f: &Flight, duration_s: f64, wall_s: f64, out: &Path) {
             td.sink_rate_mps,
             td.bank_deg,
             f.max_abs_bank_last_100m_deg
-        ),
-        None => println!("{:?}: no touchdown", f.outcome),
+        )?,
+        None => writeln!(o, "{:?}: no touchdown", f.outcome)?,
     }
-    println!(
+    writeln!(
+        o,
         "{duration_s:.1} s simulated in {wall_s:.1} s ({:.1}x real time); {}/report.html",
         duration_s / wall_s.max(1e-9),
         out.display()
-    );
+    )?;
+    Ok(())
 }
 
 fn write_logs(out: &Path, log: &[Tick]) -> Result<()> {

@@ -68,6 +68,15 @@ pub struct Gains {
     pub flare_height_m: f64,
     /// Scheduled guidance: time constant of the flare's exponential (sink = height / tau), s.
     pub flare_tau_s: f64,
+    /// Go around when the position has not been fixed for this long at the decision height,
+    /// seconds; higher up the coast allowed grows in proportion to the height.
+    pub max_coast_s: f64,
+    /// Below this height the landing is committed: coasting continues, metres.
+    pub decision_height_m: f64,
+    /// Go around when farther off the centreline than this at the decision height, metres.
+    pub max_lateral_at_decision_m: f64,
+    /// Pitch of the climb-out above the trim, radians.
+    pub go_around_pitch: f64,
 }
 
 impl Default for Gains {
@@ -152,6 +161,10 @@ impl Default for Gains {
             low_bank_limit: deg(3.0),
             flare_height_m: 4.0,
             flare_tau_s: 3.0,
+            max_coast_s: 4.0,
+            decision_height_m: 12.0,
+            max_lateral_at_decision_m: 12.0,
+            go_around_pitch: deg(8.0),
         }
     }
 }
@@ -181,6 +194,8 @@ pub struct Estimate {
     pub airspeed: f64,
     /// Body rates (roll, pitch, yaw), rad/s.
     pub rates: [f64; 3],
+    /// Seconds since the last position fix (0 for a continuous source).
+    pub fix_age_s: f64,
 }
 
 /// What the autopilot is asked to fly.
@@ -215,6 +230,7 @@ pub struct Autopilot {
     trim: Controls,
     trim_pitch: f64,
     flaring: bool,
+    going_around: bool,
 }
 
 impl Autopilot {
@@ -236,7 +252,14 @@ impl Autopilot {
             trim,
             trim_pitch,
             flaring: false,
+            going_around: false,
         }
+    }
+
+    /// True once the approach has been abandoned (vision lost too long above the decision
+    /// height, or too far off the centreline there): the climb-out is flown.
+    pub fn going_around(&self) -> bool {
+        self.going_around
     }
 
     /// True once the flare has begun (scheduled guidance).
@@ -247,6 +270,31 @@ impl Autopilot {
     /// The actuator commands for the next `dt` seconds.
     pub fn update(&mut self, e: &Estimate, c: &Command, dt: f64) -> Controls {
         let [p, q, r] = e.rates;
+        let g = self.gains;
+        // far out there is time to find the runway again: the coast allowed grows with height
+        let coast = g.max_coast_s * (e.height_m / g.decision_height_m).max(1.0);
+        if !self.flaring && e.height_m > g.decision_height_m && e.fix_age_s > coast {
+            self.going_around = true;
+        }
+        if !self.flaring
+            && e.height_m <= g.decision_height_m
+            && e.lateral_m.abs() > g.max_lateral_at_decision_m
+        {
+            self.going_around = true;
+        }
+        if self.going_around {
+            // climb out on the runway heading, wings level, full power
+            let bank_cmd = self.heading.update(wrap(-e.heading), 0.0, dt);
+            let aileron = self.bank.update(bank_cmd - e.bank, p, dt);
+            let pitch_cmd = self.trim_pitch + g.go_around_pitch;
+            let elevator = self.trim.elevator - self.pitch.update(pitch_cmd - e.pitch, q, dt);
+            return Controls {
+                elevator,
+                aileron,
+                rudder: self.trim.rudder + g.yaw_damper * r,
+                throttle: 1.0,
+            };
+        }
         if self.guidance == Guidance::Scheduled && e.height_m < self.gains.flare_height_m {
             self.flaring = true;
         }

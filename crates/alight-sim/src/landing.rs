@@ -142,6 +142,7 @@ pub fn true_estimate(s: &State, airspeed: f64) -> Estimate {
         climb_mps: -v_ned.z,
         airspeed,
         rates: [s.rates.x, s.rates.y, s.rates.z],
+        fix_age_s: 0.0,
     }
 }
 
@@ -231,6 +232,11 @@ pub fn fly(
                 max_abs_bank_last_100m_deg: last,
                 log,
             });
+        }
+        // a go-around ends the flight once it has climbed back to the approach's start height
+        let start_height = (ap.start_distance_m + ap.aim_m) * ap.glide.tan();
+        if pilot.going_around() && -s.position.z > start_height.max(50.0) {
+            break;
         }
         if s.position.x > 2000.0 {
             break;

@@ -210,6 +210,7 @@ impl VisionNav {
             climb_mps: -n.velocity_ned.z,
             airspeed: va_meas,
             rates: [gyro.x, gyro.y, gyro.z],
+            fix_age_s: t - self.last_runway,
         })
     }
 

@@ -81,3 +81,35 @@ fn the_document_cascade_has_no_flare_and_lands_short_and_hard() {
         assert_eq!(doc.outcome, Outcome::Crash);
     }
 }
+
+#[test]
+fn vision_lost_for_too_long_goes_around_instead_of_landing_blind() {
+    // the estimates stop being fixed 700 m out (their age grows): past the allowed coast the
+    // approach is abandoned and the aircraft climbs back out, it does not descend blind
+    let a = Airframe::aerosonde();
+    let ap = Approach::default();
+    let mut last_fix = 0.0;
+    let f = fly(
+        &a,
+        &ap,
+        Guidance::Scheduled,
+        Gains::default(),
+        |t, s, va| {
+            let mut e = true_estimate(s, va);
+            if -s.position.x > 700.0 {
+                last_fix = t;
+            }
+            e.fix_age_s = t - last_fix;
+            Some(e)
+        },
+    )
+    .unwrap();
+    assert_eq!(f.outcome, Outcome::GoAround);
+    assert!(f.touchdown.is_none());
+    let lowest = f
+        .log
+        .iter()
+        .map(|k| -k.state.position.z)
+        .fold(f64::INFINITY, f64::min);
+    assert!(lowest > 20.0, "went down to {lowest} m");
+}
