@@ -1,6 +1,7 @@
 //! `alight`: vision-based landing for unmanned aircraft. One subcommand per job.
 
 mod camera_file;
+mod campaign;
 mod eval;
 mod eval_runway;
 mod eval_target;

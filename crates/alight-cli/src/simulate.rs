@@ -8,8 +8,8 @@ use alight_control::cascade::{Gains, Guidance};
 use alight_geometry::Camera;
 use alight_sim::fixed_wing::{trim, Airframe};
 use alight_sim::landing::{fly, Approach, Flight, Tick};
-use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions};
-use alight_sim::vision_nav::{VisionNav, VisionParams};
+use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions, Scene};
+use alight_sim::vision_nav::{VisionNav, VisionParams, VisionStats};
 use alight_sim::wind::Dryden;
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -29,6 +29,14 @@ pub struct SimulateArgs {
     /// Seed (overrides the scenario's).
     #[arg(long)]
     seed: Option<u64>,
+    /// Monte Carlo: this many runs, each drawing its start offsets (+-100 m lateral, +-30 m
+    /// vertical), crosswind (up to 5 m/s either way), turbulence and scene from the seed;
+    /// writes `runs.csv` and `campaign.json` instead of one flight's log.
+    #[arg(long)]
+    runs: Option<usize>,
+    /// Monte Carlo: parallel jobs (default: all cores).
+    #[arg(long)]
+    jobs: Option<usize>,
 }
 
 /// The scenario file: every table and key optional.
@@ -156,6 +164,81 @@ fn approach_of(f: &ApproachFile, seed: u64) -> Result<Approach> {
     })
 }
 
+/// What every flight of a scenario shares.
+#[derive(Clone)]
+pub struct Setup {
+    /// The camera of the vision loop.
+    pub cam: Camera,
+    /// The airframe.
+    pub airframe: Airframe,
+    /// Outer loops.
+    pub guidance: Guidance,
+    /// Autopilot gains.
+    pub gains: Gains,
+    /// Vision rates and latency (the trim angle of attack filled in per approach).
+    pub vision: VisionParams,
+}
+
+/// One vision-guided flight: the flight, what vision did, the scene it looked at, wall seconds.
+pub fn fly_once(
+    s: &Setup,
+    ap: &Approach,
+    seed: u64,
+    mut on_time: impl FnMut(f64),
+) -> Result<(Flight, VisionStats, Scene, f64)> {
+    let trimmed = trim(&s.airframe, ap.airspeed, -ap.glide).with_context(|| {
+        format!(
+            "the Aerosonde cannot trim at {} m/s on a {} deg path",
+            ap.airspeed,
+            ap.glide.to_degrees()
+        )
+    })?;
+    let (scene, _) = runway_scene(
+        &s.cam,
+        &RunwayOptions::default(),
+        &mut frame_rng(seed, 0),
+        "",
+    );
+    let params = VisionParams {
+        alpha_trim: trimmed.alpha,
+        ..s.vision
+    };
+    let mut nav = VisionNav::new(params, s.cam, scene.clone(), frame_rng(seed, 1));
+    let wall = std::time::Instant::now();
+    let flight = fly(&s.airframe, ap, s.guidance, s.gains, |t, st, va| {
+        on_time(t);
+        nav.step(t, st, va)
+    })
+    .context("the approach does not trim")?;
+    Ok((flight, nav.stats, scene, wall.elapsed().as_secs_f64()))
+}
+
+/// The summary of one flight (`summary.json`, a row of `runs.csv`).
+pub fn summary_of(f: &Flight, stats: &VisionStats, seed: u64, wall_s: f64) -> serde_json::Value {
+    let duration_s = f.log.last().map_or(0.0, |k| k.time_s);
+    let td = f.touchdown;
+    json!({
+        "outcome": f.outcome,
+        "touchdown_along_m": td.map(|t| t.along_m),
+        "touchdown_lateral_m": td.map(|t| t.lateral_m),
+        "sink_rate_mps": td.map(|t| t.sink_rate_mps),
+        "bank_at_touchdown_deg": td.map(|t| t.bank_deg),
+        "pitch_at_touchdown_deg": td.map(|t| t.pitch_deg),
+        "heading_at_touchdown_deg": td.map(|t| t.heading_deg),
+        "max_abs_bank_last_100m_deg": f.max_abs_bank_last_100m_deg,
+        "duration_s": duration_s,
+        "wall_s": wall_s,
+        "real_time_factor": duration_s / wall_s.max(1e-9),
+        "seed": seed,
+        "vision": {
+            "frames": stats.frames,
+            "runway_fixes": stats.runway_fixes,
+            "horizon_fixes": stats.horizon_fixes,
+            "wind_estimate_ned_mps": stats.wind_ned,
+        },
+    })
+}
+
 pub fn run(a: &SimulateArgs) -> Result<()> {
     let sc = read_scenario(&a.scenario)?;
     let seed = a.seed.or(sc.seed).unwrap_or(1);
@@ -165,26 +248,23 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     };
     let ap = approach_of(&sc.approach, seed).map_err(named)?;
     let v = &sc.vision;
-    let cam = Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?;
-    let airframe = Airframe::aerosonde();
-    let trimmed = trim(&airframe, ap.airspeed, -ap.glide).with_context(|| {
-        format!(
-            "the Aerosonde cannot trim at {} m/s on a {} deg path",
-            ap.airspeed,
-            ap.glide.to_degrees()
-        )
-    })?;
+    let setup = Setup {
+        cam: Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?,
+        airframe: Airframe::aerosonde(),
+        guidance: sc.autopilot.guidance,
+        gains: sc.autopilot.gains,
+        vision: VisionParams {
+            runway_hz: v.runway_hz,
+            horizon_hz: v.horizon_hz,
+            latency_s: v.latency_s,
+            ..VisionParams::default()
+        },
+    };
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create output folder", a.out.display()))?;
-    let (scene, _) = runway_scene(&cam, &RunwayOptions::default(), &mut frame_rng(seed, 0), "");
-    let params = VisionParams {
-        runway_hz: v.runway_hz,
-        horizon_hz: v.horizon_hz,
-        latency_s: v.latency_s,
-        alpha_trim: trimmed.alpha,
-        ..VisionParams::default()
-    };
-    let mut nav = VisionNav::new(params, cam, scene.clone(), frame_rng(seed, 1));
+    if let Some(n) = a.runs {
+        return crate::campaign::run(&setup, &ap, seed, n, a.jobs, &a.out);
+    }
     let bar = indicatif::ProgressBar::new(ap.max_time_s.ceil() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -193,50 +273,19 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_message("simulate");
-    let wall = std::time::Instant::now();
-    let flight = fly(
-        &airframe,
-        &ap,
-        sc.autopilot.guidance,
-        sc.autopilot.gains,
-        |t, s, va| {
-            bar.set_position(t as u64);
-            nav.step(t, s, va)
-        },
-    )
-    .context("the approach does not trim")?;
+    let (flight, stats, scene, wall_s) =
+        fly_once(&setup, &ap, seed, |t| bar.set_position(t as u64))?;
     bar.finish_and_clear();
-    let wall_s = wall.elapsed().as_secs_f64();
     write_logs(&a.out, &flight.log)?;
     let duration_s = flight.log.last().map_or(0.0, |k| k.time_s);
-    let td = flight.touchdown;
-    let summary = json!({
-        "outcome": flight.outcome,
-        "touchdown_along_m": td.map(|t| t.along_m),
-        "touchdown_lateral_m": td.map(|t| t.lateral_m),
-        "sink_rate_mps": td.map(|t| t.sink_rate_mps),
-        "bank_at_touchdown_deg": td.map(|t| t.bank_deg),
-        "pitch_at_touchdown_deg": td.map(|t| t.pitch_deg),
-        "heading_at_touchdown_deg": td.map(|t| t.heading_deg),
-        "max_abs_bank_last_100m_deg": flight.max_abs_bank_last_100m_deg,
-        "duration_s": duration_s,
-        "wall_s": wall_s,
-        "real_time_factor": duration_s / wall_s.max(1e-9),
-        "seed": seed,
-        "guidance": sc.autopilot.guidance,
-        "vision": {
-            "frames": nav.stats.frames,
-            "runway_fixes": nav.stats.runway_fixes,
-            "horizon_fixes": nav.stats.horizon_fixes,
-            "wind_estimate_ned_mps": nav.stats.wind_ned,
-        },
-    });
+    let mut summary = summary_of(&flight, &stats, seed, wall_s);
+    summary["guidance"] = json!(setup.guidance);
     std::fs::write(
         a.out.join("summary.json"),
         serde_json::to_string_pretty(&summary)?,
     )
     .with_context(|| format!("{}: cannot write summary.json", a.out.display()))?;
-    let frames = report::annotated_frames(&a.out, &flight, &scene, &cam)?;
+    let frames = report::annotated_frames(&a.out, &flight, &scene, &setup.cam)?;
     report::write_html(&a.out, &flight, &ap, &summary, &frames)?;
     print_summary(&flight, duration_s, wall_s, &a.out)
 }

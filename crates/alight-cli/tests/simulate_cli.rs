@@ -74,3 +74,49 @@ fn a_bad_scenario_is_named_in_one_line() {
         assert!(err.contains(name), "{err}");
     }
 }
+
+#[test]
+fn a_campaign_is_reproducible_whatever_the_jobs() {
+    let d = tmp("campaign");
+    let sc = d.join("short.toml");
+    std::fs::write(&sc, "seed = 4\n[approach]\nstart_distance_m = 500.0\n").unwrap();
+    let mut tables = Vec::new();
+    for jobs in ["1", "2"] {
+        let out = d.join(format!("out{jobs}"));
+        let o = run_ok(
+            alight()
+                .arg("simulate")
+                .arg(&sc)
+                .args(["--runs", "2", "--jobs", jobs, "--out"])
+                .arg(&out),
+        );
+        assert!(String::from_utf8_lossy(&o.stdout).contains("2 runs"));
+        let c: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("campaign.json")).unwrap())
+                .unwrap();
+        let n: u64 = ["landed", "go_around", "crash"]
+            .iter()
+            .map(|k| c["outcomes"][k].as_u64().unwrap())
+            .sum();
+        assert_eq!(n, 2);
+        assert!(c["landed_within_limits"].is_u64() && c["dispersion"].is_object());
+        // every column but the wall time
+        let csv = std::fs::read_to_string(out.join("runs.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let wall = header.iter().position(|h| *h == "wall_s").unwrap();
+        let rows: Vec<Vec<String>> = csv
+            .lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .enumerate()
+                    .filter(|(i, _)| *i != wall)
+                    .map(|(_, c)| c.to_string())
+                    .collect()
+            })
+            .collect();
+        assert_eq!(rows.len(), 2);
+        tables.push(rows);
+    }
+    assert_eq!(tables[0], tables[1], "the same seed gives the same runs");
+}

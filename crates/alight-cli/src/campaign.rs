@@ -1,0 +1,164 @@
+//! `alight simulate --runs N --jobs J`: a Monte Carlo campaign of vision-guided landings. Each
+//! run draws its start offsets, crosswind, turbulence and scene from the campaign's seed and
+//! its index (reproducible, whatever the number of jobs); the runs go in parallel (rayon).
+
+use crate::simulate::{fly_once, summary_of, Setup};
+use alight_sim::landing::{Approach, Outcome};
+use anyhow::{Context, Result};
+use rand::Rng;
+use rayon::prelude::*;
+use serde_json::{json, Value};
+use std::io::Write;
+use std::path::Path;
+
+/// The landing limits: within 3 m of the centreline, 100-400 m past the threshold, a
+/// sink rate up to 1.5 m/s, bank within 5 deg over the last 100 m.
+fn within_limits(s: &Value) -> bool {
+    let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+    s["outcome"] == "landed"
+        && f("touchdown_lateral_m").abs() <= 3.0
+        && (100.0..=400.0).contains(&f("touchdown_along_m"))
+        && f("sink_rate_mps") <= 1.5
+        && f("max_abs_bank_last_100m_deg") <= 5.0
+}
+
+fn mean_std(v: &[f64]) -> (f64, f64) {
+    let n = v.len().max(1) as f64;
+    let m = v.iter().sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
+    (m, var.sqrt())
+}
+
+pub fn run(
+    setup: &Setup,
+    base: &Approach,
+    seed: u64,
+    runs: usize,
+    jobs: Option<usize>,
+    out: &Path,
+) -> Result<()> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .context("--jobs")?;
+    let bar = indicatif::ProgressBar::new(runs as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "campaign [{bar:30}] {pos}/{len} runs, {elapsed_precise}, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    let wall = std::time::Instant::now();
+    let results: Vec<Result<Value>> = pool.install(|| {
+        (0..runs)
+            .into_par_iter()
+            .map(|i| {
+                let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+                let mut rng = alight_sim::scenario::frame_rng(run_seed, u64::MAX);
+                let ap = Approach {
+                    start_lateral_m: rng.random_range(-100.0..=100.0),
+                    start_height_offset_m: rng.random_range(-30.0..=30.0),
+                    wind_ned: nalgebra::Vector3::new(0.0, rng.random_range(-5.0..=5.0), 0.0),
+                    seed: run_seed,
+                    ..*base
+                };
+                let (f, stats, _, wall_s) = fly_once(setup, &ap, run_seed, |_| {})?;
+                let mut s = summary_of(&f, &stats, run_seed, wall_s);
+                s["run"] = json!(i);
+                s["start_lateral_m"] = json!(ap.start_lateral_m);
+                s["start_height_offset_m"] = json!(ap.start_height_offset_m);
+                s["crosswind_mps"] = json!(ap.wind_ned.y);
+                bar.inc(1);
+                Ok(s)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let rows: Vec<Value> = results.into_iter().collect::<Result<_>>()?;
+    let wall_s = wall.elapsed().as_secs_f64();
+    write_csv(out, &rows)?;
+    let count = |o: Outcome| {
+        let name = serde_json::to_value(o).unwrap_or(Value::Null);
+        rows.iter().filter(|r| r["outcome"] == name).count()
+    };
+    let landed: Vec<&Value> = rows.iter().filter(|r| r["outcome"] == "landed").collect();
+    let col = |k: &str| -> Vec<f64> { landed.iter().filter_map(|r| r[k].as_f64()).collect() };
+    let (along_m, along_s) = mean_std(&col("touchdown_along_m"));
+    let (lat_m, lat_s) = mean_std(&col("touchdown_lateral_m"));
+    let (sink_m, sink_s) = mean_std(&col("sink_rate_mps"));
+    let within = rows.iter().filter(|r| within_limits(r)).count();
+    let campaign = json!({
+        "runs": runs,
+        "seed": seed,
+        "outcomes": {
+            "landed": count(Outcome::Landed),
+            "go_around": count(Outcome::GoAround),
+            "crash": count(Outcome::Crash),
+        },
+        "landed_within_limits": within,
+        "dispersion": {
+            "touchdown_along_m": {"mean": along_m, "std": along_s},
+            "touchdown_lateral_m": {"mean": lat_m, "std": lat_s},
+            "sink_rate_mps": {"mean": sink_m, "std": sink_s},
+        },
+        "wall_s": wall_s,
+    });
+    std::fs::write(
+        out.join("campaign.json"),
+        serde_json::to_string_pretty(&campaign)?,
+    )
+    .with_context(|| format!("{}: cannot write campaign.json", out.display()))?;
+    let mut o = std::io::stdout().lock();
+    writeln!(o, "{runs} runs in {wall_s:.1} s")?;
+    writeln!(
+        o,
+        "  landed       {:>4}  ({within} within the limits: 3 m, 100-400 m, 1.5 m/s, 5 deg)",
+        count(Outcome::Landed)
+    )?;
+    writeln!(o, "  go-around    {:>4}", count(Outcome::GoAround))?;
+    writeln!(o, "  crash        {:>4}", count(Outcome::Crash))?;
+    writeln!(o, "  touchdown    along {along_m:.0} +- {along_s:.0} m, lateral {lat_m:.1} +- {lat_s:.1} m, sink {sink_m:.2} +- {sink_s:.2} m/s")?;
+    writeln!(
+        o,
+        "  {}/runs.csv, {}/campaign.json",
+        out.display(),
+        out.display()
+    )?;
+    Ok(())
+}
+
+fn write_csv(out: &Path, rows: &[Value]) -> Result<()> {
+    let path = out.join("runs.csv");
+    let mut f = std::io::BufWriter::new(
+        std::fs::File::create(&path).with_context(|| format!("{}", path.display()))?,
+    );
+    let keys = [
+        "run",
+        "seed",
+        "outcome",
+        "touchdown_along_m",
+        "touchdown_lateral_m",
+        "sink_rate_mps",
+        "bank_at_touchdown_deg",
+        "max_abs_bank_last_100m_deg",
+        "duration_s",
+        "wall_s",
+        "start_lateral_m",
+        "start_height_offset_m",
+        "crosswind_mps",
+    ];
+    writeln!(f, "{}", keys.join(","))?;
+    for r in rows {
+        let cells: Vec<String> = keys
+            .iter()
+            .map(|k| match &r[*k] {
+                Value::Null => String::new(),
+                Value::String(s) => s.clone(),
+                v => v.to_string(),
+            })
+            .collect();
+        writeln!(f, "{}", cells.join(","))?;
+    }
+    f.flush()?;
+    Ok(())
+}
