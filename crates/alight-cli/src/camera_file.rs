@@ -11,6 +11,11 @@ pub fn read(path: &Path) -> Result<Camera> {
     Camera::from_toml_str(&text).with_context(|| format!("{}", path.display()))
 }
 
+/// Reads `--camera` when one is given.
+pub fn read_opt(path: &Option<std::path::PathBuf>) -> Result<Option<Camera>> {
+    path.as_ref().map(|p| read(p)).transpose()
+}
+
 /// Writes a camera file.
 pub fn write(camera: &Camera, path: &Path) -> Result<()> {
     std::fs::write(path, camera.to_toml_string())

@@ -189,6 +189,25 @@ fn mean_vertical_error(det: &Line2, pts: &[(f64, f64)]) -> f64 {
     errs.iter().sum::<f64>() / errs.len().max(1) as f64
 }
 
+/// The `--frames-out` file, created.
+pub fn frames_out(a: &EvalArgs) -> Result<Option<std::fs::File>> {
+    a.frames_out
+        .as_ref()
+        .map(std::fs::File::create)
+        .transpose()
+        .context("--frames-out")
+}
+
+/// A progress bar over `n` frames.
+pub fn frames_bar(n: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(n as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {eta} left")
+            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
+}
+
 pub fn median(v: &mut [f64]) -> f64 {
     if v.is_empty() {
         return f64::NAN;
@@ -228,12 +247,7 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
     let method = method_of(&a.method, MethodArg::Auto)?;
     let mut det = Detectors::new(method);
     let mut said = true; // evaluation: the default camera is documented, no need to repeat it
-    let mut frames_out = a
-        .frames_out
-        .as_ref()
-        .map(std::fs::File::create)
-        .transpose()
-        .context("--frames-out")?;
+    let mut frames_out = frames_out(a)?;
     let (mut angle, mut rho, mut vert, mut roll_e, mut pitch_e) =
         (vec![], vec![], vec![], vec![], vec![]);
     let (mut pass, mut total, mut missed, mut false_alarm, mut absent, mut correct) =

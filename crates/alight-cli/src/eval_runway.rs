@@ -6,7 +6,7 @@
 //! and the relative distance error, for the full pose and, beside it, for document 000's
 //! vanishing-point angles from the same detection; false runways on frames without one.
 
-use crate::eval::{mean, median, method_of, EvalArgs};
+use crate::eval::{frames_bar, frames_out, mean, median, method_of, EvalArgs};
 use crate::horizon::camera_for;
 use crate::runway::{record, Found, RunwayDetectors, RunwayMethod};
 use alight_geometry::runway::{ApproachState, RunwayModel};
@@ -84,23 +84,14 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let method = method_of(&a.method, RunwayMethod::Default)?;
     let (rows, cam, model) = load(&a.dir)?;
     let mut det = RunwayDetectors::new(method, model);
-    let mut frames_out = a
-        .frames_out
-        .as_ref()
-        .map(std::fs::File::create)
-        .transpose()
-        .context("--frames-out")?;
+    let mut frames_out = frames_out(a)?;
     let mut said = true;
     let (mut present, mut found, mut absent, mut false_runways) = (0usize, 0usize, 0usize, 0usize);
     let (mut corner, mut worse) = (Vec::new(), Vec::new());
     let mut full: [Vec<f64>; 4] = Default::default();
     let mut doc: [Vec<f64>; 3] = Default::default();
     let mut times = Vec::new();
-    let bar = indicatif::ProgressBar::new(rows.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {eta} left")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = frames_bar(rows.len());
     for r in &rows {
         bar.inc(1);
         let path = a.dir.join(&r.frame);

@@ -8,7 +8,7 @@
 //! (x, y). Position error: `|t_est - t_true| / |t_true|`. The paper method's figures are its
 //! vanishing-point attitude (it estimates no position).
 
-use crate::eval::{mean, median, method_of, EvalArgs};
+use crate::eval::{frames_bar, frames_out, mean, median, method_of, EvalArgs};
 use crate::target::{add_times, marker_of, record, TargetDetectors, TargetMethod};
 use alight_detect::target::StageTimes;
 use alight_geometry::pose::rotation_error;
@@ -95,23 +95,14 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let (rows, cam, marker) = load(&a.dir)?;
     let altitude = crate::target::altitude_of(&a.altitude_range_m)?;
     let mut det = TargetDetectors::new(method, marker.clone(), altitude);
-    let mut frames_out = a
-        .frames_out
-        .as_ref()
-        .map(std::fs::File::create)
-        .transpose()
-        .context("--frames-out")?;
+    let mut frames_out = frames_out(a)?;
     let (mut present, mut identified, mut wrong, mut absent, mut false_pos) = (0, 0, 0, 0, 0);
     let (mut with_pose, mut withheld) = (0usize, 0usize);
     let (mut total, mut ex, mut ey, mut ez, mut pos) =
         (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut times = StageTimes::default();
     let mut ms = Vec::new();
-    let bar = indicatif::ProgressBar::new(rows.len() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {eta} left")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = frames_bar(rows.len());
     for r in &rows {
         bar.inc(1);
         let img = alight_image::io::read_gray(&a.dir.join(&r.frame))?;

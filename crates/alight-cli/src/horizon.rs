@@ -143,11 +143,7 @@ pub fn camera_for(file: &Option<Camera>, w: u32, h: u32, said: &mut bool) -> Res
 }
 
 pub fn run(a: &HorizonArgs) -> Result<()> {
-    let camera_file = a
-        .camera
-        .as_ref()
-        .map(|p| camera_file::read(p))
-        .transpose()?;
+    let camera_file = camera_file::read_opt(&a.camera)?;
     if a.method == MethodArg::Prior
         && (a.prior_pitch_deg.is_none() || a.prior_roll_deg.is_none() || a.height_m.is_none())
     {
@@ -158,10 +154,7 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             bail!("--height-m {h}: must be a height in metres, 0 or more");
         }
     }
-    if let Some(dir) = &a.overlay {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create overlay folder", dir.display()))?;
-    }
+    overlay::create_dir(&a.overlay)?;
     let mut det = Detectors::new(a.method);
     let mut said = false;
     let stdout = std::io::stdout();

@@ -74,3 +74,16 @@ pub fn save(img: &RgbImage, dir: &std::path::Path, frame: &str) -> anyhow::Resul
     img.save(dir.join(&name))
         .with_context(|| format!("{}: cannot write overlay", name.display()))
 }
+
+/// Creates the `--overlay` folder when one is given.
+///
+/// # Errors
+/// A one-line error naming the folder when it cannot be created.
+pub fn create_dir(dir: &Option<std::path::PathBuf>) -> anyhow::Result<()> {
+    use anyhow::Context;
+    if let Some(d) = dir {
+        std::fs::create_dir_all(d)
+            .with_context(|| format!("{}: cannot create overlay folder", d.display()))?;
+    }
+    Ok(())
+}

@@ -236,7 +236,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             .with_context(|| format!("{}: cannot write marker.toml", a.out.display()))?;
     }
     let target = TargetOptions {
-        outline: marker.outline.iter().map(|p| [p.x, p.y]).collect(),
+        outline: marker.outline_xy(),
         altitude_m: altitude,
         no_target_fraction: a.no_target_fraction,
         sensor,

@@ -291,15 +291,8 @@ pub fn model_of(width_m: f64, length_m: f64) -> Result<RunwayModel> {
 
 pub fn run(a: &RunwayArgs) -> Result<()> {
     let model = model_of(a.runway_width_m, a.runway_length_m)?;
-    let camera_file = a
-        .camera
-        .as_ref()
-        .map(|p| camera_file::read(p))
-        .transpose()?;
-    if let Some(dir) = &a.overlay {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create overlay folder", dir.display()))?;
-    }
+    let camera_file = camera_file::read_opt(&a.camera)?;
+    overlay::create_dir(&a.overlay)?;
     let mut det = RunwayDetectors::new(a.method, model);
     let mut said = false;
     let stdout = std::io::stdout();

@@ -4,7 +4,9 @@
 use crate::horizon::camera_for;
 use crate::{camera_file, frames, overlay};
 use alight_detect::target::paper::{PaperFrame, PaperParams, PaperTargetDetector};
-use alight_detect::target::{StageTimes, Target, TargetDetector, TargetFrame, TargetParams};
+use alight_detect::target::{
+    Expected, StageTimes, Target, TargetDetector, TargetFrame, TargetParams,
+};
 use alight_geometry::frames::Mount;
 use alight_geometry::pose::{propagate, Pose};
 use alight_geometry::target::{vehicle_attitude, Marker};
@@ -107,8 +109,7 @@ impl Outcome {
 /// The detectors, made for the first frame's camera.
 pub struct TargetDetectors {
     method: TargetMethod,
-    marker: Marker,
-    altitude_m: (f64, f64),
+    expected: Expected,
     camera: Option<Camera>,
     default: Option<TargetDetector>,
     paper: Option<PaperTargetDetector>,
@@ -121,8 +122,11 @@ impl TargetDetectors {
     pub fn new(method: TargetMethod, marker: Marker, altitude_m: (f64, f64)) -> Self {
         TargetDetectors {
             method,
-            marker,
-            altitude_m,
+            expected: Expected {
+                marker,
+                altitude_m,
+                ..Expected::default()
+            },
             camera: None,
             default: None,
             paper: None,
@@ -134,10 +138,11 @@ impl TargetDetectors {
     pub fn run(&mut self, img: &GrayImage, cam: &Camera) -> Result<Outcome> {
         if self.camera.as_ref() != Some(cam) {
             self.camera = Some(*cam);
+            let e = &self.expected;
             let context = || {
                 format!(
                     "marker {} at {}-{} m is never wholly in this camera's view",
-                    self.marker.name, self.altitude_m.0, self.altitude_m.1
+                    e.marker.name, e.altitude_m.0, e.altitude_m.1
                 )
             };
             self.default = None;
@@ -145,8 +150,7 @@ impl TargetDetectors {
             match self.method {
                 TargetMethod::Default => {
                     let p = TargetParams {
-                        marker: self.marker.clone(),
-                        altitude_m: self.altitude_m,
+                        expected: e.clone(),
                         ..TargetParams::default()
                     };
                     let d = TargetDetector::new(cam, p).with_context(context)?;
@@ -156,8 +160,7 @@ impl TargetDetectors {
                 }
                 TargetMethod::Paper => {
                     let p = PaperParams {
-                        marker: self.marker.clone(),
-                        altitude_m: self.altitude_m,
+                        expected: e.clone(),
                         ..PaperParams::default()
                     };
                     let d = PaperTargetDetector::new(cam, p).with_context(context)?;
@@ -411,15 +414,8 @@ pub fn add_times(a: &mut StageTimes, b: &StageTimes) {
 pub fn run(a: &TargetArgs) -> Result<()> {
     let marker = marker_of(&a.marker)?;
     let altitude = altitude_of(&a.altitude_range_m)?;
-    let camera_file = a
-        .camera
-        .as_ref()
-        .map(|p| camera_file::read(p))
-        .transpose()?;
-    if let Some(dir) = &a.overlay {
-        std::fs::create_dir_all(dir)
-            .with_context(|| format!("{}: cannot create overlay folder", dir.display()))?;
-    }
+    let camera_file = camera_file::read_opt(&a.camera)?;
+    overlay::create_dir(&a.overlay)?;
     if let Some(deg) = marker.yaw_ambiguity_deg() {
         eprintln!(
             "alight: marker {} has {}-fold symmetry: yaw is known modulo {deg} deg",

@@ -39,3 +39,22 @@ pub enum DetectError {
         expected_height: u32,
     },
 }
+
+impl DetectError {
+    /// [`DetectError::FrameSize`] unless `frame` is `width` x `height`.
+    pub fn check_size(
+        frame: &alight_image::GrayImage,
+        width: u32,
+        height: u32,
+    ) -> Result<(), DetectError> {
+        if frame.dimensions() != (width, height) {
+            return Err(DetectError::FrameSize {
+                width: frame.width(),
+                height: frame.height(),
+                expected_width: width,
+                expected_height: height,
+            });
+        }
+        Ok(())
+    }
+}

@@ -4,7 +4,7 @@
 //! vanishing points go to infinity; the helipad H's two-fold yaw; a T cut by the frame's edge.
 
 use alight_detect::target::paper::{PaperParams, PaperTargetDetector};
-use alight_detect::target::{TargetDetector, TargetParams};
+use alight_detect::target::{Expected, TargetDetector, TargetParams};
 use alight_geometry::pose::rotation_error;
 use alight_geometry::target::Marker;
 use alight_geometry::Camera;
@@ -181,12 +181,15 @@ fn a_helipad_h_is_found_with_its_yaw_known_modulo_180_degrees() {
     let h = Marker::helipad_h(1.0).unwrap();
     assert_eq!(h.yaw_ambiguity_deg(), Some(180.0));
     let o = TargetOptions {
-        outline: h.outline.iter().map(|p| [p.x, p.y]).collect(),
+        outline: h.outline_xy(),
         no_target_fraction: 0.0,
         ..TargetOptions::default()
     };
     let p = TargetParams {
-        marker: h,
+        expected: Expected {
+            marker: h,
+            ..Expected::default()
+        },
         ..TargetParams::default()
     };
     let mut det = TargetDetector::new(&cam, p).unwrap();

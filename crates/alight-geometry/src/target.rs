@@ -143,15 +143,20 @@ impl Marker {
     /// The marker file text that [`Marker::from_toml_str`] reads back.
     pub fn to_toml_string(&self) -> String {
         let pts: Vec<String> = self
-            .outline
+            .outline_xy()
             .iter()
-            .map(|p| format!("[{}, {}]", p.x, p.y))
+            .map(|p| format!("[{}, {}]", p[0], p[1]))
             .collect();
         format!(
             "# alight marker: outline in metres, x to the marker's right, y toward its foot\nname = \"{}\"\noutline = [{}]\n",
             self.name,
             pts.join(", ")
         )
+    }
+
+    /// The outline as `[x, y]` pairs, metres.
+    pub fn outline_xy(&self) -> Vec<[f64; 2]> {
+        self.outline.iter().map(|p| [p.x, p.y]).collect()
     }
 
     /// Vertex `i` (modulo the count) in the marker frame, metres, `z = 0`.

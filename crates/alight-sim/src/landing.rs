@@ -213,7 +213,7 @@ pub fn fly(
             command: cmd,
         });
         if -s.position.z <= ap.gear_height_m {
-            let td = touchdown(&s, t, ap.gear_height_m);
+            let td = touchdown(&s, t);
             let on_runway = td.along_m >= 0.0;
             let hard = td.sink_rate_mps > 3.0;
             // a wing tip at b / 2 strikes before the gear beyond this bank
@@ -250,7 +250,7 @@ pub fn fly(
     })
 }
 
-fn touchdown(s: &State, t: f64, _gear: f64) -> Touchdown {
+fn touchdown(s: &State, t: f64) -> Touchdown {
     let (roll, pitch, yaw) = s.attitude.euler_angles();
     let v_ned = s.attitude * s.velocity;
     Touchdown {

@@ -51,23 +51,6 @@ impl Shape {
     }
 }
 
-/// The default landing T of CONVENTIONS.md: crossbar 1.00 m long, bars 0.25 m thick, stem 0.75 m
-/// below the crossbar; origin where the centre lines meet, x to the T's right, y toward the foot.
-/// Vertices clockwise as seen from above (image y down), starting top-left of the crossbar.
-pub fn t_outline(crossbar_m: f64, thickness_m: f64, stem_m: f64) -> Vec<[f64; 2]> {
-    let (a, t) = (crossbar_m / 2.0, thickness_m / 2.0);
-    vec![
-        [-a, -t],
-        [a, -t],
-        [a, t],
-        [t, t],
-        [t, t + stem_m],
-        [-t, t + stem_m],
-        [-t, t],
-        [-a, t],
-    ]
-}
-
 /// Kinds of distractor the renderer scatters near the target.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -202,7 +185,7 @@ mod tests {
 
     #[test]
     fn t_has_the_convention_dimensions() {
-        let t = Shape::Polygon(t_outline(1.0, 0.25, 0.75));
+        let t = Shape::Polygon(alight_geometry::target::Marker::default_t().outline_xy());
         assert!(t.contains(0.0, 0.0) && t.contains(0.45, 0.0) && t.contains(0.0, 0.8));
         assert!(!t.contains(0.45, 0.3) && !t.contains(0.0, 0.9) && !t.contains(0.0, -0.2));
         // area: crossbar 0.25 + stem 0.1875

@@ -4,7 +4,7 @@
 //! Frame `index` of a set uses its own generator seeded from `(seed, index)`, so any frame can be
 //! remade alone and a set does not depend on how it was split across threads.
 
-use crate::marker::{t_outline, Distractor, Marker, Shape};
+use crate::marker::{Distractor, Marker, Shape};
 use crate::render::{render_radiance, CameraPose, RenderParams};
 use crate::sensor::{expose, Glare, SensorParams};
 use crate::silhouette::{wrap_pi, Profile, Silhouette};
@@ -819,7 +819,7 @@ impl Default for TargetOptions {
             no_target_fraction: 0.15,
             distractors: (1, 3),
             glare_fraction: 0.3,
-            outline: t_outline(1.0, 0.25, 0.75),
+            outline: alight_geometry::target::Marker::default_t().outline_xy(),
             sensor: SensorChoice::default(),
         }
     }

@@ -114,15 +114,7 @@ impl RegionDetector {
     }
 
     fn check(&self, frame: &GrayImage) -> Result<(), DetectError> {
-        if frame.dimensions() != (self.width, self.height) {
-            return Err(DetectError::FrameSize {
-                width: frame.width(),
-                height: frame.height(),
-                expected_width: self.width,
-                expected_height: self.height,
-            });
-        }
-        Ok(())
+        DetectError::check_size(frame, self.width, self.height)
     }
 
     /// Stages 1-6: the horizon of a frame, or `Ok(None)` when there is none.

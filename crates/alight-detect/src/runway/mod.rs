@@ -266,15 +266,7 @@ impl RunwayDetector {
     }
 
     fn check(&self, frame: &GrayImage) -> Result<(), DetectError> {
-        if frame.dimensions() != (self.camera.width, self.camera.height) {
-            return Err(DetectError::FrameSize {
-                width: frame.width(),
-                height: frame.height(),
-                expected_width: self.camera.width,
-                expected_height: self.camera.height,
-            });
-        }
-        Ok(())
+        DetectError::check_size(frame, self.camera.width, self.camera.height)
     }
 
     /// Detects the runway in one frame from scratch.

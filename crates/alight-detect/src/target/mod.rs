@@ -40,15 +40,51 @@ use nalgebra::{Point2, Vector3};
 use outline::Corners;
 use std::time::{Duration, Instant};
 
-/// Tuning of the default detector.
+/// The marker and the views of it to expect, which both methods derive their area range from.
 #[derive(Clone, Debug, PartialEq)]
-pub struct TargetParams {
+pub struct Expected {
     /// The marker (default: the T of CONVENTIONS.md).
     pub marker: Marker,
     /// Likely camera heights above the marker, metres (min, max).
     pub altitude_m: (f64, f64),
     /// Likely largest roll and pitch, degrees.
     pub max_tilt_deg: f64,
+}
+
+impl Default for Expected {
+    /// The T at 2-5 m and up to 10 deg of tilt, as document 001.
+    fn default() -> Self {
+        Expected {
+            marker: Marker::default_t(),
+            altitude_m: (2.0, 5.0),
+            max_tilt_deg: 10.0,
+        }
+    }
+}
+
+impl Expected {
+    /// The range of the marker's image area in `camera` over these views, pixels.
+    ///
+    /// # Errors
+    /// [`DetectError::Target`] when no such view shows the whole marker.
+    pub fn area_range_px(&self, camera: &Camera) -> Result<(f64, f64), DetectError> {
+        area_range_px(
+            camera,
+            &self.marker,
+            self.altitude_m,
+            self.max_tilt_deg.to_radians(),
+        )
+        .ok_or(DetectError::Target {
+            reason: "no view in the altitude and tilt ranges shows the whole marker",
+        })
+    }
+}
+
+/// Tuning of the default detector.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TargetParams {
+    /// The marker and the views to expect.
+    pub expected: Expected,
     /// Regions down to `area_margin` times the smallest expected area and up to its inverse
     /// times the largest are kept.
     pub area_margin: f64,
@@ -77,9 +113,7 @@ pub struct TargetParams {
 impl Default for TargetParams {
     fn default() -> Self {
         TargetParams {
-            marker: Marker::default_t(),
-            altitude_m: (2.0, 5.0),
-            max_tilt_deg: 10.0,
+            expected: Expected::default(),
             area_margin: 0.4,
             window_share: 0.25,
             threshold_offsets: vec![20.0, 45.0, 80.0],
@@ -224,13 +258,10 @@ impl TargetDetector {
     /// [`DetectError::Target`] when no view within the altitude and tilt ranges shows the whole
     /// marker (the area range is then undefined).
     pub fn new(camera: &Camera, p: TargetParams) -> Result<Self, DetectError> {
-        let (lo, hi) = area_range_px(camera, &p.marker, p.altitude_m, p.max_tilt_deg.to_radians())
-            .ok_or(DetectError::Target {
-                reason: "no view in the altitude and tilt ranges shows the whole marker",
-            })?;
+        let (lo, hi) = p.expected.area_range_px(camera)?;
         let (hw, hh) = (camera.width / 2, camera.height / 2);
         Ok(TargetDetector {
-            reference_hu: marker_hu(&p.marker),
+            reference_hu: marker_hu(&p.expected.marker),
             area_px: (lo * p.area_margin, hi / p.area_margin),
             p,
             camera: *camera,
@@ -259,14 +290,7 @@ impl TargetDetector {
     /// [`DetectError::Kernel`] when a kernel refuses it.
     pub fn detect(&mut self, frame: &GrayImage) -> Result<TargetFrame, DetectError> {
         let cam = &self.camera;
-        if frame.dimensions() != (cam.width, cam.height) {
-            return Err(DetectError::FrameSize {
-                width: frame.width(),
-                height: frame.height(),
-                expected_width: cam.width,
-                expected_height: cam.height,
-            });
-        }
+        DetectError::check_size(frame, cam.width, cam.height)?;
         let mut times = StageTimes::default();
         let t0 = Instant::now();
         halve(frame, &mut self.half);
@@ -361,7 +385,7 @@ impl TargetDetector {
         match_error: f64,
     ) -> Result<Target, &'static str> {
         let cam = &self.camera;
-        let marker = &self.p.marker;
+        let marker = &self.p.expected.marker;
         let n = marker.outline.len();
         let stride = self.half.width() as usize;
         let border = outline::outer_border(
@@ -489,7 +513,7 @@ impl TargetDetector {
         // a view a hovering vehicle can have: camera height within half the least to one and
         // a half times the most expected, tilt within the expected plus 25 deg
         let height = -fit.pose.camera_position().z;
-        let (alo, ahi) = self.p.altitude_m;
+        let (alo, ahi) = self.p.expected.altitude_m;
         if !(height >= 0.5 * alo && height <= 1.5 * ahi) {
             return Err("implausible height");
         }
@@ -498,7 +522,7 @@ impl TargetDetector {
             .clamp(-1.0, 1.0)
             .acos()
             .to_degrees();
-        if tilt > self.p.max_tilt_deg + 25.0 {
+        if tilt > self.p.expected.max_tilt_deg + 25.0 {
             return Err("implausible tilt");
         }
         // the marker must face the camera: its z axis (into the ground) points away
@@ -563,7 +587,7 @@ impl TargetDetector {
         lm: &LmParams,
     ) -> (PoseFit, Option<PoseWithheld>, Option<(f64, f64)>) {
         let cam = &self.camera;
-        let marker = &self.p.marker;
+        let marker = &self.p.expected.marker;
         let ctr = alight_geometry::polygon::centroid(&marker.outline)
             .map_or(Vector3::zeros(), |c| Vector3::new(c.x, c.y, 0.0));
         let seed = mirrored_pose(&fit.pose, &ctr);

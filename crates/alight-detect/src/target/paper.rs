@@ -20,9 +20,9 @@
 //! aspect-corrected coordinates since this camera's pixels are not square. Lens distortion is
 //! ignored, as in the paper.
 
-use super::{hu_of, marker_hu, match_error, StageTimes};
+use super::{hu_of, marker_hu, match_error, Expected, StageTimes};
 use crate::DetectError;
-use alight_geometry::target::{area_range_px, vanishing_attitude, Marker, VanishingAttitude};
+use alight_geometry::target::{vanishing_attitude, VanishingAttitude};
 use alight_geometry::{Camera, Line2};
 use alight_image::canny::{Canny, CannyParams};
 use alight_image::components::{Components, Connectivity};
@@ -37,12 +37,8 @@ use std::time::Instant;
 /// Tuning of the paper's pipeline.
 #[derive(Clone, Debug, PartialEq)]
 pub struct PaperParams {
-    /// The marker (the paper's is the T).
-    pub marker: Marker,
-    /// Likely camera heights, metres (the paper: 2-5 m).
-    pub altitude_m: (f64, f64),
-    /// Likely largest roll and pitch, degrees (the paper: 10).
-    pub max_tilt_deg: f64,
+    /// The marker and the views to expect (the paper: the T at 2-5 m, up to 10 deg).
+    pub expected: Expected,
     /// Pixels within this share of the maximum intensity are foreground (the paper: 30%).
     pub from_max: f64,
     /// Canny thresholds.
@@ -52,9 +48,7 @@ pub struct PaperParams {
 impl Default for PaperParams {
     fn default() -> Self {
         PaperParams {
-            marker: Marker::default_t(),
-            altitude_m: (2.0, 5.0),
-            max_tilt_deg: 10.0,
+            expected: Expected::default(),
             from_max: 0.3,
             canny: CannyParams {
                 low: 100.0,
@@ -117,14 +111,11 @@ impl PaperTargetDetector {
     /// # Errors
     /// [`DetectError::Target`] when no view in the ranges shows the whole marker.
     pub fn new(camera: &Camera, p: PaperParams) -> Result<Self, DetectError> {
-        let area_px = area_range_px(camera, &p.marker, p.altitude_m, p.max_tilt_deg.to_radians())
-            .ok_or(DetectError::Target {
-            reason: "no view in the altitude and tilt ranges shows the whole marker",
-        })?;
+        let area_px = p.expected.area_range_px(camera)?;
         let (w, h) = (camera.width, camera.height);
         let g = || GrayImage::new(w, h);
         Ok(PaperTargetDetector {
-            reference_hu: marker_hu(&p.marker),
+            reference_hu: marker_hu(&p.expected.marker),
             p,
             camera: *camera,
             median: MedianFilter::new(5, w).map_err(|source| DetectError::Kernel {
@@ -154,14 +145,7 @@ impl PaperTargetDetector {
     /// [`DetectError::FrameSize`] for a frame of another size; [`DetectError::Kernel`].
     pub fn detect(&mut self, frame: &GrayImage) -> Result<PaperFrame, DetectError> {
         let cam = &self.camera;
-        if frame.dimensions() != (cam.width, cam.height) {
-            return Err(DetectError::FrameSize {
-                width: frame.width(),
-                height: frame.height(),
-                expected_width: cam.width,
-                expected_height: cam.height,
-            });
-        }
+        DetectError::check_size(frame, cam.width, cam.height)?;
         let k = |stage: &'static str| move |source| DetectError::Kernel { stage, source };
         let mut times = StageTimes::default();
         let t0 = Instant::now();
