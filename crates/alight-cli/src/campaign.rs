@@ -1,6 +1,7 @@
 //! `alight simulate --runs N --jobs J`: a Monte Carlo campaign of vision-guided landings. Each
-//! run draws its start offsets, crosswind, turbulence and scene from the campaign's seed and
-//! its index (reproducible, whatever the number of jobs); the runs go in parallel (rayon).
+//! run draws its start offsets, crosswind, turbulence, camera misalignment and scene from the
+//! campaign's seed and its index (reproducible, whatever the number of jobs); the runs go in
+//! parallel (rayon).
 
 use crate::simulate::{fly_once, summary_of, Setup};
 use alight_sim::landing::{Approach, Outcome};
@@ -22,11 +23,39 @@ fn within_limits(s: &Value) -> bool {
         && f("max_abs_bank_last_100m_deg") <= 5.0
 }
 
-fn mean_std(v: &[f64]) -> (f64, f64) {
+/// Mean and standard deviation.
+pub fn mean_std(v: &[f64]) -> (f64, f64) {
     let n = v.len().max(1) as f64;
     let m = v.iter().sum::<f64>() / n;
     let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
     (m, var.sqrt())
+}
+
+/// Runs of outcome `o`.
+pub fn count(rows: &[Value], o: Outcome) -> usize {
+    let name = serde_json::to_value(o).unwrap_or(Value::Null);
+    rows.iter().filter(|r| r["outcome"] == name).count()
+}
+
+/// The outcome counts of `campaign.json`.
+pub fn outcomes(rows: &[Value]) -> Value {
+    json!({
+        "landed": count(rows, Outcome::Landed),
+        "go_around": count(rows, Outcome::GoAround),
+        "crash": count(rows, Outcome::Crash),
+    })
+}
+
+/// The campaign's progress bar.
+pub fn runs_bar(runs: usize) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(runs as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "campaign [{bar:30}] {pos}/{len} runs, {elapsed_precise}, eta {eta}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar
 }
 
 pub fn run(
@@ -41,13 +70,7 @@ pub fn run(
         .num_threads(jobs.unwrap_or(0))
         .build()
         .context("--jobs")?;
-    let bar = indicatif::ProgressBar::new(runs as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "campaign [{bar:30}] {pos}/{len} runs, {elapsed_precise}, eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
+    let bar = runs_bar(runs);
     let wall = std::time::Instant::now();
     let results: Vec<Result<Value>> = pool.install(|| {
         (0..runs)
@@ -62,12 +85,19 @@ pub fn run(
                     seed: run_seed,
                     ..*base
                 };
-                let (f, stats, _, wall_s) = fly_once(setup, &ap, run_seed, |_| {})?;
+                // the camera's mount off the nominal by up to 0.5 deg about each axis
+                let mis: [f64; 3] =
+                    std::array::from_fn(|_| rng.random_range(-0.5f64..=0.5).to_radians());
+                let mut setup = setup.clone();
+                setup.vision.camera_misalignment = mis;
+                let (f, stats, _, wall_s) = fly_once(&setup, &ap, run_seed, |_| {})?;
                 let mut s = summary_of(&f, &stats, run_seed, wall_s);
                 s["run"] = json!(i);
                 s["start_lateral_m"] = json!(ap.start_lateral_m);
                 s["start_height_offset_m"] = json!(ap.start_height_offset_m);
                 s["crosswind_mps"] = json!(ap.wind_ned.y);
+                s["camera_misalignment_deg"] =
+                    json!(mis.iter().map(|v| v.to_degrees().abs()).fold(0.0, f64::max));
                 bar.inc(1);
                 Ok(s)
             })
@@ -76,11 +106,27 @@ pub fn run(
     bar.finish_and_clear();
     let rows: Vec<Value> = results.into_iter().collect::<Result<_>>()?;
     let wall_s = wall.elapsed().as_secs_f64();
-    write_csv(out, &rows)?;
-    let count = |o: Outcome| {
-        let name = serde_json::to_value(o).unwrap_or(Value::Null);
-        rows.iter().filter(|r| r["outcome"] == name).count()
-    };
+    write_csv(
+        out,
+        &rows,
+        &[
+            "run",
+            "seed",
+            "outcome",
+            "touchdown_along_m",
+            "touchdown_lateral_m",
+            "sink_rate_mps",
+            "bank_at_touchdown_deg",
+            "max_abs_bank_last_100m_deg",
+            "duration_s",
+            "wall_s",
+            "start_lateral_m",
+            "start_height_offset_m",
+            "crosswind_mps",
+            "camera_misalignment_deg",
+        ],
+    )?;
+    let count = |o: Outcome| count(&rows, o);
     let landed: Vec<&Value> = rows.iter().filter(|r| r["outcome"] == "landed").collect();
     let col = |k: &str| -> Vec<f64> { landed.iter().filter_map(|r| r[k].as_f64()).collect() };
     let (along_m, along_s) = mean_std(&col("touchdown_along_m"));
@@ -90,11 +136,7 @@ pub fn run(
     let campaign = json!({
         "runs": runs,
         "seed": seed,
-        "outcomes": {
-            "landed": count(Outcome::Landed),
-            "go_around": count(Outcome::GoAround),
-            "crash": count(Outcome::Crash),
-        },
+        "outcomes": outcomes(&rows),
         "landed_within_limits": within,
         "dispersion": {
             "touchdown_along_m": {"mean": along_m, "std": along_s},
@@ -103,11 +145,7 @@ pub fn run(
         },
         "wall_s": wall_s,
     });
-    std::fs::write(
-        out.join("campaign.json"),
-        serde_json::to_string_pretty(&campaign)?,
-    )
-    .with_context(|| format!("{}: cannot write campaign.json", out.display()))?;
+    crate::simulate::write_json(out, "campaign.json", &campaign)?;
     let mut o = std::io::stdout().lock();
     writeln!(o, "{runs} runs in {wall_s:.1} s")?;
     writeln!(
@@ -127,26 +165,12 @@ pub fn run(
     Ok(())
 }
 
-fn write_csv(out: &Path, rows: &[Value]) -> Result<()> {
+/// `runs.csv`: one row per run, the `keys` of its summary.
+pub fn write_csv(out: &Path, rows: &[Value], keys: &[&str]) -> Result<()> {
     let path = out.join("runs.csv");
     let mut f = std::io::BufWriter::new(
         std::fs::File::create(&path).with_context(|| format!("{}", path.display()))?,
     );
-    let keys = [
-        "run",
-        "seed",
-        "outcome",
-        "touchdown_along_m",
-        "touchdown_lateral_m",
-        "sink_rate_mps",
-        "bank_at_touchdown_deg",
-        "max_abs_bank_last_100m_deg",
-        "duration_s",
-        "wall_s",
-        "start_lateral_m",
-        "start_height_offset_m",
-        "crosswind_mps",
-    ];
     writeln!(f, "{}", keys.join(","))?;
     for r in rows {
         let cells: Vec<String> = keys

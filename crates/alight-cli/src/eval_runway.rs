@@ -80,6 +80,10 @@ fn angle_errors(s: &ApproachState, r: &Row) -> [f64; 3] {
     ]
 }
 
+/// A found runway whose worse threshold corner is further than this from the truth is counted
+/// as misplaced (another strip taken for the runway), pixels.
+const MISPLACED_PX: f64 = 5.0;
+
 pub fn run(a: &EvalArgs) -> Result<()> {
     let method = method_of(&a.method, RunwayMethod::Default)?;
     let (rows, cam, model) = load(&a.dir)?;
@@ -87,6 +91,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let mut frames_out = frames_out(a)?;
     let mut said = true;
     let (mut present, mut found, mut absent, mut false_runways) = (0usize, 0usize, 0usize, 0usize);
+    let mut misplaced = 0usize;
     let (mut corner, mut worse) = (Vec::new(), Vec::new());
     let mut full: [Vec<f64>; 4] = Default::default();
     let mut doc: [Vec<f64>; 3] = Default::default();
@@ -130,6 +135,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
             .collect();
         corner.extend(&e);
         worse.push(e[0].max(e[1]));
+        misplaced += usize::from(e[0].max(e[1]) > MISPLACED_PX);
         if let Some(s) = full_state {
             let [h, el, la] = angle_errors(&s, r);
             full[0].push(h);
@@ -155,6 +161,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         "frames": rows.len(),
         "with_runway": present,
         "found_rate": found as f64 / present.max(1) as f64,
+        "misplaced_rate": misplaced as f64 / found.max(1) as f64,
         "without_runway": absent,
         "false_runway_rate": false_runways as f64 / absent.max(1) as f64,
         "median_corner_error_px": med(&corner),
@@ -186,6 +193,11 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         stdout,
         "  found                      {:.1}%",
         100.0 * f("found_rate")
+    )?;
+    writeln!(
+        stdout,
+        "  misplaced (corner > {MISPLACED_PX} px) {:.1}% of those found",
+        100.0 * f("misplaced_rate")
     )?;
     writeln!(
         stdout,

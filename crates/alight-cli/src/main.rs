@@ -12,6 +12,7 @@ mod render;
 mod report;
 mod runway;
 mod simulate;
+mod simulate_vtol;
 mod target;
 
 use clap::{Parser, Subcommand};

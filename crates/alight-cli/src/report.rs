@@ -12,15 +12,19 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// One series of a plot.
-struct Series<'a> {
-    name: &'a str,
-    colour: &'a str,
-    points: Vec<(f64, f64)>,
-    dashed: bool,
+pub struct Series<'a> {
+    /// Legend.
+    pub name: &'a str,
+    /// CSS colour.
+    pub colour: &'a str,
+    /// (x, y) in the axes' units.
+    pub points: Vec<(f64, f64)>,
+    /// Dashed line.
+    pub dashed: bool,
 }
 
 /// A line chart, 640 x 260, with its axes' ranges from the data.
-fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
+pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
     let (w, h, m) = (640.0, 260.0, 48.0);
     let all = series
         .iter()
@@ -133,6 +137,17 @@ fn tick(v: f64) -> String {
     }
 }
 
+/// The ticks of a log at which the report shows a frame: early, half way and near the end, with
+/// their order.
+pub fn moments<T>(log: &[T]) -> Vec<(usize, &T)> {
+    let n = log.len();
+    [0.02, 0.5, 0.85]
+        .iter()
+        .filter_map(|share| log.get(((n as f64 * share) as usize).min(n.saturating_sub(1))))
+        .enumerate()
+        .collect()
+}
+
 /// Renders frames at a few moments of the flight, runs the runway detector on each and saves
 /// them with its result drawn (`frame_N.png`); returns their file names and captions.
 pub fn annotated_frames(
@@ -141,15 +156,8 @@ pub fn annotated_frames(
     scene: &Scene,
     cam: &Camera,
 ) -> Result<Vec<(String, String)>> {
-    let n = f.log.len();
     let mut files = Vec::new();
-    for (k, share) in [0.02, 0.5, 0.85].iter().enumerate() {
-        let Some(tick) = f
-            .log
-            .get(((n as f64 * share) as usize).min(n.saturating_sub(1)))
-        else {
-            continue;
-        };
+    for (k, tick) in moments(&f.log) {
         let mut sc = scene.clone();
         sc.pose = alight_sim::vision_nav::camera_pose(&tick.state);
         let img = shoot(
@@ -366,8 +374,25 @@ pub fn write_html(
             },
         ],
     );
-    let mut html = String::from(
-        "<!doctype html><html><head><meta charset=\"utf-8\"><title>alight simulate</title><style>body{font-family:sans-serif;max-width:1320px;margin:1em auto;color:#222}figure{display:inline-block;margin:6px}figcaption{font-size:12px;color:#555;max-width:640px}table{border-collapse:collapse}td{padding:2px 10px;border-bottom:1px solid #eee}img{width:640px}</style></head><body><h1>alight simulate: vision-guided landing</h1>",
+    let html = page(
+        "alight simulate: vision-guided landing",
+        summary,
+        &[&track, &glide, &attitude, &errors, &commands],
+        frames,
+    );
+    std::fs::write(out.join("report.html"), html)
+        .with_context(|| format!("{}: cannot write report.html", out.display()))
+}
+
+/// The report page: a title, the summary as a table, the charts and the captioned frames.
+pub fn page(
+    title: &str,
+    summary: &serde_json::Value,
+    charts: &[&String],
+    frames: &[(String, String)],
+) -> String {
+    let mut html = format!(
+        "<!doctype html><html><head><meta charset=\"utf-8\"><title>{title}</title><style>body{{font-family:sans-serif;max-width:1320px;margin:1em auto;color:#222}}figure{{display:inline-block;margin:6px}}figcaption{{font-size:12px;color:#555;max-width:640px}}table{{border-collapse:collapse}}td{{padding:2px 10px;border-bottom:1px solid #eee}}img{{width:640px}}</style></head><body><h1>{title}</h1>"
     );
     html.push_str("<table>");
     if let Some(o) = summary.as_object() {
@@ -376,7 +401,7 @@ pub fn write_html(
         }
     }
     html.push_str("</table>");
-    for c in [&track, &glide, &attitude, &errors, &commands] {
+    for c in charts {
         html.push_str(c);
     }
     html.push_str("<h2>Camera frames</h2>");
@@ -384,6 +409,5 @@ pub fn write_html(
         let _ = write!(html, "<figure><img src=\"{file}\" alt=\"{caption}\"><figcaption>{caption}</figcaption></figure>");
     }
     html.push_str("</body></html>\n");
-    std::fs::write(out.join("report.html"), html)
-        .with_context(|| format!("{}: cannot write report.html", out.display()))
+    html
 }

@@ -22,7 +22,8 @@ use std::path::{Path, PathBuf};
 pub struct SimulateArgs {
     /// Scenario file (TOML); default: the built-in approach (1.5 km, 3 deg, 25 m/s, a 2 m/s
     /// crosswind, light turbulence).
-    scenario: Option<PathBuf>,
+    #[arg(value_name = "SCENARIO.toml")]
+    file: Option<PathBuf>,
     /// Output folder.
     #[arg(long, default_value = "alight-sim-out")]
     out: PathBuf,
@@ -37,6 +38,19 @@ pub struct SimulateArgs {
     /// Monte Carlo: parallel jobs (default: all cores).
     #[arg(long)]
     jobs: Option<usize>,
+    /// What lands: the fixed-wing approach to the runway, or the VTOL (quadrotor) landing on
+    /// the T from 10 m (the scenario file's `[vtol]` table).
+    #[arg(long, value_enum, default_value_t = Kind::FixedWing)]
+    scenario: Kind,
+}
+
+/// The kind of landing.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Kind {
+    /// The fixed-wing approach and landing on the runway.
+    FixedWing,
+    /// The quadrotor's landing on the T.
+    Vtol,
 }
 
 /// The scenario file: every table and key optional.
@@ -47,6 +61,7 @@ struct Scenario {
     approach: ApproachFile,
     vision: VisionFile,
     autopilot: AutopilotFile,
+    vtol: crate::simulate_vtol::VtolFile,
 }
 
 #[derive(Debug, Deserialize)]
@@ -91,6 +106,7 @@ struct VisionFile {
     runway_hz: f64,
     horizon_hz: f64,
     latency_s: f64,
+    velocity_sigma_mps: f64,
 }
 
 impl Default for VisionFile {
@@ -103,6 +119,7 @@ impl Default for VisionFile {
             runway_hz: v.runway_hz,
             horizon_hz: v.horizon_hz,
             latency_s: v.latency_s,
+            velocity_sigma_mps: v.velocity_sigma_mps,
         }
     }
 }
@@ -132,6 +149,16 @@ fn read_scenario(path: &Option<PathBuf>) -> Result<Scenario> {
     toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", p.display(), e.message()))
 }
 
+/// The turbulence a scenario names in its `table`.
+pub fn turbulence_of(name: &str, table: &str) -> Result<Dryden> {
+    Ok(match name {
+        "calm" | "none" => Dryden::calm(),
+        "light" => Dryden::light(),
+        "moderate" => Dryden::moderate(),
+        t => bail!("scenario {table}.turbulence = {t:?}: expected calm, light or moderate"),
+    })
+}
+
 fn approach_of(f: &ApproachFile, seed: u64) -> Result<Approach> {
     let pos = |v: f64, name: &str| -> Result<f64> {
         if !(v.is_finite() && v > 0.0) {
@@ -139,12 +166,7 @@ fn approach_of(f: &ApproachFile, seed: u64) -> Result<Approach> {
         }
         Ok(v)
     };
-    let turbulence = match f.turbulence.as_str() {
-        "calm" | "none" => Dryden::calm(),
-        "light" => Dryden::light(),
-        "moderate" => Dryden::moderate(),
-        t => bail!("scenario approach.turbulence = {t:?}: expected calm, light or moderate"),
-    };
+    let turbulence = turbulence_of(&f.turbulence, "approach")?;
     if !f.wind_ned_mps.iter().all(|v| v.is_finite()) || !f.start_lateral_m.is_finite() {
         bail!("scenario approach: wind and offsets must be finite");
     }
@@ -240,14 +262,25 @@ pub fn summary_of(f: &Flight, stats: &VisionStats, seed: u64, wall_s: f64) -> se
 }
 
 pub fn run(a: &SimulateArgs) -> Result<()> {
-    let sc = read_scenario(&a.scenario)?;
+    let sc = read_scenario(&a.file)?;
     let seed = a.seed.or(sc.seed).unwrap_or(1);
-    let named = |e: anyhow::Error| match &a.scenario {
+    let named = |e: anyhow::Error| match &a.file {
         Some(p) => e.context(p.display().to_string()),
         None => e,
     };
+    if a.scenario == Kind::Vtol {
+        std::fs::create_dir_all(&a.out)
+            .with_context(|| format!("{}: cannot create output folder", a.out.display()))?;
+        return crate::simulate_vtol::run(&sc.vtol, seed, a.runs, a.jobs, &a.out).map_err(named);
+    }
     let ap = approach_of(&sc.approach, seed).map_err(named)?;
     let v = &sc.vision;
+    if !(v.velocity_sigma_mps.is_finite() && v.velocity_sigma_mps >= 0.0) {
+        return Err(named(anyhow::anyhow!(
+            "scenario vision.velocity_sigma_mps = {}: must be 0 (none) or more",
+            v.velocity_sigma_mps
+        )));
+    }
     let setup = Setup {
         cam: Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?,
         airframe: Airframe::aerosonde(),
@@ -257,6 +290,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             runway_hz: v.runway_hz,
             horizon_hz: v.horizon_hz,
             latency_s: v.latency_s,
+            velocity_sigma_mps: v.velocity_sigma_mps,
             ..VisionParams::default()
         },
     };
@@ -280,11 +314,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let duration_s = flight.log.last().map_or(0.0, |k| k.time_s);
     let mut summary = summary_of(&flight, &stats, seed, wall_s);
     summary["guidance"] = json!(setup.guidance);
-    std::fs::write(
-        a.out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)?,
-    )
-    .with_context(|| format!("{}: cannot write summary.json", a.out.display()))?;
+    write_json(&a.out, "summary.json", &summary)?;
     let frames = report::annotated_frames(&a.out, &flight, &scene, &setup.cam)?;
     report::write_html(&a.out, &flight, &ap, &summary, &frames)?;
     print_summary(&flight, duration_s, wall_s, &a.out)
@@ -315,15 +345,26 @@ fn print_summary(f: &Flight, duration_s: f64, wall_s: f64, out: &Path) -> Result
     Ok(())
 }
 
+type Writer = std::io::BufWriter<std::fs::File>;
+
+/// The per-tick logs `log.csv` and `log.jsonl` in `out`, created.
+pub fn log_writers(out: &Path) -> Result<(Writer, Writer)> {
+    let open = |name: &str| -> Result<Writer> {
+        let path = out.join(name);
+        let f = std::fs::File::create(&path).with_context(|| format!("{}", path.display()))?;
+        Ok(std::io::BufWriter::new(f))
+    };
+    Ok((open("log.csv")?, open("log.jsonl")?))
+}
+
+/// Writes `value` as pretty JSON to `out/name`.
+pub fn write_json(out: &Path, name: &str, value: &serde_json::Value) -> Result<()> {
+    std::fs::write(out.join(name), serde_json::to_string_pretty(value)?)
+        .with_context(|| format!("{}: cannot write {name}", out.display()))
+}
+
 fn write_logs(out: &Path, log: &[Tick]) -> Result<()> {
-    let csv_path = out.join("log.csv");
-    let jsonl_path = out.join("log.jsonl");
-    let mut csv = std::io::BufWriter::new(
-        std::fs::File::create(&csv_path).with_context(|| format!("{}", csv_path.display()))?,
-    );
-    let mut jl = std::io::BufWriter::new(
-        std::fs::File::create(&jsonl_path).with_context(|| format!("{}", jsonl_path.display()))?,
-    );
+    let (mut csv, mut jl) = log_writers(out)?;
     writeln!(
         csv,
         "time_s,x_m,y_m,height_m,roll_deg,pitch_deg,yaw_deg,airspeed_mps,est_distance_m,est_lateral_m,est_height_m,est_roll_deg,est_pitch_deg,est_heading_deg,elevator_deg,aileron_deg,rudder_deg,throttle"

@@ -120,3 +120,63 @@ fn a_campaign_is_reproducible_whatever_the_jobs() {
     }
     assert_eq!(tables[0], tables[1], "the same seed gives the same runs");
 }
+
+#[test]
+fn simulate_vtol_lands_on_the_t_and_writes_its_folder() {
+    let d = tmp("simulate-vtol");
+    let out = d.join("out");
+    let o = run_ok(
+        alight()
+            .args(["simulate", "--scenario", "vtol", "--seed", "21", "--out"])
+            .arg(&out),
+    );
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("T's centre") && text.contains("report.html"),
+        "{text}"
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "outcome",
+        "touchdown_error_m",
+        "touchdown_north_m",
+        "touchdown_east_m",
+        "descent_rate_mps",
+        "tilt_at_touchdown_deg",
+        "duration_s",
+        "wall_s",
+    ] {
+        assert!(s.get(k).is_some(), "{k} in {s}");
+    }
+    assert_eq!(s["outcome"], "landed", "{s}");
+    assert!(s["touchdown_error_m"].as_f64().unwrap() <= 0.3, "{s}");
+    assert!(
+        s["vision"]["fixes"].as_u64().unwrap() > 50,
+        "vision ran: {s}"
+    );
+    let csv = std::fs::read_to_string(out.join("log.csv")).unwrap();
+    assert!(csv.starts_with("time_s,phase,") && csv.lines().count() > 1000);
+    let first = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
+    let rec: serde_json::Value = serde_json::from_str(first.lines().next().unwrap()).unwrap();
+    assert!(rec["truth"]["relative_ned_m"].is_array() && rec["phase"].is_string());
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(html.contains("<svg") && html.contains("frame_2.png"));
+    // a bad [vtol] table is named in one line
+    let bad = d.join("bad.toml");
+    std::fs::write(&bad, "[vtol]\nstart_height_m = -2.0\n").unwrap();
+    let o = alight()
+        .arg("simulate")
+        .arg(&bad)
+        .args(["--scenario", "vtol", "--out"])
+        .arg(d.join("o"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("bad.toml") && err.contains("start_height_m"),
+        "{err}"
+    );
+}

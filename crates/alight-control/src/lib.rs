@@ -1,11 +1,13 @@
 //! Guidance and control for alight: a PI element with limits and anti-windup ([`pi`]), and
 //! document 000's cascades as an autopilot ([`cascade`]): lateral course -> heading -> bank ->
-//! aileron, longitudinal elevation (glide path) -> pitch -> elevator, airspeed -> throttle.
+//! aileron, longitudinal elevation (glide path) -> pitch -> elevator, airspeed -> throttle; and
+//! the multirotor cascade and landing guidance of the VTOL landing on the T ([`hover`]).
 //! Angles in radians, rates in rad/s, speeds in m/s; surfaces follow the flight model's signs
 //! (positive elevator pitches the nose down, positive aileron rolls right).
 #![deny(missing_docs)]
 
 pub mod cascade;
+pub mod hover;
 pub mod pi;
 
 /// Actuator commands: surface deflections (radians) and throttle (0-1).

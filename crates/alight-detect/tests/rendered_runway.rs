@@ -85,10 +85,12 @@ fn default_method_meets_the_approach_figures_and_abstains_without_a_runway() {
         }
     }
     let rate = found as f64 / present as f64;
+    // another strip (a dark field, the paint past the aiming point) taken for the runway
+    let misplaced = full[0].iter().filter(|&&e| e > 5.0).count();
     let m: Vec<f64> = full.iter_mut().map(|v| median(v)).collect();
     let md: Vec<f64> = doc.iter_mut().map(|v| median(v)).collect();
     eprintln!(
-        "runway: found {found}/{present}, false {false_runways}/{absent}; medians: corner {:.2} px, \
+        "runway: found {found}/{present} ({misplaced} misplaced), false {false_runways}/{absent}; medians: corner {:.2} px, \
          heading {:.3}, elevation {:.3}, lateral {:.3} deg, distance {:.2}%; document: heading \
          {:.3}, elevation {:.3}, lateral {:.3} deg",
         m[0], m[1], m[2], m[3], m[4], md[0], md[1], md[2]
@@ -98,9 +100,13 @@ fn default_method_meets_the_approach_figures_and_abstains_without_a_runway() {
         false_runways, 0,
         "no runway is reported where there is none"
     );
-    // measured on this set: 60/60 found, 0/10 false; corner 0.49 px, heading 0.021, elevation
+    // measured on this set: 60/60 found (1 more than 5 px off), 0/10 false; corner 0.49 px, heading 0.021, elevation
     // 0.063, lateral 0.035 deg, distance 1.93% (on 200 other frames: 98.0% found, corner 0.32 px)
     assert!(rate >= 0.95, "found {rate}");
+    assert!(
+        misplaced <= 1,
+        "{misplaced} found runways more than 5 px off"
+    );
     assert!(m[0] <= 0.7, "corner median {}", m[0]);
     assert!(m[1] <= 0.05, "heading median {}", m[1]);
     assert!(m[2] <= 0.09, "elevation median {}", m[2]);

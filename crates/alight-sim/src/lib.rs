@@ -6,12 +6,14 @@
 //! a sensor model ([`sensor`]). [`scenario`] draws whole scenes from a seed and returns the frame
 //! with its truth record ([`truth`]); a scene is a pure function of its options, seed and index.
 //! [`fixed_wing`] is the aircraft (a 6-DOF rigid body with the Aerosonde's published data) and
-//! [`wind`] the air it flies in (steady wind and Dryden turbulence).
+//! [`wind`] the air it flies in (steady wind and Dryden turbulence); [`multirotor`] is the
+//! quadrotor of the VTOL landing and [`vtol`] that landing's loop.
 #![deny(missing_docs)]
 
 pub mod fixed_wing;
 pub mod landing;
 pub mod marker;
+pub mod multirotor;
 pub mod noise;
 pub mod render;
 pub mod scenario;
@@ -21,6 +23,7 @@ pub mod sky;
 pub mod surface;
 pub mod truth;
 pub mod vision_nav;
+pub mod vtol;
 pub mod wind;
 pub mod world;
 

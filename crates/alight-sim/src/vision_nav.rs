@@ -1,9 +1,10 @@
 //! The autopilot's estimates from vision, in the loop: frames rendered from the true state by
 //! the scene renderer, the runway detector (2 Hz by default: the full pose) and the horizon
 //! detector (10 Hz: roll and pitch) run on them, their fixes applied at capture time after a
-//! latency, and the estimate propagated in between by the rate gyros and the velocity the fixes
-//! imply. The truth is used only to draw the frames and the gyro and airspeed readings (with
-//! noise), never handed to the autopilot.
+//! latency, and the estimate propagated in between by the rate gyros and either the autopilot's
+//! satellite-aided velocity (by default) or the airspeed and the wind the fixes imply. The truth
+//! is used only to draw the frames and the gyro, airspeed and velocity readings (with noise),
+//! never handed to the autopilot; the position relative to the runway comes from vision alone.
 //!
 //! Delayed fixes: each fix is compared with the estimate kept for its capture time; the
 //! difference is added to the current estimate (the propagation since capture is kept).
@@ -48,6 +49,14 @@ pub struct VisionParams {
     pub horizon_gate: f64,
     /// Share of a horizon fix's roll and pitch difference taken.
     pub horizon_gain: f64,
+    /// Noise of the autopilot's satellite-aided velocity, m/s, one sigma per reading (0: no
+    /// such velocity; the dead reckoning then flies on the airspeed and the wind estimate).
+    pub velocity_sigma_mps: f64,
+    /// Rate of those velocity readings, Hz.
+    pub velocity_hz: f64,
+    /// The camera's true mount against the nominal one the estimator assumes: a rotation vector
+    /// in the body frame, radians (a misalignment the calibration missed).
+    pub camera_misalignment: [f64; 3],
 }
 
 impl Default for VisionParams {
@@ -64,6 +73,9 @@ impl Default for VisionParams {
             wind_gain: 0.1,
             horizon_gate: 5f64.to_radians(),
             horizon_gain: 0.3,
+            velocity_sigma_mps: 0.1,
+            velocity_hz: 5.0,
+            camera_misalignment: [0.0; 3],
         }
     }
 }
@@ -86,6 +98,8 @@ enum Fix {
         /// One-sigma position uncertainty along x, y, z, metres.
         sigma: Vector3<f64>,
         attitude: Euler,
+        /// From a detection afresh, not from tracking the last fix.
+        fresh: bool,
     },
     Level {
         roll: f64,
@@ -114,6 +128,8 @@ pub struct VisionStats {
     pub since_runway_s: f64,
     /// The wind estimate at the last step, NED m/s.
     pub wind_ned: [f64; 3],
+    /// Times the position estimate started again from fresh detections it had refused.
+    pub restarts: usize,
 }
 
 /// The estimator.
@@ -133,6 +149,13 @@ pub struct VisionNav {
     last_runway: f64,
     last_t: f64,
     tracking: bool,
+    /// The last satellite-aided velocity reading, NED m/s, and when the next is due.
+    velocity: Option<Vector3<f64>>,
+    next_velocity: f64,
+    /// Runway fixes refused in a row by the outlier gate.
+    refusals: usize,
+    /// The fresh detections among them.
+    recheck: Vec<(f64, Vector3<f64>, Vector3<f64>)>,
     /// What vision did so far.
     pub stats: VisionStats,
 }
@@ -156,6 +179,10 @@ impl VisionNav {
             last_runway: f64::NEG_INFINITY,
             last_t: 0.0,
             tracking: false,
+            velocity: None,
+            next_velocity: 0.0,
+            refusals: 0,
+            recheck: Vec::new(),
             stats: VisionStats::default(),
         }
     }
@@ -172,16 +199,35 @@ impl VisionNav {
                 gaussian(&mut self.rng),
             ) * self.p.gyro_noise;
         let va_meas = va + gaussian(&mut self.rng) * self.p.airspeed_noise;
+        let sv = self.p.velocity_sigma_mps;
+        if sv > 0.0 && t + 1e-9 >= self.next_velocity {
+            self.next_velocity += 1.0 / self.p.velocity_hz.max(1e-3);
+            let noise = Vector3::new(
+                gaussian(&mut self.rng),
+                gaussian(&mut self.rng),
+                gaussian(&mut self.rng),
+            ) * sv;
+            self.velocity = Some(truth.attitude * truth.velocity + noise);
+        }
         if let Some(n) = self.nav.as_mut() {
             n.attitude *= UnitQuaternion::from_scaled_axis(gyro * dt);
-            // dead reckoning: the airspeed at the trim angle of attack in the body frame, plus
-            // the wind so far (which also takes up what the angle of attack is off by)
-            let (sa, ca) = self.p.alpha_trim.sin_cos();
-            n.velocity_ned =
-                n.attitude * Vector3::new(va_meas * ca, 0.0, va_meas * sa) + n.wind_ned;
+            match self.velocity {
+                // the autopilot's own velocity: the position drifts by its noise alone
+                Some(v) => {
+                    n.velocity_ned = v;
+                    n.variance += Vector3::repeat(sv * sv * dt / self.p.velocity_hz.max(1e-3));
+                }
+                None => {
+                    // dead reckoning: the airspeed at the trim angle of attack in the body
+                    // frame, plus the wind so far (which also takes up what the angle of attack
+                    // is off by); it drifts with the unknown wind and gusts
+                    let (sa, ca) = self.p.alpha_trim.sin_cos();
+                    n.velocity_ned =
+                        n.attitude * Vector3::new(va_meas * ca, 0.0, va_meas * sa) + n.wind_ned;
+                    n.variance += Vector3::repeat(self.p.drift_m2_per_s * dt);
+                }
+            }
             n.position += n.velocity_ned * dt;
-            // the dead reckoning drifts with the unknown wind and gusts
-            n.variance += Vector3::repeat(self.p.drift_m2_per_s * dt);
         }
         if t + 1e-9 >= self.next_frame {
             let period = 1.0 / self.p.horizon_hz.max(self.p.runway_hz);
@@ -216,7 +262,11 @@ impl VisionNav {
 
     /// Renders the camera's frame from the truth and runs the detectors due.
     fn look(&mut self, t: f64, truth: &State) {
-        self.scene.pose = camera_pose(truth);
+        let mut pose = camera_pose(truth);
+        let m = nalgebra::Rotation3::from_scaled_axis(Vector3::from(self.p.camera_misalignment));
+        pose.world_from_cam =
+            nalgebra::Rotation3::from(truth.attitude) * m * Mount::Forward.body_from_cam();
+        self.scene.pose = pose;
         let Ok(frame) = shoot(&self.scene, &self.camera, &self.quality, &mut self.rng) else {
             return;
         };
@@ -224,7 +274,8 @@ impl VisionNav {
         let ready = t + self.p.latency_s;
         if t + 1e-9 >= self.next_runway {
             self.next_runway += 1.0 / self.p.runway_hz;
-            let found = if self.tracking {
+            let fresh = !(self.tracking && self.refusals < 3);
+            let found = if !fresh {
                 self.runway.track(&frame)
             } else {
                 self.runway.detect(&frame)
@@ -248,6 +299,7 @@ impl VisionNav {
                             position,
                             sigma,
                             attitude,
+                            fresh,
                         },
                     ));
                     self.stats.runway_fixes += 1;
@@ -299,6 +351,7 @@ impl VisionNav {
                     position,
                     sigma,
                     attitude,
+                    fresh,
                 } => {
                     let q_fix = UnitQuaternion::from_euler_angles(
                         attitude.roll,
@@ -311,9 +364,11 @@ impl VisionNav {
                             // the fix's; a fix beyond five sigmas of both is refused
                             let miss = position - then.position;
                             let mut taken = Vector3::zeros();
+                            let mut refused = false;
                             for k in 0..3 {
                                 let r = sigma[k] * sigma[k];
                                 if miss[k].abs() > 5.0 * (n.variance[k] + r).sqrt() {
+                                    refused = true;
                                     continue;
                                 }
                                 let gain = n.variance[k] / (n.variance[k] + r);
@@ -328,6 +383,29 @@ impl VisionNav {
                             // what keeps being corrected is wind
                             let since = (captured - self.last_runway).clamp(0.1, 5.0);
                             n.wind_ned += taken * (self.p.wind_gain / since);
+                            // three refusals in a row: the runway is looked for afresh, and
+                            // three fresh detections on one track that the estimate refuses
+                            // too mean the estimate is what is wrong (it began on a strip taken
+                            // for the runway): it starts again from them
+                            if !refused {
+                                self.refusals = 0;
+                                self.recheck.clear();
+                            } else {
+                                self.refusals += 1;
+                                if fresh {
+                                    self.recheck.push((captured, position, sigma));
+                                    if self.recheck.len() > 3 {
+                                        self.recheck.remove(0);
+                                    }
+                                    if consistent(&self.recheck) {
+                                        n.position += position - then.position;
+                                        n.variance = sigma.component_mul(&sigma);
+                                        self.refusals = 0;
+                                        self.recheck.clear();
+                                        self.stats.restarts += 1;
+                                    }
+                                }
+                            }
                         }
                         _ => {
                             self.nav = Some(Nav {
@@ -358,5 +436,43 @@ impl VisionNav {
                 }
             }
         }
+    }
+}
+
+/// Three fixes (capture time, position, sigmas) on one straight track at a speed an approach
+/// flies (10-60 m/s along the runway): the middle one within three of its sigmas (and 2% of
+/// the distance) of where the outer two put it.
+fn consistent(fixes: &[(f64, Vector3<f64>, Vector3<f64>)]) -> bool {
+    let [(t1, p1, _), (t2, p2, s2), (t3, p3, _)] = fixes else {
+        return false;
+    };
+    if t3 - t1 <= 1e-6 {
+        return false;
+    }
+    let speed = (p3.x - p1.x) / (t3 - t1);
+    let at = p1 + (p3 - p1) * ((t2 - t1) / (t3 - t1));
+    (10.0..=60.0).contains(&speed)
+        && (0..3).all(|k| (p2[k] - at[k]).abs() <= 3.0 * s2[k] + 0.02 * p2.x.abs())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::consistent;
+    use nalgebra::Vector3;
+
+    #[test]
+    fn three_fixes_on_one_track_agree_and_a_misplaced_one_does_not() {
+        let s = Vector3::new(20.0, 2.0, 2.0);
+        let at = |t: f64| Vector3::new(-1200.0 + 25.0 * t, 3.0, 60.0 - 1.3 * t);
+        let track = [(0.0, at(0.0), s), (0.5, at(0.5), s), (1.5, at(1.5), s)];
+        assert!(consistent(&track));
+        // the middle fix on a strip 300 m further on: the runway's threshold misplaced
+        let mut off = track;
+        off[1].1.x += 300.0;
+        assert!(!consistent(&off));
+        // standing still is no approach
+        let still = [(0.0, at(0.0), s), (0.5, at(0.0), s), (1.0, at(0.0), s)];
+        assert!(!consistent(&still));
+        assert!(!consistent(&track[..2]));
     }
 }

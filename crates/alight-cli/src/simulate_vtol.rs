@@ -1,0 +1,499 @@
+//! `alight simulate --scenario vtol`: the quadrotor's landing on the T in closed loop, one flight
+//! (log, summary, report) or a Monte Carlo campaign (`--runs N`).
+
+use crate::report::{chart, page, Series};
+use crate::target::{draw, Outcome as TargetOutcome, TargetDetectors};
+use alight_control::hover::{HoverGains, LandingParams};
+use alight_geometry::frames::Mount;
+use alight_geometry::target::Marker;
+use alight_sim::landing::Outcome;
+use alight_sim::render::{CameraPose, RenderParams};
+use alight_sim::scenario::{frame_rng, shoot};
+use alight_sim::vtol::{fly_vtol, vtol_camera, VtolFlight, VtolScenario};
+use anyhow::{bail, Context, Result};
+use rand::Rng;
+use rayon::prelude::*;
+use serde::Deserialize;
+use serde_json::{json, Value};
+use std::io::Write;
+use std::path::Path;
+
+/// The `[vtol]` table of a scenario file: every key optional.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct VtolFile {
+    start_height_m: f64,
+    wind_ned_mps: [f64; 3],
+    turbulence: String,
+    camera_hz: f64,
+    latency_s: f64,
+    control_hz: f64,
+    attitude_error_deg: f64,
+    max_time_s: f64,
+    landing: LandingParams,
+    gains: HoverGains,
+}
+
+impl Default for VtolFile {
+    fn default() -> Self {
+        let v = VtolScenario::default();
+        VtolFile {
+            start_height_m: v.start_height_m,
+            wind_ned_mps: [v.wind_ned.x, v.wind_ned.y, v.wind_ned.z],
+            turbulence: "light".to_string(),
+            camera_hz: v.camera_hz,
+            latency_s: v.latency_s,
+            control_hz: v.control_hz,
+            attitude_error_deg: v.attitude_error_deg,
+            max_time_s: v.max_time_s,
+            landing: v.landing,
+            gains: v.gains,
+        }
+    }
+}
+
+/// A landing within this of the T's centre counts as on target (the limit), metres.
+const ON_TARGET_M: f64 = 0.3;
+
+fn scenario_of(f: &VtolFile) -> Result<VtolScenario> {
+    let turbulence = crate::simulate::turbulence_of(&f.turbulence, "vtol")?;
+    for (name, v) in [
+        ("start_height_m", f.start_height_m),
+        ("camera_hz", f.camera_hz),
+        ("control_hz", f.control_hz),
+        ("max_time_s", f.max_time_s),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            bail!("scenario vtol.{name} = {v}: must be above 0");
+        }
+    }
+    let not_negative = |v: f64| v.is_finite() && v >= 0.0;
+    if !(not_negative(f.latency_s)
+        && not_negative(f.attitude_error_deg)
+        && f.wind_ned_mps.iter().all(|v| v.is_finite()))
+    {
+        bail!("scenario vtol: latency, attitude error and wind must be finite (and not negative)");
+    }
+    Ok(VtolScenario {
+        start_height_m: f.start_height_m,
+        wind_ned: nalgebra::Vector3::from(f.wind_ned_mps),
+        turbulence,
+        camera_hz: f.camera_hz,
+        latency_s: f.latency_s,
+        control_hz: f.control_hz,
+        attitude_error_deg: f.attitude_error_deg,
+        max_time_s: f.max_time_s,
+        landing: f.landing,
+        gains: f.gains,
+    })
+}
+
+/// The summary of one VTOL flight (`summary.json`, a row of `runs.csv`).
+fn summary_of(f: &VtolFlight, seed: u64, wall_s: f64) -> Value {
+    let duration_s = f.log.last().map_or(0.0, |k| k.time_s);
+    let td = f.touchdown;
+    json!({
+        "scenario": "vtol",
+        "outcome": f.outcome,
+        "touchdown_error_m": td.map(|t| t.error_m),
+        "touchdown_north_m": td.map(|t| t.north_m),
+        "touchdown_east_m": td.map(|t| t.east_m),
+        "descent_rate_mps": td.map(|t| t.descent_mps),
+        "horizontal_speed_mps": td.map(|t| t.horizontal_mps),
+        "tilt_at_touchdown_deg": td.map(|t| t.tilt_deg),
+        "duration_s": duration_s,
+        "wall_s": wall_s,
+        "real_time_factor": duration_s / wall_s.max(1e-9),
+        "seed": seed,
+        "vision": f.vision,
+    })
+}
+
+/// One flight or a campaign, as `runs` says.
+pub fn run(
+    file: &VtolFile,
+    seed: u64,
+    runs: Option<usize>,
+    jobs: Option<usize>,
+    out: &Path,
+) -> Result<()> {
+    let sc = scenario_of(file)?;
+    if let Some(n) = runs {
+        return campaign(&sc, seed, n, jobs, out);
+    }
+    let bar = indicatif::ProgressBar::new(sc.max_time_s.ceil() as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(
+            "{msg} [{bar:30}] {pos}/{len} s simulated, {elapsed_precise}",
+        )
+        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
+    );
+    bar.set_message("simulate vtol");
+    let wall = std::time::Instant::now();
+    let flight = fly_vtol(&sc, seed, |t| bar.set_position(t as u64))?;
+    let wall_s = wall.elapsed().as_secs_f64();
+    bar.finish_and_clear();
+    write_logs(out, &flight)?;
+    let summary = summary_of(&flight, seed, wall_s);
+    crate::simulate::write_json(out, "summary.json", &summary)?;
+    let frames = annotated_frames(out, &flight)?;
+    write_html(out, &flight, &summary, &frames)?;
+    let mut o = std::io::stdout().lock();
+    match flight.touchdown {
+        Some(td) => writeln!(
+            o,
+            "{:?}: touchdown {:.3} m from the T's centre ({:.3} m north, {:.3} m east), descending {:.2} m/s, tilt {:.1} deg",
+            flight.outcome, td.error_m, td.north_m, td.east_m, td.descent_mps, td.tilt_deg
+        )?,
+        None => writeln!(o, "{:?}: no touchdown", flight.outcome)?,
+    }
+    let duration_s = flight.log.last().map_or(0.0, |k| k.time_s);
+    writeln!(
+        o,
+        "{duration_s:.1} s simulated in {wall_s:.1} s ({:.1}x real time); {}/report.html",
+        duration_s / wall_s.max(1e-9),
+        out.display()
+    )?;
+    Ok(())
+}
+
+fn write_logs(out: &Path, f: &VtolFlight) -> Result<()> {
+    let (mut csv, mut jl) = crate::simulate::log_writers(out)?;
+    writeln!(
+        csv,
+        "time_s,phase,north_m,east_m,height_m,roll_deg,pitch_deg,yaw_deg,est_north_m,est_east_m,est_height_m,est_vn_mps,est_ve_mps,est_vd_mps,fix_age_s,rotor1,rotor2,rotor3,rotor4"
+    )?;
+    for k in &f.log {
+        let (r, p, y) = k.state.attitude.euler_angles();
+        let (t, e, v, c) = (k.truth_rel, k.estimate_rel, k.estimate_vel, k.command);
+        let phase = serde_json::to_value(k.phase)?;
+        let phase = phase.as_str().unwrap_or("");
+        let age = k.fix_age_s.map_or(String::new(), |a| format!("{a:.3}"));
+        writeln!(
+            csv,
+            "{:.3},{phase},{:.4},{:.4},{:.4},{:.3},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4},{age},{:.1},{:.1},{:.1},{:.1}",
+            k.time_s,
+            t.x,
+            t.y,
+            -t.z,
+            r.to_degrees(),
+            p.to_degrees(),
+            y.to_degrees(),
+            e.x,
+            e.y,
+            -e.z,
+            v.x,
+            v.y,
+            v.z,
+            c[0],
+            c[1],
+            c[2],
+            c[3]
+        )?;
+        let rec = json!({
+            "time_s": k.time_s,
+            "phase": phase,
+            "truth": {
+                "relative_ned_m": [t.x, t.y, t.z],
+                "velocity_ned_mps": [k.state.velocity.x, k.state.velocity.y, k.state.velocity.z],
+                "roll_deg": r.to_degrees(), "pitch_deg": p.to_degrees(), "yaw_deg": y.to_degrees(),
+            },
+            "estimate": {
+                "relative_ned_m": [e.x, e.y, e.z],
+                "velocity_ned_mps": [v.x, v.y, v.z],
+                "fix_age_s": k.fix_age_s,
+            },
+            "rotor_speed_commands_radps": [c[0], c[1], c[2], c[3]],
+        });
+        writeln!(jl, "{}", serde_json::to_string(&rec)?)?;
+    }
+    csv.flush()?;
+    jl.flush()?;
+    Ok(())
+}
+
+/// Frames at a few moments of the flight, with what the target detector found drawn.
+fn annotated_frames(out: &Path, f: &VtolFlight) -> Result<Vec<(String, String)>> {
+    let cam = vtol_camera();
+    let marker = Marker::default_t();
+    let mut files = Vec::new();
+    for (k, tick) in crate::report::moments(&f.log) {
+        let mut sc = f.scene.clone();
+        sc.pose = CameraPose {
+            position_m: tick.state.position,
+            world_from_cam: tick.state.attitude.to_rotation_matrix()
+                * Mount::Downward.body_from_cam(),
+        };
+        let img = shoot(
+            &sc,
+            &cam,
+            &RenderParams::default(),
+            &mut frame_rng(7, k as u64),
+        )
+        .context("render a report frame")?;
+        let h = -tick.truth_rel.z;
+        let mut det = TargetDetectors::new(
+            crate::target::TargetMethod::Default,
+            marker.clone(),
+            (h / 1.7, h * 1.7),
+        );
+        let found = det.run(&img, &cam)?;
+        let seen = matches!(&found, TargetOutcome::Model(m) if m.target.is_some());
+        let rgb = draw(&img, &found, &marker, &cam);
+        let name = format!("frame_{k}.png");
+        crate::overlay::save(&rgb, out, &name)?;
+        files.push((
+            name,
+            format!(
+                "t = {:.1} s, {:.1} m up, {:.2} m off the T's centre: {}",
+                tick.time_s,
+                h,
+                tick.truth_rel.xy().norm(),
+                if seen {
+                    "T found (green outline, red and cyan axes), its edge points (yellow)"
+                } else {
+                    "no T found"
+                }
+            ),
+        ));
+    }
+    Ok(files)
+}
+
+fn write_html(
+    out: &Path,
+    f: &VtolFlight,
+    summary: &Value,
+    frames: &[(String, String)],
+) -> Result<()> {
+    let step = (f.log.len() / 800).max(1);
+    let ticks: Vec<_> = f.log.iter().step_by(step).collect();
+    let track = chart(
+        "Ground track relative to the T's centre (east against north)",
+        "east, m",
+        "north, m",
+        &[
+            Series {
+                name: "truth",
+                colour: "#1565c0",
+                points: ticks
+                    .iter()
+                    .map(|k| (k.truth_rel.y, k.truth_rel.x))
+                    .collect(),
+                dashed: false,
+            },
+            Series {
+                name: "estimate",
+                colour: "#ef6c00",
+                points: ticks
+                    .iter()
+                    .filter(|k| k.fix_age_s.is_some())
+                    .map(|k| (k.estimate_rel.y, k.estimate_rel.x))
+                    .collect(),
+                dashed: true,
+            },
+        ],
+    );
+    let height = chart(
+        "Height above the pad and distance off the T's centre",
+        "time, s",
+        "m",
+        &[
+            Series {
+                name: "height",
+                colour: "#1565c0",
+                points: ticks.iter().map(|k| (k.time_s, -k.truth_rel.z)).collect(),
+                dashed: false,
+            },
+            Series {
+                name: "est. height",
+                colour: "#64b5f6",
+                points: ticks
+                    .iter()
+                    .filter(|k| k.fix_age_s.is_some())
+                    .map(|k| (k.time_s, -k.estimate_rel.z))
+                    .collect(),
+                dashed: true,
+            },
+            Series {
+                name: "off centre",
+                colour: "#c62828",
+                points: ticks
+                    .iter()
+                    .map(|k| (k.time_s, k.truth_rel.xy().norm()))
+                    .collect(),
+                dashed: false,
+            },
+        ],
+    );
+    let errors = chart(
+        "Estimate minus truth (once the T was seen)",
+        "time, s",
+        "m",
+        &[
+            Series {
+                name: "north",
+                colour: "#1565c0",
+                points: ticks
+                    .iter()
+                    .filter(|k| k.fix_age_s.is_some())
+                    .map(|k| (k.time_s, k.estimate_rel.x - k.truth_rel.x))
+                    .collect(),
+                dashed: false,
+            },
+            Series {
+                name: "east",
+                colour: "#2e7d32",
+                points: ticks
+                    .iter()
+                    .filter(|k| k.fix_age_s.is_some())
+                    .map(|k| (k.time_s, k.estimate_rel.y - k.truth_rel.y))
+                    .collect(),
+                dashed: false,
+            },
+            Series {
+                name: "down",
+                colour: "#c62828",
+                points: ticks
+                    .iter()
+                    .filter(|k| k.fix_age_s.is_some())
+                    .map(|k| (k.time_s, k.estimate_rel.z - k.truth_rel.z))
+                    .collect(),
+                dashed: false,
+            },
+        ],
+    );
+    let rotors = chart(
+        "Rotor speed commands",
+        "time, s",
+        "rad/s",
+        &(0..4)
+            .map(|i| Series {
+                name: ["rotor 1", "rotor 2", "rotor 3", "rotor 4"][i],
+                colour: ["#1565c0", "#2e7d32", "#6a1b9a", "#c62828"][i],
+                points: ticks.iter().map(|k| (k.time_s, k.command[i])).collect(),
+                dashed: false,
+            })
+            .collect::<Vec<_>>(),
+    );
+    let html = page(
+        "alight simulate: VTOL landing on the T",
+        summary,
+        &[&track, &height, &errors, &rotors],
+        frames,
+    );
+    std::fs::write(out.join("report.html"), html)
+        .with_context(|| format!("{}: cannot write report.html", out.display()))
+}
+
+fn campaign(
+    base: &VtolScenario,
+    seed: u64,
+    runs: usize,
+    jobs: Option<usize>,
+    out: &Path,
+) -> Result<()> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.unwrap_or(0))
+        .build()
+        .context("--jobs")?;
+    let bar = crate::campaign::runs_bar(runs);
+    let wall = std::time::Instant::now();
+    let results: Vec<Result<Value>> = pool.install(|| {
+        (0..runs)
+            .into_par_iter()
+            .map(|i| {
+                let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+                let mut rng = frame_rng(run_seed, u64::MAX);
+                // a wind of up to 5 m/s from anywhere; the pad, the T's place and heading, the
+                // turbulence and the attitude errors come from the run's seed
+                let speed = rng.random_range(0.0..=5.0);
+                let from = rng.random_range(0.0..std::f64::consts::TAU);
+                let sc = VtolScenario {
+                    wind_ned: nalgebra::Vector3::new(speed * from.cos(), speed * from.sin(), 0.0),
+                    ..base.clone()
+                };
+                let t0 = std::time::Instant::now();
+                let f = fly_vtol(&sc, run_seed, |_| {})?;
+                let mut s = summary_of(&f, run_seed, t0.elapsed().as_secs_f64());
+                s["run"] = json!(i);
+                s["wind_mps"] = json!(speed);
+                bar.inc(1);
+                Ok(s)
+            })
+            .collect()
+    });
+    bar.finish_and_clear();
+    let rows: Vec<Value> = results.into_iter().collect::<Result<_>>()?;
+    let wall_s = wall.elapsed().as_secs_f64();
+    crate::campaign::write_csv(
+        out,
+        &rows,
+        &[
+            "run",
+            "seed",
+            "outcome",
+            "touchdown_error_m",
+            "touchdown_north_m",
+            "touchdown_east_m",
+            "descent_rate_mps",
+            "horizontal_speed_mps",
+            "tilt_at_touchdown_deg",
+            "duration_s",
+            "wall_s",
+            "wind_mps",
+        ],
+    )?;
+    let count = |o: Outcome| crate::campaign::count(&rows, o);
+    let mut errors: Vec<f64> = rows
+        .iter()
+        .filter(|r| r["outcome"] == "landed")
+        .filter_map(|r| r["touchdown_error_m"].as_f64())
+        .collect();
+    errors.sort_by(f64::total_cmp);
+    let on_target = errors.iter().filter(|&&e| e <= ON_TARGET_M).count();
+    let pick = |q: f64| {
+        errors
+            .get(((errors.len() as f64 * q) as usize).min(errors.len().saturating_sub(1)))
+            .copied()
+    };
+    let (mean, std) = crate::campaign::mean_std(&errors);
+    let campaign = json!({
+        "scenario": "vtol",
+        "runs": runs,
+        "seed": seed,
+        "outcomes": crate::campaign::outcomes(&rows),
+        "landed_within_0_3_m": on_target,
+        "dispersion": {
+            "touchdown_error_m": {"mean": mean, "std": std, "median": pick(0.5), "p95": pick(0.95), "max": errors.last()},
+        },
+        "wall_s": wall_s,
+    });
+    crate::simulate::write_json(out, "campaign.json", &campaign)?;
+    let mut o = std::io::stdout().lock();
+    writeln!(o, "{runs} VTOL runs in {wall_s:.1} s")?;
+    writeln!(
+        o,
+        "  landed       {:>4}  ({on_target} within {ON_TARGET_M} m of the T's centre)",
+        count(Outcome::Landed)
+    )?;
+    writeln!(
+        o,
+        "  not landed   {:>4}  (out of time, searching)",
+        count(Outcome::GoAround)
+    )?;
+    writeln!(o, "  crash        {:>4}", count(Outcome::Crash))?;
+    writeln!(
+        o,
+        "  error        mean {mean:.3} +- {std:.3} m, median {:.3} m, 95% {:.3} m",
+        pick(0.5).unwrap_or(f64::NAN),
+        pick(0.95).unwrap_or(f64::NAN)
+    )?;
+    writeln!(
+        o,
+        "  {}/runs.csv, {}/campaign.json",
+        out.display(),
+        out.display()
+    )?;
+    Ok(())
+}

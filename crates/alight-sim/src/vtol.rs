@@ -1,0 +1,551 @@
+//! The VTOL landing on the T in closed loop: the quadrotor ([`crate::multirotor`]) hovers over a
+//! landing pad, its downward camera's frames are rendered from the true state, the landing-target
+//! detector finds the T and its pose, an estimator fuses the fixes with the accelerometers, and
+//! the cascade of [`alight_control::hover`] centres over the T and descends onto it.
+//!
+//! Frames: world NED with the origin where [`crate::scenario::target_scene`] puts it; positions
+//! the controller uses are relative to the landing point, the T's area centroid. The camera is at
+//! the centre of gravity, looking down (CONVENTIONS.md downward mount). The autopilot's attitude
+//! and rates (its own estimator's, not vision's) are the truth with small errors drawn per run.
+
+use crate::fixed_wing::GRAVITY;
+use crate::landing::Outcome;
+use crate::multirotor::{forces_torques, quad_step, QuadState, Quadrotor};
+use crate::render::{CameraPose, RenderParams};
+use crate::scenario::{frame_rng, shoot, target_scene, Scene, TargetOptions};
+use crate::sensor::gaussian;
+use crate::surface::Ground;
+use crate::wind::{Dryden, Turbulence};
+use crate::SimError;
+use alight_control::hover::{
+    HoverController, HoverEstimate, HoverGains, LandingGuidance, LandingParams, LandingPhase,
+    Vehicle,
+};
+use alight_detect::target::{Expected, TargetDetector, TargetParams};
+use alight_geometry::frames::Mount;
+use alight_geometry::target::Marker;
+use alight_geometry::Camera;
+use nalgebra::{Matrix3, Point2, UnitQuaternion, Vector3, Vector4};
+use rand_chacha::ChaCha8Rng;
+use std::collections::VecDeque;
+
+/// A VTOL landing to fly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct VtolScenario {
+    /// Start height above the pad, metres.
+    pub start_height_m: f64,
+    /// Steady wind, NED, m/s.
+    pub wind_ned: Vector3<f64>,
+    /// Turbulence (frozen, carried by the steady wind).
+    pub turbulence: Dryden,
+    /// Camera frame rate, Hz.
+    pub camera_hz: f64,
+    /// Delay from exposure to the fix reaching the estimator, seconds.
+    pub latency_s: f64,
+    /// Control rate (the whole cascade), Hz.
+    pub control_hz: f64,
+    /// Standard deviation of the attitude estimate's error about each axis, degrees.
+    pub attitude_error_deg: f64,
+    /// Longest simulated time, seconds.
+    pub max_time_s: f64,
+    /// Landing guidance.
+    pub landing: LandingParams,
+    /// Controller gains.
+    pub gains: HoverGains,
+}
+
+impl Default for VtolScenario {
+    /// From 10 m over the pad in a 2 m/s breeze with light turbulence; camera at 10 Hz with
+    /// 50 ms latency; control at 250 Hz.
+    fn default() -> Self {
+        VtolScenario {
+            start_height_m: 10.0,
+            wind_ned: Vector3::new(0.0, 2.0, 0.0),
+            turbulence: Dryden::light(),
+            camera_hz: 10.0,
+            latency_s: 0.05,
+            control_hz: 250.0,
+            attitude_error_deg: 0.3,
+            max_time_s: 90.0,
+            landing: LandingParams::default(),
+            gains: HoverGains::default(),
+        }
+    }
+}
+
+/// The downward camera of the VTOL loop: 480x360 with a 60 deg horizontal field of view.
+pub fn vtol_camera() -> Camera {
+    Camera::from_hfov(480, 360, 60.0).expect("a valid camera")
+}
+
+/// One control tick of the log.
+#[derive(Clone, Copy, Debug)]
+pub struct VtolTick {
+    /// Time, seconds.
+    pub time_s: f64,
+    /// True state (world NED).
+    pub state: QuadState,
+    /// True position relative to the landing point, NED, metres.
+    pub truth_rel: Vector3<f64>,
+    /// Estimated position relative to the landing point, NED, metres.
+    pub estimate_rel: Vector3<f64>,
+    /// Estimated velocity, NED, m/s.
+    pub estimate_vel: Vector3<f64>,
+    /// Guidance phase.
+    pub phase: LandingPhase,
+    /// Seconds since the last fix (`None`: no fix yet).
+    pub fix_age_s: Option<f64>,
+    /// Rotor speed commands, rad/s.
+    pub command: Vector4<f64>,
+}
+
+/// The touchdown, from the truth.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct VtolTouchdown {
+    /// Horizontal distance of the centre of gravity from the T's centre, metres.
+    pub error_m: f64,
+    /// North and east of the T's centre, metres.
+    pub north_m: f64,
+    /// East of the T's centre, metres.
+    pub east_m: f64,
+    /// Descent speed at contact, m/s.
+    pub descent_mps: f64,
+    /// Horizontal speed at contact, m/s.
+    pub horizontal_mps: f64,
+    /// Tilt from level at contact, degrees.
+    pub tilt_deg: f64,
+}
+
+/// What the vision did in a flight.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct VtolVisionStats {
+    /// Frames rendered and looked at.
+    pub frames: usize,
+    /// Frames with a pose of the T.
+    pub fixes: usize,
+    /// Median |fix - truth| of the landing point, metres.
+    pub median_fix_error_m: f64,
+}
+
+/// A flown VTOL landing.
+#[derive(Clone, Debug)]
+pub struct VtolFlight {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// The touchdown, when the gear reached the ground.
+    pub touchdown: Option<VtolTouchdown>,
+    /// Every control tick.
+    pub log: Vec<VtolTick>,
+    /// Vision figures.
+    pub vision: VtolVisionStats,
+    /// The scene (pad, T, distractors), for report frames.
+    pub scene: Scene,
+    /// The landing point, world NED, metres.
+    pub landing_point: Vector3<f64>,
+}
+
+/// A fix of the landing point: its time (exposure) and the vehicle's position relative to it,
+/// NED, metres.
+#[derive(Clone, Copy, Debug)]
+struct Fix {
+    time_s: f64,
+    rel: Vector3<f64>,
+    sigma_m: f64,
+}
+
+/// Per-axis Kalman filter on the position relative to the landing point, its velocity and the
+/// accelerometer's bias (which also takes the attitude estimate's tilt error times gravity),
+/// driven by the accelerometers and corrected by delayed vision fixes against the estimate kept
+/// for their exposure time.
+#[derive(Clone, Debug)]
+struct RelativeFilter {
+    p: Vector3<f64>,
+    v: Vector3<f64>,
+    bias: Vector3<f64>,
+    cov: [Matrix3<f64>; 3],
+    history: VecDeque<(f64, Vector3<f64>)>,
+}
+
+/// White acceleration noise of the filter's model, m/s^2 per root hertz.
+const ACCEL_NOISE: f64 = 0.3;
+/// Noise of the autopilot's velocity, m/s.
+const VELOCITY_SIGMA: f64 = 0.1;
+/// Random walk of the accelerometer bias, m/s^2 per root second.
+const BIAS_WALK: f64 = 0.01;
+
+impl RelativeFilter {
+    fn new(p: Vector3<f64>) -> Self {
+        RelativeFilter {
+            p,
+            v: Vector3::zeros(),
+            bias: Vector3::zeros(),
+            cov: [Matrix3::from_diagonal(&Vector3::new(100.0, 1.0, 0.01)); 3],
+            history: VecDeque::new(),
+        }
+    }
+
+    fn predict(&mut self, t: f64, accel: &Vector3<f64>, dt: f64) {
+        let a = accel - self.bias;
+        self.p += self.v * dt + a * (0.5 * dt * dt);
+        self.v += a * dt;
+        let f = Matrix3::new(1.0, dt, -0.5 * dt * dt, 0.0, 1.0, -dt, 0.0, 0.0, 1.0);
+        let qa = ACCEL_NOISE * ACCEL_NOISE;
+        let q = Matrix3::new(
+            qa * dt.powi(4) / 4.0,
+            qa * dt.powi(3) / 2.0,
+            0.0,
+            qa * dt.powi(3) / 2.0,
+            qa * dt * dt,
+            0.0,
+            0.0,
+            0.0,
+            BIAS_WALK * BIAS_WALK * dt,
+        );
+        for c in &mut self.cov {
+            *c = f * *c * f.transpose() + q;
+        }
+        self.history.push_back((t, self.p));
+        while self.history.len() > 1 && self.history[0].0 < t - 1.0 {
+            self.history.pop_front();
+        }
+    }
+
+    /// A velocity measurement (the autopilot's satellite-aided velocity), NED m/s.
+    fn correct_velocity(&mut self, v: &Vector3<f64>, sigma: f64) {
+        let r = sigma * sigma;
+        for k in 0..3 {
+            let c = self.cov[k];
+            let s = c[(1, 1)] + r;
+            let gain = c.column(1) / s;
+            let y = v[k] - self.v[k];
+            self.p[k] += gain[0] * y;
+            self.v[k] += gain[1] * y;
+            self.bias[k] += gain[2] * y;
+            let h = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            self.cov[k] = (Matrix3::identity() - gain * h.row(0)) * c;
+        }
+    }
+
+    fn correct(&mut self, fix: &Fix) {
+        // the estimate at the exposure: the innovation is measured there and applied now
+        let then = self
+            .history
+            .iter()
+            .min_by(|a, b| {
+                (a.0 - fix.time_s)
+                    .abs()
+                    .total_cmp(&(b.0 - fix.time_s).abs())
+            })
+            .map_or(self.p, |h| h.1);
+        let r = fix.sigma_m * fix.sigma_m;
+        for k in 0..3 {
+            let c = self.cov[k];
+            let s = c[(0, 0)] + r;
+            let gain = c.column(0) / s;
+            let y = fix.rel[k] - then[k];
+            self.p[k] += gain[0] * y;
+            self.v[k] += gain[1] * y;
+            self.bias[k] += gain[2] * y;
+            let h = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
+            self.cov[k] = (Matrix3::identity() - gain * h.row(0)) * c;
+        }
+        let d = self.p - then;
+        for h in &mut self.history {
+            h.1 += d;
+        }
+    }
+}
+
+/// Target detectors for bands of height, each expecting the T at heights within a factor of
+/// three: the detector's area filter and hover gates are tuned to an altitude range, and one
+/// range from the start height down to the last metre would be too wide for them.
+struct Bands {
+    bands: Vec<((f64, f64), TargetDetector)>,
+}
+
+impl Bands {
+    fn new(cam: &Camera, marker: &Marker, start_height_m: f64) -> Result<Self, SimError> {
+        let mut bands = Vec::new();
+        let mut lo = 0.4;
+        loop {
+            let hi = lo * 3.0;
+            let expected = Expected {
+                marker: marker.clone(),
+                altitude_m: (lo, hi),
+                max_tilt_deg: 25.0,
+            };
+            let p = TargetParams {
+                expected,
+                ..TargetParams::default()
+            };
+            let det = TargetDetector::new(cam, p).map_err(|e| SimError::Invalid {
+                reason: format!("vtol target detector: {e}"),
+            })?;
+            bands.push(((lo, hi), det));
+            if hi >= 1.2 * start_height_m {
+                break;
+            }
+            lo = hi / 1.5;
+        }
+        Ok(Bands { bands })
+    }
+
+    /// The detector whose band is centred nearest `height_m` (geometrically).
+    fn for_height(&mut self, height_m: f64) -> &mut TargetDetector {
+        let h = height_m.max(0.1).ln();
+        let k = (0..self.bands.len())
+            .min_by(|&a, &b| {
+                let d = |i: usize| {
+                    let (lo, hi): (f64, f64) = self.bands[i].0;
+                    (h - 0.5 * (lo.ln() + hi.ln())).abs()
+                };
+                d(a).total_cmp(&d(b))
+            })
+            .unwrap_or(0);
+        &mut self.bands[k].1
+    }
+}
+
+/// The landing point (the T's area centroid) and the T in the scene.
+fn landing_point(scene: &Scene, marker: &Marker) -> Option<(Vector3<f64>, Point2<f64>)> {
+    let Ground::Pad { markers, .. } = &scene.world.ground else {
+        return None;
+    };
+    let t = markers.first()?;
+    let c = alight_geometry::polygon::centroid(&marker.outline)?;
+    let ne = t.to_world(c.x, c.y);
+    Some((crate::world::surface_point(ne[0], ne[1]), c))
+}
+
+fn small_rotation(rng: &mut ChaCha8Rng, sigma_rad: f64) -> UnitQuaternion<f64> {
+    let v = Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)) * sigma_rad;
+    UnitQuaternion::from_scaled_axis(v)
+}
+
+/// Flies one VTOL landing from seed `seed`: the pad, the T's place and heading, the distractors,
+/// the sensor, the turbulence and the attitude errors all drawn from it. `on_time` is told the
+/// simulated time now and then (progress).
+///
+/// # Errors
+/// [`SimError::Invalid`] when the scenario's numbers cannot be flown (rates, heights).
+pub fn fly_vtol(
+    sc: &VtolScenario,
+    seed: u64,
+    mut on_time: impl FnMut(f64),
+) -> Result<VtolFlight, SimError> {
+    let ok = |v: f64| v.is_finite() && v > 0.0;
+    if !(ok(sc.start_height_m)
+        && ok(sc.camera_hz)
+        && ok(sc.control_hz)
+        && ok(sc.max_time_s)
+        && sc.latency_s.is_finite()
+        && sc.latency_s >= 0.0
+        && sc.wind_ned.iter().all(|w| w.is_finite()))
+    {
+        return Err(SimError::Invalid {
+            reason: "vtol scenario: heights, rates and times must be positive and finite"
+                .to_string(),
+        });
+    }
+    let cam = vtol_camera();
+    let marker = Marker::default_t();
+    let options = TargetOptions {
+        altitude_m: (sc.start_height_m, sc.start_height_m),
+        max_tilt_deg: 0.0,
+        no_target_fraction: 0.0,
+        glare_fraction: 0.0,
+        ..TargetOptions::default()
+    };
+    let mut rng = frame_rng(seed, 0);
+    let (mut scene, _) = target_scene(&cam, &options, &mut rng, "");
+    let (landing, _) = landing_point(&scene, &marker).ok_or_else(|| SimError::Invalid {
+        reason: "vtol scene without its T".to_string(),
+    })?;
+    let quad = Quadrotor::iris();
+    // the heading target_scene drew (the T was placed in view for it)
+    let start_yaw = alight_geometry::frames::attitude_from_world_from_cam(
+        &scene.pose.world_from_cam,
+        &Mount::Downward,
+    )
+    .yaw;
+    let mut state = QuadState::hovering(&quad, scene.pose.position_m, start_yaw);
+    let vehicle = Vehicle {
+        mass: quad.mass,
+        inertia: quad.inertia,
+        max_thrust_n: 4.0 * quad.k_thrust * quad.rotor_speed.1.powi(2),
+        max_tilt: 25f64.to_radians(),
+    };
+    let mut ctrl = HoverController::new(vehicle, sc.gains);
+    let mut guide = LandingGuidance::new(sc.landing, sc.start_height_m, start_yaw);
+    let mut bands = Bands::new(&cam, &marker, sc.start_height_m)?;
+    let centroid = alight_geometry::polygon::centroid(&marker.outline).unwrap_or(Point2::origin());
+    let mut sim_rng = frame_rng(seed, 1);
+    let attitude_bias = small_rotation(&mut sim_rng, sc.attitude_error_deg.to_radians());
+    let accel_bias = Vector3::new(gaussian(&mut sim_rng), gaussian(&mut sim_rng), 0.0) * 0.03;
+    let gust_speed = sc.wind_ned.norm().max(1.0);
+    let mut turbulence = Turbulence::new(sc.turbulence, frame_rng(seed, 2));
+    let mut render_rng = frame_rng(seed, 3);
+    // before the first fix the filter holds where it starts (its own dead reckoning)
+    let mut filter = RelativeFilter::new(Vector3::new(0.0, 0.0, -sc.start_height_m));
+    let hold = filter.p;
+    let mut have_fix = false;
+    let mut pending: VecDeque<(f64, Fix)> = VecDeque::new();
+    let mut last_fix_time: Option<f64> = None;
+    let dt = 1.0 / sc.control_hz;
+    let frame_every = (sc.control_hz / sc.camera_hz).round().max(1.0) as usize;
+    let velocity_every = (sc.control_hz / 5.0).round().max(1.0) as usize;
+    let mut log = Vec::new();
+    let mut stats = VtolVisionStats::default();
+    let mut fix_errors = Vec::new();
+    let alloc_inv = quad
+        .allocation()
+        .try_inverse()
+        .ok_or_else(|| SimError::Invalid {
+            reason: "quadrotor allocation is singular".to_string(),
+        })?;
+    let mut command = state.rotor_speeds;
+    let mut outcome = Outcome::GoAround;
+    let mut touchdown = None;
+    let steps = (sc.max_time_s * sc.control_hz).ceil() as usize;
+    for step in 0..steps {
+        let t = step as f64 * dt;
+        if step % (sc.control_hz as usize).max(1) == 0 {
+            on_time(t);
+        }
+        let est_att = state.attitude * attitude_bias;
+        // the camera: a frame from the true state, a fix delivered after the latency
+        if step % frame_every == 0 {
+            scene.pose = CameraPose {
+                position_m: state.position,
+                world_from_cam: state.attitude.to_rotation_matrix()
+                    * Mount::Downward.body_from_cam(),
+            };
+            let img = shoot(
+                &scene,
+                &cam,
+                &RenderParams { supersample: 1 },
+                &mut render_rng,
+            )?;
+            stats.frames += 1;
+            let det = bands.for_height(-filter.p.z);
+            let found = det.detect(&img).ok().and_then(|f| f.target);
+            // the fit's pose also when withheld for its mirror ambiguity: the two planar
+            // solutions differ in tilt, hardly in where the T is, and the attitude comes from
+            // the autopilot, not from vision
+            if let Some(pose) = found.as_ref().map(|tg| tg.fit.pose) {
+                let c_cam = pose.to_cam(&Vector3::new(centroid.x, centroid.y, 0.0));
+                let world_from_cam_est =
+                    est_att.to_rotation_matrix() * Mount::Downward.body_from_cam();
+                let rel = -(world_from_cam_est * c_cam);
+                let range = c_cam.norm();
+                let truth_rel = state.position - landing;
+                fix_errors.push((rel - truth_rel).norm());
+                stats.fixes += 1;
+                pending.push_back((
+                    t + sc.latency_s,
+                    Fix {
+                        time_s: t,
+                        rel,
+                        sigma_m: 0.01 + 0.006 * range,
+                    },
+                ));
+            }
+        }
+        while pending.front().is_some_and(|(at, _)| *at <= t + 1e-9) {
+            let (_, fix) = pending.pop_front().expect("a pending fix");
+            if !have_fix {
+                filter = RelativeFilter::new(fix.rel);
+                have_fix = true;
+            } else {
+                filter.correct(&fix);
+            }
+            last_fix_time = Some(fix.time_s);
+        }
+        let estimate = HoverEstimate {
+            position: filter.p,
+            velocity: filter.v,
+            attitude: est_att,
+            rates: state.rates,
+        };
+        let fix_age = last_fix_time.map(|f| t - f);
+        let sp = guide.setpoint(&estimate, fix_age, &hold);
+        let wrench = ctrl.update(&estimate, &sp, dt);
+        let thrusts = alloc_inv
+            * Vector4::new(
+                wrench.thrust_n,
+                wrench.torque.x,
+                wrench.torque.y,
+                wrench.torque.z,
+            );
+        command = thrusts.map(|f| quad.speed_for(f));
+        log.push(VtolTick {
+            time_s: t,
+            state,
+            truth_rel: state.position - landing,
+            estimate_rel: filter.p,
+            estimate_vel: filter.v,
+            phase: guide.phase,
+            fix_age_s: fix_age,
+            command,
+        });
+        // the air: steady wind and frozen turbulence carried by it
+        let gust = turbulence.step(gust_speed, dt);
+        let wind = sc.wind_ned + gust;
+        let (force, _) = forces_torques(&quad, &state, &wind);
+        state = quad_step(&quad, &state, &command, &wind, dt);
+        // the accelerometers, as the autopilot's attitude puts them in NED
+        let specific_body = state.attitude.inverse() * (force / quad.mass - gravity());
+        let accel = est_att * specific_body + gravity() + accel_bias;
+        filter.predict(t + dt, &accel, dt);
+        // the autopilot's velocity (satellite aided) at 5 Hz: it holds the vehicle before the
+        // first fix and keeps the accelerometer bias observable when the T is out of view
+        if step % velocity_every == 0 {
+            let noise = Vector3::new(
+                gaussian(&mut sim_rng),
+                gaussian(&mut sim_rng),
+                gaussian(&mut sim_rng),
+            ) * VELOCITY_SIGMA;
+            filter.correct_velocity(&(state.velocity + noise), VELOCITY_SIGMA);
+        }
+        // contact: the gear's feet reach the pad's plane
+        let foot = state.position.z + quad.gear_height_m - landing.z;
+        if foot >= 0.0 {
+            let rel = state.position - landing;
+            let up = state.attitude * Vector3::z();
+            let tilt_deg = up.z.clamp(-1.0, 1.0).acos().to_degrees();
+            let td = VtolTouchdown {
+                error_m: rel.xy().norm(),
+                north_m: rel.x,
+                east_m: rel.y,
+                descent_mps: state.velocity.z,
+                horizontal_mps: state.velocity.xy().norm(),
+                tilt_deg,
+            };
+            outcome = if td.descent_mps <= 1.0 && td.tilt_deg <= 15.0 && td.horizontal_mps <= 1.0 {
+                Outcome::Landed
+            } else {
+                Outcome::Crash
+            };
+            touchdown = Some(td);
+            break;
+        }
+    }
+    let _ = command;
+    fix_errors.sort_by(f64::total_cmp);
+    stats.median_fix_error_m = fix_errors
+        .get(fix_errors.len() / 2)
+        .copied()
+        .unwrap_or(f64::NAN);
+    Ok(VtolFlight {
+        outcome,
+        touchdown,
+        log,
+        vision: stats,
+        scene,
+        landing_point: landing,
+    })
+}
+
+fn gravity() -> Vector3<f64> {
+    Vector3::new(0.0, 0.0, GRAVITY)
+}
