@@ -10,9 +10,10 @@
 //! runway nears and the approach oscillates before touchdown, as the document reports. With
 //! [`Guidance::Scheduled`] the outer loops act on the offsets in metres (`distance * tan(angle)`),
 //! which is a gain scheduled with distance: the lateral loop steers along a look-ahead
-//! (`heading = -atan(y / L)`), the vertical loop corrects the height error. Below the flare height
-//! the vertical loop tracks a sink rate proportional to the height instead, and the throttle
-//! closes. Both variants share the inner loops.
+//! (`track = -atan(y / L)`; the ground track when the estimate knows it, so that a crosswind's
+//! crab comes by itself, else the heading), the vertical loop corrects the height error. Below
+//! the flare height the vertical loop tracks a sink rate proportional to the height instead, and
+//! the throttle closes. Both variants share the inner loops.
 
 use crate::pi::{Pi, PiGains};
 use crate::Controls;
@@ -86,9 +87,9 @@ impl Default for Gains {
         let deg = |d: f64| d.to_radians();
         Gains {
             bank: PiGains {
-                kp: 2.0,
+                kp: 4.0,
                 ki: 0.3,
-                kd: 0.08,
+                kd: 0.16,
                 min: -deg(25.0),
                 max: deg(25.0),
             },
@@ -196,6 +197,9 @@ pub struct Estimate {
     pub rates: [f64; 3],
     /// Seconds since the last position fix (0 for a continuous source).
     pub fix_age_s: f64,
+    /// Ground-track angle from north (the runway's direction), radians, when the velocity over
+    /// the ground is known.
+    pub course: Option<f64>,
 }
 
 /// What the autopilot is asked to fly.
@@ -306,7 +310,13 @@ impl Autopilot {
                 -(y / self.gains.look_ahead_m).atan() + self.crosstrack.update(-y, 0.0, dt)
             }
         };
-        let mut bank_cmd = self.heading.update(wrap(heading_cmd - e.heading), 0.0, dt);
+        // on the ground track when it is known: the heading loop then holds the track, and the
+        // crab a crosswind needs comes by itself (the integrator is left the rest)
+        let track_error = match (self.guidance, e.course) {
+            (Guidance::Scheduled, Some(course)) => wrap(heading_cmd - course),
+            _ => wrap(heading_cmd - e.heading),
+        };
+        let mut bank_cmd = self.heading.update(track_error, 0.0, dt);
         if self.guidance == Guidance::Scheduled && e.height_m < self.gains.low_bank_height_m {
             // near the ground the wings stay nearly level: a tip strikes at about 10 deg
             let lim = self.gains.low_bank_limit;

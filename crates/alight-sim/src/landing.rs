@@ -143,6 +143,7 @@ pub fn true_estimate(s: &State, airspeed: f64) -> Estimate {
         airspeed,
         rates: [s.rates.x, s.rates.y, s.rates.z],
         fix_age_s: 0.0,
+        course: Some(v_ned.y.atan2(v_ned.x)),
     }
 }
 

@@ -257,6 +257,10 @@ impl VisionNav {
             airspeed: va_meas,
             rates: [gyro.x, gyro.y, gyro.z],
             fix_age_s: t - self.last_runway,
+            course: self
+                .velocity
+                .is_some()
+                .then(|| n.velocity_ned.y.atan2(n.velocity_ned.x)),
         })
     }
 

@@ -44,14 +44,15 @@ fn the_scheduled_cascade_lands_in_turbulence() {
             "seed {seed}: sink {}",
             td.sink_rate_mps
         );
-        // measured over these seeds: lateral within 3.9 m, bank within 6.8 deg over the last
-        // 100 m; the issue asks 3 m and 5 deg, not yet met on every seed
+        // measured over these seeds: lateral within 1.9 m, bank within 4.6 deg over the last
+        // 100 m (the issue's 3 m and 5 deg); steering the ground track, not the heading, took
+        // the lateral from 3.9 m, the stiffer bank loop the bank from 6.8 deg
         assert!(
-            td.lateral_m.abs() <= 4.5,
+            td.lateral_m.abs() <= 2.5,
             "seed {seed}: lateral {}",
             td.lateral_m
         );
-        assert!(f.max_abs_bank_last_100m_deg <= 7.5, "seed {seed}");
+        assert!(f.max_abs_bank_last_100m_deg <= 5.0, "seed {seed}");
     }
 }
 

@@ -37,19 +37,17 @@ fn a_vision_guided_landing() {
         "vision: {:?} {:?}; max bank last 100 m {:.2}; {:?}; {sim:.1} s simulated in {wall:.2} s",
         f.outcome, f.touchdown, f.max_abs_bank_last_100m_deg, nav.stats
     );
-    // measured (seed 5): landed 160 m past the threshold, 4.1 m left of the centreline, sink
-    // 0.58 m/s, bank within 2.8 deg over the last 100 m; 123 runway and 534 horizon fixes. The
-    // issue's 3 m is not met on this seed: with the truth for estimates the same autopilot
-    // lands up to 3.9 m off in this turbulence (`landing.rs`), so the lateral law near the
-    // ground is what limits it, no longer the estimate (the last 7 s past the threshold are
-    // flown on the autopilot's velocity: the threshold is out of view)
+    // measured (seed 5): landed 155 m past the threshold, 0.03 m off the centreline, sink
+    // 0.52 m/s, bank within 1.3 deg over the last 100 m; 125 runway and 529 horizon fixes (the
+    // last 7 s past the threshold are flown on the autopilot's velocity: the threshold is out
+    // of view)
     let td = f.touchdown.expect("touches down");
     assert!(
         (100.0..=400.0).contains(&td.along_m),
         "along {}",
         td.along_m
     );
-    assert!(td.lateral_m.abs() <= 6.0, "lateral {}", td.lateral_m);
+    assert!(td.lateral_m.abs() <= 3.0, "lateral {}", td.lateral_m);
     assert!(td.sink_rate_mps <= 1.2, "sink {}", td.sink_rate_mps);
     assert!(f.max_abs_bank_last_100m_deg <= 5.0);
     assert!(nav.stats.runway_fixes > 100 && nav.stats.horizon_fixes > 400);
