@@ -149,6 +149,35 @@ fn read_scenario(path: &Option<PathBuf>) -> Result<Scenario> {
     toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", p.display(), e.message()))
 }
 
+/// The output folder, created.
+pub fn create_out(out: &Path) -> Result<()> {
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create output folder", out.display()))
+}
+
+/// Refuses a scenario table with a number that is not finite (a `nan` or `inf` in the file),
+/// naming its key: the loops would fly on it without a word.
+pub fn check_finite(table: &str, v: &impl serde::Serialize) -> Result<()> {
+    // serde_json writes a non-finite number as null
+    fn walk(path: String, v: &serde_json::Value) -> Option<String> {
+        match v {
+            serde_json::Value::Null => Some(path),
+            serde_json::Value::Object(m) => {
+                m.iter().find_map(|(k, x)| walk(format!("{path}.{k}"), x))
+            }
+            serde_json::Value::Array(a) => a
+                .iter()
+                .enumerate()
+                .find_map(|(i, x)| walk(format!("{path}[{i}]"), x)),
+            _ => None,
+        }
+    }
+    match walk(format!("scenario {table}"), &serde_json::to_value(v)?) {
+        Some(key) => bail!("{key}: must be a finite number"),
+        None => Ok(()),
+    }
+}
+
 /// The turbulence a scenario names in its `table`.
 pub fn turbulence_of(name: &str, table: &str) -> Result<Dryden> {
     Ok(match name {
@@ -269,10 +298,9 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         None => e,
     };
     if a.scenario == Kind::Vtol {
-        std::fs::create_dir_all(&a.out)
-            .with_context(|| format!("{}: cannot create output folder", a.out.display()))?;
         return crate::simulate_vtol::run(&sc.vtol, seed, a.runs, a.jobs, &a.out).map_err(named);
     }
+    check_finite("autopilot.gains", &sc.autopilot.gains).map_err(named)?;
     let ap = approach_of(&sc.approach, seed).map_err(named)?;
     let v = &sc.vision;
     if !(v.velocity_sigma_mps.is_finite() && v.velocity_sigma_mps >= 0.0) {
@@ -294,8 +322,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             ..VisionParams::default()
         },
     };
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create output folder", a.out.display()))?;
+    create_out(&a.out)?;
     if let Some(n) = a.runs {
         return crate::campaign::run(&setup, &ap, seed, n, a.jobs, &a.out);
     }

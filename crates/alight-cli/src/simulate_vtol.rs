@@ -57,6 +57,8 @@ const ON_TARGET_M: f64 = 0.3;
 
 fn scenario_of(f: &VtolFile) -> Result<VtolScenario> {
     let turbulence = crate::simulate::turbulence_of(&f.turbulence, "vtol")?;
+    crate::simulate::check_finite("vtol.landing", &f.landing)?;
+    crate::simulate::check_finite("vtol.gains", &f.gains)?;
     for (name, v) in [
         ("start_height_m", f.start_height_m),
         ("camera_hz", f.camera_hz),
@@ -118,6 +120,7 @@ pub fn run(
     out: &Path,
 ) -> Result<()> {
     let sc = scenario_of(file)?;
+    crate::simulate::create_out(out)?;
     if let Some(n) = runs {
         return campaign(&sc, seed, n, jobs, out);
     }

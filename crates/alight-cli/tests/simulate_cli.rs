@@ -58,6 +58,10 @@ fn a_bad_scenario_is_named_in_one_line() {
         ("typo.toml", "[approach]\nstart_distanc_m = 600.0\n"),
         ("neg.toml", "[approach]\nairspeed_mps = -3.0\n"),
         ("turb.toml", "[approach]\nturbulence = \"storm\"\n"),
+        (
+            "nan.toml",
+            "[autopilot.gains.bank]\nkp = nan\nki = 0.3\nmin = -0.4\nmax = 0.4\n",
+        ),
     ] {
         let p = d.join(name);
         std::fs::write(&p, text).unwrap();
@@ -162,21 +166,32 @@ fn simulate_vtol_lands_on_the_t_and_writes_its_folder() {
     assert!(rec["truth"]["relative_ned_m"].is_array() && rec["phase"].is_string());
     let html = std::fs::read_to_string(out.join("report.html")).unwrap();
     assert!(html.contains("<svg") && html.contains("frame_2.png"));
-    // a bad [vtol] table is named in one line
-    let bad = d.join("bad.toml");
-    std::fs::write(&bad, "[vtol]\nstart_height_m = -2.0\n").unwrap();
-    let o = alight()
-        .arg("simulate")
-        .arg(&bad)
-        .args(["--scenario", "vtol", "--out"])
-        .arg(d.join("o"))
-        .output()
-        .unwrap();
-    assert_eq!(o.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(err.lines().count(), 1, "{err}");
-    assert!(
-        err.contains("bad.toml") && err.contains("start_height_m"),
-        "{err}"
-    );
+    // a bad [vtol] table is named in one line, and no output folder is made for it
+    for (name, text, key) in [
+        (
+            "bad.toml",
+            "[vtol]\nstart_height_m = -2.0\n",
+            "start_height_m",
+        ),
+        (
+            "nan.toml",
+            "[vtol.gains]\nrate_p = nan\n",
+            "vtol.gains.rate_p",
+        ),
+    ] {
+        let bad = d.join(name);
+        std::fs::write(&bad, text).unwrap();
+        let o = alight()
+            .arg("simulate")
+            .arg(&bad)
+            .args(["--scenario", "vtol", "--out"])
+            .arg(d.join("o"))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2));
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(name) && err.contains(key), "{err}");
+        assert!(!d.join("o").exists());
+    }
 }

@@ -109,9 +109,16 @@ enum Fix {
 
 /// The forward camera's pose for an aircraft state (camera at the centre of gravity).
 pub fn camera_pose(s: &State) -> CameraPose {
+    camera_pose_misaligned(s, &nalgebra::Rotation3::identity())
+}
+
+/// The same with the camera turned by `misalignment` (body frame) off its nominal mount.
+pub fn camera_pose_misaligned(s: &State, misalignment: &nalgebra::Rotation3<f64>) -> CameraPose {
     CameraPose {
         position_m: s.position,
-        world_from_cam: nalgebra::Rotation3::from(s.attitude) * Mount::Forward.body_from_cam(),
+        world_from_cam: nalgebra::Rotation3::from(s.attitude)
+            * misalignment
+            * Mount::Forward.body_from_cam(),
     }
 }
 
@@ -266,11 +273,8 @@ impl VisionNav {
 
     /// Renders the camera's frame from the truth and runs the detectors due.
     fn look(&mut self, t: f64, truth: &State) {
-        let mut pose = camera_pose(truth);
         let m = nalgebra::Rotation3::from_scaled_axis(Vector3::from(self.p.camera_misalignment));
-        pose.world_from_cam =
-            nalgebra::Rotation3::from(truth.attitude) * m * Mount::Forward.body_from_cam();
-        self.scene.pose = pose;
+        self.scene.pose = camera_pose_misaligned(truth, &m);
         let Ok(frame) = shoot(&self.scene, &self.camera, &self.quality, &mut self.rng) else {
             return;
         };

@@ -25,7 +25,7 @@ use alight_detect::target::{Expected, TargetDetector, TargetParams};
 use alight_geometry::frames::Mount;
 use alight_geometry::target::Marker;
 use alight_geometry::Camera;
-use nalgebra::{Matrix3, Point2, UnitQuaternion, Vector3, Vector4};
+use nalgebra::{Matrix3, Point2, RowVector3, UnitQuaternion, Vector3, Vector4};
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
 
@@ -221,8 +221,8 @@ impl RelativeFilter {
             self.p[k] += gain[0] * y;
             self.v[k] += gain[1] * y;
             self.bias[k] += gain[2] * y;
-            let h = Matrix3::new(0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-            self.cov[k] = (Matrix3::identity() - gain * h.row(0)) * c;
+            // measures the velocity: H = [0 1 0]
+            self.cov[k] = (Matrix3::identity() - gain * RowVector3::new(0.0, 1.0, 0.0)) * c;
         }
     }
 
@@ -246,8 +246,8 @@ impl RelativeFilter {
             self.p[k] += gain[0] * y;
             self.v[k] += gain[1] * y;
             self.bias[k] += gain[2] * y;
-            let h = Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
-            self.cov[k] = (Matrix3::identity() - gain * h.row(0)) * c;
+            // measures the position: H = [1 0 0]
+            self.cov[k] = (Matrix3::identity() - gain * RowVector3::new(1.0, 0.0, 0.0)) * c;
         }
         let d = self.p - then;
         for h in &mut self.history {
@@ -403,7 +403,6 @@ pub fn fly_vtol(
         .ok_or_else(|| SimError::Invalid {
             reason: "quadrotor allocation is singular".to_string(),
         })?;
-    let mut command = state.rotor_speeds;
     let mut outcome = Outcome::GoAround;
     let mut touchdown = None;
     let steps = (sc.max_time_s * sc.control_hz).ceil() as usize;
@@ -477,7 +476,7 @@ pub fn fly_vtol(
                 wrench.torque.y,
                 wrench.torque.z,
             );
-        command = thrusts.map(|f| quad.speed_for(f));
+        let command = thrusts.map(|f| quad.speed_for(f));
         log.push(VtolTick {
             time_s: t,
             state,
@@ -530,7 +529,6 @@ pub fn fly_vtol(
             break;
         }
     }
-    let _ = command;
     fix_errors.sort_by(f64::total_cmp);
     stats.median_fix_error_m = fix_errors
         .get(fix_errors.len() / 2)
