@@ -192,6 +192,11 @@ pub struct RunwayParams {
     pub min_runner_up_confidence: f64,
     /// Horizon candidates searched below, best first.
     pub horizon_candidates: usize,
+    /// A pose refitted without the horizon (when the fit with it failed) must imply a horizon
+    /// tilted within this of the detected one, degrees.
+    pub max_untied_tilt_deg: f64,
+    /// Strips scoring below this share of the best strip under the same horizon are not refined.
+    pub min_strip_share: f64,
     /// Tracking: half-width of the band the horizon is refined in around the last, pixels.
     pub track_horizon_px: i32,
     /// Camera mount.
@@ -227,6 +232,8 @@ impl Default for RunwayParams {
             min_confidence: 0.5,
             min_runner_up_confidence: 0.9,
             horizon_candidates: 5,
+            max_untied_tilt_deg: 6.0,
+            min_strip_share: 0.1,
             track_horizon_px: 12,
             mount: Mount::Forward,
             envelope: Envelope::default(),
@@ -313,7 +320,11 @@ impl RunwayDetector {
         let strips = self.search.strips(frame, &hf);
         // the strip's own evidence (darkness over its depth) times the fit's confidence
         let mut best: Option<(f64, Runway)> = None;
-        for s in &strips {
+        // strips come best first; a faint one far below the best is a ditch or a hedge
+        let floor = strips
+            .first()
+            .map_or(0.0, |s| s.score * self.p.min_strip_share);
+        for s in strips.iter().take_while(|s| s.score >= floor) {
             if let Some(r) = self.refine_strip(frame, s, hz) {
                 if r.confidence < min_conf {
                     continue;
@@ -479,7 +490,18 @@ impl RunwayDetector {
             .filter_map(|p| cam.undistort_pixel(p))
             .collect();
         let schedule = self.p.acquire;
+        // the horizon's tilt steadies the roll about the line of sight, but a curved or misplaced
+        // skyline can pull the edges off by a pixel and fail the fit: then the edges alone
+        // skyline can pull the edges off by a pixel and fail the fit: then the edges alone, held
+        // to the skyline's tilt within a few degrees (a horizon found on a runway edge, say,
+        // leaves the roll free to fit a stray patch)
         self.refine_from(frame, &init, hz_points, Some(hz.clone()), &schedule, None)
+            .or_else(|| {
+                let r =
+                    self.refine_from(frame, &init, vec![], Some(hz.clone()), &schedule, None)?;
+                let tilt = tilt_between(&(r.fit.pose.rotation * Vector3::z()), &down)?;
+                (tilt <= self.p.max_untied_tilt_deg.to_radians()).then_some(r)
+            })
     }
 
     /// Measure-and-refit rounds from `init` by `schedule`.
@@ -790,6 +812,16 @@ pub fn horizon_frame(hz: &Horizon, camera: &Camera) -> Option<HorizonFrame> {
         along,
         down: Vector2::new(down.x, down.y),
     })
+}
+
+/// Angle between the image-plane directions of two down vectors in the camera frame, radians:
+/// the difference in the horizon's tilt they imply; `None` when either looks along the axis.
+fn tilt_between(a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
+    let (pa, pb) = (Vector2::new(a.x, a.y), Vector2::new(b.x, b.y));
+    if pa.norm() < 1e-6 || pb.norm() < 1e-6 {
+        return None;
+    }
+    Some((pa.perp(&pb)).atan2(pa.dot(&pb)).abs())
 }
 
 /// The ground's down direction in the camera from a horizon taken as level (the refinement adds

@@ -53,7 +53,7 @@ impl Default for SearchParams {
             near_vp_candidates: 2,
             near_band: 0.2,
             pencil_tolerance_deg: 4.0,
-            strips: 4,
+            strips: 8,
             min_contrast: 5.0,
         }
     }
