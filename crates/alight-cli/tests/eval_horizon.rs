@@ -31,13 +31,14 @@ fn eval(set: &str, method: &str, track: bool) -> serde_json::Value {
 
 #[test]
 fn region_method_on_horizon_uav() {
-    // measured: 99.6% pass, mean angle 0.72 deg, median rho 0.74 px, mean rho 2.48 px
+    // measured: 99.6% pass, mean angle 0.53 deg, median rho 0.64 px, mean rho 2.12 px (before
+    // the fit followed curved skylines: 0.72 deg, 0.74 px, 2.48 px)
     let s = eval("horizon-uav", "region", false);
     let f = |k: &str| s[k].as_f64().unwrap();
     assert!(f("pass_rate") >= 0.99, "{s}");
-    assert!(f("mean_angle_error_deg") <= 0.8, "{s}");
-    assert!(f("median_rho_error_px") <= 0.9, "{s}");
-    assert!(f("mean_rho_error_px") <= 2.8, "{s}");
+    assert!(f("mean_angle_error_deg") <= 0.58, "{s}");
+    assert!(f("median_rho_error_px") <= 0.8, "{s}");
+    assert!(f("mean_rho_error_px") <= 2.5, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 
@@ -52,4 +53,15 @@ fn edge_hough_method_on_horizon_uav() {
         f("pass_rate") < 0.9,
         "the edge method should not pass the region method's bar: {s}"
     );
+}
+
+#[test]
+fn auto_tracking_on_the_infrared_sequence() {
+    // far below the bar (within 2 px on 98% of frames): the faint step where a thermal
+    // sky's gradient ends is often missed for the brighter surf lines below it. Measured 33%
+    // within 2 px, 60 of 233 frames abstained; held so that a change to it is seen
+    let s = eval("infrared-horizon", "auto", true);
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert!(f("within_2px_rate") >= 0.3, "{s}");
+    assert_eq!(f("false_alarms"), 0.0);
 }

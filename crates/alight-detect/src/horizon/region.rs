@@ -8,7 +8,10 @@
 //! its largest eigenvalue); (3) take the smoother side as the sky; (4) at stations every 4 px
 //! along the line, read a profile across it at full resolution and find where the sky ends (the
 //! knot of a two-piece linear fit, [`super::profile::sky_edge`]); (5) RANSAC, then total least
-//! squares on the inliers; (6) repeat (4)-(5) once in a narrower band around the refined line.
+//! squares on the inliers; (6) repeat (4)-(5) once in a narrower band around the refined line;
+//! (7) follow the sky's edge from the consensus to the stations beyond it, a bounded move per
+//! station, and fit the whole traced skyline (a ridge is fitted as a sky mask's boundary would be;
+//! an island's steep flank stops the trace).
 //! Abstains (`Ok(None)`) when the two regions are not separated, the profiles find no edge, or
 //! too few stations agree.
 
@@ -48,6 +51,9 @@ pub struct RegionParams {
     /// The band is three robust standard deviations of the consensus residuals, so a gently curved
     /// skyline is fitted whole while a straight sea horizon keeps the RANSAC threshold.
     pub fit_band_px: f64,
+    /// Largest move of the sky's edge from one station to the next when the fit follows a
+    /// curved skyline beyond its straight consensus, pixels (0: no following).
+    pub trace_step_px: f64,
 }
 
 impl Default for RegionParams {
@@ -64,6 +70,7 @@ impl Default for RegionParams {
             min_inlier_fraction: 0.3,
             inlier_px: 1.5,
             fit_band_px: 5.0,
+            trace_step_px: 3.0,
         }
     }
 }
@@ -414,7 +421,8 @@ impl RegionDetector {
         }
         let mut pts = Vec::with_capacity(st.len());
         let mut contrast = Vec::with_capacity(st.len());
-        for p in &st {
+        let mut station_of = Vec::with_capacity(st.len());
+        for (i, p) in st.iter().enumerate() {
             let start = p - down * half as f64;
             if !sample(
                 frame,
@@ -428,6 +436,7 @@ impl RegionDetector {
             if let Some((k, c)) = sky_edge(&self.profile, self.p.min_contrast) {
                 pts.push(start + down * k);
                 contrast.push(c);
+                station_of.push(i);
             }
         }
         if (pts.len() as f64) < min_share * st.len() as f64 || pts.len() < 5 {
@@ -469,8 +478,21 @@ impl RegionDetector {
             fit = fit_line_tls(&band_pts).ok()?;
             chosen = band;
         }
-        let inliers: Vec<Point2<f64>> = chosen.iter().map(|&i| pts[i]).collect();
         let mut cs: Vec<f32> = chosen.iter().map(|&i| contrast[i]).collect();
+        let mut inliers: Vec<Point2<f64>> = chosen.iter().map(|&i| pts[i]).collect();
+        if self.p.trace_step_px > 0.0 {
+            let mut at: Vec<Option<Point2<f64>>> = vec![None; st.len()];
+            for &i in &chosen {
+                at[station_of[i]] = Some(pts[i]);
+            }
+            if self.trace(frame, &st, &down, &mut at) {
+                let traced: Vec<Point2<f64>> = at.into_iter().flatten().collect();
+                if let Ok(f) = fit_line_tls(&traced) {
+                    fit = f;
+                    inliers = traced;
+                }
+            }
+        }
         cs.sort_by(f32::total_cmp);
         let median_contrast = cs[cs.len() / 2] as f64;
         let share = inliers.len() as f64 / st.len() as f64;
@@ -492,6 +514,57 @@ impl RegionDetector {
             },
             share,
         ))
+    }
+}
+
+impl RegionDetector {
+    /// Follows the sky's edge out from the fitted stations (`at`, per station) to the stations
+    /// beyond them and in the gaps between them, each profile centred where the last edge was,
+    /// accepting an edge no more than `trace_step_px` from it: a curved skyline (a ridge, a
+    /// hill) is then fitted whole, as a mask of the sky would be, while an island or a boat,
+    /// whose flank leaves the horizon steeply, stops the trace. True when a station was added.
+    fn trace(
+        &mut self,
+        frame: &GrayImage,
+        st: &[Point2<f64>],
+        down: &Vector2<f64>,
+        at: &mut [Option<Point2<f64>>],
+    ) -> bool {
+        let half = (2.0 * self.p.trace_step_px).ceil() as i32 + 4;
+        let mut added = false;
+        let order: Vec<usize> = (0..st.len()).collect();
+        for pass in [order.clone(), order.into_iter().rev().collect::<Vec<_>>()] {
+            let mut last: Option<f64> = None;
+            let mut misses = 0;
+            for i in pass {
+                if let Some(p) = at[i] {
+                    last = Some((p - st[i]).dot(down));
+                    misses = 0;
+                    continue;
+                }
+                let Some(off) = last else { continue };
+                if misses >= 2 {
+                    continue;
+                }
+                let centre = st[i] + down * off;
+                let start = centre - down * half as f64;
+                let found = sample(frame, &centre, down, half, &mut self.profile)
+                    .then(|| sky_edge(&self.profile, self.p.min_contrast))
+                    .flatten()
+                    .map(|(k, _)| start + down * k)
+                    .filter(|q| ((q - st[i]).dot(down) - off).abs() <= self.p.trace_step_px);
+                match found {
+                    Some(q) => {
+                        at[i] = Some(q);
+                        last = Some((q - st[i]).dot(down));
+                        misses = 0;
+                        added = true;
+                    }
+                    None => misses += 1,
+                }
+            }
+        }
+        added
     }
 }
 

@@ -260,7 +260,15 @@ impl RunwayDetector {
         RunwayDetector {
             p,
             camera,
-            horizon: RegionDetector::new(RegionParams::default(), camera.width, camera.height),
+            // the horizon as a line to meet the runway's edges on: a ridge is not followed
+            horizon: RegionDetector::new(
+                RegionParams {
+                    trace_step_px: 0.0,
+                    ..RegionParams::default()
+                },
+                camera.width,
+                camera.height,
+            ),
             columns: PriorDetector::new(PriorParams {
                 band_px: 0.45 * camera.height as f64,
                 ..PriorParams::default()
