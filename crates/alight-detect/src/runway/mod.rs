@@ -195,6 +195,9 @@ pub struct RunwayParams {
     /// A pose refitted without the horizon (when the fit with it failed) must imply a horizon
     /// tilted within this of the detected one, degrees.
     pub max_untied_tilt_deg: f64,
+    /// The best this many strips under each horizon get the refit without the horizon (each
+    /// refit costs as much as the first fit; the runway is nearly always among the best two).
+    pub untied_strips: usize,
     /// Strips scoring below this share of the best strip under the same horizon are not refined.
     pub min_strip_share: f64,
     /// Tracking: half-width of the band the horizon is refined in around the last, pixels.
@@ -233,6 +236,7 @@ impl Default for RunwayParams {
             min_runner_up_confidence: 0.9,
             horizon_candidates: 5,
             max_untied_tilt_deg: 6.0,
+            untied_strips: 2,
             min_strip_share: 0.1,
             track_horizon_px: 12,
             mount: Mount::Forward,
@@ -332,8 +336,9 @@ impl RunwayDetector {
         let floor = strips
             .first()
             .map_or(0.0, |s| s.score * self.p.min_strip_share);
-        for s in strips.iter().take_while(|s| s.score >= floor) {
-            if let Some(r) = self.refine_strip(frame, s, hz) {
+        for (i, s) in strips.iter().take_while(|s| s.score >= floor).enumerate() {
+            let untied = i < self.p.untied_strips;
+            if let Some(r) = self.refine_strip(frame, s, hz, untied) {
                 if r.confidence < min_conf {
                     continue;
                 }
@@ -485,7 +490,14 @@ impl RunwayDetector {
         self.previous = None;
     }
 
-    fn refine_strip(&mut self, frame: &GrayImage, s: &Strip, hz: &Horizon) -> Option<Runway> {
+    /// The pose fit from a strip, with the horizon's tilt, then (when `untied`) without it.
+    fn refine_strip(
+        &mut self,
+        frame: &GrayImage,
+        s: &Strip,
+        hz: &Horizon,
+        untied: bool,
+    ) -> Option<Runway> {
         let cam = self.camera;
         let vp_ray = cam.back_project(&s.vp)?.into_inner();
         let tl = cam.undistort_pixel(&s.threshold_left)?;
@@ -499,12 +511,14 @@ impl RunwayDetector {
             .collect();
         let schedule = self.p.acquire;
         // the horizon's tilt steadies the roll about the line of sight, but a curved or misplaced
-        // skyline can pull the edges off by a pixel and fail the fit: then the edges alone
         // skyline can pull the edges off by a pixel and fail the fit: then the edges alone, held
         // to the skyline's tilt within a few degrees (a horizon found on a runway edge, say,
         // leaves the roll free to fit a stray patch)
         self.refine_from(frame, &init, hz_points, Some(hz.clone()), &schedule, None)
             .or_else(|| {
+                if !untied {
+                    return None;
+                }
                 let r =
                     self.refine_from(frame, &init, vec![], Some(hz.clone()), &schedule, None)?;
                 let tilt = tilt_between(&(r.fit.pose.rotation * Vector3::z()), &down)?;
