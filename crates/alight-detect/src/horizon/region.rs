@@ -515,9 +515,7 @@ impl RegionDetector {
             share,
         ))
     }
-}
 
-impl RegionDetector {
     /// Follows the sky's edge out from the fitted stations (`at`, per station) to the stations
     /// beyond them and in the gaps between them, each profile centred where the last edge was,
     /// accepting an edge no more than `trace_step_px` from it: a curved skyline (a ridge, a
@@ -532,11 +530,12 @@ impl RegionDetector {
     ) -> bool {
         let half = (2.0 * self.p.trace_step_px).ceil() as i32 + 4;
         let mut added = false;
-        let order: Vec<usize> = (0..st.len()).collect();
-        for pass in [order.clone(), order.into_iter().rev().collect::<Vec<_>>()] {
+        let n = st.len();
+        for backward in [false, true] {
             let mut last: Option<f64> = None;
             let mut misses = 0;
-            for i in pass {
+            for k in 0..n {
+                let i = if backward { n - 1 - k } else { k };
                 if let Some(p) = at[i] {
                     last = Some((p - st[i]).dot(down));
                     misses = 0;
@@ -593,4 +592,64 @@ fn cov(s: &[f64; 6]) -> Matrix2<f64> {
         s[5] / n - mx * mg,
         s[4] / n - mg * mg,
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bright sky over dark ground, the boundary level on the left half and rising 0.4 px a
+    /// column on the right: a ridge.
+    fn ridge(x: f64) -> f64 {
+        if x < 240.0 {
+            250.0
+        } else {
+            250.0 - 0.4 * (x - 240.0)
+        }
+    }
+
+    #[test]
+    fn the_fit_follows_a_ridge_to_the_least_squares_line_of_the_whole_skyline() {
+        let img = GrayImage::from_fn(480, 480, |x, y| {
+            image::Luma([if (y as f64 + 0.5) < ridge(x as f64 + 0.5) {
+                200
+            } else {
+                80
+            }])
+        });
+        // the least-squares line of the boundary over every column, the independent truth
+        let pts: Vec<Point2<f64>> = (0..480)
+            .map(|x| Point2::new(x as f64 + 0.5, ridge(x as f64 + 0.5)))
+            .collect();
+        let truth = fit_line_tls(&pts).unwrap().line;
+        let at = |l: &Line2, x: f64| (l.rho - x * l.theta.cos()) / l.theta.sin();
+        let traced = RegionDetector::new(RegionParams::default(), 480, 480)
+            .detect(&img)
+            .unwrap()
+            .expect("a horizon");
+        for x in [0.0, 240.0, 479.0] {
+            let e = at(&traced.line, x) - at(&truth, x);
+            assert!(e.abs() < 1.5, "traced fit {e:.2} px off at x = {x}");
+        }
+        // without following, the fit keeps to one straight piece and misses the whole line
+        let straight = RegionDetector::new(
+            RegionParams {
+                trace_step_px: 0.0,
+                ..RegionParams::default()
+            },
+            480,
+            480,
+        )
+        .detect(&img)
+        .unwrap()
+        .expect("a horizon");
+        let worst = [0.0, 479.0]
+            .iter()
+            .map(|&x| (at(&straight.line, x) - at(&truth, x)).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            worst > 5.0,
+            "the straight fit should miss the ridge: {worst:.2}"
+        );
+    }
 }
