@@ -35,6 +35,10 @@ pub struct SimulateArgs {
     /// writes `runs.csv` and `campaign.json` instead of one flight's log.
     #[arg(long)]
     runs: Option<usize>,
+    /// Fly run K of the campaign `--runs` would fly with this seed (its draws exactly), alone and
+    /// with the full log and report: to look into one run of `runs.csv`.
+    #[arg(long, value_name = "K", conflicts_with = "runs")]
+    run: Option<usize>,
     /// Monte Carlo: parallel jobs (default: all cores).
     #[arg(long)]
     jobs: Option<usize>,
@@ -115,7 +119,7 @@ impl Default for VisionFile {
         VisionFile {
             width: 360,
             height: 240,
-            hfov_deg: 50.0,
+            hfov_deg: 40.0,
             runway_hz: v.runway_hz,
             horizon_hz: v.horizon_hz,
             latency_s: v.latency_s,
@@ -286,6 +290,12 @@ pub fn summary_of(f: &Flight, stats: &VisionStats, seed: u64, wall_s: f64) -> se
             "runway_fixes": stats.runway_fixes,
             "horizon_fixes": stats.horizon_fixes,
             "wind_estimate_ned_mps": stats.wind_ned,
+            "runway_searches": stats.runway_searches,
+            "wall_s": {
+                "render": stats.render_s,
+                "runway": stats.runway_s,
+                "horizon": stats.horizon_s,
+            },
         },
     })
 }
@@ -298,6 +308,9 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         None => e,
     };
     if a.scenario == Kind::Vtol {
+        if a.run.is_some() {
+            bail!("--run: re-flying one campaign run is for the fixed-wing scenario");
+        }
         return crate::simulate_vtol::run(&sc.vtol, seed, a.runs, a.jobs, &a.out).map_err(named);
     }
     check_finite("autopilot.gains", &sc.autopilot.gains).map_err(named)?;
@@ -326,6 +339,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     if let Some(n) = a.runs {
         return crate::campaign::run(&setup, &ap, seed, n, a.jobs, &a.out);
     }
+    let (ap, setup, seed) = match a.run {
+        Some(k) => crate::campaign::draw(&setup, &ap, seed, k),
+        None => (ap, setup, seed),
+    };
     let bar = indicatif::ProgressBar::new(ap.max_time_s.ceil() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(

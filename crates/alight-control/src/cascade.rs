@@ -11,9 +11,9 @@
 //! [`Guidance::Scheduled`] the outer loops act on the offsets in metres (`distance * tan(angle)`),
 //! which is a gain scheduled with distance: the lateral loop steers along a look-ahead
 //! (`track = -atan(y / L)`; the ground track when the estimate knows it, so that a crosswind's
-//! crab comes by itself, else the heading), the vertical loop corrects the height error. Below
-//! the flare height the vertical loop tracks a sink rate proportional to the height instead, and
-//! the throttle closes. Both variants share the inner loops.
+//! crab comes by itself, else the heading), the vertical loop corrects the height error. Below the flare height the vertical loop tracks a
+//! sink rate proportional to the height instead; the aircraft lands crabbed unless a decrab
+//! height is set (see [`Gains::decrab_height_m`] for why). Both variants share the inner loops.
 
 use crate::pi::{Pi, PiGains};
 use crate::Controls;
@@ -40,10 +40,11 @@ pub struct Gains {
     pub heading: PiGains,
     /// Document guidance: lateral-angle error (rad) to heading command (rad).
     pub course: PiGains,
-    /// Scheduled guidance: cross-track error (m) to a heading correction (rad), integral only,
-    /// which finds the crab angle a crosswind needs.
+    /// Scheduled guidance: cross-track angle (rad: the offset over the look-ahead) to a
+    /// heading correction (rad), integral only, which finds the crab angle a crosswind needs.
     pub crosstrack: PiGains,
-    /// Scheduled guidance, in the flare: heading error (rad) to rudder (rad), to decrab.
+    /// Scheduled guidance, below `decrab_height_m`: heading error (rad) to rudder (rad), the
+    /// decrab.
     pub decrab: PiGains,
     /// Pitch error (rad) to elevator (rad, sign turned: nose-up error gives a negative
     /// elevator), with pitch-rate damping.
@@ -69,6 +70,13 @@ pub struct Gains {
     pub flare_height_m: f64,
     /// Scheduled guidance: time constant of the flare's exponential (sink = height / tau), s.
     pub flare_tau_s: f64,
+    /// Scheduled guidance: below this height the rudder turns the nose onto the runway's axis
+    /// (the decrab), metres; 0: the aircraft lands crabbed. Decrabbed, a crosswind's sideslip
+    /// must be held by a wing-low bank, and on the Aerosonde 3 deg of bank (what the tip
+    /// clearance leaves after gusts) holds about 2 deg of it (`m g sin(bank) = q S |C_Y_beta|
+    /// beta`): a decrab in a 5 m/s crosswind drifts it downwind and rolls it, so by default it
+    /// lands crabbed, as small UAVs on skids or fixed gear do.
+    pub decrab_height_m: f64,
     /// Go around when the position has not been fixed for this long at the decision height,
     /// seconds; higher up the coast allowed grows in proportion to the height.
     pub max_coast_s: f64,
@@ -109,7 +117,7 @@ impl Default for Gains {
             },
             crosstrack: PiGains {
                 kp: 0.0,
-                ki: 0.002,
+                ki: 0.12,
                 kd: 0.0,
                 min: -deg(20.0),
                 max: deg(20.0),
@@ -162,6 +170,7 @@ impl Default for Gains {
             low_bank_limit: deg(3.0),
             flare_height_m: 4.0,
             flare_tau_s: 3.0,
+            decrab_height_m: 0.0,
             max_coast_s: 4.0,
             decision_height_m: 12.0,
             max_lateral_at_decision_m: 12.0,
@@ -307,7 +316,14 @@ impl Autopilot {
         let heading_cmd = match self.guidance {
             Guidance::Document => self.course.update(-e.lateral, 0.0, dt),
             Guidance::Scheduled => {
-                -(y / self.gains.look_ahead_m).atan() + self.crosstrack.update(-y, 0.0, dt)
+                let intercept = (y / g.look_ahead_m).atan();
+                // the integral on the angle, and only near the centreline (within the
+                // look-ahead): joining it from 100 m out must not wind it up
+                let near = y.abs() < g.look_ahead_m;
+                -intercept
+                    + self
+                        .crosstrack
+                        .update(if near { -intercept } else { 0.0 }, 0.0, dt)
             }
         };
         // on the ground track when it is known: the heading loop then holds the track, and the
@@ -325,7 +341,7 @@ impl Autopilot {
         let aileron = self.bank.update(bank_cmd - e.bank, p, dt);
         let rudder = self.trim.rudder
             + self.gains.yaw_damper * r
-            + if self.flaring {
+            + if self.flaring && g.decrab_height_m > 0.0 && e.height_m < g.decrab_height_m {
                 // positive rudder yaws left with this airframe: a nose-right heading needs it
                 self.decrab.update(e.heading, 0.0, dt)
             } else {

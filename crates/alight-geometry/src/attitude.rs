@@ -71,43 +71,62 @@ pub fn attitude_from_horizon(
     height_m: Option<f64>,
 ) -> Option<HorizonAttitude> {
     let dip = height_m.map_or(0.0, dip_angle);
-    let f = |l: &Line2| {
-        let (mut roll, mut pitch) =
-            down_in_camera(camera, l, sky, dip).map(|g| attitude_of_down(&g, mount))?;
-        if let Some(h) = height_m {
-            // The image of the horizon is a conic; the detected line is its straight fit. Match
-            // the straight fit that (roll, pitch) predicts to the measured line (Gauss-Newton on
-            // the principal point's distance to the line and the line's angle).
-            let c = Point2::new(camera.cx, camera.cy);
-            let residual = |r: f64, p: f64| {
-                let (pl, _) = predicted_horizon(camera, mount, r, p, h)?;
-                let same = pl.normal().dot(&l.normal()) > 0.0;
-                let (pd, ld) = (pl.signed_distance(&c), l.signed_distance(&c));
-                let dt = (pl.theta - l.theta + std::f64::consts::FRAC_PI_2)
-                    .rem_euclid(std::f64::consts::PI)
-                    - std::f64::consts::FRAC_PI_2;
-                Some(Vector2::new(if same { pd - ld } else { -pd - ld }, dt))
-            };
-            for _ in 0..3 {
-                let r0 = residual(roll, pitch)?;
-                let e = 1e-5;
-                let jr = (residual(roll + e, pitch)? - r0) / e;
-                let jp = (residual(roll, pitch + e)? - r0) / e;
-                let step = Matrix2::from_columns(&[jr, jp]).try_inverse()? * r0;
+    let first =
+        |l: &Line2| down_in_camera(camera, l, sky, dip).map(|g| attitude_of_down(&g, mount));
+    // The image of the horizon is a conic; the detected line is its straight fit. With a
+    // height, match the straight fit that (roll, pitch) predicts to the measured line:
+    // Gauss-Newton on the principal point's distance to the line and the line's angle, its
+    // Jacobian taken once at the start (each evaluation projects the horizon curve, and the
+    // map is nearly linear over the step from the closed-form start).
+    let c = Point2::new(camera.cx, camera.cy);
+    let residual = |l: &Line2, r: f64, p: f64, h: f64| {
+        let (pl, _) = predicted_horizon(camera, mount, r, p, h)?;
+        let same = pl.normal().dot(&l.normal()) > 0.0;
+        let (pd, ld) = (pl.signed_distance(&c), l.signed_distance(&c));
+        let dt = (pl.theta - l.theta + std::f64::consts::FRAC_PI_2)
+            .rem_euclid(std::f64::consts::PI)
+            - std::f64::consts::FRAC_PI_2;
+        Some(Vector2::new(if same { pd - ld } else { -pd - ld }, dt))
+    };
+    let refine =
+        |l: &Line2, (mut roll, mut pitch): (f64, f64), h: f64, inv: &Matrix2<f64>, steps| {
+            for _ in 0..steps {
+                let step = inv * residual(l, roll, pitch, h)?;
                 roll -= step.x;
                 pitch -= step.y;
             }
+            Some((roll, pitch))
+        };
+    let start = first(line)?;
+    let chord = match height_m {
+        None => None,
+        Some(h) => {
+            let (r0, p0) = start;
+            let e0 = residual(line, r0, p0, h)?;
+            let e = 1e-5;
+            let jr = (residual(line, r0 + e, p0, h)? - e0) / e;
+            let jp = (residual(line, r0, p0 + e, h)? - e0) / e;
+            Some((h, Matrix2::from_columns(&[jr, jp]).try_inverse()?))
         }
-        Some((roll, pitch))
     };
-    let (roll, pitch) = f(line)?;
-    // numerical Jacobian d(roll, pitch) / d(rho, theta)
+    let (roll, pitch) = match &chord {
+        None => start,
+        Some((h, inv)) => refine(line, start, *h, inv, 4)?,
+    };
+    // a nearby line starts from this solution: one step reaches it
+    let solve = |l: &Line2| match &chord {
+        None => first(l),
+        Some((h, inv)) => refine(l, (roll, pitch), *h, inv, 1),
+    };
+    // numerical Jacobian d(roll, pitch) / d(rho, theta), each side solved alike (what is left
+    // of the solution's residual cancels)
     let (hr, ht) = (0.01, 1e-5);
-    let (r1, p1) = f(&Line2 {
+    let (r0, p0) = solve(line)?;
+    let (r1, p1) = solve(&Line2 {
         rho: line.rho + hr,
         ..*line
     })?;
-    let (r2, p2) = f(&Line2 {
+    let (r2, p2) = solve(&Line2 {
         theta: line.theta + ht,
         ..*line
     })?;
@@ -115,10 +134,10 @@ pub fn attitude_from_horizon(
         (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
     };
     let j = Matrix2::new(
-        wrap(r1 - roll) / hr,
-        wrap(r2 - roll) / ht,
-        (p1 - pitch) / hr,
-        (p2 - pitch) / ht,
+        wrap(r1 - r0) / hr,
+        wrap(r2 - r0) / ht,
+        (p1 - p0) / hr,
+        (p2 - p0) / ht,
     );
     Some(HorizonAttitude {
         roll,
@@ -187,6 +206,30 @@ pub fn toward_sky(line: &Line2, sky: &SkyPoint) -> Vector2<f64> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_covariance_follows_the_solutions_of_shifted_lines() {
+        // with the line's rho alone uncertain (1 px^2), the pitch variance is the square of
+        // d pitch / d rho: compare with two separately solved lines half a pixel either side
+        let cam = Camera::from_hfov(360, 240, 50.0).unwrap();
+        for &(r, p, h) in &[(0.0, 2.0, 40.0), (-10.0, -3.0, 8.0), (20.0, 5.0, 300.0)] {
+            let (roll, pitch) = (f64::to_radians(r), f64::to_radians(p));
+            let (line, sky) = predicted_horizon(&cam, &Mount::Forward, roll, pitch, h).unwrap();
+            let at = |rho: f64, cov: &Matrix2<f64>| {
+                let l = Line2 { rho, ..line };
+                attitude_from_horizon(&cam, &Mount::Forward, &l, cov, &sky, Some(h)).unwrap()
+            };
+            let rho_only = Matrix2::new(1.0, 0.0, 0.0, 0.0);
+            let a = at(line.rho, &rho_only);
+            let slope =
+                (at(line.rho + 0.5, &rho_only).pitch - at(line.rho - 0.5, &rho_only).pitch) / 1.0;
+            let sd = a.covariance[(1, 1)].sqrt();
+            assert!(
+                (sd - slope.abs()).abs() < 0.02 * slope.abs(),
+                "{sd} vs {slope} at ({r}, {p}, {h})"
+            );
+        }
+    }
 
     #[test]
     fn recovers_roll_and_pitch_with_dip_from_the_exact_horizon() {

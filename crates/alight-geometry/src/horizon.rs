@@ -35,20 +35,31 @@ pub fn horizon_in_image(
     height_m: f64,
 ) -> Option<HorizonCurve> {
     let cam_from_world = world_from_cam.inverse();
-    let n = 4096;
-    let mut points = Vec::new();
-    for i in 0..n {
+    let in_view = |i: usize, n: usize| {
         let az = i as f64 / n as f64 * std::f64::consts::TAU;
         let r = cam_from_world * horizon_ray(az, height_m);
         if r.z <= 1e-6 {
-            continue;
+            return None;
         }
-        if let Some(p) = camera.project(&r) {
-            if camera.contains(&p) {
-                points.push((az, p));
-            }
-        }
-    }
+        camera
+            .project(&r)
+            .filter(|p| camera.contains(p))
+            .map(|p| (az, p))
+    };
+    // 4096 azimuths, but only those near one of 128 coarse ones in view are projected (the
+    // attitude fit calls this a few dozen times a frame); a view narrower than two coarse
+    // steps (5.6 deg) is sampled whole
+    let (n, coarse) = (4096, 128);
+    let seen: Vec<bool> = (0..coarse).map(|k| in_view(k, coarse).is_some()).collect();
+    let narrow = seen.iter().filter(|&&v| v).count() < 2;
+    let near = |i: usize| {
+        let k = i * coarse / n;
+        narrow || seen[k] || seen[(k + 1) % coarse] || seen[(k + coarse - 1) % coarse]
+    };
+    let mut points: Vec<(f64, Point2<f64>)> = (0..n)
+        .filter(|&i| near(i))
+        .filter_map(|i| in_view(i, n))
+        .collect();
     if points.len() < 2 {
         return None;
     }
@@ -121,5 +132,36 @@ mod tests {
         let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
         let att = Euler::from_degrees(0.0, -60.0, 0.0);
         assert!(horizon_in_image(&cam, &world_from_cam(&att, &Mount::Forward), 100.0).is_none());
+    }
+
+    #[test]
+    fn sampling_near_the_view_gives_the_curve_every_azimuth_gives() {
+        // the reference projects all 4096 azimuths and keeps those in view
+        let all = |cam: &Camera, wfc: &Rotation3<f64>, h: f64| -> Vec<Point2<f64>> {
+            let cfw = wfc.inverse();
+            (0..4096)
+                .filter_map(|i| {
+                    let r = cfw * horizon_ray(i as f64 / 4096.0 * std::f64::consts::TAU, h);
+                    (r.z > 1e-6).then(|| cam.project(&r)).flatten()
+                })
+                .filter(|p| cam.contains(p))
+                .collect()
+        };
+        for (hfov, att, h) in [
+            (60.0, Euler::from_degrees(12.0, 3.0, 40.0), 1.0),
+            (20.0, Euler::from_degrees(-30.0, -2.0, 359.0), 500.0),
+            (90.0, Euler::from_degrees(5.0, 10.0, 180.0), 20.0),
+            (4.0, Euler::from_degrees(0.0, 0.0, 0.0), 50.0),
+        ] {
+            let cam = Camera::from_hfov(640, 480, hfov).unwrap();
+            let wfc = world_from_cam(&att, &Mount::Forward);
+            let c = horizon_in_image(&cam, &wfc, h).unwrap();
+            let mut want = all(&cam, &wfc, h);
+            let mut got = c.points.clone();
+            let key = |p: &Point2<f64>| (p.x * 1e6) as i64;
+            want.sort_by_key(key);
+            got.sort_by_key(key);
+            assert_eq!(got, want, "hfov {hfov}");
+        }
     }
 }

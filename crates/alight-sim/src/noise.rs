@@ -58,11 +58,12 @@ pub fn fbm_filtered(seed: u32, x: f64, y: f64, octaves: u32, gain: f32, footprin
     for o in 0..octaves {
         // an octave of period 1/f is resolved while the footprint is below half its period
         let keep = (1.0 - (footprint * f - 0.25) / 0.5).clamp(0.0, 1.0) as f32;
-        let v = if keep > 0.0 {
-            value_noise(seed.wrapping_add(o * 0x9E37), x * f, y * f)
-        } else {
-            0.5
-        };
+        if keep <= 0.0 {
+            // so is every finer one: they add their mean, 0.5 of their amplitudes
+            let rest: f32 = (o..octaves).map(|k| gain.powi((k - o) as i32)).sum::<f32>() * amp;
+            return (sum + 0.5 * rest) / (norm + rest);
+        }
+        let v = value_noise(seed.wrapping_add(o * 0x9E37), x * f, y * f);
         sum += amp * (0.5 + keep * (v - 0.5));
         norm += amp;
         amp *= gain;

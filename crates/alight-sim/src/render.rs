@@ -49,6 +49,71 @@ impl Default for RenderParams {
     }
 }
 
+/// The unit rays (camera frame) of every sub-sample of every pixel of a camera, row by row:
+/// what a renderer of many frames through one camera computes once (the closed loop renders
+/// hundreds; inverting the lens distortion per ray was a twentieth of a frame).
+#[derive(Clone, Debug)]
+pub struct Rays {
+    width: u32,
+    height: u32,
+    /// Sub-samples per pixel.
+    samples: usize,
+    /// Angular size of one sub-sample, radians.
+    pixel_angle: f64,
+    /// `samples` rays per pixel; `None` where the lens model has no ray.
+    dirs: Vec<Option<Vector3<f64>>>,
+}
+
+impl Rays {
+    /// Width and height of the image, pixels.
+    pub fn size(&self) -> (u32, u32) {
+        (self.width, self.height)
+    }
+
+    /// The rays of `camera` at quality `p`.
+    ///
+    /// # Errors
+    /// [`SimError::Invalid`] when the supersampling is out of range.
+    pub fn new(camera: &Camera, p: &RenderParams) -> Result<Rays, SimError> {
+        if !(1..=8).contains(&p.supersample) {
+            return Err(SimError::Invalid {
+                reason: format!("supersample {} must be 1..8", p.supersample),
+            });
+        }
+        let s = p.supersample as usize;
+        let sf = s as f64;
+        let offsets: Vec<(f64, f64)> = (0..s * s)
+            .map(|k| {
+                let (i, j) = ((k % s) as f64, (k / s) as f64);
+                (
+                    (i + (j + 0.5) / sf) / sf - 0.5,
+                    (j + (i + 0.5) / sf) / sf - 0.5,
+                )
+            })
+            .collect();
+        let mut dirs = Vec::with_capacity(camera.width as usize * camera.height as usize * s * s);
+        for v in 0..camera.height {
+            for u in 0..camera.width {
+                for (du, dv) in &offsets {
+                    let pix = Point2::new(u as f64 + du, v as f64 + dv);
+                    dirs.push(
+                        camera
+                            .normalised(&pix)
+                            .map(|n| Vector3::new(n.x, n.y, 1.0).normalize()),
+                    );
+                }
+            }
+        }
+        Ok(Rays {
+            width: camera.width,
+            height: camera.height,
+            samples: s * s,
+            pixel_angle: 1.0 / (camera.fx.min(camera.fy) * sf),
+            dirs,
+        })
+    }
+}
+
 /// Renders the radiance (0..1, not clamped) of `world` seen by `camera` at `pose` into `out`.
 ///
 /// # Errors
@@ -60,50 +125,43 @@ pub fn render_radiance(
     p: &RenderParams,
     out: &mut GrayF32,
 ) -> Result<(), SimError> {
-    if out.dimensions() != (camera.width, camera.height) {
+    render_rays(world, &Rays::new(camera, p)?, pose, out)
+}
+
+/// [`render_radiance`] through a camera's precomputed `rays`.
+///
+/// # Errors
+/// [`SimError::Invalid`] when `out` is not the rays' image size.
+pub fn render_rays(
+    world: &World,
+    rays: &Rays,
+    pose: &CameraPose,
+    out: &mut GrayF32,
+) -> Result<(), SimError> {
+    if out.dimensions() != (rays.width, rays.height) {
         return Err(SimError::Invalid {
             reason: format!(
                 "render buffer {}x{} does not match the camera {}x{}",
                 out.width(),
                 out.height(),
-                camera.width,
-                camera.height
+                rays.width,
+                rays.height
             ),
         });
     }
-    if !(1..=8).contains(&p.supersample) {
-        return Err(SimError::Invalid {
-            reason: format!("supersample {} must be 1..8", p.supersample),
-        });
-    }
-    let s = p.supersample as usize;
-    let w = camera.width as usize;
-    let pixel_angle = 1.0 / (camera.fx.min(camera.fy) * s as f64);
-    let sf = s as f64;
-    let offsets: Vec<(f64, f64)> = (0..s * s)
-        .map(|k| {
-            let (i, j) = ((k % s) as f64, (k / s) as f64);
-            (
-                (i + (j + 0.5) / sf) / sf - 0.5,
-                (j + (i + 0.5) / sf) / sf - 0.5,
-            )
-        })
-        .collect();
-    let norm = 1.0 / (s * s) as f32;
-    let origin = pose.position_m;
+    let w = rays.width as usize;
+    let n = rays.samples;
+    let norm = 1.0 / n as f32;
     let rot = pose.world_from_cam;
+    let eye = world.eye(&pose.position_m);
     out.as_mut()
         .par_chunks_mut(w)
-        .enumerate()
-        .for_each(|(v, row)| {
-            for (u, px) in row.iter_mut().enumerate() {
+        .zip(rays.dirs.par_chunks(w * n))
+        .for_each(|(row, dirs)| {
+            for (px, pixel) in row.iter_mut().zip(dirs.chunks(n)) {
                 let mut acc = 0.0f32;
-                for (du, dv) in &offsets {
-                    let pix = Point2::new(u as f64 + du, v as f64 + dv);
-                    if let Some(n) = camera.normalised(&pix) {
-                        let dir = (rot * Vector3::new(n.x, n.y, 1.0)).normalize();
-                        acc += world.radiance(&origin, &dir, pixel_angle);
-                    }
+                for d in pixel.iter().flatten() {
+                    acc += world.radiance_from(&eye, &(rot * d), rays.pixel_angle);
                 }
                 *px = acc * norm;
             }

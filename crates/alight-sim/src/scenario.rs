@@ -5,7 +5,7 @@
 //! remade alone and a set does not depend on how it was split across threads.
 
 use crate::marker::{Distractor, Marker, Shape};
-use crate::render::{render_radiance, CameraPose, RenderParams};
+use crate::render::{render_rays, CameraPose, Rays, RenderParams};
 use crate::sensor::{expose, Glare, SensorParams};
 use crate::silhouette::{wrap_pi, Profile, Silhouette};
 use crate::sky::{Clouds, Sky};
@@ -61,8 +61,17 @@ pub fn shoot(
     quality: &RenderParams,
     rng: &mut ChaCha8Rng,
 ) -> Result<GrayImage, SimError> {
-    let mut radiance = GrayF32::new(camera.width, camera.height);
-    render_radiance(&scene.world, camera, &scene.pose, quality, &mut radiance)?;
+    shoot_rays(scene, &Rays::new(camera, quality)?, rng)
+}
+
+/// [`shoot`] through a camera's precomputed rays (for many frames through one camera).
+///
+/// # Errors
+/// As [`render_rays`] and [`expose`].
+pub fn shoot_rays(scene: &Scene, rays: &Rays, rng: &mut ChaCha8Rng) -> Result<GrayImage, SimError> {
+    let (w, h) = rays.size();
+    let mut radiance = GrayF32::new(w, h);
+    render_rays(&scene.world, rays, &scene.pose, &mut radiance)?;
     expose(&radiance, &scene.sensor, rng)
 }
 

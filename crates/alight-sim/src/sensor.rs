@@ -50,7 +50,9 @@ impl SensorParams {
     }
 }
 
-/// Standard normal deviate (Box-Muller).
+/// Standard normal deviate (Box-Muller). A frame's sensor noise draws one per pixel, and its
+/// logarithm and cosine are about a tenth of a frame's render; rand_distr's ziggurat is faster
+/// but draws another sequence, and every rendered set and its test bars would move with it.
 pub fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
     let u1: f64 = rng.random::<f64>().max(1e-300);
     let u2: f64 = rng.random();

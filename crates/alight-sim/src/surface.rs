@@ -127,28 +127,58 @@ pub struct SurfaceSample {
     pub range_m: f64,
     /// Sine of the grazing angle between the ray and the surface.
     pub sin_grazing: f64,
-    /// Azimuth of the ray, radians from north.
-    pub azimuth: f64,
+    /// The ray's horizontal direction (north, east; not normalised): its azimuth, taken only
+    /// where a material needs it (an arctangent per pixel is a tenth of a frame's time).
+    pub dir_ne: [f64; 2],
     /// Size of the sample's footprint on the surface, metres.
     pub footprint_m: f64,
 }
 
-fn land_radiance(l: &Land, s: &SurfaceSample, seed: u32, texture: bool) -> f32 {
+/// How a world's textures are painted: its seed, whether textures are on, and what follows
+/// from the seed once per frame rather than per ray.
+#[derive(Clone, Copy, Debug)]
+pub struct Paint {
+    /// Texture seed.
+    pub seed: u32,
+    /// Textures on (off: flat regions).
+    pub texture: bool,
+    /// Sine and cosine of the fields' grid angle.
+    field_axes: (f64, f64),
+}
+
+impl Paint {
+    /// The painting of seed `seed`.
+    pub fn new(seed: u32, texture: bool) -> Paint {
+        let angle = (seed % 6283) as f64 / 1000.0;
+        Paint {
+            seed,
+            texture,
+            field_axes: angle.sin_cos(),
+        }
+    }
+}
+
+fn land_radiance(l: &Land, s: &SurfaceSample, paint: &Paint) -> f32 {
+    let (seed, texture) = (paint.seed, paint.texture);
     if !texture {
         return l.mean;
     }
     // Fields: a brightness per cell of a grid turned by a per-scene angle and warped by
     // low-frequency noise, so boundaries wander like hedges rather than a chessboard; cells fade
     // to the mean when they shrink below the footprint.
-    let angle = (seed % 6283) as f64 / 1000.0;
-    let (sn, cs) = angle.sin_cos();
-    let (a, b) = (cs * s.north + sn * s.east, -sn * s.north + cs * s.east);
-    let big = 4.0 * l.field_m;
-    let warp = l.field_m
-        * (fbm_filtered(seed ^ 0x99, a / big, b / big, 3, 0.5, s.footprint_m / big) as f64 - 0.5);
-    let (fx, fy) = ((a + warp) / l.field_m, (b - 0.7 * warp) / (l.field_m * 1.7));
-    let cell = cell_value(seed, fx.floor() as i32, fy.floor() as i32) - 0.5;
     let resolve = (1.0 - s.footprint_m / l.field_m).clamp(0.0, 1.0) as f32;
+    let cell = if resolve > 0.0 {
+        let (sn, cs) = paint.field_axes;
+        let (a, b) = (cs * s.north + sn * s.east, -sn * s.north + cs * s.east);
+        let big = 4.0 * l.field_m;
+        let warp = l.field_m
+            * (fbm_filtered(seed ^ 0x99, a / big, b / big, 3, 0.5, s.footprint_m / big) as f64
+                - 0.5);
+        let (fx, fy) = ((a + warp) / l.field_m, (b - 0.7 * warp) / (l.field_m * 1.7));
+        cell_value(seed, fx.floor() as i32, fy.floor() as i32) - 0.5
+    } else {
+        0.0
+    };
     let fine = fbm_filtered(
         seed ^ 0x55,
         s.north / 3.0,
@@ -186,7 +216,8 @@ fn grain(
 
 impl Ground {
     /// Radiance of a surface sample before haze.
-    pub fn radiance(&self, s: &SurfaceSample, seed: u32, texture: bool) -> f32 {
+    pub fn radiance(&self, s: &SurfaceSample, paint: &Paint) -> f32 {
+        let (seed, texture) = (paint.seed, paint.texture);
         match self {
             Ground::Sea(sea) => {
                 // brighter toward grazing angles: the sea reflects more of the sky there
@@ -204,8 +235,8 @@ impl Ground {
                     ) - 0.5;
                     r *= 1.0 + 2.0 * sea.wave_contrast * w;
                     if sea.glint > 0.0 {
-                        let da =
-                            crate::silhouette::wrap_pi(s.azimuth - sea.glint_azimuth_rad).abs();
+                        let azimuth = s.dir_ne[1].atan2(s.dir_ne[0]);
+                        let da = crate::silhouette::wrap_pi(azimuth - sea.glint_azimuth_rad).abs();
                         if da < 0.25 {
                             let n = fbm_filtered(
                                 seed ^ 0xA5,
@@ -222,10 +253,10 @@ impl Ground {
                 }
                 r
             }
-            Ground::Land(l) => land_radiance(l, s, seed, texture),
+            Ground::Land(l) => land_radiance(l, s, paint),
             Ground::Airfield { land, runway } => match runway.paint_at(s.north, s.east) {
                 Some(p) => grain(p, s, seed ^ 0x77, 0.7, 0.12, texture),
-                None => land_radiance(land, s, seed, texture),
+                None => land_radiance(land, s, paint),
             },
             Ground::Pad {
                 land,
@@ -246,7 +277,7 @@ impl Ground {
                 if px.abs() <= *half_side_m && py.abs() <= *half_side_m {
                     grain(*radiance, s, seed ^ 0x33, 0.2, 0.25, texture)
                 } else {
-                    land_radiance(land, s, seed, texture)
+                    land_radiance(land, s, paint)
                 }
             }
         }

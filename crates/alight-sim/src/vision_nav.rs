@@ -1,6 +1,7 @@
 //! The autopilot's estimates from vision, in the loop: frames rendered from the true state by
 //! the scene renderer, the runway detector (2 Hz by default: the full pose) and the horizon
-//! detector (10 Hz: roll and pitch) run on them, their fixes applied at capture time after a
+//! tracker (10 Hz: roll and pitch; the region method's search, then its refinement around the
+//! last line) run on them, their fixes applied at capture time after a
 //! latency, and the estimate propagated in between by the rate gyros and either the autopilot's
 //! satellite-aided velocity (by default) or the airspeed and the wind the fixes imply. The truth
 //! is used only to draw the frames and the gyro, airspeed and velocity readings (with noise),
@@ -10,11 +11,12 @@
 //! difference is added to the current estimate (the propagation since capture is kept).
 
 use crate::fixed_wing::State;
-use crate::render::{CameraPose, RenderParams};
-use crate::scenario::{shoot, Scene};
+use crate::render::{CameraPose, Rays, RenderParams};
+use crate::scenario::{shoot_rays, Scene};
 use crate::sensor::gaussian;
 use alight_control::cascade::Estimate;
-use alight_detect::horizon::region::{RegionDetector, RegionParams};
+use alight_detect::horizon::region::RegionParams;
+use alight_detect::horizon::tracker::HorizonTracker;
 use alight_detect::runway::{RunwayDetector, RunwayParams};
 use alight_geometry::attitude::attitude_from_horizon;
 use alight_geometry::frames::{attitude_from_world_from_cam, Euler, Mount};
@@ -47,6 +49,16 @@ pub struct VisionParams {
     pub wind_gain: f64,
     /// Largest roll or pitch difference of a horizon fix from the estimate, radians.
     pub horizon_gate: f64,
+    /// Within this distance of the threshold (estimated), metres, the runway is no longer
+    /// looked for once the threshold is under the nose.
+    pub under_nose_m: f64,
+    /// Floor of a runway fix's distance sigma, as a share of the distance.
+    pub range_sigma: f64,
+    /// Runway fixes refused in a row before the runway is searched for afresh.
+    pub refusals_before_search: usize,
+    /// Largest attitude difference (rotation angle) of a runway fix from the estimate, radians:
+    /// a pose that far from the gyro-held attitude fitted something else, and is refused whole.
+    pub pose_attitude_gate: f64,
     /// Share of a horizon fix's roll and pitch difference taken.
     pub horizon_gain: f64,
     /// Noise of the autopilot's satellite-aided velocity, m/s, one sigma per reading (0: no
@@ -72,6 +84,10 @@ impl Default for VisionParams {
             alpha_trim: 0.0,
             wind_gain: 0.1,
             horizon_gate: 5f64.to_radians(),
+            pose_attitude_gate: 3f64.to_radians(),
+            under_nose_m: 300.0,
+            range_sigma: 0.1,
+            refusals_before_search: 3,
             horizon_gain: 0.3,
             velocity_sigma_mps: 0.1,
             velocity_hz: 5.0,
@@ -137,6 +153,14 @@ pub struct VisionStats {
     pub wind_ned: [f64; 3],
     /// Times the position estimate started again from fresh detections it had refused.
     pub restarts: usize,
+    /// Runway searches afresh (the rest of the runway frames were tracked).
+    pub runway_searches: usize,
+    /// Wall time spent rendering frames, seconds.
+    pub render_s: f64,
+    /// Wall time in the runway detector, seconds.
+    pub runway_s: f64,
+    /// Wall time in the horizon detector, seconds.
+    pub horizon_s: f64,
 }
 
 /// The estimator.
@@ -144,9 +168,9 @@ pub struct VisionNav {
     p: VisionParams,
     camera: Camera,
     scene: Scene,
-    quality: RenderParams,
+    rays: Rays,
     runway: RunwayDetector,
-    horizon: RegionDetector,
+    horizon: HorizonTracker,
     rng: ChaCha8Rng,
     nav: Option<Nav>,
     history: VecDeque<(f64, Nav)>,
@@ -163,6 +187,8 @@ pub struct VisionNav {
     refusals: usize,
     /// The fresh detections among them.
     recheck: Vec<(f64, Vector3<f64>, Vector3<f64>)>,
+    /// Before the estimate starts: the last fresh fix, waiting for a second to agree.
+    candidate: Option<(f64, Vector3<f64>, Vector3<f64>)>,
     /// What vision did so far.
     pub stats: VisionStats,
 }
@@ -173,10 +199,11 @@ impl VisionNav {
         VisionNav {
             p,
             runway: RunwayDetector::new(RunwayParams::default(), camera),
-            horizon: RegionDetector::new(RegionParams::default(), camera.width, camera.height),
+            horizon: HorizonTracker::new(RegionParams::default(), camera.width, camera.height),
             camera,
             scene,
-            quality: RenderParams { supersample: 1 },
+            rays: Rays::new(&camera, &RenderParams { supersample: 1 })
+                .expect("one sample a pixel is in range"),
             rng,
             nav: None,
             history: VecDeque::new(),
@@ -190,6 +217,7 @@ impl VisionNav {
             next_velocity: 0.0,
             refusals: 0,
             recheck: Vec::new(),
+            candidate: None,
             stats: VisionStats::default(),
         }
     }
@@ -275,19 +303,32 @@ impl VisionNav {
     fn look(&mut self, t: f64, truth: &State) {
         let m = nalgebra::Rotation3::from_scaled_axis(Vector3::from(self.p.camera_misalignment));
         self.scene.pose = camera_pose_misaligned(truth, &m);
-        let Ok(frame) = shoot(&self.scene, &self.camera, &self.quality, &mut self.rng) else {
+        let clock = std::time::Instant::now();
+        let shot = shoot_rays(&self.scene, &self.rays, &mut self.rng);
+        self.stats.render_s += clock.elapsed().as_secs_f64();
+        let Ok(frame) = shot else {
             return;
         };
+        let clock = std::time::Instant::now();
         self.stats.frames += 1;
         let ready = t + self.p.latency_s;
         if t + 1e-9 >= self.next_runway {
             self.next_runway += 1.0 / self.p.runway_hz;
-            let fresh = !(self.tracking && self.refusals < 3);
+            if !self.threshold_in_view() {
+                // the approach's last seconds: the threshold has left the view (under the
+                // nose), the detector has nothing to fit; the horizon keeps the attitude
+                self.tracking = false;
+                self.look_at_horizon(&frame, ready, t, clock);
+                return;
+            }
+            let fresh = !(self.tracking && self.refusals < self.p.refusals_before_search);
             let found = if !fresh {
                 self.runway.track(&frame)
             } else {
+                self.stats.runway_searches += 1;
                 self.runway.detect(&frame)
             };
+            self.stats.runway_s += clock.elapsed().as_secs_f64();
             match found {
                 Ok(Some(r)) => {
                     self.tracking = true;
@@ -316,8 +357,42 @@ impl VisionNav {
             }
             return;
         }
+        self.look_at_horizon(&frame, ready, t, clock);
+    }
+
+    /// False once the estimate puts the aircraft within `under_nose_m` of the threshold and
+    /// either threshold corner below the image (passed under the nose); true without an
+    /// estimate. Farther out an estimate off to one side must not stop the looking.
+    fn threshold_in_view(&self) -> bool {
+        let Some(n) = self.nav else {
+            return true;
+        };
+        if -n.position.x > self.p.under_nose_m {
+            return true;
+        }
+        let pose = CameraPose {
+            position_m: n.position,
+            world_from_cam: nalgebra::Rotation3::from(n.attitude) * Mount::Forward.body_from_cam(),
+        };
+        let w2 = RunwayParams::default().model.width_m / 2.0;
+        [-w2, w2].iter().all(|&y| {
+            pose.project(&self.camera, &Vector3::new(0.0, y, 0.0))
+                .is_some_and(|p| p.y < self.camera.height as f64)
+        })
+    }
+
+    /// Runs the horizon detector on `frame` (captured at `t`, usable at `ready`).
+    fn look_at_horizon(
+        &mut self,
+        frame: &alight_image::GrayImage,
+        ready: f64,
+        t: f64,
+        clock: std::time::Instant,
+    ) {
         let height = self.nav.map(|n| -n.position.z);
-        if let Ok(Some(hz)) = self.horizon.detect(&frame) {
+        let found = self.horizon.step(frame, true);
+        self.stats.horizon_s += clock.elapsed().as_secs_f64();
+        if let Ok(Some(hz)) = found {
             if let Some(a) = attitude_from_horizon(
                 &self.camera,
                 &Mount::Forward,
@@ -369,28 +444,41 @@ impl VisionNav {
                     match (self.nav.as_mut(), then) {
                         (Some(n), Some(then)) => {
                             // a Kalman update per axis: the dead reckoning's variance against
-                            // the fix's; a fix beyond five sigmas of both is refused
+                            // the fix's. A fix beyond five sigmas of both on any axis, or turned
+                            // off the gyro-held attitude by more than the gate, is refused whole:
+                            // a range that fails and a height that passes come from one misfit
                             let miss = position - then.position;
+                            let turned = q_fix.angle_to(&then.attitude);
+                            // the distance's sigma floored at the share `range_sigma` of the
+                            // estimated distance (a runway a few pixels wide gives its range
+                            // from its width, a pixel of it a tenth); of the estimate's, not
+                            // the fix's own, which a threshold found at the aiming point's
+                            // paint would widen to let itself through
+                            let mut sigma = sigma;
+                            sigma.x = sigma.x.max(self.p.range_sigma * then.position.x.abs());
+                            let r = sigma.component_mul(&sigma);
+                            let refused = turned > self.p.pose_attitude_gate
+                                || (0..3)
+                                    .any(|k| miss[k].abs() > 5.0 * (n.variance[k] + r[k]).sqrt());
                             let mut taken = Vector3::zeros();
-                            let mut refused = false;
-                            for k in 0..3 {
-                                let r = sigma[k] * sigma[k];
-                                if miss[k].abs() > 5.0 * (n.variance[k] + r).sqrt() {
-                                    refused = true;
-                                    continue;
+                            if !refused {
+                                for k in 0..3 {
+                                    let gain = n.variance[k] / (n.variance[k] + r[k]);
+                                    taken[k] = gain * miss[k];
+                                    n.variance[k] *= 1.0 - gain;
                                 }
-                                let gain = n.variance[k] / (n.variance[k] + r);
-                                taken[k] = gain * miss[k];
-                                n.variance[k] *= 1.0 - gain;
+                                n.position += taken;
+                                n.attitude = n.attitude.nlerp(
+                                    &(q_fix * then.attitude.inverse() * n.attitude),
+                                    self.p.attitude_gain,
+                                );
                             }
-                            n.position += taken;
-                            n.attitude = n.attitude.nlerp(
-                                &(q_fix * then.attitude.inverse() * n.attitude),
-                                self.p.attitude_gain,
-                            );
-                            // what keeps being corrected is wind
-                            let since = (captured - self.last_runway).clamp(0.1, 5.0);
-                            n.wind_ned += taken * (self.p.wind_gain / since);
+                            // dead reckoning on the airspeed: what keeps being corrected is
+                            // wind (the satellite-aided velocity has the wind in it already)
+                            if self.velocity.is_none() {
+                                let since = (captured - self.last_runway).clamp(0.1, 5.0);
+                                n.wind_ned += taken * (self.p.wind_gain / since);
+                            }
                             // three refusals in a row: the runway is looked for afresh, and
                             // three fresh detections on one track that the estimate refuses
                             // too mean the estimate is what is wrong (it began on a strip taken
@@ -407,6 +495,7 @@ impl VisionNav {
                                     }
                                     if consistent(&self.recheck) {
                                         n.position += position - then.position;
+                                        n.attitude = q_fix * then.attitude.inverse() * n.attitude;
                                         n.variance = sigma.component_mul(&sigma);
                                         self.refusals = 0;
                                         self.recheck.clear();
@@ -416,6 +505,16 @@ impl VisionNav {
                             }
                         }
                         _ => {
+                            // the estimate starts from two detections on one track (a single
+                            // false one, a field taken for a runway far nearer, would start it
+                            // low and turn the approach into a go-around)
+                            let confirmed = self.candidate.is_some_and(|(t0, p0, s0)| {
+                                agree(&(t0, p0, s0), &(captured, position, sigma))
+                            });
+                            self.candidate = Some((captured, position, sigma));
+                            if !confirmed {
+                                continue;
+                            }
                             self.nav = Some(Nav {
                                 position,
                                 velocity_ned: Vector3::zeros(),
@@ -447,6 +546,21 @@ impl VisionNav {
     }
 }
 
+/// Two fixes (capture time, position, sigmas), the second after the first, on one track at a
+/// speed an approach flies (10-60 m/s along the runway; a fix that far the same place as the
+/// first waits, `dt` of 0.5 s allowing 5-30 m), across and in height within three sigmas of
+/// both and 5% of the distance.
+fn agree(a: &(f64, Vector3<f64>, Vector3<f64>), b: &(f64, Vector3<f64>, Vector3<f64>)) -> bool {
+    let (dt, d) = (b.0 - a.0, b.1 - a.1);
+    if dt <= 1e-6 {
+        return false;
+    }
+    let tol = |k: usize| 3.0 * (a.2[k] + b.2[k]) + 0.05 * b.1.x.abs();
+    (10.0 * dt - tol(0)..=60.0 * dt + tol(0)).contains(&d.x)
+        && d.y.abs() <= tol(1)
+        && d.z.abs() <= tol(2)
+}
+
 /// Three fixes (capture time, position, sigmas) on one straight track at a speed an approach
 /// flies (10-60 m/s along the runway): the middle one within three of its sigmas (and 2% of
 /// the distance) of where the outer two put it.
@@ -465,7 +579,7 @@ fn consistent(fixes: &[(f64, Vector3<f64>, Vector3<f64>)]) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::consistent;
+    use super::{agree, consistent};
     use nalgebra::Vector3;
 
     #[test]
@@ -482,5 +596,21 @@ mod tests {
         let still = [(0.0, at(0.0), s), (0.5, at(0.0), s), (1.0, at(0.0), s)];
         assert!(!consistent(&still));
         assert!(!consistent(&track[..2]));
+    }
+
+    #[test]
+    fn a_second_detection_confirms_the_first_and_a_false_one_does_not() {
+        let s = Vector3::new(20.0, 2.0, 3.0);
+        let first = (0.0, Vector3::new(-1500.0, 54.0, -57.0), s);
+        // half a second on at 25 m/s, a little noise
+        let next = (0.5, Vector3::new(-1490.0, 55.0, -56.0), s);
+        assert!(agree(&first, &next));
+        // a field taken for the runway 535 m out, 11 m up (a campaign run's first fix)
+        let field = (0.5, Vector3::new(-535.0, 46.0, -11.0), s);
+        assert!(!agree(&first, &field));
+        assert!(!agree(&field, &first));
+        // the same instant, or going backwards, is no track
+        assert!(!agree(&first, &(0.0, first.1, s)));
+        assert!(!agree(&next, &first));
     }
 }

@@ -9,7 +9,7 @@
 
 use crate::silhouette::Silhouette;
 use crate::sky::Sky;
-use crate::surface::{Ground, SurfaceSample};
+use crate::surface::{Ground, Paint, SurfaceSample};
 use alight_geometry::frames::EARTH_RADIUS_M;
 use nalgebra::Vector3;
 use serde::Serialize;
@@ -21,6 +21,18 @@ pub struct Haze {
     pub visibility_m: f64,
     /// Radiance the haze tends to (usually the sky at the horizon).
     pub radiance: f32,
+}
+
+/// What a frame's rays share: the camera's position, its height above the surface, and how
+/// the world's textures are painted.
+#[derive(Clone, Copy, Debug)]
+pub struct Eye {
+    /// Camera centre, world frame, metres.
+    pub origin: Vector3<f64>,
+    /// Its height above the surface below it, metres.
+    pub height_m: f64,
+    /// The textures' painting.
+    pub paint: Paint,
 }
 
 /// Everything a camera can see.
@@ -71,12 +83,25 @@ impl World {
         surface_point(origin.x, origin.y).z - origin.z
     }
 
+    /// The viewpoint of a camera at `origin` (computed once per frame by the renderer).
+    pub fn eye(&self, origin: &Vector3<f64>) -> Eye {
+        Eye {
+            origin: *origin,
+            height_m: World::height_above_surface(origin),
+            paint: Paint::new(self.seed, self.texture),
+        }
+    }
+
     /// Radiance seen along the unit ray `dir` from `origin`; `pixel_angle` is the angular size of
     /// one sample, radians.
     pub fn radiance(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, pixel_angle: f64) -> f32 {
-        let height = World::height_above_surface(origin);
+        self.radiance_from(&self.eye(origin), dir, pixel_angle)
+    }
+
+    /// [`World::radiance`] from a viewpoint `eye` of this world.
+    pub fn radiance_from(&self, eye: &Eye, dir: &Vector3<f64>, pixel_angle: f64) -> f32 {
+        let (origin, height, paint) = (&eye.origin, eye.height_m, &eye.paint);
         let hit = ray_sphere(origin, dir);
-        let azimuth = dir.y.atan2(dir.x);
         // nearest standing object in front of the surface hit
         let mut best: Option<(f64, f32, f32)> = None; // (range, radiance, opacity)
         for s in &self.silhouettes {
@@ -89,7 +114,7 @@ impl World {
             let shade = if self.texture {
                 let n = crate::noise::fbm(
                     s.seed ^ 0x1234,
-                    azimuth * 900.0,
+                    dir.y.atan2(dir.x) * 900.0,
                     above_surface / 6.0,
                     3,
                     0.5,
@@ -103,19 +128,18 @@ impl World {
         let behind = match hit {
             Some(t) => {
                 let p = origin + dir * t;
-                let sin_grazing = {
-                    let normal = Vector3::new(p.x, p.y, p.z - EARTH_RADIUS_M).normalize();
-                    (-dir.dot(&normal)).clamp(1e-6, 1.0)
-                };
+                // the surface normal is the hit's offset from the earth's centre over R
+                let normal = Vector3::new(p.x, p.y, p.z - EARTH_RADIUS_M) / EARTH_RADIUS_M;
+                let sin_grazing = (-dir.dot(&normal)).clamp(1e-6, 1.0);
                 let sample = SurfaceSample {
                     north: p.x,
                     east: p.y,
                     range_m: t,
                     sin_grazing,
-                    azimuth,
+                    dir_ne: [dir.x, dir.y],
                     footprint_m: t * pixel_angle / sin_grazing.max(0.02),
                 };
-                let r = self.ground.radiance(&sample, self.seed, self.texture);
+                let r = self.ground.radiance(&sample, paint);
                 self.hazed(r, t)
             }
             None if self.texture => self.sky.radiance(origin, dir, height, pixel_angle),
@@ -135,7 +159,7 @@ impl World {
     }
 
     fn hazed(&self, r: f32, range_m: f64) -> f32 {
-        let f = (-range_m / self.haze.visibility_m).exp() as f32;
+        let f = (-(range_m / self.haze.visibility_m) as f32).exp();
         self.haze.radiance + (r - self.haze.radiance) * f
     }
 }

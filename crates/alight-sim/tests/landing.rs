@@ -114,3 +114,52 @@ fn vision_lost_for_too_long_goes_around_instead_of_landing_blind() {
         .fold(f64::INFINITY, f64::min);
     assert!(lowest > 20.0, "went down to {lowest} m");
 }
+
+#[test]
+fn in_a_strong_crosswind_it_lands_crabbed_and_a_decrab_drifts_downwind() {
+    // a 5 m/s crosswind at 25 m/s is an 11 deg crab. Turned onto the runway's axis in the
+    // flare, the aircraft must hold the sideslip with a wing low, and 3 deg of bank holds about
+    // 2 deg of it: the decrab (from the flare's 4 m) drifts downwind and rolls (measured over
+    // these seeds: 1.9-2.9 m right, bank 4.9-5.3 deg over the last 100 m); landing crabbed (the
+    // default) keeps to the centreline with the wings nearly level (0-0.4 m, 0.9-1.8 deg)
+    let a = Airframe::aerosonde();
+    let fly_with = |seed: u64, decrab_height_m: f64| {
+        let ap = Approach {
+            seed,
+            wind_ned: nalgebra::Vector3::new(0.0, 5.0, 0.0),
+            ..Approach::default()
+        };
+        let gains = Gains {
+            decrab_height_m,
+            ..Gains::default()
+        };
+        fly(&a, &ap, Guidance::Scheduled, gains, |_, s, va| {
+            Some(true_estimate(s, va))
+        })
+        .expect("the approach trims")
+    };
+    for seed in 1..=4 {
+        let crabbed = fly_with(seed, Gains::default().decrab_height_m);
+        let decrabbed = fly_with(seed, Gains::default().flare_height_m);
+        let (c, d) = (crabbed.touchdown.unwrap(), decrabbed.touchdown.unwrap());
+        eprintln!(
+            "seed {seed}: crabbed lateral {:.2} m heading {:.1} deg bank {:.1}; decrabbed \
+             lateral {:.2} m heading {:.1} deg bank {:.1}",
+            c.lateral_m,
+            c.heading_deg,
+            crabbed.max_abs_bank_last_100m_deg,
+            d.lateral_m,
+            d.heading_deg,
+            decrabbed.max_abs_bank_last_100m_deg
+        );
+        assert_eq!(crabbed.outcome, Outcome::Landed, "seed {seed}");
+        assert!(c.lateral_m.abs() <= 1.5, "seed {seed}: {}", c.lateral_m);
+        assert!(crabbed.max_abs_bank_last_100m_deg <= 4.0, "seed {seed}");
+        // the wind blows east: downwind is right
+        assert!(d.lateral_m > c.lateral_m + 1.0, "seed {seed}");
+        assert!(
+            d.heading_deg.abs() < c.heading_deg.abs() - 3.0,
+            "seed {seed}"
+        );
+    }
+}

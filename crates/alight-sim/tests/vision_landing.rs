@@ -10,7 +10,7 @@ use alight_sim::vision_nav::{VisionNav, VisionParams};
 
 #[test]
 fn a_vision_guided_landing() {
-    let cam = Camera::from_hfov(360, 240, 50.0).unwrap();
+    let cam = Camera::from_hfov(360, 240, 40.0).unwrap();
     let (scene, _) = runway_scene(&cam, &RunwayOptions::default(), &mut frame_rng(5, 0), "");
     let a = Airframe::aerosonde();
     let ap = Approach::default();
@@ -37,10 +37,10 @@ fn a_vision_guided_landing() {
         "vision: {:?} {:?}; max bank last 100 m {:.2}; {:?}; {sim:.1} s simulated in {wall:.2} s",
         f.outcome, f.touchdown, f.max_abs_bank_last_100m_deg, nav.stats
     );
-    // measured (seed 5): landed 155 m past the threshold, 0.03 m off the centreline, sink
-    // 0.52 m/s, bank within 1.3 deg over the last 100 m; 125 runway and 529 horizon fixes (the
-    // last 7 s past the threshold are flown on the autopilot's velocity: the threshold is out
-    // of view)
+    // measured (seed 5, a 40 deg camera): landed 170 m past the threshold, 0.04 m off the
+    // centreline, sink 0.55 m/s, bank within 1.6 deg over the last 100 m; 121 runway and 557
+    // horizon fixes (the last 8 s past the threshold are flown on the autopilot's velocity and
+    // the horizon: the threshold is under the nose)
     let td = f.touchdown.expect("touches down");
     assert!(
         (100.0..=400.0).contains(&td.along_m),
