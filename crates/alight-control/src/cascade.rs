@@ -11,9 +11,10 @@
 //! [`Guidance::Scheduled`] the outer loops act on the offsets in metres (`distance * tan(angle)`),
 //! which is a gain scheduled with distance: the lateral loop steers along a look-ahead
 //! (`track = -atan(y / L)`; the ground track when the estimate knows it, so that a crosswind's
-//! crab comes by itself, else the heading), the vertical loop corrects the height error. Below the flare height the vertical loop tracks a
-//! sink rate proportional to the height instead; the aircraft lands crabbed unless a decrab
-//! height is set (see [`Gains::decrab_height_m`] for why). Both variants share the inner loops.
+//! crab comes by itself, else the heading), the vertical loop corrects the height error. Below
+//! the flare height the vertical loop tracks a sink rate proportional to the height instead;
+//! the aircraft lands crabbed unless a decrab height is set (see [`Gains::decrab_height_m`] for
+//! why). Both variants share the inner loops.
 
 use crate::pi::{Pi, PiGains};
 use crate::Controls;

@@ -221,8 +221,8 @@ mod tests {
             };
             let rho_only = Matrix2::new(1.0, 0.0, 0.0, 0.0);
             let a = at(line.rho, &rho_only);
-            let slope =
-                (at(line.rho + 0.5, &rho_only).pitch - at(line.rho - 0.5, &rho_only).pitch) / 1.0;
+            // over one pixel: half either side
+            let slope = at(line.rho + 0.5, &rho_only).pitch - at(line.rho - 0.5, &rho_only).pitch;
             let sd = a.covariance[(1, 1)].sqrt();
             assert!(
                 (sd - slope.abs()).abs() < 0.02 * slope.abs(),

@@ -49,8 +49,9 @@ pub fn horizon_in_image(
     // 4096 azimuths, but only those near one of 128 coarse ones in view are projected (the
     // attitude fit calls this a few dozen times a frame); a view narrower than two coarse
     // steps (5.6 deg) is sampled whole
-    let (n, coarse) = (4096, 128);
-    let seen: Vec<bool> = (0..coarse).map(|k| in_view(k, coarse).is_some()).collect();
+    const COARSE: usize = 128;
+    let (n, coarse) = (4096, COARSE);
+    let seen: [bool; COARSE] = std::array::from_fn(|k| in_view(k, coarse).is_some());
     let narrow = seen.iter().filter(|&&v| v).count() < 2;
     let near = |i: usize| {
         let k = i * coarse / n;

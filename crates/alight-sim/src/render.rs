@@ -80,7 +80,16 @@ impl Rays {
                 reason: format!("supersample {} must be 1..8", p.supersample),
             });
         }
-        let s = p.supersample as usize;
+        Ok(Rays::sampled(camera, p.supersample as usize))
+    }
+
+    /// The rays of `camera`, one through each pixel's centre (the closed loop's quality).
+    pub fn one_per_pixel(camera: &Camera) -> Rays {
+        Rays::sampled(camera, 1)
+    }
+
+    /// `s x s` rays a pixel on the N-rooks grid of the module's doc.
+    fn sampled(camera: &Camera, s: usize) -> Rays {
         let sf = s as f64;
         let offsets: Vec<(f64, f64)> = (0..s * s)
             .map(|k| {
@@ -104,13 +113,13 @@ impl Rays {
                 }
             }
         }
-        Ok(Rays {
+        Rays {
             width: camera.width,
             height: camera.height,
             samples: s * s,
             pixel_angle: 1.0 / (camera.fx.min(camera.fy) * sf),
             dirs,
-        })
+        }
     }
 }
 

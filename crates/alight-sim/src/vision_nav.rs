@@ -1,9 +1,9 @@
 //! The autopilot's estimates from vision, in the loop: frames rendered from the true state by
 //! the scene renderer, the runway detector (2 Hz by default: the full pose) and the horizon
 //! tracker (10 Hz: roll and pitch; the region method's search, then its refinement around the
-//! last line) run on them, their fixes applied at capture time after a
-//! latency, and the estimate propagated in between by the rate gyros and either the autopilot's
-//! satellite-aided velocity (by default) or the airspeed and the wind the fixes imply. The truth
+//! last line) run on them, their fixes applied at capture time after a latency, and the estimate
+//! propagated in between by the rate gyros and either the autopilot's satellite-aided velocity
+//! (by default) or the airspeed and the wind the fixes imply. The truth
 //! is used only to draw the frames and the gyro, airspeed and velocity readings (with noise),
 //! never handed to the autopilot; the position relative to the runway comes from vision alone.
 //!
@@ -11,7 +11,7 @@
 //! difference is added to the current estimate (the propagation since capture is kept).
 
 use crate::fixed_wing::State;
-use crate::render::{CameraPose, Rays, RenderParams};
+use crate::render::{CameraPose, Rays};
 use crate::scenario::{shoot_rays, Scene};
 use crate::sensor::gaussian;
 use alight_control::cascade::Estimate;
@@ -153,13 +153,14 @@ pub struct VisionStats {
     pub wind_ned: [f64; 3],
     /// Times the position estimate started again from fresh detections it had refused.
     pub restarts: usize,
-    /// Runway searches afresh (the rest of the runway frames were tracked).
+    /// Runway frames given to the search afresh (the rest went to the tracker, which also
+    /// searches when its refinement fails).
     pub runway_searches: usize,
     /// Wall time spent rendering frames, seconds.
     pub render_s: f64,
     /// Wall time in the runway detector, seconds.
     pub runway_s: f64,
-    /// Wall time in the horizon detector, seconds.
+    /// Wall time in the horizon tracker, seconds.
     pub horizon_s: f64,
 }
 
@@ -170,6 +171,8 @@ pub struct VisionNav {
     scene: Scene,
     rays: Rays,
     runway: RunwayDetector,
+    /// Width of the runway the detector looks for, metres.
+    runway_width_m: f64,
     horizon: HorizonTracker,
     rng: ChaCha8Rng,
     nav: Option<Nav>,
@@ -199,11 +202,11 @@ impl VisionNav {
         VisionNav {
             p,
             runway: RunwayDetector::new(RunwayParams::default(), camera),
+            runway_width_m: RunwayParams::default().model.width_m,
             horizon: HorizonTracker::new(RegionParams::default(), camera.width, camera.height),
             camera,
             scene,
-            rays: Rays::new(&camera, &RenderParams { supersample: 1 })
-                .expect("one sample a pixel is in range"),
+            rays: Rays::one_per_pixel(&camera),
             rng,
             nav: None,
             history: VecDeque::new(),
@@ -374,14 +377,14 @@ impl VisionNav {
             position_m: n.position,
             world_from_cam: nalgebra::Rotation3::from(n.attitude) * Mount::Forward.body_from_cam(),
         };
-        let w2 = RunwayParams::default().model.width_m / 2.0;
+        let w2 = self.runway_width_m / 2.0;
         [-w2, w2].iter().all(|&y| {
             pose.project(&self.camera, &Vector3::new(0.0, y, 0.0))
                 .is_some_and(|p| p.y < self.camera.height as f64)
         })
     }
 
-    /// Runs the horizon detector on `frame` (captured at `t`, usable at `ready`).
+    /// Runs the horizon tracker on `frame` (captured at `t`, usable at `ready`).
     fn look_at_horizon(
         &mut self,
         frame: &alight_image::GrayImage,
@@ -546,10 +549,9 @@ impl VisionNav {
     }
 }
 
-/// Two fixes (capture time, position, sigmas), the second after the first, on one track at a
-/// speed an approach flies (10-60 m/s along the runway; a fix that far the same place as the
-/// first waits, `dt` of 0.5 s allowing 5-30 m), across and in height within three sigmas of
-/// both and 5% of the distance.
+/// Two fixes (capture time, position, sigmas), the second later, on one track: moved along the
+/// runway by what 10-60 m/s flies in the time between, and across and in height by no more
+/// than, each within three sigmas of both fixes and 5% of the distance.
 fn agree(a: &(f64, Vector3<f64>, Vector3<f64>), b: &(f64, Vector3<f64>, Vector3<f64>)) -> bool {
     let (dt, d) = (b.0 - a.0, b.1 - a.1);
     if dt <= 1e-6 {
