@@ -27,16 +27,117 @@ fn fade(t: f32) -> f32 {
 
 /// Smooth value noise in [0, 1] at `(x, y)` (lattice spacing 1).
 pub fn value_noise(seed: u32, x: f64, y: f64) -> f32 {
+    value_noise_with(seed, x, y, cell_corners)
+}
+
+/// The values at the corners `(x, y), (x + 1, y), (x, y + 1), (x + 1, y + 1)` of a cell.
+#[inline]
+fn cell_corners(seed: u32, x: i32, y: i32) -> [f32; 4] {
+    [
+        cell_value(seed, x, y),
+        cell_value(seed, x + 1, y),
+        cell_value(seed, x, y + 1),
+        cell_value(seed, x + 1, y + 1),
+    ]
+}
+
+/// Value noise whose cell corner values (in the order of [`cell_corners`]) come from
+/// `corners`.
+#[inline(always)]
+fn value_noise_with(
+    seed: u32,
+    x: f64,
+    y: f64,
+    corners: impl FnOnce(u32, i32, i32) -> [f32; 4],
+) -> f32 {
     let (xf, yf) = (x.floor(), y.floor());
     let (xi, yi) = (xf as i32, yf as i32);
     let (tx, ty) = (fade((x - xf) as f32), fade((y - yf) as f32));
-    let a = cell_value(seed, xi, yi);
-    let b = cell_value(seed, xi + 1, yi);
-    let c = cell_value(seed, xi, yi + 1);
-    let d = cell_value(seed, xi + 1, yi + 1);
+    let [a, b, c, d] = corners(seed, xi, yi);
     let top = a + (b - a) * tx;
     let bottom = c + (d - c) * tx;
     top + (bottom - top) * ty
+}
+
+/// The corner values of lattice cells recently visited, so that rays falling in the cell of an
+/// earlier ray skip its four hashes (most of value noise's cost). Neighbouring pixels of a row
+/// mostly share cells: every octave a filtered sum evaluates is at least about a pixel's
+/// footprint across. A cache only: values are those computed without it, bit for bit.
+#[derive(Clone, Debug)]
+pub struct Lattice {
+    slots: [Slot; LATTICE_SLOTS],
+    /// Memo of [`tail_weight`] by `(gain's bits, octaves)`: a filtered sum ending early adds
+    /// it, and its powers were a twentieth of a frame.
+    tails: [Option<(u32, u32, f32)>; TAIL_SLOTS],
+}
+
+const LATTICE_SLOTS: usize = 64;
+const TAIL_SLOTS: usize = 16;
+
+/// `1 + gain + gain^2 + ...`, `octaves` terms: the weight of the octaves a filtered sum leaves
+/// out, relative to the first of them.
+fn tail_weight(gain: f32, octaves: u32) -> f32 {
+    (0..octaves).map(|k| gain.powi(k as i32)).sum()
+}
+
+#[derive(Clone, Copy, Debug, Default)]
+struct Slot {
+    filled: bool,
+    seed: u32,
+    x: i32,
+    y: i32,
+    corners: [f32; 4],
+}
+
+impl Default for Lattice {
+    fn default() -> Self {
+        Lattice {
+            slots: [Slot::default(); LATTICE_SLOTS],
+            tails: [None; TAIL_SLOTS],
+        }
+    }
+}
+
+impl Lattice {
+    /// [`cell_corners`], from the cache when the cell is in it.
+    #[inline]
+    fn corners(&mut self, seed: u32, x: i32, y: i32) -> [f32; 4] {
+        // direct-mapped on cheap bits: the octaves and channels of one ray land apart because
+        // their seeds differ in the low bits, and so do a row's successive cells
+        let k = (seed ^ (x as u32) ^ ((y as u32) << 3)) as usize % LATTICE_SLOTS;
+        let slot = &mut self.slots[k];
+        if !(slot.filled && slot.seed == seed && slot.x == x && slot.y == y) {
+            *slot = Slot {
+                filled: true,
+                seed,
+                x,
+                y,
+                corners: cell_corners(seed, x, y),
+            };
+        }
+        slot.corners
+    }
+
+    /// [`tail_weight`], from the memo when it is there.
+    #[inline]
+    fn tail(&mut self, gain: f32, octaves: u32) -> f32 {
+        let bits = gain.to_bits();
+        let slot = &mut self.tails[(bits ^ octaves) as usize % TAIL_SLOTS];
+        match *slot {
+            Some((b, o, w)) if b == bits && o == octaves => w,
+            _ => {
+                let w = tail_weight(gain, octaves);
+                *slot = Some((bits, octaves, w));
+                w
+            }
+        }
+    }
+}
+
+/// [`value_noise`] through the cache `lattice`.
+#[inline]
+pub fn value_noise_in(lattice: &mut Lattice, seed: u32, x: f64, y: f64) -> f32 {
+    value_noise_with(seed, x, y, |seed, x, y| lattice.corners(seed, x, y))
 }
 
 /// Fractal sum of `octaves` value-noise layers (frequency x2, amplitude x`gain`), in [0, 1].
@@ -53,17 +154,26 @@ pub fn fbm(seed: u32, x: f64, y: f64, octaves: u32, gain: f32) -> f32 {
 
 /// Fractal noise whose octaves finer than `footprint` (same units as x, y) fade out, so a texture
 /// seen from afar averages to its mean instead of aliasing. Returns a value in [0, 1].
-pub fn fbm_filtered(seed: u32, x: f64, y: f64, octaves: u32, gain: f32, footprint: f64) -> f32 {
+/// `lattice` caches the cells' corner values between calls (any one cache, any seeds).
+pub fn fbm_filtered(
+    lattice: &mut Lattice,
+    seed: u32,
+    x: f64,
+    y: f64,
+    octaves: u32,
+    gain: f32,
+    footprint: f64,
+) -> f32 {
     let (mut sum, mut amp, mut norm, mut f) = (0.0f32, 1.0f32, 0.0f32, 1.0f64);
     for o in 0..octaves {
         // an octave of period 1/f is resolved while the footprint is below half its period
         let keep = (1.0 - (footprint * f - 0.25) / 0.5).clamp(0.0, 1.0) as f32;
         if keep <= 0.0 {
             // so is every finer one: they add their mean, 0.5 of their amplitudes
-            let rest: f32 = (o..octaves).map(|k| gain.powi((k - o) as i32)).sum::<f32>() * amp;
+            let rest = lattice.tail(gain, octaves - o) * amp;
             return (sum + 0.5 * rest) / (norm + rest);
         }
-        let v = value_noise(seed.wrapping_add(o * 0x9E37), x * f, y * f);
+        let v = value_noise_in(lattice, seed.wrapping_add(o * 0x9E37), x * f, y * f);
         sum += amp * (0.5 + keep * (v - 0.5));
         norm += amp;
         amp *= gain;
@@ -89,6 +199,22 @@ mod tests {
         let d = (value_noise(3, 1.5, 1.5) - value_noise(3, 1.5001, 1.5)).abs();
         assert!(d < 0.01);
         // far-away footprint averages to the mean
-        assert!((fbm_filtered(3, 10.2, 4.4, 6, 0.5, 100.0) - 0.5).abs() < 1e-6);
+        assert!(
+            (fbm_filtered(&mut Lattice::default(), 3, 10.2, 4.4, 6, 0.5, 100.0) - 0.5).abs() < 1e-6
+        );
+    }
+
+    #[test]
+    fn the_lattice_cache_changes_no_value() {
+        // one cache shared by interleaved channels and octaves, over many cells, some revisited
+        let mut lattice = Lattice::default();
+        for i in 0..5000 {
+            let (x, y) = ((i as f64 * 0.137).sin() * 40.0, i as f64 * 0.011 - 20.0);
+            for (seed, fp) in [(7u32, 0.01), (7 ^ 0x55, 0.3), (1 << 20, 0.001)] {
+                let cached = fbm_filtered(&mut lattice, seed, x, y, 5, 0.55, fp);
+                let fresh = fbm_filtered(&mut Lattice::default(), seed, x, y, 5, 0.55, fp);
+                assert_eq!(cached.to_bits(), fresh.to_bits());
+            }
+        }
     }
 }

@@ -8,6 +8,7 @@
 //! rendered as its area coverage to `1/S^2` even when it is axis-aligned (a regular grid would
 //! quantise a horizontal horizon to `1/S`), which is what lets tests locate edges sub-pixel.
 
+use crate::noise::Lattice;
 use crate::world::World;
 use crate::SimError;
 use alight_geometry::Camera;
@@ -167,10 +168,11 @@ pub fn render_rays(
         .par_chunks_mut(w)
         .zip(rays.dirs.par_chunks(w * n))
         .for_each(|(row, dirs)| {
+            let mut lattice = Lattice::default();
             for (px, pixel) in row.iter_mut().zip(dirs.chunks(n)) {
                 let mut acc = 0.0f32;
                 for d in pixel.iter().flatten() {
-                    acc += world.radiance_from(&eye, &(rot * d), rays.pixel_angle);
+                    acc += world.radiance_from(&eye, &(rot * d), rays.pixel_angle, &mut lattice);
                 }
                 *px = acc * norm;
             }

@@ -50,13 +50,50 @@ impl SensorParams {
     }
 }
 
-/// Standard normal deviate (Box-Muller). A frame's sensor noise draws one per pixel, and its
-/// logarithm and cosine are about a tenth of a frame's render; rand_distr's ziggurat is faster
-/// but draws another sequence, and every rendered set and its test bars would move with it.
+/// Standard normal deviate (Box-Muller).
 pub fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
-    let u1: f64 = rng.random::<f64>().max(1e-300);
-    let u2: f64 = rng.random();
+    let (u1, u2) = box_muller_uniforms(rng);
     (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos()
+}
+
+/// The two uniforms one [`gaussian`] draws, in its order.
+#[inline]
+fn box_muller_uniforms(rng: &mut ChaCha8Rng) -> (f64, f64) {
+    let u1: f64 = rng.random::<f64>().max(1e-300);
+    (u1, rng.random())
+}
+
+/// Fills `out` with standard normal deviates: the sequence [`gaussian`] draws one by one, four at
+/// a time through SIMD logarithm and cosine. A frame's sensor noise draws one per pixel, and
+/// libm's scalar functions were a fifth of a closed-loop frame. `wide`'s functions agree with
+/// libm's to about 1e-13 (a test holds them to 1e-12), far below the half gray level at which a
+/// rounded pixel would change; rand_distr's faster ziggurat would draw another sequence, and every
+/// rendered set and its test bars would move with it.
+pub fn gaussians(rng: &mut ChaCha8Rng, out: &mut [f64]) {
+    use wide::f64x4;
+    for chunk in out.chunks_mut(4) {
+        // a short last chunk draws only its own deviates; its idle lanes compute on 0.5
+        let (mut u1, mut u2) = ([0.5f64; 4], [0.5f64; 4]);
+        for k in 0..chunk.len() {
+            (u1[k], u2[k]) = box_muller_uniforms(rng);
+        }
+        let r = (f64x4::from(-2.0) * f64x4::from(u1).ln()).sqrt();
+        let z = r * (f64x4::from(std::f64::consts::TAU) * f64x4::from(u2)).cos();
+        chunk.copy_from_slice(&z.to_array()[..chunk.len()]);
+    }
+}
+
+/// Gray levels `radiance * gain + sigma * noise`, rounded half up and clamped to 0..=255, into
+/// `out` (all four slices one length). Written without branches or saturating casts so that it
+/// vectorises: as a scalar loop it was a tenth of a closed-loop frame.
+fn quantise(radiance: &[f32], noise: &[f64], gain: f64, sigma: f64, out: &mut [u8]) {
+    let n = out.len();
+    let (radiance, noise) = (&radiance[..n], &noise[..n]);
+    for i in 0..n {
+        let level = radiance[i] as f64 * gain + sigma * noise[i];
+        // floor(x + 0.5) is f64::round for every level that survives the clamp
+        out[i] = (level + 0.5).floor().clamp(0.0, 255.0) as i32 as u8;
+    }
 }
 
 /// Turns a radiance image into an 8-bit frame.
@@ -97,12 +134,17 @@ pub fn expose(
         img = blurred;
     }
     let mut out = GrayImage::new(w, h);
-    for (o, &v) in out.as_mut().iter_mut().zip(img.as_raw()) {
-        let mut level = v as f64 * p.gain as f64;
-        if p.noise_sigma > 0.0 {
-            level += p.noise_sigma * gaussian(rng);
+    let (gain, sigma) = (p.gain as f64, p.noise_sigma);
+    let mut noise = vec![0.0; w as usize];
+    for (row_out, row_in) in out
+        .as_mut()
+        .chunks_mut(w as usize)
+        .zip(img.as_raw().chunks(w as usize))
+    {
+        if sigma > 0.0 {
+            gaussians(rng, &mut noise);
         }
-        *o = level.round().clamp(0.0, 255.0) as u8;
+        quantise(row_in, &noise, gain, sigma, row_out);
     }
     if let Some(q) = p.jpeg_quality {
         if !(1..=100).contains(&q) {
@@ -129,6 +171,23 @@ pub fn expose(
 mod tests {
     use super::*;
     use rand::SeedableRng;
+
+    #[test]
+    fn batched_deviates_are_the_scalar_sequence() {
+        let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(9), ChaCha8Rng::seed_from_u64(9));
+        // 4003: the short last chunk too
+        let mut batch = vec![0.0; 4003];
+        gaussians(&mut a, &mut batch);
+        for (k, z) in batch.iter().enumerate() {
+            let one = gaussian(&mut b);
+            assert!(
+                (z - one).abs() <= 1e-12 * one.abs().max(1.0),
+                "{k}: {z} vs {one}"
+            );
+        }
+        // both generators are at the same place afterwards
+        assert_eq!(a.random::<u64>(), b.random::<u64>());
+    }
 
     #[test]
     fn noise_has_the_requested_spread_and_jpeg_stays_close() {

@@ -1,6 +1,6 @@
 //! The sky: a brightness gradient with elevation and an optional cloud deck.
 
-use crate::noise::fbm_filtered;
+use crate::noise::{fbm_filtered, Lattice};
 use nalgebra::Vector3;
 use serde::Serialize;
 
@@ -34,9 +34,11 @@ pub struct Sky {
 
 impl Sky {
     /// Radiance of a ray `dir` (unit, NED) leaving a camera `height_m` above the surface;
-    /// `pixel_angle` is the angular size of a sample, radians (for texture filtering).
+    /// `pixel_angle` is the angular size of a sample, radians (for texture filtering); `lattice`
+    /// caches the clouds' noise cells.
     pub fn radiance(
         &self,
+        lattice: &mut Lattice,
         origin: &Vector3<f64>,
         dir: &Vector3<f64>,
         height_m: f64,
@@ -50,7 +52,15 @@ impl Sky {
                 let dist = (c.altitude_m - height_m).max(1.0) / -dir.z;
                 let (x, y) = (origin.x + dir.x * dist, origin.y + dir.y * dist);
                 let footprint = dist * pixel_angle / (-dir.z).max(0.02) / c.scale_m;
-                let n = fbm_filtered(c.seed, x / c.scale_m, y / c.scale_m, 5, 0.55, footprint);
+                let n = fbm_filtered(
+                    lattice,
+                    c.seed,
+                    x / c.scale_m,
+                    y / c.scale_m,
+                    5,
+                    0.55,
+                    footprint,
+                );
                 // coverage sets the threshold of the noise; the edge is soft over 0.15
                 let density = ((n - (1.0 - c.coverage)) / 0.15).clamp(0.0, 1.0);
                 // distant clouds fade into the horizon haze

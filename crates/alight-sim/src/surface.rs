@@ -5,7 +5,7 @@
 //! aliasing. With `texture` off (test scenes) every region is flat, so edges can be located exactly.
 
 use crate::marker::Marker;
-use crate::noise::{cell_value, fbm_filtered};
+use crate::noise::{cell_value, fbm_filtered, Lattice};
 use serde::Serialize;
 
 /// Sea surface.
@@ -158,7 +158,7 @@ impl Paint {
     }
 }
 
-fn land_radiance(l: &Land, s: &SurfaceSample, paint: &Paint) -> f32 {
+fn land_radiance(l: &Land, s: &SurfaceSample, paint: &Paint, lattice: &mut Lattice) -> f32 {
     let (seed, texture) = (paint.seed, paint.texture);
     if !texture {
         return l.mean;
@@ -172,7 +172,15 @@ fn land_radiance(l: &Land, s: &SurfaceSample, paint: &Paint) -> f32 {
         let (a, b) = (cs * s.north + sn * s.east, -sn * s.north + cs * s.east);
         let big = 4.0 * l.field_m;
         let warp = l.field_m
-            * (fbm_filtered(seed ^ 0x99, a / big, b / big, 3, 0.5, s.footprint_m / big) as f64
+            * (fbm_filtered(
+                lattice,
+                seed ^ 0x99,
+                a / big,
+                b / big,
+                3,
+                0.5,
+                s.footprint_m / big,
+            ) as f64
                 - 0.5);
         let (fx, fy) = ((a + warp) / l.field_m, (b - 0.7 * warp) / (l.field_m * 1.7));
         cell_value(seed, fx.floor() as i32, fy.floor() as i32) - 0.5
@@ -180,6 +188,7 @@ fn land_radiance(l: &Land, s: &SurfaceSample, paint: &Paint) -> f32 {
         0.0
     };
     let fine = fbm_filtered(
+        lattice,
         seed ^ 0x55,
         s.north / 3.0,
         s.east / 3.0,
@@ -193,6 +202,7 @@ fn land_radiance(l: &Land, s: &SurfaceSample, paint: &Paint) -> f32 {
 /// A paved surface's grain: `radiance` modulated by filtered noise of cell `scale_m` and relative
 /// `amount` (flat when textures are off).
 fn grain(
+    lattice: &mut Lattice,
     radiance: f32,
     s: &SurfaceSample,
     seed: u32,
@@ -204,6 +214,7 @@ fn grain(
         return radiance;
     }
     let n = fbm_filtered(
+        lattice,
         seed,
         s.north / scale_m,
         s.east / scale_m,
@@ -215,8 +226,8 @@ fn grain(
 }
 
 impl Ground {
-    /// Radiance of a surface sample before haze.
-    pub fn radiance(&self, s: &SurfaceSample, paint: &Paint) -> f32 {
+    /// Radiance of a surface sample before haze; `lattice` caches the textures' noise cells.
+    pub fn radiance(&self, s: &SurfaceSample, paint: &Paint, lattice: &mut Lattice) -> f32 {
         let (seed, texture) = (paint.seed, paint.texture);
         match self {
             Ground::Sea(sea) => {
@@ -226,6 +237,7 @@ impl Ground {
                 if texture {
                     let wl = sea.wavelength_m;
                     let w = fbm_filtered(
+                        lattice,
                         seed,
                         s.north / wl,
                         s.east / (wl * 0.6),
@@ -239,6 +251,7 @@ impl Ground {
                         let da = crate::silhouette::wrap_pi(azimuth - sea.glint_azimuth_rad).abs();
                         if da < 0.25 {
                             let n = fbm_filtered(
+                                lattice,
                                 seed ^ 0xA5,
                                 s.north / (wl * 0.5),
                                 s.east / (wl * 0.3),
@@ -253,10 +266,10 @@ impl Ground {
                 }
                 r
             }
-            Ground::Land(l) => land_radiance(l, s, paint),
+            Ground::Land(l) => land_radiance(l, s, paint, lattice),
             Ground::Airfield { land, runway } => match runway.paint_at(s.north, s.east) {
-                Some(p) => grain(p, s, seed ^ 0x77, 0.7, 0.12, texture),
-                None => land_radiance(land, s, paint),
+                Some(p) => grain(lattice, p, s, seed ^ 0x77, 0.7, 0.12, texture),
+                None => land_radiance(land, s, paint, lattice),
             },
             Ground::Pad {
                 land,
@@ -275,9 +288,9 @@ impl Ground {
                 let (dn, de) = (s.north - center_ne_m[0], s.east - center_ne_m[1]);
                 let (px, py) = (cs * dn + sn * de, -sn * dn + cs * de);
                 if px.abs() <= *half_side_m && py.abs() <= *half_side_m {
-                    grain(*radiance, s, seed ^ 0x33, 0.2, 0.25, texture)
+                    grain(lattice, *radiance, s, seed ^ 0x33, 0.2, 0.25, texture)
                 } else {
-                    land_radiance(land, s, paint)
+                    land_radiance(land, s, paint, lattice)
                 }
             }
         }

@@ -61,6 +61,9 @@ pub struct VisionParams {
     pub pose_attitude_gate: f64,
     /// Share of a horizon fix's roll and pitch difference taken.
     pub horizon_gain: f64,
+    /// Tracked horizon frames between whole-frame searches. A tracked line the gate refuses
+    /// starts a search at once, so this only bounds how long an accepted track goes unchecked.
+    pub horizon_search_every: u32,
     /// Noise of the autopilot's satellite-aided velocity, m/s, one sigma per reading (0: no
     /// such velocity; the dead reckoning then flies on the airspeed and the wind estimate).
     pub velocity_sigma_mps: f64,
@@ -89,6 +92,7 @@ impl Default for VisionParams {
             range_sigma: 0.1,
             refusals_before_search: 3,
             horizon_gain: 0.3,
+            horizon_search_every: 100,
             velocity_sigma_mps: 0.1,
             velocity_hz: 5.0,
             camera_misalignment: [0.0; 3],
@@ -203,7 +207,12 @@ impl VisionNav {
             p,
             runway: RunwayDetector::new(RunwayParams::default(), camera),
             runway_width_m: RunwayParams::default().model.width_m,
-            horizon: HorizonTracker::new(RegionParams::default(), camera.width, camera.height),
+            horizon: {
+                let mut h =
+                    HorizonTracker::new(RegionParams::default(), camera.width, camera.height);
+                h.reinit_every = p.horizon_search_every;
+                h
+            },
             camera,
             scene,
             rays: Rays::one_per_pixel(&camera),
@@ -541,6 +550,9 @@ impl VisionNav {
                                 &(fixed * then.attitude.inverse() * n.attitude),
                                 self.p.horizon_gain,
                             );
+                        } else {
+                            // the tracker follows that line: look for the horizon afresh
+                            self.horizon.reset();
                         }
                     }
                 }

@@ -7,6 +7,7 @@
 //! at the origin and a painted point at horizontal distance `d` lies `d^2 / 2R` below it (0.18 m at
 //! 1.5 km, 2e-6 m at 2 m): truth is projected from the painted points themselves.
 
+use crate::noise::Lattice;
 use crate::silhouette::Silhouette;
 use crate::sky::Sky;
 use crate::surface::{Ground, Paint, SurfaceSample};
@@ -95,11 +96,18 @@ impl World {
     /// Radiance seen along the unit ray `dir` from `origin`; `pixel_angle` is the angular size of
     /// one sample, radians.
     pub fn radiance(&self, origin: &Vector3<f64>, dir: &Vector3<f64>, pixel_angle: f64) -> f32 {
-        self.radiance_from(&self.eye(origin), dir, pixel_angle)
+        self.radiance_from(&self.eye(origin), dir, pixel_angle, &mut Lattice::default())
     }
 
-    /// [`World::radiance`] from a viewpoint `eye` of this world.
-    pub fn radiance_from(&self, eye: &Eye, dir: &Vector3<f64>, pixel_angle: f64) -> f32 {
+    /// [`World::radiance`] from a viewpoint `eye` of this world; `lattice` caches texture noise
+    /// between the rays of one renderer (a row of pixels shares most of its cells).
+    pub fn radiance_from(
+        &self,
+        eye: &Eye,
+        dir: &Vector3<f64>,
+        pixel_angle: f64,
+        lattice: &mut Lattice,
+    ) -> f32 {
         let (origin, height, paint) = (&eye.origin, eye.height_m, &eye.paint);
         let hit = ray_sphere(origin, dir);
         // nearest standing object in front of the surface hit
@@ -139,15 +147,15 @@ impl World {
                     dir_ne: [dir.x, dir.y],
                     footprint_m: t * pixel_angle / sin_grazing.max(0.02),
                 };
-                let r = self.ground.radiance(&sample, paint);
+                let r = self.ground.radiance(&sample, paint, lattice);
                 self.hazed(r, t)
             }
-            None if self.texture => self.sky.radiance(origin, dir, height, pixel_angle),
+            None if self.texture => self.sky.radiance(lattice, origin, dir, height, pixel_angle),
             None => Sky {
                 clouds: None,
                 ..self.sky
             }
-            .radiance(origin, dir, height, pixel_angle),
+            .radiance(lattice, origin, dir, height, pixel_angle),
         };
         match best {
             Some((t, r, a)) => {
