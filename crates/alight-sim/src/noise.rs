@@ -210,6 +210,11 @@ mod tests {
         let mut lattice = Lattice::default();
         for i in 0..5000 {
             let (x, y) = ((i as f64 * 0.137).sin() * 40.0, i as f64 * 0.011 - 20.0);
+            // against the uncached noise, which hashes every corner
+            for seed in [7u32, 7 ^ 0x55] {
+                let cached = value_noise_in(&mut lattice, seed, x, y);
+                assert_eq!(cached.to_bits(), value_noise(seed, x, y).to_bits());
+            }
             for (seed, fp) in [(7u32, 0.01), (7 ^ 0x55, 0.3), (1 << 20, 0.001)] {
                 let cached = fbm_filtered(&mut lattice, seed, x, y, 5, 0.55, fp);
                 let fresh = fbm_filtered(&mut Lattice::default(), seed, x, y, 5, 0.55, fp);

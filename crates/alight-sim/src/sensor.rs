@@ -91,7 +91,8 @@ fn quantise(radiance: &[f32], noise: &[f64], gain: f64, sigma: f64, out: &mut [u
     let (radiance, noise) = (&radiance[..n], &noise[..n]);
     for i in 0..n {
         let level = radiance[i] as f64 * gain + sigma * noise[i];
-        // floor(x + 0.5) is f64::round for every level that survives the clamp
+        // floor(x + 0.5) is f64::round for non-negative levels (negative ones clamp to 0)
+        // but within an ulp below a half, where the addition rounds up
         out[i] = (level + 0.5).floor().clamp(0.0, 255.0) as i32 as u8;
     }
 }
