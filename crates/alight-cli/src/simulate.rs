@@ -111,6 +111,7 @@ struct VisionFile {
     horizon_hz: f64,
     latency_s: f64,
     velocity_sigma_mps: f64,
+    band_frames: bool,
 }
 
 impl Default for VisionFile {
@@ -124,6 +125,7 @@ impl Default for VisionFile {
             horizon_hz: v.horizon_hz,
             latency_s: v.latency_s,
             velocity_sigma_mps: v.velocity_sigma_mps,
+            band_frames: v.band_frames,
         }
     }
 }
@@ -291,6 +293,8 @@ pub fn summary_of(f: &Flight, stats: &VisionStats, seed: u64, wall_s: f64) -> se
             "horizon_fixes": stats.horizon_fixes,
             "wind_estimate_ned_mps": stats.wind_ned,
             "runway_searches": stats.runway_searches,
+            "band_frames": stats.band_frames,
+            "band_misses": stats.band_misses,
             "wall_s": {
                 "render": stats.render_s,
                 "runway": stats.runway_s,
@@ -332,6 +336,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             horizon_hz: v.horizon_hz,
             latency_s: v.latency_s,
             velocity_sigma_mps: v.velocity_sigma_mps,
+            band_frames: v.band_frames,
             ..VisionParams::default()
         },
     };

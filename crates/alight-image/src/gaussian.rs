@@ -32,6 +32,14 @@ impl Default for GaussianParams {
     }
 }
 
+impl GaussianParams {
+    /// The kernel's half-width, pixels: `radius_px`, else `ceil(3 sigma)` (at least 1).
+    pub fn radius(&self) -> usize {
+        self.radius_px
+            .unwrap_or((3.0 * self.sigma_px).ceil().max(1.0) as usize)
+    }
+}
+
 /// Which image axis a derivative is taken along.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Axis {
@@ -52,9 +60,7 @@ pub fn gaussian_kernel(p: &GaussianParams) -> Result<Vec<f32>, ImageError> {
             format!("{} must be positive", p.sigma_px),
         ));
     }
-    let r = p
-        .radius_px
-        .unwrap_or((3.0 * p.sigma_px).ceil().max(1.0) as usize) as i64;
+    let r = p.radius() as i64;
     let s2 = 2.0 * p.sigma_px * p.sigma_px;
     let raw: Vec<f64> = (-r..=r).map(|i| (-((i * i) as f64) / s2).exp()).collect();
     let sum: f64 = raw.iter().sum();

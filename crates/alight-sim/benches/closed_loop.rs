@@ -1,7 +1,8 @@
 //! The closed loop's cost on one core at 360x240 (the speed figure is simulated seconds
 //! per wall second ≥ 10): one camera frame rendered and exposed from an approach 600 m out, and
 //! ten simulated seconds of the whole loop (render, runway and horizon vision, estimator,
-//! autopilot, flight model) from 600 m.
+//! autopilot, flight model) from 600 m, with horizon-only frames rendered in the tracker's band
+//! (as the loop runs) and whole.
 
 use alight_control::cascade::{Gains, Guidance};
 use alight_geometry::Camera;
@@ -45,25 +46,33 @@ fn closed_loop(c: &mut Criterion) {
                 .expect("frame")
         })
     });
-    let params = VisionParams {
-        alpha_trim: trimmed.alpha,
-        ..VisionParams::default()
-    };
-    g.bench_function("loop_10s_simulated", |b| {
-        b.iter(|| {
-            one_core.install(|| {
-                let mut nav = VisionNav::new(params, cam, scene.clone(), frame_rng(1, 1));
-                fly(
-                    &airframe,
-                    &ap,
-                    Guidance::Scheduled,
-                    Gains::default(),
-                    |t, s, va| nav.step(t, s, va),
-                )
-                .expect("flight")
+    // the loop as it runs, and with every frame rendered whole (`band_frames` off: the same
+    // flight, bit for bit)
+    for (name, band_frames) in [
+        ("loop_10s_simulated", true),
+        ("loop_10s_simulated_whole_frames", false),
+    ] {
+        let params = VisionParams {
+            alpha_trim: trimmed.alpha,
+            band_frames,
+            ..VisionParams::default()
+        };
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                one_core.install(|| {
+                    let mut nav = VisionNav::new(params, cam, scene.clone(), frame_rng(1, 1));
+                    fly(
+                        &airframe,
+                        &ap,
+                        Guidance::Scheduled,
+                        Gains::default(),
+                        |t, s, va| nav.step(t, s, va),
+                    )
+                    .expect("flight")
+                })
             })
-        })
-    });
+        });
+    }
     g.finish();
 }
 

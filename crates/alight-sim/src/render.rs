@@ -148,6 +148,22 @@ pub fn render_rays(
     pose: &CameraPose,
     out: &mut GrayF32,
 ) -> Result<(), SimError> {
+    render_rays_rows(world, rays, pose, 0..rays.height, out)
+}
+
+/// [`render_rays`] for the rows `rows` of `out` only (cut at the image's height); the other rows
+/// are left as they are. Each pixel's radiance depends on its rays alone, so these rows are those
+/// of a whole render bit for bit.
+///
+/// # Errors
+/// [`SimError::Invalid`] when `out` is not the rays' image size.
+pub fn render_rays_rows(
+    world: &World,
+    rays: &Rays,
+    pose: &CameraPose,
+    rows: std::ops::Range<u32>,
+    out: &mut GrayF32,
+) -> Result<(), SimError> {
     if out.dimensions() != (rays.width, rays.height) {
         return Err(SimError::Invalid {
             reason: format!(
@@ -164,9 +180,16 @@ pub fn render_rays(
     let norm = 1.0 / n as f32;
     let rot = pose.world_from_cam;
     let eye = world.eye(&pose.position_m);
-    out.as_mut()
+    let (a, b) = (
+        rows.start.min(rays.height) as usize,
+        rows.end.min(rays.height) as usize,
+    );
+    if a >= b {
+        return Ok(());
+    }
+    out.as_mut()[a * w..b * w]
         .par_chunks_mut(w)
-        .zip(rays.dirs.par_chunks(w * n))
+        .zip(rays.dirs[a * w * n..b * w * n].par_chunks(w * n))
         .for_each(|(row, dirs)| {
             let mut lattice = Lattice::default();
             for (px, pixel) in row.iter_mut().zip(dirs.chunks(n)) {

@@ -5,8 +5,8 @@
 //! remade alone and a set does not depend on how it was split across threads.
 
 use crate::marker::{Distractor, Marker, Shape};
-use crate::render::{render_rays, CameraPose, Rays, RenderParams};
-use crate::sensor::{expose, Glare, SensorParams};
+use crate::render::{render_rays, render_rays_rows, CameraPose, Rays, RenderParams};
+use crate::sensor::{expose, expose_rows, rows_needed, Glare, SensorParams};
 use crate::silhouette::{wrap_pi, Profile, Silhouette};
 use crate::sky::{Clouds, Sky};
 use crate::surface::{Ground, Land, Runway, Sea};
@@ -73,6 +73,25 @@ pub fn shoot_rays(scene: &Scene, rays: &Rays, rng: &mut ChaCha8Rng) -> Result<Gr
     let mut radiance = GrayF32::new(w, h);
     render_rays(&scene.world, rays, &scene.pose, &mut radiance)?;
     expose(&radiance, &scene.sensor, rng)
+}
+
+/// [`shoot_rays`] for the rows `want` and what the sensor needs around them: returns the frame
+/// and the rows of it that hold [`shoot_rays`]'s pixels bit for bit (`want` and more; every other
+/// row is 0). `rng` ends where [`shoot_rays`] leaves it.
+///
+/// # Errors
+/// As [`shoot_rays`].
+pub fn shoot_rays_rows(
+    scene: &Scene,
+    rays: &Rays,
+    rng: &mut ChaCha8Rng,
+    want: std::ops::Range<u32>,
+) -> Result<(GrayImage, std::ops::Range<u32>), SimError> {
+    let (w, h) = rays.size();
+    let (exposed, needed) = rows_needed(&scene.sensor, h, want.clone());
+    let mut radiance = GrayF32::new(w, h);
+    render_rays_rows(&scene.world, rays, &scene.pose, needed, &mut radiance)?;
+    Ok((expose_rows(&radiance, &scene.sensor, rng, want)?, exposed))
 }
 
 /// Vibration of the camera against the attitude sensor: the true attitude is the reported one plus

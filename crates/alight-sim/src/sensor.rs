@@ -7,6 +7,7 @@ use alight_image::{GrayF32, GrayImage};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use std::ops::Range;
 
 /// A bright flare added to the radiance (sun glare, a reflection), Gaussian in shape.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
@@ -106,12 +107,69 @@ pub fn expose(
     p: &SensorParams,
     rng: &mut ChaCha8Rng,
 ) -> Result<GrayImage, SimError> {
+    expose_rows(radiance, p, rng, 0..radiance.height())
+}
+
+/// Rows of a frame `height` rows high that hold the same pixels as [`expose`]'s frame when rows
+/// `want` are exposed alone: `want` widened to whole 8-row JPEG blocks (each block is coded on
+/// its own, so a band of whole blocks decodes as it does inside the frame), and the radiance rows
+/// those need (the blur's reach above and below, cut at the frame's border, where the blur
+/// reflects as it does for the whole frame). Returns `(exposed, radiance)`.
+pub fn rows_needed(p: &SensorParams, height: u32, want: Range<u32>) -> (Range<u32>, Range<u32>) {
+    let (a, b) = (want.start.min(height), want.end.min(height).max(want.start));
+    let exposed = if p.jpeg_quality.is_some() {
+        a / 8 * 8..b.div_ceil(8).saturating_mul(8).min(height)
+    } else {
+        a..b
+    };
+    let reach = if p.blur_sigma_px > 0.0 {
+        blur_reach(p.blur_sigma_px)
+    } else {
+        0
+    };
+    let radiance =
+        exposed.start.saturating_sub(reach)..exposed.end.saturating_add(reach).min(height);
+    (exposed, radiance)
+}
+
+/// Rows above and below a pixel the sensor's blur reads (the Gaussian kernel's radius).
+fn blur_reach(sigma_px: f64) -> u32 {
+    GaussianParams {
+        sigma_px,
+        radius_px: None,
+    }
+    .radius() as u32
+}
+
+/// [`expose`] for part of a frame: the rows [`rows_needed`] names as exposed hold exactly what
+/// [`expose`] would put there, every other row is 0, and `rng` ends where [`expose`] leaves it.
+/// `radiance` is the whole frame's size and needs only the radiance rows [`rows_needed`] names.
+/// The closed loop renders a frame only the horizon tracker reads like this: a tracked horizon
+/// reads a band of rows, and the rest of the frame was most of its cost.
+///
+/// # Errors
+/// As [`expose`].
+pub fn expose_rows(
+    radiance: &GrayF32,
+    p: &SensorParams,
+    rng: &mut ChaCha8Rng,
+    rows: Range<u32>,
+) -> Result<GrayImage, SimError> {
     let (w, h) = radiance.dimensions();
-    let mut img = radiance.clone();
+    let (exposed, src) = rows_needed(p, h, rows);
+    let wu = w as usize;
+    let row_span = |r: &Range<u32>| r.start as usize * wu..r.end as usize * wu;
+    let mut img = GrayF32::from_raw(
+        w,
+        src.len() as u32,
+        radiance.as_raw()[row_span(&src)].to_vec(),
+    )
+    .expect("a whole number of rows");
     let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
     let rmax2 = cx * cx + cy * cy;
     if p.vignetting > 0.0 || !p.glare.is_empty() {
         for (x, y, px) in img.enumerate_pixels_mut() {
+            let y = y + src.start;
             let (dx, dy) = (x as f64 - cx, y as f64 - cy);
             let mut v =
                 px[0] * (1.0 - p.vignetting * ((dx * dx + dy * dy) / rmax2.max(1.0)) as f32);
@@ -122,8 +180,8 @@ pub fn expose(
             px[0] = v;
         }
     }
-    if p.blur_sigma_px > 0.0 {
-        let mut blurred = GrayF32::new(w, h);
+    if p.blur_sigma_px > 0.0 && !img.is_empty() {
+        let mut blurred = GrayF32::new(img.width(), img.height());
         Separable::gaussian(&GaussianParams {
             sigma_px: p.blur_sigma_px,
             radius_px: None,
@@ -136,16 +194,25 @@ pub fn expose(
     }
     let mut out = GrayImage::new(w, h);
     let (gain, sigma) = (p.gain as f64, p.noise_sigma);
-    let mut noise = vec![0.0; w as usize];
-    for (row_out, row_in) in out
-        .as_mut()
-        .chunks_mut(w as usize)
-        .zip(img.as_raw().chunks(w as usize))
+    // each pixel's deviate takes two u64 of the stream, four of its 32-bit words
+    let words_per_row = 4 * w as u128;
+    let first_word = rng.get_word_pos();
+    if sigma > 0.0 {
+        rng.set_word_pos(first_word + words_per_row * exposed.start as u128);
+    }
+    let mut noise = vec![0.0; wu];
+    let skip = (exposed.start - src.start) as usize * wu;
+    for (row_out, row_in) in out.as_mut()[row_span(&exposed)]
+        .chunks_mut(wu)
+        .zip(img.as_raw()[skip..].chunks(wu))
     {
         if sigma > 0.0 {
             gaussians(rng, &mut noise);
         }
         quantise(row_in, &noise, gain, sigma, row_out);
+    }
+    if sigma > 0.0 {
+        rng.set_word_pos(first_word + words_per_row * h as u128);
     }
     if let Some(q) = p.jpeg_quality {
         if !(1..=100).contains(&q) {
@@ -153,17 +220,26 @@ pub fn expose(
                 reason: format!("jpeg quality {q} must be 1..100"),
             });
         }
-        let mut buf = Vec::new();
-        image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, q)
-            .encode_image(&out)
-            .map_err(|e| SimError::Encode {
-                reason: e.to_string(),
-            })?;
-        out = image::load_from_memory(&buf)
-            .map_err(|e| SimError::Encode {
-                reason: e.to_string(),
-            })?
-            .to_luma8();
+        if !exposed.is_empty() {
+            let band = GrayImage::from_raw(
+                w,
+                exposed.len() as u32,
+                out.as_raw()[row_span(&exposed)].to_vec(),
+            )
+            .expect("a whole number of rows");
+            let mut buf = Vec::new();
+            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, q)
+                .encode_image(&band)
+                .map_err(|e| SimError::Encode {
+                    reason: e.to_string(),
+                })?;
+            let decoded = image::load_from_memory(&buf)
+                .map_err(|e| SimError::Encode {
+                    reason: e.to_string(),
+                })?
+                .to_luma8();
+            out.as_mut()[row_span(&exposed)].copy_from_slice(decoded.as_raw());
+        }
     }
     Ok(out)
 }
@@ -188,6 +264,72 @@ mod tests {
         }
         // both generators are at the same place afterwards
         assert_eq!(a.random::<u64>(), b.random::<u64>());
+    }
+
+    #[test]
+    fn a_band_of_rows_is_the_whole_frame_s_rows_bit_for_bit() {
+        // a textured radiance, so that blur and JPEG blocks carry real detail across band edges
+        let (w, h) = (72u32, 61u32);
+        let mut tex = ChaCha8Rng::seed_from_u64(3);
+        let radiance = GrayF32::from_fn(w, h, |x, y| {
+            image::Luma([0.2
+                + 0.5 * ((x * 7 + y * 13) % 17) as f32 / 17.0
+                + 0.1 * tex.random::<f32>()])
+        });
+        let mut cases = ChaCha8Rng::seed_from_u64(4);
+        for case in 0..40 {
+            let p = SensorParams {
+                gain: 255.0,
+                vignetting: if case % 2 == 0 { 0.2 } else { 0.0 },
+                blur_sigma_px: [0.0, 0.3, 0.7, 1.0][case % 4],
+                noise_sigma: [0.0, 2.5][case / 4 % 2],
+                jpeg_quality: [None, Some(70), Some(95)][case % 3],
+                glare: if case % 5 == 0 {
+                    vec![Glare {
+                        center_px: [30.0, 20.0],
+                        radius_px: 9.0,
+                        strength: 0.3,
+                    }]
+                } else {
+                    vec![]
+                },
+            };
+            let a = cases.random_range(0..h);
+            let want = a..cases.random_range(a..=h);
+            let (mut whole_rng, mut band_rng) = (
+                ChaCha8Rng::seed_from_u64(case as u64),
+                ChaCha8Rng::seed_from_u64(case as u64),
+            );
+            let whole = expose(&radiance, &p, &mut whole_rng).unwrap();
+            // the band's radiance alone: every other row poisoned
+            let (exposed, needed) = rows_needed(&p, h, want.clone());
+            let partial = GrayF32::from_fn(w, h, |x, y| {
+                image::Luma([if needed.contains(&y) {
+                    radiance.get_pixel(x, y)[0]
+                } else {
+                    f32::NAN
+                }])
+            });
+            let band = expose_rows(&partial, &p, &mut band_rng, want.clone()).unwrap();
+            assert!(
+                exposed.start <= want.start && exposed.end >= want.end,
+                "{case}"
+            );
+            for y in exposed.clone() {
+                for x in 0..w {
+                    assert_eq!(
+                        band.get_pixel(x, y),
+                        whole.get_pixel(x, y),
+                        "case {case} ({p:?}), rows {want:?}: pixel {x},{y}"
+                    );
+                }
+            }
+            assert_eq!(
+                band_rng.random::<u64>(),
+                whole_rng.random::<u64>(),
+                "{case}"
+            );
+        }
     }
 
     #[test]

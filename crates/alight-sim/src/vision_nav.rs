@@ -12,7 +12,7 @@
 
 use crate::fixed_wing::State;
 use crate::render::{CameraPose, Rays};
-use crate::scenario::{shoot_rays, Scene};
+use crate::scenario::{shoot_rays, shoot_rays_rows, Scene};
 use crate::sensor::gaussian;
 use alight_control::cascade::Estimate;
 use alight_detect::horizon::region::RegionParams;
@@ -72,6 +72,11 @@ pub struct VisionParams {
     /// The camera's true mount against the nominal one the estimator assumes: a rotation vector
     /// in the body frame, radians (a misalignment the calibration missed).
     pub camera_misalignment: [f64; 3],
+    /// Render a frame only the horizon tracker reads (not a runway frame) just in the band of
+    /// rows a tracked step reads. When the track fails or reads outside the band, the whole
+    /// frame is rendered and the step is run again on it, so the flight is the same bit for bit
+    /// either way (a test holds it); only the time differs.
+    pub band_frames: bool,
 }
 
 impl Default for VisionParams {
@@ -96,6 +101,7 @@ impl Default for VisionParams {
             velocity_sigma_mps: 0.1,
             velocity_hz: 5.0,
             camera_misalignment: [0.0; 3],
+            band_frames: true,
         }
     }
 }
@@ -166,6 +172,10 @@ pub struct VisionStats {
     pub runway_s: f64,
     /// Wall time in the horizon tracker, seconds.
     pub horizon_s: f64,
+    /// Frames rendered only in the horizon tracker's band of rows (`VisionParams::band_frames`).
+    pub band_frames: usize,
+    /// Band frames given up (the track failed, or read outside the band) and shot whole again.
+    pub band_misses: usize,
 }
 
 /// The estimator.
@@ -315,22 +325,28 @@ impl VisionNav {
     fn look(&mut self, t: f64, truth: &State) {
         let m = nalgebra::Rotation3::from_scaled_axis(Vector3::from(self.p.camera_misalignment));
         self.scene.pose = camera_pose_misaligned(truth, &m);
+        let ready = t + self.p.latency_s;
+        let runway_due = t + 1e-9 >= self.next_runway;
+        if !runway_due && self.p.band_frames && self.look_at_band(ready, t) {
+            return;
+        }
         let clock = std::time::Instant::now();
         let shot = shoot_rays(&self.scene, &self.rays, &mut self.rng);
         self.stats.render_s += clock.elapsed().as_secs_f64();
         let Ok(frame) = shot else {
             return;
         };
-        let clock = std::time::Instant::now();
         self.stats.frames += 1;
-        let ready = t + self.p.latency_s;
-        if t + 1e-9 >= self.next_runway {
+        let clock = std::time::Instant::now();
+        if runway_due {
             self.next_runway += 1.0 / self.p.runway_hz;
             if !self.threshold_in_view() {
                 // the approach's last seconds: the threshold has left the view (under the
                 // nose), the detector has nothing to fit; the horizon keeps the attitude
                 self.tracking = false;
-                self.look_at_horizon(&frame, ready, t, clock);
+                let found = self.horizon.step(&frame, true);
+                self.stats.horizon_s += clock.elapsed().as_secs_f64();
+                self.take_horizon(found.ok().flatten(), ready, t);
                 return;
             }
             let fresh = !(self.tracking && self.refusals < self.p.refusals_before_search);
@@ -369,7 +385,39 @@ impl VisionNav {
             }
             return;
         }
-        self.look_at_horizon(&frame, ready, t, clock);
+        let found = self.horizon.step(&frame, true);
+        self.stats.horizon_s += clock.elapsed().as_secs_f64();
+        self.take_horizon(found.ok().flatten(), ready, t);
+    }
+
+    /// A horizon-only frame rendered in the band of rows the tracker reads, and tracked: true
+    /// when that settled the frame. False (a search due, the track lost, or rows read outside
+    /// the band) leaves the generator where the frame began, for the whole frame to be shot.
+    fn look_at_band(&mut self, ready: f64, t: f64) -> bool {
+        // the second refine pass and the trace move at most a few pixels past the first band
+        const MARGIN_PX: f64 = 6.0;
+        let Some(want) = self.horizon.rows_to_follow(MARGIN_PX) else {
+            return false;
+        };
+        let start = self.rng.get_word_pos();
+        let clock = std::time::Instant::now();
+        let shot = shoot_rays_rows(&self.scene, &self.rays, &mut self.rng, want);
+        self.stats.render_s += clock.elapsed().as_secs_f64();
+        let clock = std::time::Instant::now();
+        let found = match &shot {
+            Ok((frame, rows)) => self.horizon.follow_within(frame, rows.clone()),
+            Err(_) => None,
+        };
+        self.stats.horizon_s += clock.elapsed().as_secs_f64();
+        if found.is_none() {
+            self.rng.set_word_pos(start);
+            self.stats.band_misses += 1;
+            return false;
+        }
+        self.stats.frames += 1;
+        self.stats.band_frames += 1;
+        self.take_horizon(found, ready, t);
+        true
     }
 
     /// False once the estimate puts the aircraft within `under_nose_m` of the threshold and
@@ -393,36 +441,29 @@ impl VisionNav {
         })
     }
 
-    /// Runs the horizon tracker on `frame` (captured at `t`, usable at `ready`).
-    fn look_at_horizon(
-        &mut self,
-        frame: &alight_image::GrayImage,
-        ready: f64,
-        t: f64,
-        clock: std::time::Instant,
-    ) {
+    /// Queues the attitude of a horizon found on the frame captured at `t`, usable at `ready`.
+    fn take_horizon(&mut self, found: Option<alight_detect::horizon::Horizon>, ready: f64, t: f64) {
         let height = self.nav.map(|n| -n.position.z);
-        let found = self.horizon.step(frame, true);
-        self.stats.horizon_s += clock.elapsed().as_secs_f64();
-        if let Ok(Some(hz)) = found {
-            if let Some(a) = attitude_from_horizon(
-                &self.camera,
-                &Mount::Forward,
-                &hz.line,
-                &hz.covariance,
-                &hz.sky_point,
-                height,
-            ) {
-                self.pending.push((
-                    ready,
-                    t,
-                    Fix::Level {
-                        roll: a.roll,
-                        pitch: a.pitch,
-                    },
-                ));
-                self.stats.horizon_fixes += 1;
-            }
+        let Some(hz) = found else {
+            return;
+        };
+        if let Some(a) = attitude_from_horizon(
+            &self.camera,
+            &Mount::Forward,
+            &hz.line,
+            &hz.covariance,
+            &hz.sky_point,
+            height,
+        ) {
+            self.pending.push((
+                ready,
+                t,
+                Fix::Level {
+                    roll: a.roll,
+                    pitch: a.pitch,
+                },
+            ));
+            self.stats.horizon_fixes += 1;
         }
     }
 

@@ -98,6 +98,8 @@ pub struct RegionDetector {
     sh: usize,
     bins: Vec<[f64; 6]>,
     profile: Vec<f32>,
+    /// Lowest and highest `v` the last [`RegionDetector::refine`] sampled at, pixels.
+    read: Option<(f64, f64)>,
 }
 
 impl RegionDetector {
@@ -117,7 +119,31 @@ impl RegionDetector {
             sh,
             bins: Vec::new(),
             profile: Vec::new(),
+            read: None,
         }
+    }
+
+    /// The rows of the frame the last [`RegionDetector::refine`] read (bilinear samples read the
+    /// row below their own too), within the frame; `None` before any refine read one.
+    pub fn rows_read(&self) -> Option<std::ops::Range<u32>> {
+        let h = self.height as f64;
+        self.read.map(|(lo, hi)| {
+            lo.floor().clamp(0.0, h) as u32..(hi.floor() + 2.0).clamp(0.0, h) as u32
+        })
+    }
+
+    /// [`sample`] into the profile buffer, noting the rows the profile spans.
+    fn sample_noted(
+        &mut self,
+        frame: &GrayImage,
+        centre: &Point2<f64>,
+        dir: &Vector2<f64>,
+        r: i32,
+    ) -> bool {
+        let (a, b) = (centre - dir * r as f64, centre + dir * r as f64);
+        let (lo, hi) = (a.y.min(b.y), a.y.max(b.y));
+        self.read = Some(self.read.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
+        sample(frame, centre, dir, r, &mut self.profile)
     }
 
     fn check(&self, frame: &GrayImage) -> Result<(), DetectError> {
@@ -388,6 +414,7 @@ impl RegionDetector {
         // The first pass may see the edge over only part of the line (the coarse angle can be off
         // by a degree or two, more where occluders bias the split), so it asks for half the
         // usual agreement; the second, around the corrected line, asks for all of it.
+        self.read = None;
         let share = self.p.min_inlier_fraction;
         let (first, first_share) = self.refine_once(frame, line, sky, half_px, share / 2.0)?;
         let second = self
@@ -424,13 +451,7 @@ impl RegionDetector {
         let mut station_of = Vec::with_capacity(st.len());
         for (i, p) in st.iter().enumerate() {
             let start = p - down * half as f64;
-            if !sample(
-                frame,
-                &(start + down * half as f64),
-                &down,
-                half,
-                &mut self.profile,
-            ) {
+            if !self.sample_noted(frame, &(start + down * half as f64), &down, half) {
                 continue;
             }
             if let Some((k, c)) = sky_edge(&self.profile, self.p.min_contrast) {
@@ -547,7 +568,8 @@ impl RegionDetector {
                 }
                 let centre = st[i] + down * off;
                 let start = centre - down * half as f64;
-                let found = sample(frame, &centre, down, half, &mut self.profile)
+                let found = self
+                    .sample_noted(frame, &centre, down, half)
                     .then(|| sky_edge(&self.profile, self.p.min_contrast))
                     .flatten()
                     .map(|(k, _)| start + down * k)

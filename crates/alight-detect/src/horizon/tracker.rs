@@ -15,6 +15,8 @@ pub struct HorizonTracker {
     prior: PriorDetector,
     last: Option<Horizon>,
     since_search: u32,
+    width: u32,
+    height: u32,
     /// Half-width of the band searched around the last line, pixels.
     pub track_half_px: i32,
     /// Confidence below which a tracked fit counts as degraded and the frame is searched whole.
@@ -31,6 +33,8 @@ impl HorizonTracker {
             prior: PriorDetector::new(PriorParams::default()),
             last: None,
             since_search: 0,
+            width,
+            height,
             track_half_px: 10,
             min_confidence: 0.4,
             reinit_every: 10,
@@ -69,21 +73,59 @@ impl HorizonTracker {
     /// # Errors
     /// [`DetectError::FrameSize`] for a frame of another size.
     pub fn step(&mut self, frame: &GrayImage, track: bool) -> Result<Option<Horizon>, DetectError> {
-        if track && self.since_search < self.reinit_every {
-            if let Some(last) = &self.last {
-                let (line, sky) = (last.line, last.sky_point);
-                if let Some(h) = self.region.refine(frame, &line, &sky, self.track_half_px) {
-                    if h.confidence >= self.min_confidence {
-                        self.since_search += 1;
-                        self.last = Some(h.clone());
-                        return Ok(Some(h));
-                    }
-                }
+        if track {
+            if let Some(h) = self.follow_within(frame, 0..frame.height()) {
+                return Ok(Some(h));
             }
         }
         self.since_search = 0;
         let h = self.region.detect(frame)?;
         self.last = h.clone();
         Ok(h)
+    }
+
+    /// The rows a tracked step reads while the track holds: `track_half_px + margin_px` above
+    /// and below the last line where it crosses the frame (a tracked refine reads along the
+    /// line's normals, at most `track_half_px` from it, then closer round its new line; the
+    /// margin covers how far that may move). `None` when the next step searches the whole frame:
+    /// no track, or a search due.
+    pub fn rows_to_follow(&self, margin_px: f64) -> Option<std::ops::Range<u32>> {
+        if self.since_search >= self.reinit_every {
+            return None;
+        }
+        let last = self.last.as_ref()?;
+        let h = self.height;
+        let (a, b) = last.line.clip(self.width, h)?;
+        let reach = self.track_half_px as f64 + margin_px;
+        let lo = (a.y.min(b.y) - reach).floor().max(0.0) as u32;
+        let hi = ((a.y.max(b.y) + reach).ceil() + 1.0).clamp(0.0, h as f64) as u32;
+        Some(lo.min(hi)..hi)
+    }
+
+    /// The tracked step alone, on a frame of which only `rows` need hold the image: the horizon
+    /// when the track holds and the refine read only those rows, so that it is what the whole
+    /// frame gives. Otherwise `None`, with the tracker as it was; then [`HorizonTracker::step`]
+    /// the whole frame.
+    pub fn follow_within(
+        &mut self,
+        frame: &GrayImage,
+        rows: std::ops::Range<u32>,
+    ) -> Option<Horizon> {
+        if self.since_search >= self.reinit_every {
+            return None;
+        }
+        let last = self.last.as_ref()?;
+        let (line, sky) = (last.line, last.sky_point);
+        let h = self.region.refine(frame, &line, &sky, self.track_half_px)?;
+        let inside = self
+            .region
+            .rows_read()
+            .is_none_or(|r| r.start >= rows.start && r.end <= rows.end);
+        if h.confidence < self.min_confidence || !inside {
+            return None;
+        }
+        self.since_search += 1;
+        self.last = Some(h.clone());
+        Some(h)
     }
 }

@@ -354,46 +354,69 @@ pub fn measure_template(
     if glen > GMAX {
         return None; // a search wider than the profile buffer holds (over 8 px)
     }
-    let mut tables = [[0.0f64; GMAX]; 6];
-    for (tab, t) in tables.iter_mut().zip(trans) {
-        for (g, v) in tab[..glen].iter_mut().enumerate() {
+    // one table per transition, `glen` long, side by side
+    let mut tables = vec![0.0f64; nt * glen];
+    for (tab, t) in tables.chunks_exact_mut(glen).zip(trans) {
+        for (g, v) in tab.iter_mut().enumerate() {
             *v = phi((lo + t + 0.1 * (g as i32 + g0) as f64) / sigma_px);
         }
     }
-    let tables = &tables[..nt];
-    let ff: f64 = f[..n].iter().map(|v| v * v).sum();
     // stretch j lies between transitions j-1 (outer) and j (inner); its blurred indicator is the
-    // difference of their CDFs, the outside open-ended
+    // difference of their CDFs, the outside open-ended. A sample's row of the design matrix
+    // depends on its table index g alone, so each g's row, and the products of its entries
+    // that the normal equations sum, are worked out once rather than at every shift (the same
+    // operations on the same numbers: the sums are what summing them afresh gives)
+    let mut rows = Vec::with_capacity(glen);
+    let mut products = Vec::with_capacity(glen);
+    for g in 0..glen {
+        let cdf = |j: usize| tables[j * glen + g];
+        let mut row = [0.0f64; 4];
+        for (j, &l) in labels.iter().enumerate() {
+            // outward is +s: the outside stretch is where s > delta
+            let ind = if j == 0 {
+                cdf(0)
+            } else {
+                let inner_edge = if j < nt { cdf(j) } else { 1.0 };
+                inner_edge - cdf(j - 1)
+            };
+            row[l.min(3)] += ind;
+        }
+        let mut pr = [0.0f64; 10];
+        let mut q = 0;
+        for a in 0..m {
+            for b in a..m {
+                pr[q] = row[a] * row[b];
+                q += 1;
+            }
+        }
+        rows.push(row);
+        products.push(pr);
+    }
+    let ff: f64 = f[..n].iter().map(|v| v * v).sum();
+    // indexed loops: as iterators over the rows this inner loop ran about 30% slower
+    #[allow(clippy::needless_range_loop)]
     let fit = |k: i32| -> (f64, [f64; 4]) {
         let mut ata = [[0.0f64; 8]; 8];
         let mut atb = [0.0f64; 8];
-        let mut cdf = [0.0f64; 8];
         for (i, fi) in f.iter().enumerate().take(n) {
             // s_i - delta + t_j = lo + t_j + 0.1 (5 i - k)
             let g = (5 * i as i32 - k - g0) as usize;
-            for (j, tab) in tables.iter().enumerate() {
-                cdf[j] = tab[g];
-            }
-            let mut row = [0.0f64; 4];
-            for (j, &l) in labels.iter().enumerate() {
-                // outward is +s: the outside stretch is where s > delta
-                let ind = if j == 0 {
-                    cdf[0]
-                } else {
-                    let inner_edge = if j < trans.len() { cdf[j] } else { 1.0 };
-                    inner_edge - cdf[j - 1]
-                };
-                row[l.min(3)] += ind;
-            }
+            let (row, pr) = (&rows[g], &products[g]);
+            let mut q = 0;
             for a in 0..m {
                 atb[a] += row[a] * fi;
-                for b in 0..m {
-                    ata[a][b] += row[a] * row[b];
+                for b in a..m {
+                    ata[a][b] += pr[q];
+                    q += 1;
                 }
             }
         }
-        for (a, r) in ata.iter_mut().enumerate().take(m) {
-            r[a] += 1e-6;
+        // the lower triangle mirrors the upper: a product is the same either way round
+        for a in 0..m {
+            for b in 0..a {
+                ata[a][b] = ata[b][a];
+            }
+            ata[a][a] += 1e-6;
         }
         let rhs = atb;
         let x = solve(&mut ata, &mut atb, m);
