@@ -117,6 +117,39 @@ fn default_method_meets_the_approach_figures_and_abstains_without_a_runway() {
 }
 
 #[test]
+fn the_loop_s_camera_has_no_range_bias_at_mid_range() {
+    // The closed loop's 360x240, 40 deg camera from 250 to 800 m: the distance's median signed
+    // error. The edge templates once reached past the clear asphalt beside an edge into the
+    // threshold bars, and every such fit put the edge about a pixel inward: +4.5% here (+11% at
+    // 200-450 m over a light field, where the loop's landings fell short).
+    let cam = Camera::from_hfov(360, 240, 40.0).unwrap();
+    let o = RunwayOptions {
+        distance_m: (250.0, 800.0),
+        no_runway_fraction: 0.0,
+        ..RunwayOptions::default()
+    };
+    let mut det = RunwayDetector::new(RunwayParams::default(), cam);
+    let mut signed = Vec::new();
+    for i in 0..40 {
+        let mut rng = frame_rng(4049, i);
+        let (scene, truth) = runway_scene(&cam, &o, &mut rng, "f");
+        let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
+        if let Some(r) = det.detect(&img).unwrap() {
+            signed.push((r.state.distance_m.unwrap() / truth.distance_m - 1.0) * 100.0);
+        }
+    }
+    let found = signed.len();
+    let mut abs: Vec<f64> = signed.iter().map(|e| e.abs()).collect();
+    let (bias, spread) = (median(&mut signed), median(&mut abs));
+    eprintln!("loop camera, 250-800 m: found {found}/40, distance error median {bias:+.2}%, median |error| {spread:.2}%");
+    // measured: 40/40 found, median +2.45%, median |error| 3.07% (before: +4.51%, 4.51%); the
+    // rest of the bias is the far runways' sub-pixel stripes, still open
+    assert!(found >= 36, "found {found}");
+    assert!(bias.abs() <= 3.3, "median distance error {bias:+.2}%");
+    assert!(spread <= 3.6, "median |distance error| {spread:.2}%");
+}
+
+#[test]
 fn tracking_holds_through_an_approach() {
     let cam = camera();
     // from 900-1500 m in 25 m steps: the approach stays in the range (to 300 m or so)

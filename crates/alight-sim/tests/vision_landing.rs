@@ -38,8 +38,8 @@ fn a_vision_guided_landing() {
         "vision: {:?} {:?}; max bank last 100 m {:.2}; {:?}; {sim:.1} s simulated in {wall:.2} s",
         f.outcome, f.touchdown, f.max_abs_bank_last_100m_deg, nav.stats
     );
-    // measured (seed 5, a 40 deg camera): landed 175 m past the threshold, 0.03 m off the
-    // centreline, sink 0.51 m/s, bank within 1.5 deg over the last 100 m; 122 runway and 574
+    // measured (seed 5, a 40 deg camera): landed 187 m past the threshold, 0.16 m off the
+    // centreline, sink 0.44 m/s, bank within 1.5 deg over the last 100 m; 121 runway and 578
     // horizon fixes (the last 8 s past the threshold are flown on the autopilot's velocity and
     // the horizon: the threshold is under the nose)
     let td = f.touchdown.expect("touches down");

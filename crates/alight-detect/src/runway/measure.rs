@@ -311,10 +311,12 @@ pub fn measure_template(
     search_px: f64,
     min_step: f32,
 ) -> Option<TemplateFit> {
-    // the profile reaches `reach_px` inward of the farthest shift; transitions within it are
-    // modelled
+    // the profile reaches `reach_px` inward of the station, where the pattern is all the paint
+    // there is (every shift's fit sees every sample, so reaching past it for the inward shifts
+    // let the next paint in, the threshold bars beside an edge, for all of them), and at least a
+    // pixel inward of the innermost shift
     let st = &ts.station;
-    let lo = -(ts.reach_px + search_px);
+    let lo = -ts.reach_px.max(search_px + 1.0);
     let hi = search_px + 2.0 * sigma_px + 1.0;
     // at most six transitions, in fixed buffers: this runs for every station of every frame
     let mut tbuf = [0.0f64; 6];

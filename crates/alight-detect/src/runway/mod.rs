@@ -671,9 +671,12 @@ impl RunwayDetector {
         }
         // edges that wander and differ along their length: a patch of trees or a track, not a
         // runway. The steps along a runway under some 18 px wide are too few and too noisy to
-        // tell alike from not, so there only the wandering counts.
+        // tell alike from not, so there only the wandering counts. The limits: of 584 runways
+        // found on four rendered sets (`alight render runway`, seeds 77-80), those 18 px wide or
+        // more with edges this unalike had a reprojection RMS of 0.53 px at most, and all of
+        // them 0.71 px at most.
         let wide = (corners_px[1].1 - corners_px[0].1).norm() >= 18.0;
-        if fit.rms_px > 0.8 || (wide && fit.rms_px > 0.6 && consistency < 0.4) {
+        if fit.rms_px > 0.8 || (wide && fit.rms_px > 0.55 && consistency < 0.4) {
             return None;
         }
         // measured edge lines and their intersection (the data's own vanishing point)
