@@ -59,6 +59,9 @@ pub struct VisionParams {
     /// Largest attitude difference (rotation angle) of a runway fix from the estimate, radians:
     /// a pose that far from the gyro-held attitude fitted something else, and is refused whole.
     pub pose_attitude_gate: f64,
+    /// Largest attitude difference (rotation angle) of a refused fresh fix from the estimate
+    /// that may still count toward a restart of the estimate, radians.
+    pub restart_attitude_gate: f64,
     /// Share of a horizon fix's roll and pitch difference taken.
     pub horizon_gain: f64,
     /// Tracked horizon frames between whole-frame searches. A tracked line the gate refuses
@@ -93,6 +96,7 @@ impl Default for VisionParams {
             wind_gain: 0.1,
             horizon_gate: 5f64.to_radians(),
             pose_attitude_gate: 3f64.to_radians(),
+            restart_attitude_gate: 15f64.to_radians(),
             under_nose_m: 300.0,
             range_sigma: 0.1,
             refusals_before_search: 3,
@@ -541,7 +545,11 @@ impl VisionNav {
                                 self.recheck.clear();
                             } else {
                                 self.refusals += 1;
-                                if fresh {
+                                // a fix far from the gyro-held attitude is no restart (a pose of
+                                // the threshold under the nose, rolled over, had been taken and
+                                // rolled the aircraft with it); a few degrees off may be the
+                                // estimate's own error, which the restart mends
+                                if fresh && turned <= self.p.restart_attitude_gate {
                                     self.recheck.push((captured, position, sigma));
                                     if self.recheck.len() > 3 {
                                         self.recheck.remove(0);
