@@ -120,8 +120,8 @@ fn default_method_meets_the_approach_figures_and_abstains_without_a_runway() {
 fn the_loop_s_camera_has_no_range_bias_at_mid_range() {
     // The closed loop's 360x240, 40 deg camera from 250 to 800 m: the distance's median signed
     // error. The edge templates once reached past the clear asphalt beside an edge into the
-    // threshold bars, and every such fit put the edge about a pixel inward: +4.5% here (+11% at
-    // 200-450 m over a light field, where the loop's landings fell short).
+    // threshold bars, and every such fit put the edge 1.5-2 px inward there: +4.5% here (+11%
+    // at 200-450 m over a light field, where the loop's landings fell short).
     let cam = Camera::from_hfov(360, 240, 40.0).unwrap();
     let o = RunwayOptions {
         distance_m: (250.0, 800.0),

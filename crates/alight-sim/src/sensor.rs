@@ -116,7 +116,8 @@ pub fn expose(
 /// those need (the blur's reach above and below, cut at the frame's border, where the blur
 /// reflects as it does for the whole frame). Returns `(exposed, radiance)`.
 pub fn rows_needed(p: &SensorParams, height: u32, want: Range<u32>) -> (Range<u32>, Range<u32>) {
-    let (a, b) = (want.start.min(height), want.end.min(height).max(want.start));
+    let a = want.start.min(height);
+    let b = want.end.min(height).max(a);
     let exposed = if p.jpeg_quality.is_some() {
         a / 8 * 8..b.div_ceil(8).saturating_mul(8).min(height)
     } else {
@@ -329,6 +330,21 @@ mod tests {
                 whole_rng.random::<u64>(),
                 "{case}"
             );
+        }
+        // rows past the frame's end: only rows of the frame (its last JPEG block) exposed
+        for jpeg_quality in [None, Some(80)] {
+            let p = SensorParams {
+                jpeg_quality,
+                blur_sigma_px: 0.7,
+                ..SensorParams::ideal()
+            };
+            let (exposed, needed) = rows_needed(&p, h, h + 5..h + 9);
+            assert!(
+                exposed.end <= h && needed.end <= h,
+                "{exposed:?} {needed:?}"
+            );
+            let none = expose_rows(&radiance, &p, &mut cases, h + 5..h + 9).unwrap();
+            assert_eq!(none.dimensions(), (w, h));
         }
     }
 
