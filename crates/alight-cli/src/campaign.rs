@@ -61,19 +61,11 @@ pub fn runs_bar(runs: usize) -> indicatif::ProgressBar {
 /// Run `i` of a campaign of `seed`: its approach (start offsets, crosswind, turbulence seed),
 /// its setup (the camera misalignment, up to 0.5 deg about each body axis) and its seed.
 pub fn draw(setup: &Setup, base: &Approach, seed: u64, i: usize) -> (Approach, Setup, u64) {
-    let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
-    let mut rng = alight_sim::scenario::frame_rng(run_seed, u64::MAX);
-    let ap = Approach {
-        start_lateral_m: rng.random_range(-100.0..=100.0),
-        start_height_offset_m: rng.random_range(-30.0..=30.0),
-        wind_ned: nalgebra::Vector3::new(0.0, rng.random_range(-5.0..=5.0), 0.0),
-        seed: run_seed,
-        ..*base
-    };
+    let (ap, mut rng) = alight_sim::landing::campaign_draw(base, seed, i);
     let mis: [f64; 3] = std::array::from_fn(|_| rng.random_range(-0.5f64..=0.5).to_radians());
     let mut setup = setup.clone();
     setup.vision.camera_misalignment = mis;
-    (ap, setup, run_seed)
+    (ap, setup, ap.seed)
 }
 
 pub fn run(

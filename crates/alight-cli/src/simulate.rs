@@ -295,6 +295,7 @@ pub fn summary_of(f: &Flight, stats: &VisionStats, seed: u64, wall_s: f64) -> se
             "runway_searches": stats.runway_searches,
             "band_frames": stats.band_frames,
             "band_misses": stats.band_misses,
+            "horizon_restarts": stats.horizon_restarts,
             "wall_s": {
                 "render": stats.render_s,
                 "runway": stats.runway_s,

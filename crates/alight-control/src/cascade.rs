@@ -52,7 +52,8 @@ pub struct Gains {
     pub pitch: PiGains,
     /// Document guidance: elevation error (rad) to pitch command offset (rad).
     pub elevation: PiGains,
-    /// Scheduled guidance: height error (m) to pitch command offset (rad).
+    /// Scheduled guidance: height error (m) to pitch command offset (rad), damped (`kd`, rad per
+    /// m/s) by the climb rate against the glide path's.
     pub height: PiGains,
     /// Scheduled guidance: sink-rate error (m/s) to pitch command offset (rad) in the flare.
     pub sink: PiGains,
@@ -147,7 +148,7 @@ impl Default for Gains {
             height: PiGains {
                 kp: 0.02,
                 ki: 0.002,
-                kd: 0.0,
+                kd: 0.04,
                 min: -deg(10.0),
                 max: deg(10.0),
             },
@@ -172,7 +173,7 @@ impl Default for Gains {
             flare_height_m: 4.0,
             flare_tau_s: 3.0,
             decrab_height_m: 0.0,
-            max_coast_s: 4.0,
+            max_coast_s: 6.0,
             decision_height_m: 12.0,
             max_lateral_at_decision_m: 12.0,
             go_around_pitch: deg(8.0),
@@ -352,13 +353,27 @@ impl Autopilot {
         let pitch_offset = match self.guidance {
             Guidance::Document => self.elevation.update(c.elevation - e.elevation, 0.0, dt),
             Guidance::Scheduled if self.flaring => {
-                let sink_cmd = e.height_m.max(0.0) / self.gains.flare_tau_s + c.touchdown_sink_mps;
+                // |h|: an estimate at or below the ground while still flying is biased low by
+                // at least that much, and floating on at the touchdown sink would land hundreds
+                // of metres long (2 m low: 330 m). So the sink grows with |h| on both sides,
+                // and a bias b either way meets the ground at `b / tau` plus the touchdown sink
+                let sink_cmd = e.height_m.abs() / self.gains.flare_tau_s + c.touchdown_sink_mps;
                 // sinking faster than asked: pitch up
                 self.sink.update(-e.climb_mps - sink_cmd, 0.0, dt)
             }
             Guidance::Scheduled => {
                 let want = (e.distance_m + c.aim_m).max(0.0) * c.elevation.tan();
-                self.height.update(want - e.height_m, 0.0, dt)
+                // damping on the height error's rate: the climb against the path's own (the
+                // airspeed stands for the ground speed; a headwind's share is left to the
+                // integrator). Without it the loop sagged under the path near the threshold
+                // and landed 90 m in
+                let path_climb = if e.distance_m + c.aim_m > 0.0 {
+                    -e.airspeed * c.elevation.tan()
+                } else {
+                    0.0
+                };
+                self.height
+                    .update(want - e.height_m, e.climb_mps - path_climb, dt)
             }
         };
         let pitch_cmd = self.trim_pitch + pitch_offset;

@@ -2,10 +2,12 @@
 //! issue's ranges, noise, blur and JPEG) against the renderer's exact truth; and the edge
 //! template and document 000's pipeline against analytic images.
 
+use alight_detect::horizon::region::RegionParams;
+use alight_detect::horizon::tracker::HorizonTracker;
 use alight_detect::runway::measure::{measure_template, Station, TemplateStation};
 use alight_detect::runway::paper::{PaperDetector, PaperParams};
 use alight_detect::runway::{RunwayDetector, RunwayParams};
-use alight_geometry::Camera;
+use alight_geometry::{Camera, Line2};
 use alight_image::GrayImage;
 use alight_sim::render::RenderParams;
 use alight_sim::scenario::{
@@ -147,6 +149,59 @@ fn the_loop_s_camera_has_no_range_bias_at_mid_range() {
     assert!(found >= 36, "found {found}");
     assert!(bias.abs() <= 3.3, "median distance error {bias:+.2}%");
     assert!(spread <= 3.6, "median |distance error| {spread:.2}%");
+}
+
+#[test]
+fn a_search_below_a_tracked_horizon_finds_what_the_whole_search_finds() {
+    // the loop's camera from 300 m to 1.5 km: the horizon tracker's line handed to the runway
+    // search (as the loop does once it has an estimate) must find the runways the whole-frame
+    // search finds, at the same corners; a line 40 px off the horizon is not found again on the
+    // frame, and the whole search takes over
+    let cam = Camera::from_hfov(360, 240, 40.0).unwrap();
+    let o = RunwayOptions {
+        distance_m: (300.0, 1500.0),
+        no_runway_fraction: 0.0,
+        ..RunwayOptions::default()
+    };
+    let mut whole = RunwayDetector::new(RunwayParams::default(), cam);
+    let mut below = RunwayDetector::new(RunwayParams::default(), cam);
+    let (mut both, mut whole_only, mut below_only, mut moved) = (0, 0, 0, 0.0f64);
+    for i in 0..30 {
+        let mut rng = frame_rng(4051, i);
+        let (scene, _) = runway_scene(&cam, &o, &mut rng, "f");
+        let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
+        let mut tracker = HorizonTracker::new(RegionParams::default(), cam.width, cam.height);
+        let Some(hz) = tracker.step(&img, true).unwrap() else {
+            continue;
+        };
+        let a = whole.detect(&img).unwrap();
+        let b = below.detect_under(&img, &hz).unwrap();
+        match (&a, &b) {
+            (Some(a), Some(b)) => {
+                both += 1;
+                for k in 0..2 {
+                    moved = moved.max((a.corners_px[k].1 - b.corners_px[k].1).norm());
+                }
+            }
+            (Some(_), None) => whole_only += 1,
+            (None, Some(_)) => below_only += 1,
+            (None, None) => {}
+        }
+        if i % 5 == 0 {
+            let mut off = hz.clone();
+            off.line = Line2::new(hz.line.rho + 40.0, hz.line.theta);
+            off.sky_point.y += 40.0;
+            let c = below.detect_under(&img, &off).unwrap();
+            assert_eq!(c.is_some(), a.is_some(), "frame {i}: a line 40 px off");
+        }
+    }
+    eprintln!(
+        "below the tracked horizon: {both} found by both, {whole_only} by the whole search \
+         only, {below_only} below the line only; corners moved up to {moved:.3} px"
+    );
+    assert!(both >= 24, "{both}");
+    assert!(whole_only <= 1, "{whole_only}");
+    assert!(moved <= 0.5, "{moved}");
 }
 
 #[test]

@@ -124,6 +124,24 @@ pub struct Flight {
     pub log: Vec<Tick>,
 }
 
+/// Run `i` of a Monte Carlo campaign of `seed` about `base`: its start offsets (+-100 m lateral,
+/// +-30 m vertical), its crosswind (up to 5 m/s either way) and its turbulence seed, with the
+/// run's generator left where these draws end (the campaign draws the rest of the run from it).
+/// Reproducible from `seed` and `i` alone, whatever the number of parallel jobs.
+pub fn campaign_draw(base: &Approach, seed: u64, i: usize) -> (Approach, ChaCha8Rng) {
+    use rand::Rng;
+    let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+    let mut rng = crate::scenario::frame_rng(run_seed, u64::MAX);
+    let ap = Approach {
+        start_lateral_m: rng.random_range(-100.0..=100.0),
+        start_height_offset_m: rng.random_range(-30.0..=30.0),
+        wind_ned: Vector3::new(0.0, rng.random_range(-5.0..=5.0), 0.0),
+        seed: run_seed,
+        ..*base
+    };
+    (ap, rng)
+}
+
 /// The true estimate of a state (what a perfect sensor would report).
 pub fn true_estimate(s: &State, airspeed: f64) -> Estimate {
     let (roll, pitch, yaw) = s.attitude.euler_angles();
@@ -176,7 +194,7 @@ pub fn fly(
         elevation: ap.glide,
         airspeed: ap.airspeed,
         aim_m: ap.aim_m,
-        touchdown_sink_mps: 0.3,
+        touchdown_sink_mps: 0.15,
     };
     let mut wind = WindModel {
         steady_ned: ap.wind_ned,

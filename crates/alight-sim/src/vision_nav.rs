@@ -64,6 +64,15 @@ pub struct VisionParams {
     pub restart_attitude_gate: f64,
     /// Share of a horizon fix's roll and pitch difference taken.
     pub horizon_gain: f64,
+    /// Refused horizon fixes in a row that, with the threshold under the nose (no runway fixes
+    /// any more), agreeing on one offset from the gyro-held attitude (within
+    /// `horizon_restart_spread`, and at most `horizon_restart_max`), correct it by that offset
+    /// whole: the estimate, not the horizon, is then what is wrong.
+    pub horizon_restart_fixes: usize,
+    /// Largest offset of such a correction, radians.
+    pub horizon_restart_max: f64,
+    /// Largest spread of those offsets about their median, radians.
+    pub horizon_restart_spread: f64,
     /// Tracked horizon frames between whole-frame searches. A tracked line the gate refuses
     /// starts a search at once, so this only bounds how long an accepted track goes unchecked.
     pub horizon_search_every: u32,
@@ -94,13 +103,19 @@ impl Default for VisionParams {
             attitude_gain: 0.5,
             alpha_trim: 0.0,
             wind_gain: 0.1,
-            horizon_gate: 5f64.to_radians(),
+            // the tracked horizon agrees with the gyro-held attitude within 0.7 deg 98 times in
+            // a hundred; a near field's edge taken for it 120 m out, 4.9 deg off in pitch, went
+            // through a 5 deg gate and rolled the estimate off by 6 deg before touchdown
+            horizon_gate: 2.5f64.to_radians(),
             pose_attitude_gate: 3f64.to_radians(),
             restart_attitude_gate: 15f64.to_radians(),
             under_nose_m: 300.0,
             range_sigma: 0.1,
             refusals_before_search: 3,
             horizon_gain: 0.3,
+            horizon_restart_fixes: 5,
+            horizon_restart_max: 5f64.to_radians(),
+            horizon_restart_spread: 0.5f64.to_radians(),
             horizon_search_every: 100,
             velocity_sigma_mps: 0.1,
             velocity_hz: 5.0,
@@ -180,6 +195,8 @@ pub struct VisionStats {
     pub band_frames: usize,
     /// Band frames given up (the track failed, or read outside the band) and shot whole again.
     pub band_misses: usize,
+    /// Times refused horizon fixes agreeing on one offset corrected the attitude by it.
+    pub horizon_restarts: usize,
 }
 
 /// The estimator.
@@ -210,6 +227,11 @@ pub struct VisionNav {
     recheck: Vec<(f64, Vector3<f64>, Vector3<f64>)>,
     /// Before the estimate starts: the last fresh fix, waiting for a second to agree.
     candidate: Option<(f64, Vector3<f64>, Vector3<f64>)>,
+    /// The roll and pitch offsets (radians) of the horizon fixes refused in a row.
+    level_refused: Vec<(f64, f64)>,
+    /// Before the estimate starts: the last horizon's roll and pitch (radians) and its capture
+    /// time, which the first pose's attitude must agree with.
+    level_before: Option<(f64, f64, f64)>,
     /// What vision did so far.
     pub stats: VisionStats,
 }
@@ -244,6 +266,8 @@ impl VisionNav {
             refusals: 0,
             recheck: Vec::new(),
             candidate: None,
+            level_before: None,
+            level_refused: Vec::new(),
             stats: VisionStats::default(),
         }
     }
@@ -358,7 +382,12 @@ impl VisionNav {
                 self.runway.track(&frame)
             } else {
                 self.stats.runway_searches += 1;
-                self.runway.detect(&frame)
+                // with an estimate, the tracked horizon has passed its attitude gate: the
+                // runway is looked for below it alone
+                match (self.nav.is_some(), self.horizon.last()) {
+                    (true, Some(hz)) => self.runway.detect_under(&frame, &hz.clone()),
+                    _ => self.runway.detect(&frame),
+                }
             };
             self.stats.runway_s += clock.elapsed().as_secs_f64();
             match found {
@@ -498,6 +527,9 @@ impl VisionNav {
                         attitude.pitch,
                         attitude.yaw,
                     );
+                    // a refused fix fixes nothing: the coast (and the wind's share) counts
+                    // from the last fix taken
+                    let mut taken_fix = true;
                     match (self.nav.as_mut(), then) {
                         (Some(n), Some(then)) => {
                             // a Kalman update per axis: the dead reckoning's variance against
@@ -544,6 +576,7 @@ impl VisionNav {
                                 self.refusals = 0;
                                 self.recheck.clear();
                             } else {
+                                taken_fix = false;
                                 self.refusals += 1;
                                 // a fix far from the gyro-held attitude is no restart (a pose of
                                 // the threshold under the nose, rolled over, had been taken and
@@ -561,6 +594,7 @@ impl VisionNav {
                                         self.refusals = 0;
                                         self.recheck.clear();
                                         self.stats.restarts += 1;
+                                        taken_fix = true;
                                     }
                                 }
                             }
@@ -569,9 +603,18 @@ impl VisionNav {
                             // the estimate starts from two detections on one track (a single
                             // false one, a field taken for a runway far nearer, would start it
                             // low and turn the approach into a go-around)
-                            let confirmed = self.candidate.is_some_and(|(t0, p0, s0)| {
-                                agree(&(t0, p0, s0), &(captured, position, sigma))
+                            // and its attitude level with the horizon seen just before (two
+                            // agreeing detections of a strip seen askew had started it rolled
+                            // 25 deg, and the autopilot flew that bank)
+                            let level = self.level_before.is_none_or(|(t0, roll, pitch)| {
+                                captured - t0 > 1.0
+                                    || ((attitude.roll - roll).abs() < self.p.horizon_gate
+                                        && (attitude.pitch - pitch).abs() < self.p.horizon_gate)
                             });
+                            let confirmed = level
+                                && self.candidate.is_some_and(|(t0, p0, s0)| {
+                                    agree(&(t0, p0, s0), &(captured, position, sigma))
+                                });
                             self.candidate = Some((captured, position, sigma));
                             if !confirmed {
                                 continue;
@@ -585,29 +628,83 @@ impl VisionNav {
                             });
                         }
                     }
-                    self.last_runway = captured;
+                    if taken_fix {
+                        self.last_runway = captured;
+                    }
                 }
                 Fix::Level { roll, pitch } => {
+                    if self.nav.is_none() {
+                        self.level_before = Some((captured, roll, pitch));
+                    }
+                    // only with the threshold under the nose is there no runway fix to mend
+                    // an attitude the horizon walked off
+                    let under_nose = !self.threshold_in_view();
                     if let (Some(n), Some(then)) = (self.nav.as_mut(), then) {
                         // a horizon that disagrees with the gyro-held attitude by more than the
                         // gate is something else (a treeline, the runway's edge): refused
                         let (r0, p0, y0) = then.attitude.euler_angles();
                         let gate = self.p.horizon_gate;
-                        if (roll - r0).abs() < gate && (pitch - p0).abs() < gate {
+                        let (dr, dp) = (roll - r0, pitch - p0);
+                        if dr.abs() < gate && dp.abs() < gate {
                             let fixed = UnitQuaternion::from_euler_angles(roll, pitch, y0);
                             n.attitude = n.attitude.nlerp(
                                 &(fixed * then.attitude.inverse() * n.attitude),
                                 self.p.horizon_gain,
                             );
+                            self.level_refused.clear();
                         } else {
                             // the tracker follows that line: look for the horizon afresh
                             self.horizon.reset();
+                            // horizons found afresh that keep agreeing on one offset, with the
+                            // threshold under the nose, mean the estimate is off (in the flare,
+                            // wrong lines within the gate had walked it 3.5 deg off in roll,
+                            // and the right ones were refused from then on). Not farther out:
+                            // a near field's edge, steady over five frames 120 m out, had been
+                            // taken so and pitched the estimate 8 deg
+                            let near = self.p.horizon_restart_max;
+                            if under_nose && dr.abs() <= near && dp.abs() <= near {
+                                self.level_refused.push((dr, dp));
+                            }
+                            let k = self.p.horizon_restart_fixes.max(1);
+                            if self.level_refused.len() > k {
+                                self.level_refused.remove(0);
+                            }
+                            if self.level_refused.len() == k {
+                                if let Some((mr, mp)) = agreed_offset(
+                                    &self.level_refused,
+                                    self.p.horizon_restart_spread,
+                                ) {
+                                    let fixed =
+                                        UnitQuaternion::from_euler_angles(r0 + mr, p0 + mp, y0);
+                                    n.attitude = fixed * then.attitude.inverse() * n.attitude;
+                                    self.level_refused.clear();
+                                    self.stats.horizon_restarts += 1;
+                                }
+                            }
                         }
                     }
                 }
             }
         }
     }
+}
+
+/// The median roll and pitch offset of `offsets` (radians) when every one lies within
+/// `spread` of it on both axes.
+fn agreed_offset(offsets: &[(f64, f64)], spread: f64) -> Option<(f64, f64)> {
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    if offsets.is_empty() {
+        return None;
+    }
+    let mr = median(offsets.iter().map(|o| o.0).collect());
+    let mp = median(offsets.iter().map(|o| o.1).collect());
+    offsets
+        .iter()
+        .all(|o| (o.0 - mr).abs() <= spread && (o.1 - mp).abs() <= spread)
+        .then_some((mr, mp))
 }
 
 /// Two fixes (capture time, position, sigmas), the second later, on one track: moved along the
@@ -642,7 +739,33 @@ fn consistent(fixes: &[(f64, Vector3<f64>, Vector3<f64>)]) -> bool {
 
 #[cfg(test)]
 mod tests {
-    use super::{agree, consistent};
+    use super::{agree, agreed_offset, consistent};
+
+    #[test]
+    fn refused_horizons_agree_on_one_offset_only_within_the_spread() {
+        let d = |r: f64, p: f64| (r.to_radians(), p.to_radians());
+        let spread = 0.5f64.to_radians();
+        // five fresh horizons 3.4 deg right of the estimate in roll, 1.4 deg down in pitch
+        let steady = [
+            d(3.4, -1.4),
+            d(3.6, -1.3),
+            d(3.2, -1.5),
+            d(3.5, -1.4),
+            d(3.3, -1.2),
+        ];
+        let (r, p) = agreed_offset(&steady, spread).unwrap();
+        assert!((r.to_degrees() - 3.4).abs() < 1e-9 && (p.to_degrees() + 1.4).abs() < 1e-9);
+        // a near field's edge wandering from frame to frame is no offset to take
+        let wandering = [
+            d(-5.1, 4.9),
+            d(-5.0, 5.0),
+            d(-3.7, 4.6),
+            d(-4.4, 5.3),
+            d(-4.9, 4.8),
+        ];
+        assert!(agreed_offset(&wandering, spread).is_none());
+        assert!(agreed_offset(&[], spread).is_none());
+    }
     use nalgebra::Vector3;
 
     #[test]

@@ -4,7 +4,7 @@
 
 use alight_control::cascade::{Gains, Guidance};
 use alight_sim::fixed_wing::Airframe;
-use alight_sim::landing::{fly, true_estimate, Approach, Flight, Outcome};
+use alight_sim::landing::{campaign_draw, fly, true_estimate, Approach, Flight, Outcome};
 
 fn land(seed: u64, guidance: Guidance) -> Flight {
     let a = Airframe::aerosonde();
@@ -162,4 +162,41 @@ fn in_a_strong_crosswind_it_lands_crabbed_and_a_decrab_drifts_downwind() {
             "seed {seed}"
         );
     }
+}
+
+#[test]
+fn on_perfect_estimates_every_campaign_draw_lands_within_the_limits() {
+    // the control laws alone over the draws of four 100-run campaigns (start offsets of +-100 m
+    // and +-30 m, crosswinds up to 5 m/s, light turbulence): what is left of a campaign's
+    // dispersion once vision is out. Measured: 110-245 m past the threshold (180 +- 22 m),
+    // within 0.5 m of the centreline, sink at most 1.05 m/s. Before the height loop's damping
+    // (on the climb rate against the path's) the shortest was 93.5 m at 1.42 m/s, sagging under
+    // the path; the 0.15 m/s touchdown sink (was 0.3) took the p99 sink from 1.09 to 1.0 m/s
+    let a = Airframe::aerosonde();
+    let mut along = Vec::new();
+    for seed in 1..=4 {
+        for i in 0..100 {
+            let (ap, _) = campaign_draw(&Approach::default(), seed, i);
+            let f = fly(
+                &a,
+                &ap,
+                Guidance::Scheduled,
+                Gains::default(),
+                |_, s, va| Some(true_estimate(s, va)),
+            )
+            .expect("the approach trims");
+            let td = f.touchdown.expect("touches down");
+            let what = format!("seed {seed} run {i}: {:?} {td:?}", f.outcome);
+            assert_eq!(f.outcome, Outcome::Landed, "{what}");
+            assert!((105.0..=300.0).contains(&td.along_m), "{what}");
+            assert!(td.lateral_m.abs() <= 1.0, "{what}");
+            assert!(td.sink_rate_mps <= 1.2, "{what}");
+            assert!(f.max_abs_bank_last_100m_deg <= 5.0, "{what}");
+            along.push(td.along_m);
+        }
+    }
+    let mean = along.iter().sum::<f64>() / along.len() as f64;
+    let sd = (along.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / along.len() as f64).sqrt();
+    eprintln!("touchdown {mean:.1} +- {sd:.1} m past the threshold");
+    assert!(sd < 24.0, "dispersion {sd} m");
 }

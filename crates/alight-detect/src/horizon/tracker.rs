@@ -41,6 +41,11 @@ impl HorizonTracker {
         }
     }
 
+    /// The line the track holds (the last frame's), if any.
+    pub fn last(&self) -> Option<&Horizon> {
+        self.last.as_ref()
+    }
+
     /// Forgets the track.
     pub fn reset(&mut self) {
         self.last = None;

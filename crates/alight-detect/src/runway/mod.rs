@@ -326,6 +326,36 @@ impl RunwayDetector {
         Ok(None)
     }
 
+    /// Detects the runway afresh below a horizon already known (a tracker's line from a recent
+    /// frame, checked against the attitude): the line is refined on this frame as
+    /// [`RunwayDetector::track`] refines its own, and the runway is looked for below it alone,
+    /// not below each of the frame's horizon candidates (a search that finds nothing costs a
+    /// fifth as much). When the line is not found again on this frame, [`RunwayDetector::detect`]
+    /// searches the frame whole. The fix is kept for tracking.
+    ///
+    /// # Errors
+    /// As [`RunwayDetector::detect`].
+    pub fn detect_under(
+        &mut self,
+        frame: &GrayImage,
+        known: &Horizon,
+    ) -> Result<Option<Runway>, DetectError> {
+        self.check(frame)?;
+        self.previous = None;
+        let refined = self.horizon.refine(
+            frame,
+            &known.line,
+            &known.sky_point,
+            self.p.track_horizon_px,
+        );
+        let r = match refined {
+            Some(hz) => self.detect_below(frame, &hz, self.p.min_confidence),
+            None => self.detect(frame)?,
+        };
+        self.last = r.clone();
+        Ok(r)
+    }
+
     /// The best runway below horizon `hz`, if one passes.
     fn detect_below(&mut self, frame: &GrayImage, hz: &Horizon, min_conf: f64) -> Option<Runway> {
         let hf = horizon_frame(hz, &self.camera)?;
