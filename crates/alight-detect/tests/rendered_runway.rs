@@ -155,8 +155,10 @@ fn the_loop_s_camera_has_no_range_bias_at_mid_range() {
 fn a_search_below_a_tracked_horizon_finds_what_the_whole_search_finds() {
     // the loop's camera from 300 m to 1.5 km: the horizon tracker's line handed to the runway
     // search (as the loop does once it has an estimate) must find the runways the whole-frame
-    // search finds, at the same corners; a line 40 px off the horizon is not found again on the
-    // frame, and the whole search takes over
+    // search finds, at the same corners; a line above the frame is not found again on it, and
+    // the whole search takes over. (A wrong line inside the frame may be refined onto another
+    // edge, a cloud's or a field's, and nothing found below it: the loop hands over only a line
+    // its attitude gate has passed)
     let cam = Camera::from_hfov(360, 240, 40.0).unwrap();
     let o = RunwayOptions {
         distance_m: (300.0, 1500.0),
@@ -189,19 +191,32 @@ fn a_search_below_a_tracked_horizon_finds_what_the_whole_search_finds() {
         }
         if i % 5 == 0 {
             let mut off = hz.clone();
-            off.line = Line2::new(hz.line.rho + 40.0, hz.line.theta);
-            off.sky_point.y += 40.0;
+            // the normal points down the frame (theta near 90 deg): less rho is higher up
+            off.line = Line2::new(-100.0, hz.line.theta);
+            off.sky_point.y = -150.0;
             let c = below.detect_under(&img, &off).unwrap();
-            assert_eq!(c.is_some(), a.is_some(), "frame {i}: a line 40 px off");
+            assert_eq!(
+                c.is_some(),
+                a.is_some(),
+                "frame {i}: a line above the frame"
+            );
+            if let (Some(a), Some(c)) = (&a, &c) {
+                assert!(
+                    (a.corners_px[0].1 - c.corners_px[0].1).norm() < 1e-9,
+                    "frame {i}"
+                );
+            }
         }
     }
     eprintln!(
         "below the tracked horizon: {both} found by both, {whole_only} by the whole search \
          only, {below_only} below the line only; corners moved up to {moved:.3} px"
     );
-    assert!(both >= 24, "{both}");
+    // measured: 28 by both, none by the whole search only, 1 below the line only, corners
+    // within 0.14 px
+    assert!(both >= 26, "{both}");
     assert!(whole_only <= 1, "{whole_only}");
-    assert!(moved <= 0.5, "{moved}");
+    assert!(moved <= 0.3, "{moved}");
 }
 
 #[test]
