@@ -64,10 +64,11 @@ pub struct VisionParams {
     pub restart_attitude_gate: f64,
     /// Share of a horizon fix's roll and pitch difference taken.
     pub horizon_gain: f64,
-    /// Refused horizon fixes in a row that, with the threshold under the nose (no runway fixes
-    /// any more), agreeing on one offset from the gyro-held attitude (within
-    /// `horizon_restart_spread`, and at most `horizon_restart_max`), correct it by that offset
-    /// whole: the estimate, not the horizon, is then what is wrong.
+    /// With the threshold under the nose (no runway fixes any more): this many refused horizon
+    /// fixes since the last one taken, each offset from the gyro-held attitude by at most
+    /// `horizon_restart_max` (farther ones are left out, not counted), that agree on one offset
+    /// (within `horizon_restart_spread`) correct the attitude by it whole: the estimate, not the
+    /// horizon, is then what is wrong.
     pub horizon_restart_fixes: usize,
     /// Largest offset of such a correction, radians.
     pub horizon_restart_max: f64,
@@ -227,7 +228,8 @@ pub struct VisionNav {
     recheck: Vec<(f64, Vector3<f64>, Vector3<f64>)>,
     /// Before the estimate starts: the last fresh fix, waiting for a second to agree.
     candidate: Option<(f64, Vector3<f64>, Vector3<f64>)>,
-    /// The roll and pitch offsets (radians) of the horizon fixes refused in a row.
+    /// The roll and pitch offsets (radians) of the last horizon fixes refused under the nose
+    /// since one was taken (those within `horizon_restart_max`).
     level_refused: Vec<(f64, f64)>,
     /// Before the estimate starts: the last horizon's roll and pitch (radians) and its capture
     /// time, which the first pose's attitude must agree with.
@@ -385,7 +387,7 @@ impl VisionNav {
                 // with an estimate, the tracked horizon has passed its attitude gate: the
                 // runway is looked for below it alone
                 match (self.nav.is_some(), self.horizon.last()) {
-                    (true, Some(hz)) => self.runway.detect_under(&frame, &hz.clone()),
+                    (true, Some(hz)) => self.runway.detect_under(&frame, hz),
                     _ => self.runway.detect(&frame),
                 }
             };
@@ -740,6 +742,7 @@ fn consistent(fixes: &[(f64, Vector3<f64>, Vector3<f64>)]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::{agree, agreed_offset, consistent};
+    use nalgebra::Vector3;
 
     #[test]
     fn refused_horizons_agree_on_one_offset_only_within_the_spread() {
@@ -766,7 +769,6 @@ mod tests {
         assert!(agreed_offset(&wandering, spread).is_none());
         assert!(agreed_offset(&[], spread).is_none());
     }
-    use nalgebra::Vector3;
 
     #[test]
     fn three_fixes_on_one_track_agree_and_a_misplaced_one_does_not() {
