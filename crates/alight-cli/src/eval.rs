@@ -66,11 +66,18 @@ enum Truth {
         pitch_deg: Option<f64>,
         height_m: Option<f64>,
         prior: Option<(f64, f64)>,
+        prior_error_deg: Option<f64>,
     },
     /// Labelled horizon points.
     Points(Vec<(f64, f64)>),
-    /// No horizon in the frame.
-    Absent,
+    /// No horizon to find: none in view (`faint` None), or one too faint or too hidden to count
+    /// (`faint`, the exact line). A render's prior is kept: the attitude sensor still reports.
+    Absent {
+        faint: Option<Line2>,
+        prior: Option<(f64, f64)>,
+        prior_error_deg: Option<f64>,
+        height_m: Option<f64>,
+    },
 }
 
 fn load(dir: &Path) -> Result<(Vec<Item>, Option<alight_geometry::Camera>, &'static str)> {
@@ -101,6 +108,7 @@ fn load(dir: &Path) -> Result<(Vec<Item>, Option<alight_geometry::Camera>, &'sta
                     pitch_deg: None,
                     height_m: None,
                     prior: None,
+                    prior_error_deg: None,
                 },
             });
         }
@@ -137,22 +145,31 @@ fn load(dir: &Path) -> Result<(Vec<Item>, Option<alight_geometry::Camera>, &'sta
             let v: serde_json::Value = serde_json::from_str(line)
                 .with_context(|| format!("truth.jsonl line {}", i + 1))?;
             let name = v["frame"].as_str().context("frame")?.to_string();
-            let truth = if v["present"].as_bool() == Some(true) {
-                let l = &v["line"];
-                Truth::Line {
-                    line: Line2::new(
-                        l["rho"].as_f64().context("rho")?,
-                        l["theta"].as_f64().context("theta")?,
-                    ),
+            let l = &v["line"];
+            let line = l["rho"]
+                .as_f64()
+                .zip(l["theta"].as_f64())
+                .map(|(rho, theta)| Line2::new(rho, theta));
+            let prior = v["prior_roll_deg"]
+                .as_f64()
+                .zip(v["prior_pitch_deg"].as_f64());
+            let prior_error_deg = v["prior_error_deg"].as_f64().filter(|&e| e > 0.0);
+            let truth = match (v["present"].as_bool() == Some(true), line) {
+                (true, Some(line)) => Truth::Line {
+                    line,
                     roll_deg: v["roll_deg"].as_f64(),
                     pitch_deg: v["pitch_deg"].as_f64(),
                     height_m: v["height_m"].as_f64(),
-                    prior: v["prior_roll_deg"]
-                        .as_f64()
-                        .zip(v["prior_pitch_deg"].as_f64()),
-                }
-            } else {
-                Truth::Absent
+                    prior,
+                    prior_error_deg,
+                },
+                (true, None) => bail!("truth.jsonl line {}: present without a line", i + 1),
+                (false, faint) => Truth::Absent {
+                    faint,
+                    prior,
+                    prior_error_deg,
+                    height_m: v["height_m"].as_f64(),
+                },
             };
             items.push(Item {
                 path: dir.join(&name),
@@ -252,22 +269,32 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
         (vec![], vec![], vec![], vec![], vec![]);
     let (mut pass, mut total, mut missed, mut false_alarm, mut absent, mut correct) =
         (0, 0, 0, 0, 0, 0);
+    let mut faint_found = 0;
     let mut times = Vec::new();
     for it in &items {
         let img = alight_image::io::read_gray(&it.path)?;
         let cam = camera_for(&camera, img.width(), img.height(), &mut said)?;
-        let (prior, height) = match &it.truth {
+        let (prior, prior_error_deg, height) = match &it.truth {
             Truth::Line {
-                prior: Some((r, p)),
-                height_m: Some(h),
+                prior,
+                prior_error_deg,
+                height_m,
                 ..
-            } => (
-                predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), *h),
-                Some(*h),
-            ),
-            Truth::Line { height_m, .. } => (None, *height_m),
-            _ => (None, None),
+            }
+            | Truth::Absent {
+                prior,
+                prior_error_deg,
+                height_m,
+                ..
+            } => (*prior, *prior_error_deg, *height_m),
+            Truth::Points(_) => (None, None, None),
         };
+        let prior = prior.zip(height).and_then(|((r, p), h)| {
+            predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), h)
+        });
+        if let Some(e) = prior_error_deg {
+            det.set_prior_error(&cam, e.to_radians());
+        }
         let t0 = std::time::Instant::now();
         let h = det.run(&img, prior, a.track)?;
         times.push(t0.elapsed().as_secs_f64() * 1e3);
@@ -275,12 +302,26 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
         if let Some(f) = frames_out.as_mut() {
             writeln!(f, "{}", serde_json::to_string(&rec)?)?;
         }
+        let columns = |line: &Line2| -> Vec<(f64, f64)> {
+            (0..img.width())
+                .step_by(4)
+                .filter_map(|u| line.v_at(u as f64).map(|v| (u as f64, v)))
+                .collect()
+        };
         match (&it.truth, &h) {
-            (Truth::Absent, None) => {
+            (Truth::Absent { .. }, None) => {
                 absent += 1;
                 correct += 1;
             }
-            (Truth::Absent, Some(_)) => {
+            // a horizon too faint to count, found where it is: right, and no false alarm
+            (Truth::Absent { faint: Some(t), .. }, Some(d))
+                if mean_vertical_error(&d.line, &columns(t)) <= 1.0 =>
+            {
+                absent += 1;
+                faint_found += 1;
+                correct += 1;
+            }
+            (Truth::Absent { .. }, Some(_)) => {
                 absent += 1;
                 false_alarm += 1;
             }
@@ -304,11 +345,7 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
                 if ae <= 5.0 && re <= 0.05 * img.height() as f64 {
                     pass += 1;
                 }
-                let cols: Vec<(f64, f64)> = (0..img.width())
-                    .step_by(4)
-                    .filter_map(|u| line.v_at(u as f64).map(|v| (u as f64, v)))
-                    .collect();
-                let mv = mean_vertical_error(&d.line, &cols);
+                let mv = mean_vertical_error(&d.line, &columns(line));
                 vert.push(mv);
                 if mv <= 1.0 {
                     correct += 1;
@@ -345,6 +382,7 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
         "missed": missed,
         "without_horizon": absent,
         "false_alarms": false_alarm,
+        "faint_found": faint_found,
         "pass_rate": pass as f64 / n_present,
         "detection_rate": if kind == "render" { correct as f64 / items.len().max(1) as f64 } else { (total - missed) as f64 / n_present },
         "mean_angle_error_deg": mean(&angle),

@@ -17,11 +17,13 @@ use std::path::PathBuf;
 /// Horizon method.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum MethodArg {
-    /// Kim et al.'s band when a prior is given, else region search then tracking (default).
+    /// With a prior, Kim et al.'s band with this project's horixels (first step from the sky,
+    /// occluders left out, sub-pixel onset); else region search then tracking (default).
     Auto,
     /// Document 000: Canny, edge-strength histogram, Hough.
     Edge,
-    /// Kim et al.: prior band, horixels, RANSAC, TLS (needs --prior-*-deg and --height-m).
+    /// Kim et al. as published: prior band, strongest horixels, RANSAC, TLS (needs
+    /// --prior-*-deg and --height-m).
     Prior,
     /// Region statistics and sky-edge profiles, every frame from scratch.
     Region,
@@ -47,6 +49,10 @@ pub struct HorizonArgs {
     /// Prior roll from the attitude sensor, degrees (prior method).
     #[arg(long, allow_hyphen_values = true)]
     prior_roll_deg: Option<f64>,
+    /// Largest error of the prior's roll and pitch, degrees: the prior method's search band is
+    /// derived from it (default: Kim et al.'s 30 px band).
+    #[arg(long)]
+    prior_error_deg: Option<f64>,
     /// Track from frame to frame (inputs are a sequence).
     #[arg(long)]
     track: bool,
@@ -58,6 +64,10 @@ pub struct HorizonArgs {
     json: bool,
 }
 
+/// What the prior method's band adds to the horizon's largest move under the prior's error, pixels:
+/// the optics' blur, the earth's curvature against a straight line, the fit's own scatter.
+const PRIOR_MARGIN_PX: f64 = 3.0;
+
 /// The detectors, made lazily for the first frame's size.
 pub struct Detectors {
     method: MethodArg,
@@ -66,6 +76,7 @@ pub struct Detectors {
     region: Option<RegionDetector>,
     tracker: Option<HorizonTracker>,
     prior: PriorDetector,
+    prior_band_px: f64,
 }
 
 impl Detectors {
@@ -76,8 +87,15 @@ impl Detectors {
             edge: None,
             region: None,
             tracker: None,
-            prior: PriorDetector::new(PriorParams::default()),
+            prior: PriorDetector::new(PriorParams::paper()),
+            prior_band_px: PriorParams::default().band_px,
         }
+    }
+
+    /// Derives the prior method's search band from the prior's error bound (radians) on
+    /// `camera`, for the frames from now on.
+    pub fn set_prior_error(&mut self, camera: &Camera, error_rad: f64) {
+        self.prior_band_px = PriorParams::band_for_error(camera, error_rad, PRIOR_MARGIN_PX);
     }
 
     /// Runs the chosen method on a frame; `prior` is the predicted line for the prior method.
@@ -94,6 +112,10 @@ impl Detectors {
             self.region = Some(RegionDetector::new(RegionParams::default(), w, h));
             self.tracker = Some(HorizonTracker::new(RegionParams::default(), w, h));
             self.prior.reset();
+        }
+        self.prior.set_band_px(self.prior_band_px);
+        if let Some(t) = self.tracker.as_mut() {
+            t.set_prior_band_px(self.prior_band_px);
         }
         Ok(match self.method {
             MethodArg::Edge => self
@@ -154,6 +176,11 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             bail!("--height-m {h}: must be a height in metres, 0 or more");
         }
     }
+    if let Some(e) = a.prior_error_deg {
+        if !(e.is_finite() && e > 0.0 && e < 45.0) {
+            bail!("--prior-error-deg {e}: must be an error bound in degrees, above 0 and below 45");
+        }
+    }
     overlay::create_dir(&a.overlay)?;
     let mut det = Detectors::new(a.method);
     let mut said = false;
@@ -168,6 +195,9 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             }
             _ => None,
         };
+        if let Some(e) = a.prior_error_deg {
+            det.set_prior_error(&cam, e.to_radians());
+        }
         let h = det.run(f.image, prior, a.track)?;
         let record = record(&f.name, &cam, h.as_ref(), a.height_m);
         if a.json {

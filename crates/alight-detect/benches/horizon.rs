@@ -58,6 +58,10 @@ fn horizon(c: &mut Criterion) {
     g.bench_function("prior_480", |b| {
         b.iter(|| p.detect(&img, prior, false).unwrap().is_some())
     });
+    let mut paper = PriorDetector::new(PriorParams::paper());
+    g.bench_function("prior_paper_480", |b| {
+        b.iter(|| paper.detect(&img, prior, false).unwrap().is_some())
+    });
     let mut pt = PriorDetector::new(PriorParams::default());
     pt.detect(&img, prior, true).unwrap();
     g.bench_function("prior_tracking_480", |b| {

@@ -35,7 +35,7 @@ fn main() {
     let mut columns = alight_detect::horizon::prior::PriorDetector::new(
         alight_detect::horizon::prior::PriorParams {
             band_px: 0.45 * cam.height as f64,
-            ..Default::default()
+            ..alight_detect::horizon::prior::PriorParams::paper()
         },
     );
     let level = alight_geometry::Line2::new(cam.cy, std::f64::consts::FRAC_PI_2);

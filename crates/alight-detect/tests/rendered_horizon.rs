@@ -4,6 +4,7 @@
 
 use alight_detect::horizon::prior::{PriorDetector, PriorParams};
 use alight_detect::horizon::region::{RegionDetector, RegionParams};
+use alight_detect::horizon::Horizon;
 use alight_geometry::attitude::{attitude_from_horizon, predicted_horizon};
 use alight_geometry::frames::Mount;
 use alight_geometry::{Camera, Line2};
@@ -11,6 +12,7 @@ use alight_sim::render::RenderParams;
 use alight_sim::scenario::{
     frame_rng, horizon_scene, shoot, HorizonOptions, Look, Occlusion, Surface,
 };
+use alight_sim::truth::HorizonTruth;
 
 fn mean_vertical_error(a: &Line2, b: &Line2, w: u32) -> f64 {
     let e: Vec<f64> = (0..w)
@@ -18,6 +20,34 @@ fn mean_vertical_error(a: &Line2, b: &Line2, w: u32) -> f64 {
         .map(|u| (a.v_at(u as f64).unwrap() - b.v_at(u as f64).unwrap()).abs())
         .collect();
     e.iter().sum::<f64>() / e.len() as f64
+}
+
+/// The attitude sensor's prior of a rendered frame: the predicted line and its sky side.
+fn prior_of(cam: &Camera, truth: &HorizonTruth) -> Option<(Line2, nalgebra::Point2<f64>)> {
+    predicted_horizon(
+        cam,
+        &Mount::Forward,
+        truth.prior_roll_deg.to_radians(),
+        truth.prior_pitch_deg.to_radians(),
+        truth.height_m,
+    )
+}
+
+/// Roll and pitch errors (degrees, absolute) of the attitude from a detected horizon.
+fn attitude_errors(cam: &Camera, h: &Horizon, truth: &HorizonTruth) -> (f64, f64) {
+    let a = attitude_from_horizon(
+        cam,
+        &Mount::Forward,
+        &h.line,
+        &h.covariance,
+        &h.sky_point,
+        Some(truth.height_m),
+    )
+    .unwrap();
+    (
+        (a.roll.to_degrees() - truth.roll_deg).abs(),
+        (a.pitch.to_degrees() - truth.pitch_deg).abs(),
+    )
 }
 
 #[test]
@@ -37,13 +67,7 @@ fn prior_method_finds_occluded_horizons_to_a_pixel() {
             let mut rng = frame_rng(5, i);
             let (scene, truth) = horizon_scene(&cam, &o, &mut rng, "f");
             let img = shoot(&scene, &cam, &RenderParams { supersample: 3 }, &mut rng).unwrap();
-            let prior = predicted_horizon(
-                &cam,
-                &Mount::Forward,
-                truth.prior_roll_deg.to_radians(),
-                truth.prior_pitch_deg.to_radians(),
-                truth.height_m,
-            );
+            let prior = prior_of(&cam, &truth);
             n += 1;
             let Some(h) = det.detect(&img, prior, false).unwrap() else {
                 continue;
@@ -54,16 +78,7 @@ fn prior_method_finds_occluded_horizons_to_a_pixel() {
             if mean_vertical_error(&h.line, &tl, cam.width) <= 1.0 {
                 good += 1;
             }
-            let a = attitude_from_horizon(
-                &cam,
-                &Mount::Forward,
-                &h.line,
-                &h.covariance,
-                &h.sky_point,
-                Some(truth.height_m),
-            )
-            .unwrap();
-            roll_err.push((a.roll.to_degrees() - truth.roll_deg).abs());
+            roll_err.push(attitude_errors(&cam, &h, &truth).0);
         }
     }
     assert!(
@@ -97,5 +112,101 @@ fn region_method_abstains_without_a_horizon() {
     assert!(
         false_alarms <= 2,
         "{false_alarms} of 10 frames without a horizon got one"
+    );
+}
+
+/// One of Kim et al.'s scene kinds, rendered with their sensor noise, for each parameter set: how
+/// many frames the prior method got right (a line within 1 px on average over the columns where a
+/// horizon counts; an abstention or such a line where it is too faint to count; an abstention
+/// where none is in view), and the roll and pitch errors of the found lines, degrees.
+fn paper_kind(
+    occlusion: Occlusion,
+    look: Look,
+    params: &[PriorParams],
+    count: u64,
+) -> Vec<(usize, Vec<f64>, Vec<f64>)> {
+    let cam = Camera::from_hfov(320, 240, 60.0).unwrap();
+    let o = HorizonOptions {
+        occlusion,
+        look,
+        ..HorizonOptions::default()
+    };
+    let mut dets: Vec<PriorDetector> = params.iter().map(|p| PriorDetector::new(*p)).collect();
+    let mut out = vec![(0, vec![], vec![]); params.len()];
+    for i in 0..count {
+        let mut rng = frame_rng(41, i);
+        let (scene, truth) = horizon_scene(&cam, &o, &mut rng, "f");
+        let img = shoot(&scene, &cam, &RenderParams { supersample: 3 }, &mut rng).unwrap();
+        let band = PriorParams::band_for_error(&cam, truth.prior_error_deg.to_radians(), 3.0);
+        let prior = prior_of(&cam, &truth);
+        let exact = truth.line.as_ref().map(|t| Line2::new(t.rho, t.theta));
+        for (det, (right, roll_err, pitch_err)) in dets.iter_mut().zip(out.iter_mut()) {
+            det.set_band_px(band);
+            let found = det.detect(&img, prior, false).unwrap();
+            let close = |h: &Horizon| {
+                exact.is_some_and(|t| mean_vertical_error(&h.line, &t, cam.width) <= 1.0)
+            };
+            *right += match &found {
+                Some(h) => close(h),
+                None => !truth.present,
+            } as usize;
+            if let (Some(h), true) = (&found, truth.present) {
+                let (r, p) = attitude_errors(&cam, h, &truth);
+                roll_err.push(r);
+                pitch_err.push(p);
+            }
+        }
+    }
+    out
+}
+
+fn median(v: &mut [f64]) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+#[test]
+fn the_papers_four_kinds_visible_and_infrared_to_a_pixel() {
+    // Kim et al.'s kinds (cloud; a near island; near and remote islands; a near coast with
+    // boats), each visible and infrared, with their noise (+-0.5 deg roll, +-3 px) and the band
+    // derived from that error, 25 frames a kind at 320x240. Measured: ours 24-25 of 25 a kind,
+    // the paper's method 21-25; median roll 0.010-0.026 deg, pitch 0.012-0.036 deg.
+    let count = 25;
+    let mut table = String::new();
+    let (mut rolls, mut pitches) = (vec![], vec![]);
+    let (mut worst, mut ours_total, mut paper_total) = (usize::MAX, 0, 0);
+    for occlusion in [
+        Occlusion::Cloud,
+        Occlusion::Island,
+        Occlusion::Islands,
+        Occlusion::Coast,
+    ] {
+        for look in [Look::Visible, Look::Infrared] {
+            let mut r = paper_kind(
+                occlusion,
+                look,
+                &[PriorParams::default(), PriorParams::paper()],
+                count,
+            );
+            let (paper, _, _) = r.pop().unwrap();
+            let (ours, mut roll, mut pitch) = r.pop().unwrap();
+            table += &format!(
+                "{occlusion:?} {look:?}: {ours}/{count} (the paper's method {paper}/{count}), \
+                 median roll {:.3} deg, pitch {:.3} deg\n",
+                median(&mut roll),
+                median(&mut pitch)
+            );
+            worst = worst.min(ours);
+            (ours_total, paper_total) = (ours_total + ours, paper_total + paper);
+            rolls.extend(roll);
+            pitches.extend(pitch);
+        }
+    }
+    println!("{table}");
+    assert!(worst + 1 >= count as usize, "{table}");
+    assert!(ours_total >= paper_total, "{table}");
+    assert!(
+        median(&mut rolls) <= 0.1 && median(&mut pitches) <= 0.1,
+        "{table}"
     );
 }

@@ -459,10 +459,17 @@ pub fn horizon_scene(
         }
     }
     let prior = Euler { roll, pitch, yaw };
+    // Kim et al.'s experiment: +-0.5 deg of roll, +-3 px of horizon height
+    let (roll_error, offset_error_px) = (0.5f64.to_radians(), 3.0);
     let (jr, jp) = (
-        uni(rng, -0.5, 0.5).to_radians(),
-        uni(rng, -3.0, 3.0) / camera.fy,
+        uni(rng, -roll_error, roll_error),
+        uni(rng, -offset_error_px, offset_error_px) / camera.fy,
     );
+    let prior_error = if o.vibration {
+        roll_error.max((offset_error_px / camera.fy).atan())
+    } else {
+        0.0
+    };
     let truth_att = if o.vibration {
         Euler {
             roll: roll + jr,
@@ -588,6 +595,7 @@ pub fn horizon_scene(
         dip_deg: dip_angle(height).to_degrees(),
         prior_roll_deg: prior.roll.to_degrees(),
         prior_pitch_deg: prior.pitch.to_degrees(),
+        prior_error_deg: prior_error.to_degrees(),
         contrast_levels,
         occluded_fraction,
         look: if infrared { "infrared" } else { "visible" },

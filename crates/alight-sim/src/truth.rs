@@ -75,6 +75,9 @@ pub struct HorizonTruth {
     pub prior_roll_deg: f64,
     /// Pitch the attitude sensor reports (before vibration), degrees.
     pub prior_pitch_deg: f64,
+    /// Largest error of that prior in roll and in pitch, degrees (0 without vibration): what a
+    /// detector's search band around the prior is derived from.
+    pub prior_error_deg: f64,
     /// Gray-level difference across the horizon, without texture.
     pub contrast_levels: f64,
     /// Fraction of the horizon hidden by islands, coast, boats or cloud banks.

@@ -9,8 +9,16 @@
 //! (sub-pixel by a parabola through the peak); (3) RANSAC; (4) TLS on the inliers. In tracking mode
 //! only the last inlier columns are searched, in a narrower band, until the fit degrades or every
 //! `reinit_every` frames, when all columns are searched again.
+//!
+//! [`PriorParams::paper`] is that method as published. [`PriorParams::default`] adds what the
+//! renders showed it needs, each measured (README, "Horizon"): the horixel is the *first* strong
+//! step from the sky side rather than the strongest (a treeline below the sky's end is stronger);
+//! a column whose band has a stronger step just above it is left out (the band reaches into an
+//! occluder: a near island's waterline lies a few pixels below the horizon it hides); each inlier
+//! is moved to where its step begins ([`StepOnset`]: the derivative's peak is pulled toward hazy
+//! ground), and the moved points get a consensus of their own at their own scatter.
 
-use super::profile::{bilinear, stations};
+use super::profile::{bilinear, sample, stations, StepOnset};
 use super::{Horizon, Method};
 use crate::DetectError;
 use alight_geometry::fit::{fit_line_tls, ransac_line, RansacParams};
@@ -39,6 +47,20 @@ pub struct PriorParams {
     pub reinit_every: u32,
     /// Half-width of the second, narrow pass around the first fit, pixels.
     pub refine_band_px: f64,
+    /// The horixel is the first local maximum from the sky side at this share of the column's
+    /// strongest response (`None`: the strongest, as in the paper).
+    pub first_step_share: Option<f32>,
+    /// A column is left out when the band's own width above the band holds a step (either sign)
+    /// of this share of the horixel's response (`None`: no such check).
+    pub occluder_share: Option<f32>,
+    /// Move each final inlier to where its step begins and fit again (`StepOnset`).
+    pub onset: bool,
+    /// The moved points' consensus threshold in robust standard deviations of their scatter from
+    /// station to station (at least 0.6 px); 0: none.
+    pub onset_consensus_sigmas: f64,
+    /// Share of the moved points a second consensus above the first needs to be taken instead
+    /// (see `upper_consensus`).
+    pub upper_share: f64,
 }
 
 impl Default for PriorParams {
@@ -53,7 +75,35 @@ impl Default for PriorParams {
             min_inlier_fraction: 0.3,
             reinit_every: 10,
             refine_band_px: 3.0,
+            first_step_share: Some(0.25),
+            occluder_share: Some(0.5),
+            onset: true,
+            onset_consensus_sigmas: 2.5,
+            upper_share: 0.2,
         }
+    }
+}
+
+impl PriorParams {
+    /// Kim et al.'s method as published: the strongest response per column, its parabola peak.
+    pub fn paper() -> Self {
+        PriorParams {
+            first_step_share: None,
+            occluder_share: None,
+            onset: false,
+            onset_consensus_sigmas: 0.0,
+            ..PriorParams::default()
+        }
+    }
+
+    /// The search band's half-width for an attitude prior whose roll and pitch are each good to
+    /// `error_rad`, on `camera`: the farthest the horizon can move within the frame under that
+    /// error (a pitch error moves it by `fy tan e`, a roll error turns it about the principal
+    /// point, by up to the half-diagonal times `sin e` at a corner), plus `margin_px` for the
+    /// blur, the earth's curvature and the fit. Kim et al. take 30 px for their sensor.
+    pub fn band_for_error(camera: &alight_geometry::Camera, error_rad: f64, margin_px: f64) -> f64 {
+        let half_diag = 0.5 * (camera.width as f64).hypot(camera.height as f64);
+        camera.fy * error_rad.tan() + half_diag * error_rad.sin() + margin_px
     }
 }
 
@@ -69,6 +119,7 @@ type BandFit = (
 pub struct PriorDetector {
     p: PriorParams,
     kernel: Vec<(f64, f64)>,
+    onset: StepOnset,
     last: Option<(Line2, Point2<f64>, Vec<f64>)>,
     tracked: u32,
 }
@@ -85,10 +136,17 @@ impl PriorDetector {
         let norm: f64 = raw.iter().map(|(i, w)| i * w).sum();
         PriorDetector {
             kernel: raw.into_iter().map(|(i, w)| (i, w / norm)).collect(),
+            onset: StepOnset::default(),
             p,
             last: None,
             tracked: 0,
         }
+    }
+
+    /// Sets the search band's half-width around the prior, pixels (see
+    /// [`PriorParams::band_for_error`]).
+    pub fn set_band_px(&mut self, band_px: f64) {
+        self.p.band_px = band_px;
     }
 
     /// Forgets the track.
@@ -146,6 +204,12 @@ impl PriorDetector {
                 inliers = i2;
             }
         }
+        if self.p.onset {
+            if let Some((f, moved)) = self.onset_fit(frame, &fit.line, &to_sky, &inliers) {
+                fit = f;
+                inliers = moved;
+            }
+        }
         let n = fit.line.normal();
         let centre =
             inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
@@ -196,20 +260,38 @@ impl PriorDetector {
         }
         let mut pts = Vec::new();
         let sign = self.polarity(frame, &line, &down);
+        let mut resp: Vec<(f64, f32)> = Vec::new();
         for p in &st {
             let (mut best, mut best_s) = (f32::MIN, None);
+            resp.clear();
             let mut s = -band;
             while s <= band {
                 if let Some(r) = self
                     .response(frame, &(p + down * s), &down)
                     .map(|r| r * sign)
                 {
+                    resp.push((s, r));
                     if r > best {
                         best = r;
                         best_s = Some(s);
                     }
                 }
                 s += 1.0;
+            }
+            if let Some(share) = self.p.first_step_share {
+                let floor = (share * best).max(self.p.min_response);
+                if let Some(w) = resp
+                    .windows(3)
+                    .find(|w| w[1].1 >= floor && w[1].1 >= w[0].1 && w[1].1 > w[2].1)
+                {
+                    (best, best_s) = (w[1].1, Some(w[1].0));
+                }
+            }
+            if let Some(share) = self.p.occluder_share {
+                if self.step_above(frame, p, &down, band) >= (share * best).max(self.p.min_response)
+                {
+                    continue;
+                }
             }
             if let Some(s0) = best_s {
                 if best >= self.p.min_response {
@@ -254,20 +336,310 @@ impl PriorDetector {
         Some((fit, inliers, to_sky, share))
     }
 
+    /// The strongest response, either sign, in the band's own width above the band at `p`.
+    fn step_above(
+        &self,
+        frame: &GrayImage,
+        p: &Point2<f64>,
+        down: &Vector2<f64>,
+        band: f64,
+    ) -> f32 {
+        let mut above = 0f32;
+        let mut s = -2.0 * band;
+        while s < -band {
+            if let Some(r) = self.response(frame, &(p + down * s), down) {
+                above = above.max(r.abs());
+            }
+            s += 1.0;
+        }
+        above
+    }
+
+    /// Moves each inlier to where its step begins along the normal ([`StepOnset`]), takes the
+    /// moved points' own consensus at their own scatter, and fits them again; `None` (the
+    /// inliers as they were) when fewer than half could be moved. `to_sky` is the unit normal
+    /// toward the sky.
+    fn onset_fit(
+        &self,
+        frame: &GrayImage,
+        line: &Line2,
+        to_sky: &Vector2<f64>,
+        inliers: &[Point2<f64>],
+    ) -> Option<(alight_geometry::fit::LineFit, Vec<Point2<f64>>)> {
+        const HALF: i32 = 8;
+        let down = -to_sky;
+        let mut prof = Vec::with_capacity(2 * HALF as usize + 1);
+        let mut moved = Vec::with_capacity(inliers.len());
+        for q in inliers {
+            // the profile is centred on the line's foot, so that a stray point keeps its window
+            let foot = q - line.normal() * line.signed_distance(q);
+            if !sample(frame, &foot, &down, HALF, &mut prof) {
+                continue;
+            }
+            let peak = HALF as f64 + (q - foot).dot(&down);
+            if let Some(o) = self.onset.locate(&prof, peak) {
+                moved.push(foot + down * (o - HALF as f64));
+            }
+        }
+        if moved.len() < 5 || moved.len() * 2 < inliers.len() {
+            return None;
+        }
+        if self.p.upper_share > 0.0 {
+            moved = upper_part(&moved, to_sky, self.p.upper_share)?;
+        }
+        if self.p.onset_consensus_sigmas > 0.0 {
+            // the scatter from one station to the next is the points' own noise, free of the
+            // offset between the horizon and an occluder's edge a few pixels from it
+            let f0 = fit_line_tls(&moved).ok()?;
+            let dir = f0.line.direction();
+            let mut along: Vec<(f64, f64)> = moved
+                .iter()
+                .map(|q| (dir.dot(&q.coords), f0.line.signed_distance(q)))
+                .collect();
+            along.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let mut steps: Vec<f64> = along.windows(2).map(|w| (w[1].1 - w[0].1).abs()).collect();
+            steps.sort_by(f64::total_cmp);
+            let sigma = 1.4826 * steps[steps.len() / 2] / std::f64::consts::SQRT_2;
+            let threshold = (self.p.onset_consensus_sigmas * sigma).max(0.6);
+            moved = self.upper_consensus(&moved, threshold, to_sky)?;
+        }
+        let mut f = fit_line_tls(&moved).ok()?;
+        // and without those the move left off the line
+        let mut res: Vec<f64> = moved
+            .iter()
+            .map(|q| f.line.signed_distance(q).abs())
+            .collect();
+        res.sort_by(f64::total_cmp);
+        let keep = (3.0 * 1.4826 * res[res.len() / 2]).max(0.5);
+        let kept: Vec<Point2<f64>> = moved
+            .iter()
+            .copied()
+            .filter(|q| f.line.signed_distance(q).abs() <= keep)
+            .collect();
+        if kept.len() >= 5 && kept.len() < moved.len() {
+            f = fit_line_tls(&kept).ok()?;
+            moved = kept;
+        }
+        Some((f, moved))
+    }
+
+    /// The consensus of `points` at `threshold_px`; but when the points left out hold a second
+    /// consensus parallel to it (within 0.5 deg), more than a pixel toward the sky and with at
+    /// least `upper_share` of the points, that one. An occluder standing on the sea (a near
+    /// island, a coast, a boat) is nearer than the horizon, so its foot lies below the horizon
+    /// it hides, and both edges are straight and parallel to within the noise.
+    fn upper_consensus(
+        &self,
+        points: &[Point2<f64>],
+        threshold_px: f64,
+        to_sky: &Vector2<f64>,
+    ) -> Option<Vec<Point2<f64>>> {
+        let params = |seed| RansacParams {
+            inlier_threshold_px: threshold_px,
+            max_iterations: 300,
+            confidence: 0.999,
+            min_inliers: 5,
+            seed,
+        };
+        let r = ransac_line(points, &params(5)).ok()??;
+        let first: Vec<Point2<f64>> = r.inliers.iter().map(|&i| points[i]).collect();
+        let rest: Vec<Point2<f64>> = points
+            .iter()
+            .enumerate()
+            .filter(|(i, _)| r.inliers.binary_search(i).is_err())
+            .map(|(_, q)| *q)
+            .collect();
+        let enough = |n: usize| n >= 5 && n as f64 >= self.p.upper_share * points.len() as f64;
+        if !enough(rest.len()) {
+            return Some(first);
+        }
+        let Ok(Some(r2)) = ransac_line(&rest, &params(6)) else {
+            return Some(first);
+        };
+        let second: Vec<Point2<f64>> = r2.inliers.iter().map(|&i| rest[i]).collect();
+        let centre =
+            second.iter().fold(Vector2::zeros(), |a, q| a + q.coords) / second.len() as f64;
+        let above =
+            r.fit.line.signed_distance(&Point2::from(centre)) * r.fit.line.normal().dot(to_sky);
+        let parallel = r2.fit.line.angle_to(&r.fit.line) < 0.5f64.to_radians();
+        Some(if enough(second.len()) && parallel && above > 1.0 {
+            second
+        } else {
+            first
+        })
+    }
+
     /// +1 when intensity grows from sky to ground along `down` near the line, -1 otherwise.
     fn polarity(&self, frame: &GrayImage, line: &Line2, down: &Vector2<f64>) -> f32 {
-        let mut acc = 0.0f32;
+        // by the stations' majority, not the summed change: a dark island astride the line
+        // outweighs a faint horizon along the rest of it
+        let mut acc = 0i32;
         for p in stations(line, frame.width(), frame.height(), 16.0, 1.0) {
             let a = bilinear(frame, p.x - down.x * 6.0, p.y - down.y * 6.0);
             let b = bilinear(frame, p.x + down.x * 6.0, p.y + down.y * 6.0);
             if let (Some(a), Some(b)) = (a, b) {
-                acc += b - a;
+                acc += if b >= a { 1 } else { -1 };
             }
         }
-        if acc >= 0.0 {
+        if acc >= 0 {
             1.0
         } else {
             -1.0
         }
+    }
+}
+
+/// The points of the upper of two parallel edges, when `points` (one per station along a line)
+/// are better told as two: those within one interval of stations offset from the rest by more
+/// than a pixel. A near island, a coast or a boat hides the horizon over an interval and shows
+/// its foot there instead, a few pixels below it and parallel to it; a single line through both
+/// runs tilts between them. The offset is found by least squares over every interval (common
+/// slope, two offsets; prefix sums make each interval O(1)); the two runs must each hold
+/// `share` of the points and the split must explain most of the single line's residual.
+fn upper_part(
+    points: &[Point2<f64>],
+    to_sky: &Vector2<f64>,
+    share: f64,
+) -> Option<Vec<Point2<f64>>> {
+    let f = fit_line_tls(points).ok()?;
+    let dir = f.line.direction();
+    let up = if f.line.normal().dot(to_sky) > 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let mut tr: Vec<(f64, f64, usize)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, q)| (dir.dot(&q.coords), up * f.line.signed_distance(q), i))
+        .collect();
+    tr.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let n = tr.len();
+    let min_run = ((share * n as f64).ceil() as usize).max(5);
+    if n < 2 * min_run {
+        return Some(points.to_vec());
+    }
+    // prefix sums of 1, t, t^2, r, t r for the inside part
+    let mut ps = vec![[0.0f64; 5]; n + 1];
+    for (k, &(t, r, _)) in tr.iter().enumerate() {
+        let c = [1.0, t, t * t, r, t * r];
+        for j in 0..5 {
+            ps[k + 1][j] = ps[k][j] + c[j];
+        }
+    }
+    let all = ps[n];
+    let rr: f64 = tr.iter().map(|&(_, r, _)| r * r).sum();
+    // the single line's residual after its own slope and offset
+    let single = {
+        let (s1, st, stt, sr, str_) = (all[0], all[1], all[2], all[3], all[4]);
+        let det = s1 * stt - st * st;
+        let m = (s1 * str_ - st * sr) / det;
+        let a = (sr - m * st) / s1;
+        rr - (a * sr + m * str_)
+    };
+    let mut best: Option<(f64, usize, usize, f64)> = None;
+    for i in 0..n {
+        for j in (i + min_run)..=n {
+            if n - (j - i) < min_run {
+                continue;
+            }
+            let inside: [f64; 5] = std::array::from_fn(|k| ps[j][k] - ps[i][k]);
+            let outside: [f64; 5] = std::array::from_fn(|k| all[k] - inside[k]);
+            // unknowns (m, a, b): r = m t + a (outside) or m t + b (inside)
+            let m3 = nalgebra::Matrix3::new(
+                all[2], outside[1], inside[1], outside[1], outside[0], 0.0, inside[1], 0.0,
+                inside[0],
+            );
+            let v3 = nalgebra::Vector3::new(all[4], outside[3], inside[3]);
+            let Some(x) = m3.lu().solve(&v3) else {
+                continue;
+            };
+            let res = rr - x.dot(&v3);
+            if best.is_none_or(|b| res < b.0) {
+                best = Some((res, i, j, x[2] - x[1]));
+            }
+        }
+    }
+    let Some((res, i, j, offset)) = best else {
+        return Some(points.to_vec());
+    };
+    if offset.abs() <= 1.0 || res > 0.5 * single {
+        return Some(points.to_vec());
+    }
+    // keep the run toward the sky: the inside when it is offset upward, else the outside
+    let inside_up = offset > 0.0;
+    Some(
+        tr.iter()
+            .enumerate()
+            .filter(|(k, _)| ((i..j).contains(k)) == inside_up)
+            .map(|(_, &(_, _, idx))| points[idx])
+            .collect(),
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alight_geometry::attitude::predicted_horizon;
+    use alight_geometry::frames::Mount;
+    use alight_geometry::Camera;
+
+    #[test]
+    fn the_band_holds_the_horizon_under_the_priors_error() {
+        // the exact horizon of the perturbed attitude, against the band around the prior's
+        let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+        let e = 0.5f64.to_radians();
+        let band = PriorParams::band_for_error(&cam, e, 0.0);
+        let mut widest: f64 = 0.0;
+        for (roll, pitch) in [(0.0, 0.0), (20.0, -5.0), (-35.0, 8.0), (10.0, 12.0)] {
+            let (r, p) = (f64::to_radians(roll), f64::to_radians(pitch));
+            let (prior, _) = predicted_horizon(&cam, &Mount::Forward, r, p, 50.0).unwrap();
+            for (dr, dp) in [(e, e), (e, -e), (-e, e), (-e, -e)] {
+                let (truth, _) =
+                    predicted_horizon(&cam, &Mount::Forward, r + dr, p + dp, 50.0).unwrap();
+                for u in (0..640).step_by(8) {
+                    if let (Some(a), Some(b)) = (prior.v_at(u as f64), truth.v_at(u as f64)) {
+                        if (0.0..480.0).contains(&a) {
+                            // the band is measured along the normal
+                            widest = widest.max((a - b).abs() * prior.theta.sin().abs());
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            widest <= band,
+            "the horizon moved {widest:.2} px, band {band:.2}"
+        );
+        assert!(
+            widest > 0.6 * band,
+            "the band is loose: {widest:.2} of {band:.2}"
+        );
+    }
+
+    #[test]
+    fn the_upper_of_two_parallel_edges_is_kept() {
+        // the horizon at v = 100 but for columns 400-550, where an island's foot shows 3 px
+        // below it; points every 4 px with +-0.3 px of scatter
+        let jitter = |i: usize| 0.3 * ((i * 7919 % 13) as f64 / 6.0 - 1.0);
+        let pts: Vec<Point2<f64>> = (0..160)
+            .map(|i| {
+                let u = 4.0 * i as f64;
+                let foot = (400.0..550.0).contains(&u);
+                Point2::new(u, 100.0 + if foot { 3.0 } else { 0.0 } + jitter(i))
+            })
+            .collect();
+        let up = Vector2::new(0.0, -1.0);
+        let kept = upper_part(&pts, &up, 0.2).unwrap();
+        assert!(kept.iter().all(|q| (q.y - 100.0).abs() < 0.5), "{kept:?}");
+        assert_eq!(kept.len(), 160 - 38);
+        // with the sky below (an upside-down view), the other run is the upper one
+        let down = upper_part(&pts, &Vector2::new(0.0, 1.0), 0.2).unwrap();
+        assert!(down.iter().all(|q| (q.y - 103.0).abs() < 0.5));
+        // one straight edge stays whole
+        let straight: Vec<Point2<f64>> = (0..160)
+            .map(|i| Point2::new(4.0 * i as f64, 100.0 + 0.01 * i as f64 + jitter(i)))
+            .collect();
+        assert_eq!(upper_part(&straight, &up, 0.2).unwrap().len(), 160);
     }
 }

@@ -117,9 +117,180 @@ pub fn sky_edge_with(p: &[f32], min_contrast: f32, relative: f32) -> Option<(f64
     None
 }
 
+/// Locates where a blurred step begins on a profile: the sub-pixel stage of the horizon's points.
+///
+/// The peak of a derivative is pulled toward the ground whenever the ground keeps changing after
+/// the step, as hazy ground below a horizon does (it grows out of the haze's brightness row by
+/// row): on rendered horizons the pull is 0.1-0.5 px, up to 1.5 px where the jump is small
+/// against the ramp after it. [`StepOnset::locate`] fits the profile near the peak with the sky
+/// as a straight trend up to `s0`, there a jump, then a ground trend with its own slope and
+/// curvature, all seen through a Gaussian blur, and takes the `s0` of least squares.
+pub struct StepOnset {
+    /// `(Phi, phi)` of `d / sigma` for `d` on the lattice, per sigma of [`ONSET_SIGMAS`].
+    table: Vec<Vec<(f64, f64)>>,
+}
+
+/// Blur widths (Gaussian sigma, pixels) the fit tries: the optics' blur of the renders and
+/// cameras in use (0.3-1.0 px) combined with the pixel's own box (0.29 px).
+const ONSET_SIGMAS: [f64; 4] = [0.5, 0.7, 0.95, 1.25];
+/// Positions of `s0` are multiples of this, pixels; so `k - s0` for a sample `k` is too, and the
+/// blurred step's values come from a table.
+const ONSET_LATTICE: f64 = 0.05;
+/// Samples each side of the peak the fit reads.
+const ONSET_HALF: i64 = 6;
+/// How far above (sky side) and below the peak `s0` is sought, pixels.
+const ONSET_UP: f64 = 2.5;
+const ONSET_DOWN: f64 = 1.0;
+
+impl Default for StepOnset {
+    fn default() -> Self {
+        let reach = ONSET_HALF as f64 + ONSET_UP + ONSET_DOWN + 1.0;
+        let n = (reach / ONSET_LATTICE).ceil() as i64;
+        let table = ONSET_SIGMAS
+            .iter()
+            .map(|&sigma| {
+                (-n..=n)
+                    .map(|i| {
+                        let z = i as f64 * ONSET_LATTICE / sigma;
+                        (0.5 * libm::erfc(-z / std::f64::consts::SQRT_2), gauss(z))
+                    })
+                    .collect()
+            })
+            .collect();
+        StepOnset { table }
+    }
+}
+
+impl StepOnset {
+    /// Where the step near the derivative peak `peak` (a position on the profile `p`, sampled
+    /// every pixel from the sky side) begins, within 2.5 px above and 1 px below the peak, to
+    /// 0.05 px. `None` when the window is short or the best fit lies on the search's end (no
+    /// step of that form there), so that callers keep the peak.
+    pub fn locate(&self, p: &[f32], peak: f64) -> Option<f64> {
+        let n = p.len() as i64;
+        let c = peak.round() as i64;
+        let (lo, hi) = ((c - ONSET_HALF).max(0), (c + ONSET_HALF).min(n - 1));
+        if hi - lo < 8 {
+            return None;
+        }
+        let pp: f64 = (lo..=hi).map(|k| (p[k as usize] as f64).powi(2)).sum();
+        let half = (self.table[0].len() / 2) as i64;
+        // s0 = q * lattice; the residual of the best linear fit of the five-term model
+        let cost = |q: i64, si: usize| -> f64 {
+            let sigma = ONSET_SIGMAS[si];
+            let (mut ata, mut atb) = (
+                nalgebra::Matrix5::<f64>::zeros(),
+                nalgebra::Vector5::zeros(),
+            );
+            for k in lo..=hi {
+                let d = k * (1.0 / ONSET_LATTICE).round() as i64 - q;
+                let (cdf, pdf) = self.table[si][(d + half) as usize];
+                let z = d as f64 * ONSET_LATTICE / sigma;
+                let a = nalgebra::Vector5::new(
+                    1.0,
+                    d as f64 * ONSET_LATTICE,
+                    cdf,
+                    sigma * (z * cdf + pdf),
+                    sigma * sigma * ((z * z + 1.0) * cdf + z * pdf),
+                );
+                ata.syger(1.0, &a, &a, 1.0);
+                atb.axpy(p[k as usize] as f64, &a, 1.0);
+            }
+            match ata.cholesky() {
+                Some(ch) => pp - atb.dot(&ch.solve(&atb)),
+                None => f64::INFINITY,
+            }
+        };
+        let per = (1.0 / ONSET_LATTICE).round() as i64;
+        let (from, to) = (
+            ((peak - ONSET_UP) / ONSET_LATTICE).ceil() as i64,
+            ((peak + ONSET_DOWN) / ONSET_LATTICE).floor() as i64,
+        );
+        let coarse_step = per / 4;
+        let (mut best, mut best_q, mut best_si) = (f64::INFINITY, from, 0);
+        for si in 0..ONSET_SIGMAS.len() {
+            let mut q = from;
+            while q <= to {
+                let e = cost(q, si);
+                if e < best {
+                    (best, best_q, best_si) = (e, q, si);
+                }
+                q += coarse_step;
+            }
+        }
+        let coarse = best_q;
+        for q in (coarse - coarse_step + 1)..(coarse + coarse_step) {
+            if q != coarse && (from..=to).contains(&q) {
+                let e = cost(q, best_si);
+                if e < best {
+                    (best, best_q) = (e, q);
+                }
+            }
+        }
+        (best_q > from + 1 && best_q < to - 1).then_some(best_q as f64 * ONSET_LATTICE)
+    }
+}
+
+/// The standard normal density.
+fn gauss(z: f64) -> f64 {
+    (-0.5 * z * z).exp() / (2.0 * std::f64::consts::PI).sqrt()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A profile sampled every pixel from a continuous scene: sky `180 + 0.3 x` up to `s0`,
+    /// then ground growing out of the haze, `120 + 40 exp(-(x - s0) / 2.5)` (not of the fit's
+    /// form), blurred by a Gaussian `sigma` and averaged over each pixel, by quadrature.
+    fn hazy_step(s0: f64, sigma: f64, n: usize) -> Vec<f32> {
+        let scene = |x: f64| {
+            if x < s0 {
+                180.0 + 0.3 * x
+            } else {
+                120.0 + 40.0 * (-(x - s0) / 2.5).exp()
+            }
+        };
+        (0..n)
+            .map(|k| {
+                let (mut acc, mut wsum) = (0.0, 0.0);
+                for a in 0..20 {
+                    let x = k as f64 - 0.5 + (a as f64 + 0.5) / 20.0;
+                    for b in -60..=60 {
+                        let d = b as f64 * sigma / 15.0;
+                        let w = (-0.5 * (d / sigma).powi(2)).exp();
+                        acc += w * scene(x + d);
+                        wsum += w;
+                    }
+                }
+                (acc / wsum) as f32
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_onset_is_where_a_hazy_step_begins_not_where_it_is_steepest() {
+        let fit = StepOnset::default();
+        for (s0, sigma) in [(8.3, 0.7), (8.0, 0.5), (7.65, 1.0), (8.9, 0.8)] {
+            let p = hazy_step(s0, sigma, 17);
+            // the peak of the steepest descent, by a parabola through it
+            let d: Vec<f64> = (1..16)
+                .map(|k| (p[k - 1] - p[k + 1]) as f64 / 2.0)
+                .collect();
+            let k = (0..d.len()).max_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap();
+            let (a, b, c) = (d[k - 1], d[k], d[k + 1]);
+            let peak = k as f64 + 1.0 + 0.5 * (a - c) / (a - 2.0 * b + c);
+            let onset = fit.locate(&p, peak).expect("a step");
+            assert!(
+                (onset - s0).abs() < 0.3 && (onset - s0).abs() < 0.6 * (peak - s0).abs(),
+                "s0 {s0} sigma {sigma}: onset {onset:.3} (peak {peak:.3})"
+            );
+        }
+        // a flat profile has no step: the best fit lies anywhere, or on the search's end
+        let flat = vec![100.0f32; 17];
+        let _ = fit.locate(&flat, 8.0);
+        assert!(fit.locate(&flat[..6], 3.0).is_none(), "too short a window");
+    }
 
     #[test]
     fn finds_the_first_step_below_the_sky() {

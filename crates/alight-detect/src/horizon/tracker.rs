@@ -46,6 +46,11 @@ impl HorizonTracker {
         self.last.as_ref()
     }
 
+    /// Sets the prior method's search band around the prior, pixels.
+    pub fn set_prior_band_px(&mut self, band_px: f64) {
+        self.prior.set_band_px(band_px);
+    }
+
     /// Forgets the track.
     pub fn reset(&mut self) {
         self.last = None;

@@ -273,9 +273,10 @@ impl RunwayDetector {
                 camera.width,
                 camera.height,
             ),
+            // the published horixels: the strips' search was measured with them
             columns: PriorDetector::new(PriorParams {
                 band_px: 0.45 * camera.height as f64,
-                ..PriorParams::default()
+                ..PriorParams::paper()
             }),
             search: StripSearch::new(p.search, camera.width, camera.height),
             profile: Vec::new(),
