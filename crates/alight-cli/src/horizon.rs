@@ -51,7 +51,7 @@ pub struct HorizonArgs {
     prior_roll_deg: Option<f64>,
     /// Largest error of the prior's roll and pitch, degrees: the prior method's search band is
     /// derived from it (default: Kim et al.'s 30 px band).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     prior_error_deg: Option<f64>,
     /// Track from frame to frame (inputs are a sequence).
     #[arg(long)]

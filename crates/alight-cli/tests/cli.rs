@@ -180,6 +180,19 @@ fn bad_input_gives_one_line_error_naming_it_and_exit_2() {
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
     }
+    // a nonsense prior error names the option and stops before any frame
+    for e in ["nan", "-1", "90"] {
+        let out = alight()
+            .args(["horizon", "--prior-error-deg", e, "missing.png"])
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "--prior-error-deg {e}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("--prior-error-deg") && err.trim_end().lines().count() == 1,
+            "{err}"
+        );
+    }
     std::fs::remove_dir_all(&dir).ok();
 }
 
