@@ -31,8 +31,9 @@ fn eval(set: &str, method: &str, track: bool) -> serde_json::Value {
 
 #[test]
 fn region_method_on_horizon_uav() {
-    // measured: 99.6% pass, mean angle 0.53 deg, median rho 0.64 px, mean rho 2.12 px (before
-    // the fit followed curved skylines: 0.72 deg, 0.74 px, 2.48 px)
+    // measured: 99.3% pass, mean angle 0.52 deg, median rho 0.64 px, mean rho 2.15 px (before
+    // the second locator, over the sky's trend: 99.6%, 0.53 deg, 0.64 px, 2.12 px; before the
+    // fit followed curved skylines: 0.72 deg, 0.74 px, 2.48 px)
     let s = eval("horizon-uav", "region", false);
     let f = |k: &str| s[k].as_f64().unwrap();
     assert!(f("pass_rate") >= 0.99, "{s}");
@@ -57,11 +58,22 @@ fn edge_hough_method_on_horizon_uav() {
 
 #[test]
 fn auto_tracking_on_the_infrared_sequence() {
-    // far below the bar (within 2 px on 98% of frames): the faint step where a thermal
-    // sky's gradient ends is often missed for the brighter surf lines below it. Measured 33%
-    // within 2 px, 60 of 233 frames abstained; held so that a change to it is seen
+    // far below the bar (within 2 px on 98% of frames): the end of a thermal sky's rise
+    // is often missed for the brighter surf lines below it, or found 1-3 px above the labels'
+    // knee. Measured 43.8% within 2 px, 22 of 233 frames abstained (33% and 60 before the
+    // locator over the sky's trend); held so that a change to it is seen
     let s = eval("infrared-horizon", "auto", true);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("within_2px_rate") >= 0.3, "{s}");
+    assert!(f("within_2px_rate") >= 0.41, "{s}");
+    assert_eq!(f("false_alarms"), 0.0);
+}
+
+#[test]
+fn region_method_on_the_infrared_frames_one_by_one() {
+    // each frame alone (no tracking): measured 57.5% within 2 px, 41 abstained (45% and 81
+    // before the locator over the sky's trend)
+    let s = eval("infrared-horizon", "region", false);
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert!(f("within_2px_rate") >= 0.54, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }

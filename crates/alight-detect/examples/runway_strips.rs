@@ -23,7 +23,14 @@ fn main() {
         eprintln!("{e}");
         std::process::exit(2)
     });
-    let mut hd = RegionDetector::new(RegionParams::default(), cam.width, cam.height);
+    let mut hd = RegionDetector::new(
+        RegionParams {
+            sky_trend: false,
+            ..RegionParams::default()
+        },
+        cam.width,
+        cam.height,
+    );
     let mut search = StripSearch::new(
         SearchParams {
             strips: 8,

@@ -172,7 +172,11 @@ fn a_search_below_a_tracked_horizon_finds_what_the_whole_search_finds() {
         let mut rng = frame_rng(4051, i);
         let (scene, _) = runway_scene(&cam, &o, &mut rng, "f");
         let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
-        let mut tracker = HorizonTracker::new(RegionParams::default(), cam.width, cam.height);
+        let p = RegionParams {
+            sky_trend: false,
+            ..RegionParams::default()
+        };
+        let mut tracker = HorizonTracker::new(p, cam.width, cam.height);
         let Some(hz) = tracker.step(&img, true).unwrap() else {
             continue;
         };

@@ -246,8 +246,12 @@ impl VisionNav {
             runway: RunwayDetector::new(RunwayParams::default(), camera),
             runway_width_m: RunwayParams::default().model.width_m,
             horizon: {
-                let mut h =
-                    HorizonTracker::new(RegionParams::default(), camera.width, camera.height);
+                // the closed loop was measured with the first-step locator alone
+                let region = RegionParams {
+                    sky_trend: false,
+                    ..RegionParams::default()
+                };
+                let mut h = HorizonTracker::new(region, camera.width, camera.height);
                 h.reinit_every = p.horizon_search_every;
                 h
             },

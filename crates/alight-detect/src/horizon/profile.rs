@@ -100,7 +100,14 @@ pub fn sky_edge_with(p: &[f32], min_contrast: f32, relative: f32) -> Option<(f64
     if max * 3.0 < min_contrast {
         return None;
     }
-    for i in 3..m - 3 {
+    first_peak(p, &d[..m], threshold)
+}
+
+/// The first local maximum of the step strength `d` (one per profile sample) at `threshold` or
+/// more, sub-pixel by a parabola, with the profile's contrast across it over 6 samples.
+fn first_peak(p: &[f32], d: &[f32], threshold: f32) -> Option<(f64, f32)> {
+    let n = p.len();
+    for i in 3..d.len().saturating_sub(3) {
         if d[i] >= threshold && d[i] >= d[i - 1] && d[i] > d[i + 1] {
             let (a, b, c) = (d[i - 1] as f64, d[i] as f64, d[i + 1] as f64);
             let den = a - 2.0 * b + c;
@@ -117,6 +124,43 @@ pub fn sky_edge_with(p: &[f32], min_contrast: f32, relative: f32) -> Option<(f64
     None
 }
 
+/// [`sky_edge`] on the derivative's excess over the sky's own trend: the median derivative of
+/// the profile's first quarter (taken to be sky), the first step needing a quarter of the
+/// strongest excess or `k` robust standard deviations of the sky's derivative, whichever is less
+/// (but at least the contrast floor). A thermal sky brightens steadily toward the horizon, and
+/// the faint step where it ends is small beside the surf lines below it; without the trend, the
+/// steady ramp itself passes for the first step.
+pub fn sky_edge_over_trend(p: &[f32], min_contrast: f32, k: f32) -> Option<(f64, f32)> {
+    let n = p.len();
+    if n < 12 {
+        return None;
+    }
+    let m = n.min(256);
+    let mut ds = [0f32; 256];
+    for i in 2..m - 2 {
+        ds[i] = (p[i + 2] + p[i + 1] - p[i - 1] - p[i - 2]) / 6.0;
+    }
+    let q = (m / 4).max(4).min(m - 4);
+    let mut head: Vec<f32> = ds[2..q].to_vec();
+    head.sort_by(f32::total_cmp);
+    let trend = head[head.len() / 2];
+    let mut dev: Vec<f32> = head.iter().map(|v| (v - trend).abs()).collect();
+    dev.sort_by(f32::total_cmp);
+    let noise = 1.4826 * dev[dev.len() / 2];
+    let mut e = [0f32; 256];
+    for i in 2..m - 2 {
+        e[i] = (ds[i] - trend).abs();
+    }
+    let max = e[2..m - 2].iter().cloned().fold(0.0, f32::max);
+    if max * 3.0 < min_contrast {
+        return None;
+    }
+    let threshold = (0.25 * max)
+        .min(k * noise.max(0.05))
+        .max(min_contrast / 6.0);
+    first_peak(p, &e[..m], threshold)
+}
+
 /// Locates where a blurred step begins on a profile: the sub-pixel stage of the horizon's points.
 ///
 /// The peak of a derivative is pulled toward the ground whenever the ground keeps changing after
@@ -128,6 +172,9 @@ pub fn sky_edge_with(p: &[f32], min_contrast: f32, relative: f32) -> Option<(f64
 pub struct StepOnset {
     /// `(Phi, phi)` of `d / sigma` for `d` on the lattice, per sigma of [`ONSET_SIGMAS`].
     table: Vec<Vec<(f64, f64)>>,
+    /// How far above (sky side) and below the peak `s0` is sought, pixels.
+    up: f64,
+    down: f64,
 }
 
 /// Blur widths (Gaussian sigma, pixels) the fit tries: the optics' blur of the renders and
@@ -144,7 +191,14 @@ const ONSET_DOWN: f64 = 1.0;
 
 impl Default for StepOnset {
     fn default() -> Self {
-        let reach = ONSET_HALF as f64 + ONSET_UP + ONSET_DOWN + 1.0;
+        StepOnset::reaching(ONSET_UP, ONSET_DOWN)
+    }
+}
+
+impl StepOnset {
+    /// A fit seeking `s0` from `up` px above the peak to `down` px below it.
+    pub fn reaching(up: f64, down: f64) -> Self {
+        let reach = ONSET_HALF as f64 + up + down + 1.0;
         let n = (reach / ONSET_LATTICE).ceil() as i64;
         let table = ONSET_SIGMAS
             .iter()
@@ -157,11 +211,9 @@ impl Default for StepOnset {
                     .collect()
             })
             .collect();
-        StepOnset { table }
+        StepOnset { table, up, down }
     }
-}
 
-impl StepOnset {
     /// Where the step near the derivative peak `peak` (a position on the profile `p`, sampled
     /// every pixel from the sky side) begins, within 2.5 px above and 1 px below the peak, to
     /// 0.05 px. `None` when the window is short or the best fit lies on the search's end (no
@@ -203,8 +255,8 @@ impl StepOnset {
         };
         let per = (1.0 / ONSET_LATTICE).round() as i64;
         let (from, to) = (
-            ((peak - ONSET_UP) / ONSET_LATTICE).ceil() as i64,
-            ((peak + ONSET_DOWN) / ONSET_LATTICE).floor() as i64,
+            ((peak - self.up) / ONSET_LATTICE).ceil() as i64,
+            ((peak + self.down) / ONSET_LATTICE).floor() as i64,
         );
         let coarse_step = per / 4;
         let (mut best, mut best_q, mut best_si) = (f64::INFINITY, from, 0);
@@ -266,6 +318,35 @@ mod tests {
                 (acc / wsum) as f32
             })
             .collect()
+    }
+
+    #[test]
+    fn over_the_skys_trend_the_faint_step_is_found_before_the_surf() {
+        // a thermal sky brightening 0.9 levels a row, a 2.5-level step at 14.5 onto a flat sea,
+        // a surf line 24 levels up at 24.5: the faint step's derivative (1.73) is under a
+        // quarter of the surf's (8), so the plain locator takes the surf; over the sky's trend
+        // it stands out
+        let sea = 120.0 + 0.9 * 14.5 + 2.5;
+        let p: Vec<f32> = (0..33)
+            .map(|i| {
+                let v = i as f32;
+                if v < 14.5 {
+                    120.0 + 0.9 * v
+                } else if v < 24.5 {
+                    sea
+                } else {
+                    sea + 24.0
+                }
+            })
+            .collect();
+        let (k, _) = sky_edge_over_trend(&p, 3.0, 5.0).expect("a step");
+        // (located within a pixel: the flat sea after the ramp is itself an excess)
+        assert!((k - 14.5).abs() <= 1.0, "the faint step: {k}");
+        let (plain, _) = sky_edge(&p, 3.0).expect("a step");
+        assert!(
+            (plain - 24.5).abs() <= 0.6,
+            "the plain locator takes the surf: {plain}"
+        );
     }
 
     #[test]

@@ -15,7 +15,7 @@
 //! Abstains (`Ok(None)`) when the two regions are not separated, the profiles find no edge, or
 //! too few stations agree.
 
-use super::profile::{sample, sky_edge, stations};
+use super::profile::{bilinear, sample, sky_edge, sky_edge_over_trend, stations};
 use super::{Horizon, Method};
 use crate::DetectError;
 use alight_geometry::fit::{fit_line_tls, ransac_line, RansacParams};
@@ -54,6 +54,19 @@ pub struct RegionParams {
     /// Largest move of the sky's edge from one station to the next when the fit follows a
     /// curved skyline beyond its straight consensus, pixels (0: no following).
     pub trace_step_px: f64,
+    /// Refine each split with both locators of the sky's edge (the first step; the first step
+    /// over the sky's own trend) and keep the lower line when the sky above it is as smooth as
+    /// above the other (see [`RegionDetector::detect`]); false: the first step alone.
+    pub sky_trend: bool,
+}
+
+/// Which locator of the sky's edge a profile gets.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Locator {
+    /// [`sky_edge`]: the first step at a quarter of the strongest.
+    Step,
+    /// [`sky_edge_over_trend`]: the same on the excess over the sky's trend.
+    Trend,
 }
 
 impl Default for RegionParams {
@@ -71,6 +84,7 @@ impl Default for RegionParams {
             inlier_px: 1.5,
             fit_band_px: 5.0,
             trace_step_px: 3.0,
+            sky_trend: true,
         }
     }
 }
@@ -100,6 +114,8 @@ pub struct RegionDetector {
     profile: Vec<f32>,
     /// Lowest and highest `v` the last [`RegionDetector::refine`] sampled at, pixels.
     read: Option<(f64, f64)>,
+    /// The locator [`RegionDetector::refine`] uses: the one the last whole search kept.
+    locator: Locator,
 }
 
 impl RegionDetector {
@@ -120,6 +136,7 @@ impl RegionDetector {
             bins: Vec::new(),
             profile: Vec::new(),
             read: None,
+            locator: Locator::Step,
         }
     }
 
@@ -144,6 +161,14 @@ impl RegionDetector {
         let (lo, hi) = (a.y.min(b.y), a.y.max(b.y));
         self.read = Some(self.read.map_or((lo, hi), |(l, h)| (l.min(lo), h.max(hi))));
         sample(frame, centre, dir, r, &mut self.profile)
+    }
+
+    /// The sky's edge on the profile buffer, by the current locator.
+    fn locate(&self) -> Option<(f64, f32)> {
+        match self.locator {
+            Locator::Step => sky_edge(&self.profile, self.p.min_contrast),
+            Locator::Trend => sky_edge_over_trend(&self.profile, self.p.min_contrast, 5.0),
+        }
     }
 
     fn check(&self, frame: &GrayImage) -> Result<(), DetectError> {
@@ -220,12 +245,71 @@ impl RegionDetector {
     ) -> Option<Horizon> {
         let other = coarse.sky_point
             - alight_geometry::attitude::toward_sky(&coarse.line, &coarse.sky_point) * 40.0;
-        self.refine(frame, &coarse.line, &coarse.sky_point, half)
-            .or_else(|| self.refine(frame, &coarse.line, &other, half))
-            .or_else(|| {
-                let wide = half.max(frame.height() as i32 / 5);
-                self.refine(frame, &coarse.line, &coarse.sky_point, wide)
-            })
+        let chain = |det: &mut Self, locator| {
+            det.locator = locator;
+            det.refine(frame, &coarse.line, &coarse.sky_point, half)
+                .or_else(|| det.refine(frame, &coarse.line, &other, half))
+                .or_else(|| {
+                    let wide = half.max(frame.height() as i32 / 5);
+                    det.refine(frame, &coarse.line, &coarse.sky_point, wide)
+                })
+        };
+        let step = chain(self, Locator::Step);
+        if !self.p.sky_trend {
+            return step;
+        }
+        // a line with a clear jump across it stands: the second locator is for a first step
+        // that may lie on the sky's own gradient (and for none)
+        // (2.5 sky scatters: from 1.5 to 5 the same lines on both real sets)
+        if let Some(a) = &step {
+            if let (Some(ja), Some(sa)) = (sky_jump(frame, a), sky_scatter(frame, a)) {
+                if ja >= 2.5 * sa {
+                    return step;
+                }
+            }
+        }
+        let trend = chain(self, Locator::Trend);
+        let (keep, locator) = match (step, trend) {
+            (Some(a), Some(b)) => {
+                if self.lower_with_as_smooth_a_sky(frame, &a, &b) {
+                    (Some(b), Locator::Trend)
+                } else {
+                    (Some(a), Locator::Step)
+                }
+            }
+            (Some(a), None) => (Some(a), Locator::Step),
+            (None, b) => (b, Locator::Trend),
+        };
+        self.locator = locator;
+        keep
+    }
+
+    /// Whether `b` lies below `a` (toward the ground, more than a pixel, nearly parallel) with
+    /// the sky above it as smooth as above `a` and `a` itself no real jump: then the sky reaches
+    /// down to `b`, and `a` lay on the sky's own gradient. The smoothness is the scatter of the
+    /// band 2-12 px above a line about a straight trend across it ([`sky_scatter`]); the jump,
+    /// [`sky_jump`].
+    fn lower_with_as_smooth_a_sky(&self, frame: &GrayImage, a: &Horizon, b: &Horizon) -> bool {
+        if a.line.angle_to(&b.line) > 2f64.to_radians() {
+            return false;
+        }
+        let up = a.sky_normal();
+        let centre = b.inliers.iter().fold(Vector2::zeros(), |s, p| s + p.coords)
+            / b.inliers.len().max(1) as f64;
+        let below = -a.line.signed_distance(&Point2::from(centre)) * a.line.normal().dot(&up);
+        if below <= 1.0 {
+            return false;
+        }
+        // and no jump at `a` worth half the one at `b`: a haze band's top is a jump, however
+        // smooth the band below it
+        match (sky_jump(frame, a), sky_jump(frame, b)) {
+            (Some(ja), Some(jb)) if ja < 0.5 * jb => {}
+            _ => return false,
+        }
+        match (sky_scatter(frame, a), sky_scatter(frame, b)) {
+            (Some(sa), Some(sb)) => sb <= 1.25 * sa + 0.3,
+            _ => false,
+        }
     }
 
     /// Stages 1-3: the best split of the shrunken frame, in full-resolution pixels.
@@ -454,7 +538,7 @@ impl RegionDetector {
             if !self.sample_noted(frame, &(start + down * half as f64), &down, half) {
                 continue;
             }
-            if let Some((k, c)) = sky_edge(&self.profile, self.p.min_contrast) {
+            if let Some((k, c)) = self.locate() {
                 pts.push(start + down * k);
                 contrast.push(c);
                 station_of.push(i);
@@ -570,7 +654,7 @@ impl RegionDetector {
                 let start = centre - down * half as f64;
                 let found = self
                     .sample_noted(frame, &centre, down, half)
-                    .then(|| sky_edge(&self.profile, self.p.min_contrast))
+                    .then(|| self.locate())
                     .flatten()
                     .map(|(k, _)| start + down * k)
                     .filter(|q| ((q - st[i]).dot(down) - off).abs() <= self.p.trace_step_px);
@@ -587,6 +671,70 @@ impl RegionDetector {
         }
         added
     }
+}
+
+/// Adds, for the band 2-12 px on the sky side (`up`, unit) of the station `p`, the sums
+/// `(n, d, d^2, v, d v, v^2)` of the distance `d` and gray level `v` of its samples.
+fn add_sky_band(frame: &GrayImage, p: &Point2<f64>, up: &Vector2<f64>, acc: &mut [f64; 6]) {
+    for k in 2..=12 {
+        let q = p + up * k as f64;
+        if let Some(v) = bilinear(frame, q.x, q.y) {
+            let (d, v) = (k as f64, v as f64);
+            for (a, x) in acc.iter_mut().zip([1.0, d, d * d, v, d * v, v * v]) {
+                *a += x;
+            }
+        }
+    }
+}
+
+/// Scatter of the frame 2-12 px on the sky side of `h`'s line about a straight trend in the
+/// distance from it (gray levels, RMS), at stations every 4 px; `None` without enough samples.
+fn sky_scatter(frame: &GrayImage, h: &Horizon) -> Option<f64> {
+    let up = h.sky_normal();
+    let mut acc = [0.0; 6];
+    for p in stations(&h.line, frame.width(), frame.height(), 4.0, 1.0) {
+        add_sky_band(frame, &p, &up, &mut acc);
+    }
+    let [n, sd, sdd, sv, sdv, svv] = acc;
+    if n < 50.0 {
+        return None;
+    }
+    let (md, mv) = (sd / n, sv / n);
+    let (var_d, cov, var_v) = (sdd / n - md * md, sdv / n - md * mv, svv / n - mv * mv);
+    Some((var_v - cov * cov / var_d.max(1e-9)).max(0.0).sqrt())
+}
+
+/// The jump across `h`'s line: the mean, over stations, of the gray level 2-5 px on the ground
+/// side less the sky's straight trend (fitted 2-12 px on the sky side) extrapolated there, in
+/// absolute value.
+fn sky_jump(frame: &GrayImage, h: &Horizon) -> Option<f64> {
+    let up = h.sky_normal();
+    let mut jumps = Vec::new();
+    for p in stations(&h.line, frame.width(), frame.height(), 4.0, 1.0) {
+        let mut acc = [0.0; 6];
+        add_sky_band(frame, &p, &up, &mut acc);
+        let [n, sd, sdd, sv, sdv, _] = acc;
+        if n < 8.0 {
+            continue;
+        }
+        let slope = (n * sdv - sd * sv) / (n * sdd - sd * sd);
+        let icpt = (sv - slope * sd) / n;
+        let (mut m, mut c) = (0.0, 0.0);
+        for k in 2..=5 {
+            let q = p - up * k as f64;
+            if let Some(v) = bilinear(frame, q.x, q.y) {
+                m += v as f64 - (icpt - slope * k as f64);
+                c += 1.0;
+            }
+        }
+        if c > 0.0 {
+            jumps.push(m / c);
+        }
+    }
+    if jumps.len() < 5 {
+        return None;
+    }
+    Some((jumps.iter().sum::<f64>() / jumps.len() as f64).abs())
 }
 
 /// A scored split: (J, theta, rho in coarse pixels, sums of the low side, sums of the high side);

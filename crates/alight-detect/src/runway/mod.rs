@@ -266,8 +266,10 @@ impl RunwayDetector {
             camera,
             // the horizon as a line to meet the runway's edges on: a ridge is not followed
             horizon: RegionDetector::new(
+                // the runway search was measured with the first-step locator alone
                 RegionParams {
                     trace_step_px: 0.0,
+                    sky_trend: false,
                     ..RegionParams::default()
                 },
                 camera.width,
