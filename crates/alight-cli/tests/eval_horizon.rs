@@ -60,11 +60,12 @@ fn edge_hough_method_on_horizon_uav() {
 fn auto_tracking_on_the_infrared_sequence() {
     // far below the bar (within 2 px on 98% of frames): the end of a thermal sky's rise
     // is often missed for the brighter surf lines below it, or found 1-3 px above the labels'
-    // knee. Measured 43.8% within 2 px, 22 of 233 frames abstained (33% and 60 before the
-    // locator over the sky's trend); held so that a change to it is seen
+    // knee. Measured 55.8% within 2 px, 36 of 233 frames abstained (33% and 60 before the
+    // locator over the sky's trend, 43.8% before a move of more than 5 px was checked by a
+    // whole search); held so that a change to it is seen
     let s = eval("infrared-horizon", "auto", true);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("within_2px_rate") >= 0.41, "{s}");
+    assert!(f("within_2px_rate") >= 0.53, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 

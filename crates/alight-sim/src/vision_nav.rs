@@ -253,6 +253,8 @@ impl VisionNav {
                 };
                 let mut h = HorizonTracker::new(region, camera.width, camera.height);
                 h.reinit_every = p.horizon_search_every;
+                // the estimator gates each horizon against the gyro-held attitude instead
+                h.max_move_px = f64::INFINITY;
                 h
             },
             camera,

@@ -12,6 +12,9 @@
 //! (7) follow the sky's edge from the consensus to the stations beyond it, a bounded move per
 //! station, and fit the whole traced skyline (a ridge is fitted as a sky mask's boundary would be;
 //! an island's steep flank stops the trace).
+//! Stage (4) has two locators of the sky's edge: the first step at a quarter of the profile's
+//! strongest, and the same on the derivative's excess over the sky's own trend, for skies that
+//! brighten steadily toward the horizon as thermal ones do (see [`RegionParams::sky_trend`]).
 //! Abstains (`Ok(None)`) when the two regions are not separated, the profiles find no edge, or
 //! too few stations agree.
 
@@ -54,9 +57,10 @@ pub struct RegionParams {
     /// Largest move of the sky's edge from one station to the next when the fit follows a
     /// curved skyline beyond its straight consensus, pixels (0: no following).
     pub trace_step_px: f64,
-    /// Refine each split with both locators of the sky's edge (the first step; the first step
-    /// over the sky's own trend) and keep the lower line when the sky above it is as smooth as
-    /// above the other (see [`RegionDetector::detect`]); false: the first step alone.
+    /// Where the first step's line has no clear jump across it (under 2.5 times the sky's
+    /// scatter) or none is found, refine the split again with the first step over the sky's own
+    /// trend ([`sky_edge_over_trend`]) and keep that line when it lies lower with the sky above
+    /// it as smooth; false: the first step alone (the runway search and the closed loop).
     pub sky_trend: bool,
 }
 

@@ -23,6 +23,9 @@ pub struct HorizonTracker {
     pub min_confidence: f64,
     /// Whole-frame search every this many tracked frames (a cut, a lost track).
     pub reinit_every: u32,
+    /// Largest move of the line from one tracked frame to the next, where it meets the frame's
+    /// border, pixels; a larger move is checked by a whole-frame search.
+    pub max_move_px: f64,
 }
 
 impl HorizonTracker {
@@ -38,6 +41,7 @@ impl HorizonTracker {
             track_half_px: 10,
             min_confidence: 0.4,
             reinit_every: 10,
+            max_move_px: 5.0,
         }
     }
 
@@ -131,7 +135,17 @@ impl HorizonTracker {
             .region
             .rows_read()
             .is_none_or(|r| r.start >= rows.start && r.end <= rows.end);
-        if h.confidence < self.min_confidence || !inside {
+        // a line that moved more than half the band may have stepped onto another edge (a surf
+        // line, a cloud bank): the whole frame decides
+        let moved = line.clip(self.width, self.height).is_some_and(|(a, b)| {
+            let d = h
+                .line
+                .signed_distance(&a)
+                .abs()
+                .max(h.line.signed_distance(&b).abs());
+            d > self.max_move_px
+        });
+        if h.confidence < self.min_confidence || !inside || moved {
             return None;
         }
         self.since_search += 1;

@@ -3,7 +3,7 @@
 //! * the default method ([`RunwayDetector`]): the horizon first (the region detector), runway
 //!   strips whose edges meet on it ([`search`]), then for each strip a pose refined by
 //!   Gauss-Newton against sub-pixel edge points of the side edges and the threshold and the
-//!   horizon's own points ([`measure`], `alight_geometry::runway`); the strip whose pose fits best
+//!   horizon's own points ([`measure`](mod@measure), `alight_geometry::runway`); the strip whose pose fits best
 //!   and whose inside is darker than the ground beside it is the runway. In tracking mode the last
 //!   pose predicts where to measure, and the search runs again only when the fit fails.
 //! * document 000's pipeline ([`paper`]): dilation, Otsu (or local) threshold, Sobel edges,
