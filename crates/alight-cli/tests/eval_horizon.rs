@@ -60,7 +60,7 @@ fn edge_hough_method_on_horizon_uav() {
 fn auto_tracking_on_the_infrared_sequence() {
     // far below the bar (within 2 px on 98% of frames): the end of a thermal sky's rise
     // is often missed for the brighter surf lines below it, or found 1-3 px above the labels'
-    // knee. Measured 55.8% within 2 px, 36 of 233 frames abstained (33% and 60 before the
+    // knee. Measured 55.4% within 2 px, 38 of 233 frames abstained (33% and 60 before the
     // locator over the sky's trend, 43.8% before a move of more than 5 px was checked by a
     // whole search); held so that a change to it is seen
     let s = eval("infrared-horizon", "auto", true);
@@ -71,7 +71,7 @@ fn auto_tracking_on_the_infrared_sequence() {
 
 #[test]
 fn region_method_on_the_infrared_frames_one_by_one() {
-    // each frame alone (no tracking): measured 57.5% within 2 px, 41 abstained (45% and 81
+    // each frame alone (no tracking): measured 57.1% within 2 px, 43 abstained (45% and 81
     // before the locator over the sky's trend)
     let s = eval("infrared-horizon", "region", false);
     let f = |k: &str| s[k].as_f64().unwrap();

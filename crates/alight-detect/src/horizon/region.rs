@@ -64,6 +64,9 @@ pub struct RegionParams {
     pub sky_trend: bool,
 }
 
+/// Confidence the line of the trend locator needs where the first step found none.
+const TREND_ALONE_CONFIDENCE: f64 = 0.12;
+
 /// Which locator of the sky's edge a profile gets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Locator {
@@ -282,7 +285,10 @@ impl RegionDetector {
                 }
             }
             (Some(a), None) => (Some(a), Locator::Step),
-            (None, b) => (b, Locator::Trend),
+            // with no first step at all, the trend's line must be as confident as a thermal
+            // horizon's (0.14-0.33 on the infrared sequence; lines on fog and ground, 0.02-0.16)
+            (None, Some(b)) if b.confidence >= TREND_ALONE_CONFIDENCE => (Some(b), Locator::Trend),
+            (None, _) => (None, Locator::Step),
         };
         self.locator = locator;
         keep
