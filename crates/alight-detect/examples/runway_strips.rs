@@ -26,6 +26,7 @@ fn main() {
     let mut hd = RegionDetector::new(
         RegionParams {
             sky_trend: false,
+            min_confidence: 0.0,
             ..RegionParams::default()
         },
         cam.width,

@@ -102,16 +102,17 @@ fn region_method_abstains_without_a_horizon() {
     };
     let mut det = RegionDetector::new(RegionParams::default(), 320, 240);
     let mut false_alarms = 0;
-    for i in 0..10 {
+    for i in 0..20 {
         let mut rng = frame_rng(8, i);
         let (scene, truth) = horizon_scene(&cam, &o, &mut rng, "f");
         assert!(!truth.present);
         let img = shoot(&scene, &cam, &RenderParams { supersample: 2 }, &mut rng).unwrap();
         false_alarms += det.detect(&img).unwrap().is_some() as u32;
     }
+    // measured: 1 of 20 (the whole search abstains below a confidence of 0.1)
     assert!(
         false_alarms <= 2,
-        "{false_alarms} of 10 frames without a horizon got one"
+        "{false_alarms} of 20 frames without a horizon got one"
     );
 }
 

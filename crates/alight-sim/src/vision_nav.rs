@@ -246,9 +246,10 @@ impl VisionNav {
             runway: RunwayDetector::new(RunwayParams::default(), camera),
             runway_width_m: RunwayParams::default().model.width_m,
             horizon: {
-                // the closed loop was measured with the first-step locator alone
+                // the closed loop was measured with the first-step locator alone and no confidence floor
                 let region = RegionParams {
                     sky_trend: false,
+                    min_confidence: 0.0,
                     ..RegionParams::default()
                 };
                 let mut h = HorizonTracker::new(region, camera.width, camera.height);

@@ -62,6 +62,9 @@ pub struct RegionParams {
     /// trend ([`sky_edge_over_trend`]) and keep that line when it lies lower with the sky above
     /// it as smooth; false: the first step alone (the runway search and the closed loop).
     pub sky_trend: bool,
+    /// Confidence below which the whole-frame search abstains: on renders every line it found
+    /// under 0.1 was wrong (12-600 px off), and most lines on fog or ground are under it.
+    pub min_confidence: f64,
 }
 
 /// Confidence the line of the trend locator needs where the first step found none.
@@ -92,6 +95,7 @@ impl Default for RegionParams {
             fit_band_px: 5.0,
             trace_step_px: 3.0,
             sky_trend: true,
+            min_confidence: 0.1,
         }
     }
 }
@@ -207,7 +211,9 @@ impl RegionDetector {
                 best = Some((j, h));
             }
         }
-        Ok(best.map(|(_, h)| h))
+        Ok(best
+            .map(|(_, h)| h)
+            .filter(|h| h.confidence >= self.p.min_confidence))
     }
 
     /// Stages 1-6 for the `count` best coarse splits, whatever their separation: the refined
