@@ -7,11 +7,11 @@
 //! features, `J = 1 / (|S_a| + |S_b| + (l_a + l_b)^2)` (`S` the feature covariance of a side, `l`
 //! its largest eigenvalue); (3) take the smoother side as the sky; (4) at stations every 4 px
 //! along the line, read a profile across it at full resolution and find where the sky ends (the
-//! knot of a two-piece linear fit, [`super::profile::sky_edge`]); (5) RANSAC, then total least
-//! squares on the inliers; (6) repeat (4)-(5) once in a narrower band around the refined line;
-//! (7) follow the sky's edge from the consensus to the stations beyond it, a bounded move per
-//! station, and fit the whole traced skyline (a ridge is fitted as a sky mask's boundary would be;
-//! an island's steep flank stops the trace).
+//! first step from the sky side at a quarter of the strongest, [`super::profile::sky_edge`]);
+//! (5) RANSAC, then total least squares on the inliers; (6) repeat (4)-(5) once in a narrower
+//! band around the refined line; (7) follow the sky's edge from the consensus to the stations
+//! beyond it, a bounded move per station, and fit the whole traced skyline (a ridge is fitted as
+//! a sky mask's boundary would be; an island's steep flank stops the trace).
 //! Stage (4) has two locators of the sky's edge: the first step at a quarter of the profile's
 //! strongest, and the same on the derivative's excess over the sky's own trend, for skies that
 //! brighten steadily toward the horizon as thermal ones do (see [`RegionParams::sky_trend`]).
