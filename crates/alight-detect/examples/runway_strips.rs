@@ -23,15 +23,7 @@ fn main() {
         eprintln!("{e}");
         std::process::exit(2)
     });
-    let mut hd = RegionDetector::new(
-        RegionParams {
-            sky_trend: false,
-            min_confidence: 0.0,
-            ..RegionParams::default()
-        },
-        cam.width,
-        cam.height,
-    );
+    let mut hd = RegionDetector::new(RegionParams::first_step(), cam.width, cam.height);
     let mut search = StripSearch::new(
         SearchParams {
             strips: 8,

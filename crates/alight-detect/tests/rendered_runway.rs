@@ -173,12 +173,7 @@ fn a_search_below_a_tracked_horizon_finds_what_the_whole_search_finds() {
         let (scene, _) = runway_scene(&cam, &o, &mut rng, "f");
         let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
         // the closed loop's tracker
-        let p = RegionParams {
-            sky_trend: false,
-            min_confidence: 0.0,
-            ..RegionParams::default()
-        };
-        let mut tracker = HorizonTracker::new(p, cam.width, cam.height);
+        let mut tracker = HorizonTracker::new(RegionParams::first_step(), cam.width, cam.height);
         let Some(hz) = tracker.step(&img, true).unwrap() else {
             continue;
         };

@@ -246,13 +246,8 @@ impl VisionNav {
             runway: RunwayDetector::new(RunwayParams::default(), camera),
             runway_width_m: RunwayParams::default().model.width_m,
             horizon: {
-                // the closed loop was measured with the first-step locator alone and no confidence floor
-                let region = RegionParams {
-                    sky_trend: false,
-                    min_confidence: 0.0,
-                    ..RegionParams::default()
-                };
-                let mut h = HorizonTracker::new(region, camera.width, camera.height);
+                let mut h =
+                    HorizonTracker::new(RegionParams::first_step(), camera.width, camera.height);
                 h.reinit_every = p.horizon_search_every;
                 // the estimator gates each horizon against the gyro-held attitude instead
                 h.max_move_px = f64::INFINITY;

@@ -92,6 +92,7 @@ impl PriorParams {
             occluder_share: None,
             onset: false,
             onset_consensus_sigmas: 0.0,
+            upper_share: 0.0,
             ..PriorParams::default()
         }
     }

@@ -79,6 +79,18 @@ enum Locator {
     Trend,
 }
 
+impl RegionParams {
+    /// The first-step locator alone and no confidence floor: what the runway search and the
+    /// closed loop's horizon tracker were measured with (their own gates judge the line).
+    pub fn first_step() -> Self {
+        RegionParams {
+            sky_trend: false,
+            min_confidence: 0.0,
+            ..RegionParams::default()
+        }
+    }
+}
+
 impl Default for RegionParams {
     fn default() -> Self {
         RegionParams {
@@ -197,7 +209,7 @@ impl RegionDetector {
         } else {
             2 * self.factor as i32 + 8
         };
-        let mut best: Option<(f64, Horizon)> = None;
+        let mut best: Option<(f64, Horizon, Locator)> = None;
         for coarse in self.coarse_candidates(frame, self.p.candidates.max(1)) {
             if coarse.separation < self.p.min_separation {
                 continue;
@@ -207,13 +219,16 @@ impl RegionDetector {
             };
             // the refined lines compete on the criterion that proposed them
             let j = self.criterion(&h.line);
-            if best.as_ref().is_none_or(|(bj, _)| j > *bj) {
-                best = Some((j, h));
+            if best.as_ref().is_none_or(|(bj, _, _)| j > *bj) {
+                best = Some((j, h, self.locator));
             }
         }
-        Ok(best
-            .map(|(_, h)| h)
-            .filter(|h| h.confidence >= self.p.min_confidence))
+        // tracking goes on with the locator of the line kept
+        let Some((_, h, locator)) = best else {
+            return Ok(None);
+        };
+        self.locator = locator;
+        Ok(Some(h).filter(|h| h.confidence >= self.p.min_confidence))
     }
 
     /// Stages 1-6 for the `count` best coarse splits, whatever their separation: the refined

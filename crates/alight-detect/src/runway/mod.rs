@@ -266,12 +266,9 @@ impl RunwayDetector {
             camera,
             // the horizon as a line to meet the runway's edges on: a ridge is not followed
             horizon: RegionDetector::new(
-                // the runway search was measured with the first-step locator alone and no confidence floor
                 RegionParams {
                     trace_step_px: 0.0,
-                    sky_trend: false,
-                    min_confidence: 0.0,
-                    ..RegionParams::default()
+                    ..RegionParams::first_step()
                 },
                 camera.width,
                 camera.height,
