@@ -1,5 +1,8 @@
 //! Horizon detectors per frame at 480x480 on one core, on a rendered sea horizon with an island:
-//! the tracker in tracking mode (the speed figure), and each method from scratch.
+//! the tracker in tracking mode (the speed figure), and each method from scratch. Then the
+//! tracker and the region method on a real infrared frame (384x288, `../shared/data`, skipped
+//! when absent), where the region method's line is followed by the ramp's end
+//! (`horizon::knee`).
 
 use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
 use alight_detect::horizon::prior::{PriorDetector, PriorParams};
@@ -50,6 +53,16 @@ fn horizon(c: &mut Criterion) {
     g.bench_function("region_480", |b| {
         b.iter(|| region.detect(&img).unwrap().is_some())
     });
+    // the ramp-end search alone, from the region method's line: on this visible frame the sky's
+    // first end is a step, so it gives up after its coarse pass (region_480 includes it)
+    let hz = region.detect(&img).unwrap().unwrap();
+    let mut knee = alight_detect::horizon::knee::KneeSearch::new(Default::default());
+    g.bench_function("knee_480", |b| {
+        b.iter(|| {
+            knee.find(&img, &hz.line, &hz.sky_point, None, Some(4.0), 6.0)
+                .is_some()
+        })
+    });
     let mut edge = EdgeDetector::new(EdgeParams::default(), 480, 480).unwrap();
     g.bench_function("edge_480", |b| {
         b.iter(|| edge.detect(&img).unwrap().is_some())
@@ -67,6 +80,24 @@ fn horizon(c: &mut Criterion) {
     g.bench_function("prior_tracking_480", |b| {
         b.iter(|| pt.detect(&img, prior, true).unwrap().is_some())
     });
+    let ir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/data/infrared-horizon/images/2021-08-29-20-39-20.png");
+    match image::open(&ir) {
+        Ok(f) => {
+            let f = f.to_luma8();
+            let (w, h) = f.dimensions();
+            let mut tracker = HorizonTracker::new(RegionParams::default(), w, h);
+            assert!(tracker.step(&f, true).unwrap().is_some());
+            g.bench_function("auto_tracking_infrared_384x288", |b| {
+                b.iter(|| tracker.step(&f, true).unwrap().is_some())
+            });
+            let mut region = RegionDetector::new(RegionParams::default(), w, h);
+            g.bench_function("region_infrared_384x288", |b| {
+                b.iter(|| region.detect(&f).unwrap().is_some())
+            });
+        }
+        Err(e) => eprintln!("{}: {e}; the infrared benchmarks are skipped", ir.display()),
+    }
     g.finish();
 }
 

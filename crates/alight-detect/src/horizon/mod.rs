@@ -6,12 +6,15 @@
 //! * [`region`]: a whole-image search for the line that best splits the frame into two
 //!   homogeneous regions (after Ettinger et al.), refined at full resolution to the sky's edge
 //!   along profiles across the line, then RANSAC and TLS. The default, and the tracker's
-//!   initialiser.
+//!   initialiser;
+//! * [`knee`]: the end of a thermal sky's ramp on profiles averaged along the line, which the
+//!   region method looks for near its line and keeps where there is one.
 //!
 //! Every result is a [`Horizon`]: the line (CONVENTIONS.md Hesse form, pixels), its covariance,
 //! which side the sky is on, a confidence in [0, 1], and the points the fit used.
 
 pub mod edge;
+pub mod knee;
 pub mod prior;
 pub mod profile;
 pub mod region;

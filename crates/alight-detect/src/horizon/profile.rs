@@ -107,10 +107,17 @@ pub fn sky_edge_with(p: &[f32], min_contrast: f32, relative: f32) -> Option<(f64
 fn smoothed_derivative(p: &[f32]) -> [f32; 256] {
     let m = p.len().min(256);
     let mut d = [0f32; 256];
+    smoothed_derivative_into(&p[..m], &mut d[..m]);
+    d
+}
+
+/// [`smoothed_derivative`] of a profile of any length into `d` (as long as `p`).
+pub(super) fn smoothed_derivative_into(p: &[f32], d: &mut [f32]) {
+    let m = p.len().min(d.len());
+    d[..m].fill(0.0);
     for i in 2..m.saturating_sub(2) {
         d[i] = (p[i + 2] + p[i + 1] - p[i - 1] - p[i - 2]) / 6.0;
     }
-    d
 }
 
 /// The first local maximum of the step strength `d` (one per profile sample) at `threshold` or

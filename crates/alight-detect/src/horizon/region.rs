@@ -15,9 +15,13 @@
 //! Stage (4) has two locators of the sky's edge: the first step at a quarter of the profile's
 //! strongest, and the same on the derivative's excess over the sky's own trend, for skies that
 //! brighten steadily toward the horizon as thermal ones do (see [`RegionParams::sky_trend`]).
+//! (8) Near the line's angle, the end of a thermal sky's ramp on profiles averaged along the line
+//! ([`super::knee`]), kept when it lies at most 4 px below the line and the sky over it is
+//! smooth ([`RegionParams::knee`]).
 //! Abstains (`Ok(None)`) when the two regions are not separated, the profiles find no edge, or
 //! too few stations agree.
 
+use super::knee::{KneeParams, KneeSearch};
 use super::profile::{bilinear, sample, sky_edge, sky_edge_over_trend, stations};
 use super::{Horizon, Method};
 use crate::DetectError;
@@ -65,10 +69,25 @@ pub struct RegionParams {
     /// Confidence below which the whole-frame search abstains: on renders every line it found
     /// under 0.1 was wrong (12-600 px off), and most lines on fog or ground are under it.
     pub min_confidence: f64,
+    /// Whether the whole-frame search looks, near the split's angle, for the end of a thermal
+    /// sky's ramp on profiles averaged along the line ([`super::knee`]) and keeps that line when
+    /// there is one; the tracker then follows it the same way. False: the locators alone.
+    pub knee: bool,
 }
 
 /// Confidence the line of the trend locator needs where the first step found none.
 const TREND_ALONE_CONFIDENCE: f64 = 0.12;
+
+/// How far below the refined line the ramp's end may lie, pixels.
+const KNEE_BELOW_PX: f64 = 4.0;
+
+/// How far the middle of `h`'s points lies below `line` (away from its sky side `sky`), pixels.
+fn depth_below(line: &Line2, sky: &Point2<f64>, h: &Horizon) -> f64 {
+    let up = alight_geometry::attitude::toward_sky(line, sky);
+    let c = h.inliers.iter().fold(Vector2::zeros(), |s, p| s + p.coords)
+        / h.inliers.len().max(1) as f64;
+    -line.signed_distance(&Point2::from(c)) * line.normal().dot(&up)
+}
 
 /// Which locator of the sky's edge a profile gets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -86,6 +105,7 @@ impl RegionParams {
         RegionParams {
             sky_trend: false,
             min_confidence: 0.0,
+            knee: false,
             ..RegionParams::default()
         }
     }
@@ -108,6 +128,7 @@ impl Default for RegionParams {
             trace_step_px: 3.0,
             sky_trend: true,
             min_confidence: 0.1,
+            knee: true,
         }
     }
 }
@@ -139,6 +160,9 @@ pub struct RegionDetector {
     read: Option<(f64, f64)>,
     /// The locator [`RegionDetector::refine`] uses: the one the last whole search kept.
     locator: Locator,
+    knee: KneeSearch,
+    /// Whether the last whole search kept a ramp's end, so [`RegionDetector::follow`] tracks one.
+    follows_knee: bool,
 }
 
 impl RegionDetector {
@@ -160,6 +184,8 @@ impl RegionDetector {
             profile: Vec::new(),
             read: None,
             locator: Locator::Step,
+            knee: KneeSearch::new(KneeParams::default()),
+            follows_knee: false,
         }
     }
 
@@ -210,11 +236,12 @@ impl RegionDetector {
             2 * self.factor as i32 + 8
         };
         let mut best: Option<(f64, Horizon, Locator)> = None;
-        for coarse in self.coarse_candidates(frame, self.p.candidates.max(1)) {
+        let splits = self.coarse_candidates(frame, self.p.candidates.max(1));
+        for coarse in &splits {
             if coarse.separation < self.p.min_separation {
                 continue;
             }
-            let Some(h) = self.refine_split(frame, &coarse, half) else {
+            let Some(h) = self.refine_split(frame, coarse, half) else {
                 continue;
             };
             // the refined lines compete on the criterion that proposed them
@@ -223,12 +250,86 @@ impl RegionDetector {
                 best = Some((j, h, self.locator));
             }
         }
+        self.follows_knee = false;
+        if self.p.knee {
+            // the refined line's angle and sky side guide the search, else the best split's
+            let refined = best.as_ref().map(|(_, h, _)| (h.line, h.sky_point));
+            let hint = refined.or_else(|| splits.first().map(|c| (c.line, c.sky_point)));
+            if let Some((line, sky)) = hint {
+                // a refined line is the sky's edge, or lies below it (on surf) or just above it
+                // (on the ramp's steepening): the ramp's end is not far below it
+                let k = self
+                    .knee
+                    .find(
+                        frame,
+                        &line,
+                        &sky,
+                        None,
+                        refined.map(|_| KNEE_BELOW_PX),
+                        self.p.min_contrast,
+                    )
+                    .filter(|k| k.confidence >= self.p.min_confidence)
+                    .filter(|k| refined.is_none() || depth_below(&line, &sky, k) <= KNEE_BELOW_PX)
+                    .filter(|k| self.smooth_sky_over(frame, k));
+                if k.is_some() {
+                    self.follows_knee = true;
+                    return Ok(k);
+                }
+            }
+        }
         // tracking goes on with the locator of the line kept
         let Some((_, h, locator)) = best else {
             return Ok(None);
         };
         self.locator = locator;
         Ok(Some(h).filter(|h| h.confidence >= self.p.min_confidence))
+    }
+
+    /// The tracked step near the last line (`line`, sky side `sky`), within `half_px` of it: the
+    /// ramp's end when the last whole search kept one, else [`RegionDetector::refine`].
+    pub fn follow(
+        &mut self,
+        frame: &GrayImage,
+        line: &Line2,
+        sky: &Point2<f64>,
+        half_px: i32,
+    ) -> Option<Horizon> {
+        if !self.follows_knee {
+            return self.refine(frame, line, sky, half_px);
+        }
+        let h = self
+            .knee
+            .find(
+                frame,
+                line,
+                sky,
+                Some(half_px as f64),
+                None,
+                self.p.min_contrast,
+            )
+            .filter(|k| self.smooth_sky_over(frame, k));
+        self.read = self
+            .knee
+            .rows_read(self.height)
+            .map(|r| (r.start as f64, r.end.saturating_sub(2) as f64));
+        h
+    }
+
+    /// Whether the sky over a ramp's end is smooth: the band 2-12 px above it scatters about a
+    /// straight trend by no more than `min_contrast` ([`sky_scatter`]). On the infrared
+    /// sequence 1.7-4.7 gray levels; a cloud's edge in a visible sky that passed for a ramp's
+    /// end, 9.7.
+    fn smooth_sky_over(&self, frame: &GrayImage, k: &Horizon) -> bool {
+        sky_scatter(frame, k).is_some_and(|s| s <= self.p.min_contrast as f64)
+    }
+
+    /// How far toward the sky beyond its band a tracked step may read, pixels.
+    pub fn follow_reach_px(&self) -> f64 {
+        if self.follows_knee {
+            self.knee.reach_above_px()
+        } else {
+            0.0
+        }
     }
 
     /// Stages 1-6 for the `count` best coarse splits, whatever their separation: the refined
@@ -324,11 +425,7 @@ impl RegionDetector {
         if a.line.angle_to(&b.line) > 2f64.to_radians() {
             return false;
         }
-        let up = a.sky_normal();
-        let centre = b.inliers.iter().fold(Vector2::zeros(), |s, p| s + p.coords)
-            / b.inliers.len().max(1) as f64;
-        let below = -a.line.signed_distance(&Point2::from(centre)) * a.line.normal().dot(&up);
-        if below <= 1.0 {
+        if depth_below(&a.line, &a.sky_point, b) <= 1.0 {
             return false;
         }
         // and no jump at `a` worth half the one at `b`: a haze band's top is a jump, however

@@ -1,7 +1,8 @@
 //! The default horizon. With an attitude prior, Kim et al.'s band around the predicted horizon
 //! (which tracks on its own). Without one, the region method initialises, then the tracker follows
 //! the last line, searching the whole frame again every `reinit_every` frames and whenever the
-//! tracked fit degrades. Abstains when there is no horizon.
+//! tracked fit degrades (a thermal sky's ramp end, when the whole search kept one, is followed on
+//! line-aligned profiles: [`super::knee`]). Abstains when there is no horizon.
 
 use super::prior::{PriorDetector, PriorParams};
 use super::region::{RegionDetector, RegionParams};
@@ -110,7 +111,7 @@ impl HorizonTracker {
         let last = self.last.as_ref()?;
         let h = self.height;
         let (a, b) = last.line.clip(self.width, h)?;
-        let reach = self.track_half_px as f64 + margin_px;
+        let reach = self.track_half_px as f64 + self.region.follow_reach_px() + margin_px;
         let lo = (a.y.min(b.y) - reach).floor().max(0.0) as u32;
         let hi = ((a.y.max(b.y) + reach).ceil() + 1.0).clamp(0.0, h as f64) as u32;
         Some(lo.min(hi)..hi)
@@ -130,7 +131,7 @@ impl HorizonTracker {
         }
         let last = self.last.as_ref()?;
         let (line, sky) = (last.line, last.sky_point);
-        let h = self.region.refine(frame, &line, &sky, self.track_half_px)?;
+        let h = self.region.follow(frame, &line, &sky, self.track_half_px)?;
         let inside = self
             .region
             .rows_read()
