@@ -208,15 +208,8 @@ impl KneeSearch {
                 let hi = deepest_px.map_or(hi, |b| hi.min(b + below));
                 let t0 = lo.floor();
                 let coarse = grid(0.0, self.p.angle_half_deg, self.p.coarse_step_deg);
-                self.profiles(
-                    frame,
-                    &origin,
-                    &down,
-                    &coarse,
-                    4.0,
-                    t0,
-                    (hi - t0) as usize + 1,
-                );
+                let n = (hi - t0) as usize + 1;
+                self.profiles(frame, &origin, &down, &coarse, 8.0, t0, n);
                 let c = self.first_end(None)?;
                 // fine: about the coarse angle, every pixel along, near the coarse peak
                 let t_c = t0 + c.at as f64;

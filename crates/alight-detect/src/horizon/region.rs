@@ -229,6 +229,20 @@ impl RegionDetector {
     /// # Errors
     /// [`DetectError::FrameSize`] for a frame of another size.
     pub fn detect(&mut self, frame: &GrayImage) -> Result<Option<Horizon>, DetectError> {
+        self.detect_near(frame, None)
+    }
+
+    /// [`RegionDetector::detect`], with a line the horizon was last seen on (a tracker's, with
+    /// its sky point): the ramp's end is also sought near its angle when not found near the
+    /// refined line's (a line along surf or a bank of cloud can be several degrees off).
+    ///
+    /// # Errors
+    /// [`DetectError::FrameSize`] for a frame of another size.
+    pub fn detect_near(
+        &mut self,
+        frame: &GrayImage,
+        last: Option<(Line2, Point2<f64>)>,
+    ) -> Result<Option<Horizon>, DetectError> {
         self.check(frame)?;
         let half = if self.p.profile_half_px > 0 {
             self.p.profile_half_px
@@ -252,24 +266,25 @@ impl RegionDetector {
         }
         self.follows_knee = false;
         if self.p.knee {
-            // the refined line's angle and sky side guide the search, else the best split's
+            // the refined line's angle and sky side guide the search, else the best split's;
+            // then the last line's, if far from that
             let refined = best.as_ref().map(|(_, h, _)| (h.line, h.sky_point));
-            let hint = refined.or_else(|| splits.first().map(|c| (c.line, c.sky_point)));
-            if let Some((line, sky)) = hint {
+            let first = refined.or_else(|| splits.first().map(|c| (c.line, c.sky_point)));
+            let far = |(l, _): &(Line2, Point2<f64>)| {
+                first.is_none_or(|(f, _)| f.angle_to(l) > 1f64.to_radians())
+            };
+            let hints = first.into_iter().chain(last.filter(far));
+            for (line, sky) in hints {
                 // a refined line is the sky's edge, or lies below it (on surf) or just above it
                 // (on the ramp's steepening): the ramp's end is not far below it
+                let deepest = refined.map(|_| KNEE_BELOW_PX);
                 let k = self
                     .knee
-                    .find(
-                        frame,
-                        &line,
-                        &sky,
-                        None,
-                        refined.map(|_| KNEE_BELOW_PX),
-                        self.p.min_contrast,
-                    )
+                    .find(frame, &line, &sky, None, deepest, self.p.min_contrast)
                     .filter(|k| k.confidence >= self.p.min_confidence)
-                    .filter(|k| refined.is_none() || depth_below(&line, &sky, k) <= KNEE_BELOW_PX)
+                    .filter(|k| {
+                        refined.is_none_or(|(l, s)| depth_below(&l, &s, k) <= KNEE_BELOW_PX)
+                    })
                     .filter(|k| self.smooth_sky_over(frame, k));
                 if k.is_some() {
                     self.follows_knee = true;

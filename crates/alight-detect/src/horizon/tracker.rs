@@ -94,7 +94,8 @@ impl HorizonTracker {
             }
         }
         self.since_search = 0;
-        let h = self.region.detect(frame)?;
+        let last = self.last.as_ref().map(|h| (h.line, h.sky_point));
+        let h = self.region.detect_near(frame, last)?;
         self.last = h.clone();
         Ok(h)
     }
