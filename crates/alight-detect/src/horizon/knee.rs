@@ -194,8 +194,8 @@ impl KneeSearch {
         };
         let above = self.reach_above_px();
         let below = (self.p.fall_px + 8) as f64;
-        // the sky ends with the hint's polarity: a visible sky also brightens toward the
-        // horizon, but the ground below it is darker
+        // the sky ends with the polarity of the two regions the hint splits: a visible sky also
+        // brightens toward the horizon, but the ground below it is darker
         self.sign = polarity(frame, hint, &up);
         self.min_contrast = min_contrast;
         let fine_step = self.p.fine_step_deg;
