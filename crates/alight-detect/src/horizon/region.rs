@@ -338,6 +338,27 @@ impl RegionDetector {
         sky_scatter(frame, k).is_some_and(|s| s <= self.p.min_contrast as f64)
     }
 
+    /// When the last whole search kept a ramp's end: the ramp-end search over the whole frame
+    /// from `line` (sky side `sky`), with the whole search's confidence and smooth-sky checks;
+    /// `None` when there is no such track or the search finds none (then search the frame).
+    pub fn recheck_knee(
+        &mut self,
+        frame: &GrayImage,
+        line: &Line2,
+        sky: &Point2<f64>,
+    ) -> Option<Horizon> {
+        if !(self.p.knee && self.follows_knee) {
+            return None;
+        }
+        let k = self
+            .knee
+            .find(frame, line, sky, None, None, self.p.min_contrast)
+            .filter(|k| k.confidence >= self.p.min_confidence)
+            .filter(|k| self.smooth_sky_over(frame, k));
+        self.follows_knee = k.is_some();
+        k
+    }
+
     /// How far toward the sky beyond its band a tracked step may read, pixels.
     pub fn follow_reach_px(&self) -> f64 {
         if self.follows_knee {

@@ -2,7 +2,8 @@
 //! (which tracks on its own). Without one, the region method initialises, then the tracker follows
 //! the last line, searching the whole frame again every `reinit_every` frames and whenever the
 //! tracked fit degrades (a thermal sky's ramp end, when the whole search kept one, is followed on
-//! line-aligned profiles: [`super::knee`]). Abstains when there is no horizon.
+//! line-aligned profiles, and checked every `reinit_every` frames by the ramp-end search over the
+//! whole frame: [`super::knee`]). Abstains when there is no horizon.
 
 use super::prior::{PriorDetector, PriorParams};
 use super::region::{RegionDetector, RegionParams};
@@ -88,6 +89,7 @@ impl HorizonTracker {
     /// # Errors
     /// [`DetectError::FrameSize`] for a frame of another size.
     pub fn step(&mut self, frame: &GrayImage, track: bool) -> Result<Option<Horizon>, DetectError> {
+        let due = track && self.since_search >= self.reinit_every;
         if track {
             if let Some(h) = self.follow_within(frame, 0..frame.height()) {
                 return Ok(Some(h));
@@ -95,7 +97,17 @@ impl HorizonTracker {
         }
         self.since_search = 0;
         let last = self.last.as_ref().map(|h| (h.line, h.sky_point));
-        let h = self.region.detect_near(frame, last)?;
+        // the periodic check of a ramp's end held: the ramp-end search over the whole frame
+        // from the last line (it finds the sky's first end, so a track on surf would move up);
+        // the region method when that fails
+        let rechecked = match (due, last) {
+            (true, Some((line, sky))) => self.region.recheck_knee(frame, &line, &sky),
+            _ => None,
+        };
+        let h = match rechecked {
+            Some(h) => Some(h),
+            None => self.region.detect_near(frame, last)?,
+        };
         self.last = h.clone();
         Ok(h)
     }
