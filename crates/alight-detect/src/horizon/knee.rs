@@ -142,12 +142,10 @@ impl KneeSearch {
         }
     }
 
-    /// The rows of the frame the last [`KneeSearch::find`] read, within the frame.
-    pub fn rows_read(&self, height: u32) -> Option<std::ops::Range<u32>> {
-        let h = height as f64;
-        self.read.map(|(lo, hi)| {
-            lo.floor().clamp(0.0, h) as u32..(hi.floor() + 2.0).clamp(0.0, h) as u32
-        })
+    /// The lowest and highest `v` the last [`KneeSearch::find`] sampled at, pixels (a bilinear
+    /// sample reads the row below its own too).
+    pub fn read(&self) -> Option<(f64, f64)> {
+        self.read
     }
 
     /// How far beyond the tracking band a tracked [`KneeSearch::find`] reads toward the sky
@@ -758,9 +756,12 @@ mod tests {
                 (-1.0..0.3).contains(&e),
                 "from {off} px: mean offset {e:.2} px"
             );
-            let rows = k.rows_read(h).unwrap();
+            let (lo, hi) = k.read().unwrap();
             let v = truth.v_at(w as f64 / 2.0).unwrap();
-            assert!(rows.start as f64 > v - 50.0 && (rows.end as f64) < v + 40.0);
+            assert!(
+                lo > v - 50.0 && hi < v + 40.0,
+                "read {lo:.0}..{hi:.0} about {v:.0}"
+            );
         }
     }
 

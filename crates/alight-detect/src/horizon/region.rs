@@ -281,11 +281,10 @@ impl RegionDetector {
                 let k = self
                     .knee
                     .find(frame, &line, &sky, None, deepest, self.p.min_contrast)
-                    .filter(|k| k.confidence >= self.p.min_confidence)
+                    .filter(|k| self.keeps_knee(frame, k))
                     .filter(|k| {
                         refined.is_none_or(|(l, s)| depth_below(&l, &s, k) <= KNEE_BELOW_PX)
-                    })
-                    .filter(|k| self.smooth_sky_over(frame, k));
+                    });
                 if k.is_some() {
                     self.follows_knee = true;
                     return Ok(k);
@@ -323,10 +322,7 @@ impl RegionDetector {
                 self.p.min_contrast,
             )
             .filter(|k| self.smooth_sky_over(frame, k));
-        self.read = self
-            .knee
-            .rows_read(self.height)
-            .map(|r| (r.start as f64, r.end.saturating_sub(2) as f64));
+        self.read = self.knee.read();
         h
     }
 
@@ -336,6 +332,11 @@ impl RegionDetector {
     /// end, 9.7.
     fn smooth_sky_over(&self, frame: &GrayImage, k: &Horizon) -> bool {
         sky_scatter(frame, k).is_some_and(|s| s <= self.p.min_contrast as f64)
+    }
+
+    /// Whether a whole search keeps a ramp's end: confident enough and a smooth sky over it.
+    fn keeps_knee(&self, frame: &GrayImage, k: &Horizon) -> bool {
+        k.confidence >= self.p.min_confidence && self.smooth_sky_over(frame, k)
     }
 
     /// When the last whole search kept a ramp's end: the ramp-end search over the whole frame
@@ -353,8 +354,7 @@ impl RegionDetector {
         let k = self
             .knee
             .find(frame, line, sky, None, None, self.p.min_contrast)
-            .filter(|k| k.confidence >= self.p.min_confidence)
-            .filter(|k| self.smooth_sky_over(frame, k));
+            .filter(|k| self.keeps_knee(frame, k));
         self.follows_knee = k.is_some();
         k
     }
