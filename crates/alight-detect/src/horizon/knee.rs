@@ -10,8 +10,8 @@
 //!    within 3 deg of it every 0.5 deg and every 8th pixel along them: the line-aligned profiles
 //!    (a Radon transform near the hint's angle);
 //! 2. scans their smoothed derivative from the sky side for the sky's first end, with the
-//!    polarity the hint has across it (a visible sky brightens toward the horizon too, but the
-//!    ground under it is darker). The end is either a step under a flat sky, at a quarter of the
+//!    polarity of the two regions the hint splits (a visible sky brightens toward the horizon
+//!    too, but the ground under it is darker). The end is either a step under a flat sky, at a quarter of the
 //!    profile's strongest, which is the region method's to place, so the search gives up; or a
 //!    *ramp's end*: the sky's derivative 6-20 px above the peak has its sign, is steady (its
 //!    scatter under 35% of it) and is 15% of the peak or more, the peak stands 1.8 times over it
@@ -33,7 +33,7 @@ use super::{Horizon, Method};
 use alight_geometry::fit::fit_line_tls;
 use alight_geometry::Line2;
 use alight_image::GrayImage;
-use nalgebra::{Point2, Vector2};
+use nalgebra::{Point2, Rotation2, Vector2};
 
 /// Parameters of the knee search.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -118,8 +118,12 @@ pub struct KneeSearch {
     sum: Vec<f32>,
     count: Vec<i32>,
     deriv: Vec<Vec<f32>>,
+    /// Stages 4-5's profile, its derivative and the profile reversed.
+    window: Vec<f32>,
+    window_deriv: Vec<f32>,
+    reversed: Vec<f32>,
     read: Option<(f64, f64)>,
-    /// The sign of the ground's brightness over the sky's across the hint (0: either).
+    /// The sign of the mean gray level below the hint less that above it (0: either).
     sign: f32,
     /// The smallest gray-level change across a horizon, of the last call.
     min_contrast: f32,
@@ -136,6 +140,9 @@ impl KneeSearch {
             sum: Vec::new(),
             count: Vec::new(),
             deriv: Vec::new(),
+            window: Vec::new(),
+            window_deriv: Vec::new(),
+            reversed: Vec::new(),
             read: None,
             sign: 0.0,
             min_contrast: 0.0,
@@ -367,6 +374,11 @@ impl KneeSearch {
                     (lo + 1e-9).ceil() as usize,
                     ((hi - 1e-9).floor() as usize).min(n - 1),
                 );
+                if i1 < i0 {
+                    // the interval holds no whole sample
+                    s += s_step;
+                    continue;
+                }
                 let (mut x, mut y) = (
                     (b.x + i0 as f64 * d.x) as f32,
                     (b.y + i0 as f64 * d.y) as f32,
@@ -394,12 +406,10 @@ impl KneeSearch {
                 // the samples per line, as a difference: +1 from i0, -1 after i1
                 self.count[i0] += 1;
                 self.count[i1 + 1] -= 1;
-                if i1 >= i0 {
-                    for i in [i0, i1] {
-                        let y = b.y + i as f64 * d.y;
-                        rlo = rlo.min(y);
-                        rhi = rhi.max(y);
-                    }
+                for i in [i0, i1] {
+                    let y = b.y + i as f64 * d.y;
+                    rlo = rlo.min(y);
+                    rhi = rhi.max(y);
                 }
             }
             s += s_step;
@@ -435,7 +445,8 @@ impl KneeSearch {
     }
 
     /// Stage 2: the first peak from the sky side (within `band`, sample indices, if given) that
-    /// ends the sky, on any angle, with the hint's polarity, when it is a ramp's end. The sky's
+    /// ends the sky, on any angle, with the polarity of the two regions the hint splits, when it
+    /// is a ramp's end. The sky's
     /// first end may instead be a step under a flat sky (a quarter of the profile's strongest
     /// or more, and `min_contrast / 6` per pixel): then `None`, since a step is the region
     /// method's to place and anything below it is not the sky's end.
@@ -443,6 +454,7 @@ impl KneeSearch {
         let p = &self.p;
         let mut best: Option<Peak> = None;
         let mut window = Vec::with_capacity(p.sky_from_px);
+        let mut sorted = Vec::with_capacity(p.sky_from_px);
         for (k, der) in self.deriv.iter().enumerate() {
             let (a0, a1) = self.valid[k];
             let (lo, hi) = band.map_or((a0, a1), |(b0, b1)| (b0.max(a0), b1.min(a1)));
@@ -467,7 +479,9 @@ impl KneeSearch {
                     // the trend's level, and its scatter about a straight trend (a ramp
                     // steepens toward its end)
                     let line = straight(&window);
-                    let base = median(&mut window.clone());
+                    sorted.clear();
+                    sorted.extend_from_slice(&window);
+                    let base = median(&mut sorted);
                     for (j, v) in window.iter_mut().enumerate() {
                         *v = (*v - (line.0 + line.1 * j as f32)).abs();
                     }
@@ -534,13 +548,16 @@ impl KneeSearch {
         const HALF: usize = 16;
         let t0 = t_near.round() - HALF as f64;
         let n = 2 * HALF + 1;
-        let mut prof = Vec::with_capacity(n);
+        let mut prof = std::mem::take(&mut self.window);
         let (a0, a1) = self.aligned(frame, origin, d, (s_lo, s_hi, 1.0), t0, n, &mut prof);
+        self.window = prof;
         if a0 > 2 || a1 < n - 2 {
             return None;
         }
-        let mut der = vec![0f32; n];
-        smoothed_derivative_into(&prof, &mut der);
+        let (prof, der, rev) = (&self.window, &mut self.window_deriv, &mut self.reversed);
+        der.clear();
+        der.resize(n, 0.0);
+        smoothed_derivative_into(prof, der);
         let r = 3;
         let (lo, hi) = (HALF - r, HALF + r);
         let (mut at, mut best) = (HALF, f32::MIN);
@@ -561,10 +578,11 @@ impl KneeSearch {
         };
         let peak = at as f64 + sub;
         // a ramp's end is read from the ground side: reversed, the sea's trend comes first
-        let rev: Vec<f32> = prof.iter().rev().copied().collect();
+        rev.clear();
+        rev.extend(prof.iter().rev());
         let pos = self
             .onset
-            .locate(&rev, (n - 1) as f64 - peak)
+            .locate(rev, (n - 1) as f64 - peak)
             .map_or(peak, |s0| (n - 1) as f64 - s0);
         let k = pos.round().clamp(10.0, (n - 3) as f64) as usize;
         let rise = sign * (prof[k + 2] - prof[k - 10]);
@@ -610,8 +628,7 @@ fn grid(centre: f64, half: f64, step: f64) -> Vec<f64> {
 
 /// `v` turned by `a` radians.
 fn rotate(v: &Vector2<f64>, a: f64) -> Vector2<f64> {
-    let (s, c) = a.sin_cos();
-    Vector2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+    Rotation2::new(a) * v
 }
 
 /// The least-squares line `(a, b)`, `v[j] ~ a + b j`.
@@ -766,7 +783,7 @@ mod tests {
     }
 
     #[test]
-    fn a_step_under_a_flat_sky_or_a_ramp_with_no_end_is_left_alone() {
+    fn a_flat_skys_step_fog_or_a_ramp_against_the_regions_polarity_is_left_alone() {
         let (w, h) = (384, 288);
         let sky = Point2::new(w as f64 / 2.0, 10.0);
         let mut k = KneeSearch::new(KneeParams::default());
@@ -778,10 +795,12 @@ mod tests {
         let fog = |t: f64| 140.0 + 0.4 * t;
         let (img, truth) = frame(w, h, 130.0, 0.5, fog, 1.5);
         assert!(k.find(&img, &truth, &sky, None, None, 6.0).is_none());
-        // a thermal ramp whose end is darker below, against the hint's polarity (a visible sky
-        // brightening toward a dark ground): no ramp's end of the hint's sign
-        let mirrored = |t: f64| 300.0 - thermal(t) - if t > 0.0 { 40.0 } else { 0.0 };
-        let (img, truth) = frame(w, h, 130.0, 0.5, mirrored, 1.5);
+        // a visible sky brightening into a haze band that ends 15 px lower on dark ground: the
+        // sky's rise ends as a thermal one does, but against the polarity of the two regions
+        // (the ground is darker), so it is no ramp's end; the first end of the regions' sign is
+        // the band's foot, a step
+        let hazy = |t: f64| if t < 15.0 { thermal(t) } else { 60.0 };
+        let (img, truth) = frame(w, h, 130.0, 0.5, hazy, 1.5);
         let got = k.find(&img, &truth, &sky, None, None, 6.0);
         assert!(got.is_none(), "{got:?}");
     }
