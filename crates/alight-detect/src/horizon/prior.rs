@@ -16,7 +16,9 @@
 //! a column whose band has a stronger step just above it is left out (the band reaches into an
 //! occluder: a near island's waterline lies a few pixels below the horizon it hides); each inlier
 //! is moved to where its step begins ([`StepOnset`]: the derivative's peak is pulled toward hazy
-//! ground), and the moved points get a consensus of their own at their own scatter.
+//! ground), and the moved points get a consensus of their own at their own scatter; and the
+//! consensus of the horixels above RANSAC's is taken when it leaves fewer of them in its sky
+//! (cloud banks and islands nearer than the horizon show their feet below it: `upper_line`).
 
 use super::profile::{bilinear, sample, stations, StepOnset};
 use super::{Horizon, Method};
@@ -61,6 +63,9 @@ pub struct PriorParams {
     /// Share of the moved points a second consensus above the first needs to be taken instead
     /// (see `upper_consensus`).
     pub upper_share: f64,
+    /// Take the consensus of the horixels above the first consensus instead, when it explains
+    /// the horixels better (see `upper_line`).
+    pub upper_line: bool,
 }
 
 impl Default for PriorParams {
@@ -80,6 +85,7 @@ impl Default for PriorParams {
             onset: true,
             onset_consensus_sigmas: 2.5,
             upper_share: 0.2,
+            upper_line: true,
         }
     }
 }
@@ -93,6 +99,7 @@ impl PriorParams {
             onset: false,
             onset_consensus_sigmas: 0.0,
             upper_share: 0.0,
+            upper_line: false,
             ..PriorParams::default()
         }
     }
@@ -317,18 +324,21 @@ impl PriorDetector {
         {
             return None;
         }
-        let r = ransac_line(
-            &pts,
-            &RansacParams {
-                inlier_threshold_px: self.p.inlier_px,
-                max_iterations: 300,
-                confidence: 0.999,
-                min_inliers: 5,
-                seed: 3,
-            },
-        )
-        .ok()??;
-        let inliers: Vec<Point2<f64>> = r.inliers.iter().map(|&i| pts[i]).collect();
+        let r = ransac_line(&pts, &consensus(self.p.inlier_px, 3)).ok()??;
+        let mut inliers: Vec<Point2<f64>> = r.inliers.iter().map(|&i| pts[i]).collect();
+        if self.p.upper_line {
+            let min_on = (self.p.min_inlier_fraction * st.len() as f64).ceil() as usize;
+            if let Some(up) = upper_line(
+                &pts,
+                &inliers,
+                &r.fit.line,
+                &to_sky,
+                self.p.inlier_px,
+                min_on,
+            ) {
+                inliers = up;
+            }
+        }
         let share = inliers.len() as f64 / st.len().max(1) as f64;
         if share < self.p.min_inlier_fraction {
             return None;
@@ -435,13 +445,7 @@ impl PriorDetector {
         threshold_px: f64,
         to_sky: &Vector2<f64>,
     ) -> Option<Vec<Point2<f64>>> {
-        let params = |seed| RansacParams {
-            inlier_threshold_px: threshold_px,
-            max_iterations: 300,
-            confidence: 0.999,
-            min_inliers: 5,
-            seed,
-        };
+        let params = |seed| consensus(threshold_px, seed);
         let r = ransac_line(points, &params(5)).ok()??;
         let first: Vec<Point2<f64>> = r.inliers.iter().map(|&i| points[i]).collect();
         let rest: Vec<Point2<f64>> = points
@@ -488,6 +492,62 @@ impl PriorDetector {
             -1.0
         }
     }
+}
+
+/// RANSAC's settings for a line of five horixels or more at `threshold_px`, drawn from `seed`.
+fn consensus(threshold_px: f64, seed: u64) -> RansacParams {
+    RansacParams {
+        inlier_threshold_px: threshold_px,
+        max_iterations: 300,
+        confidence: 0.999,
+        min_inliers: 5,
+        seed,
+    }
+}
+
+/// The consensus of the horixels `pts` above the consensus `first` (with `first_inliers`, at
+/// `threshold_px`), when it explains them better. An occluder standing nearer than the horizon
+/// (a cloud bank on the sea, an island) shows its foot below the horizon it hides, so a tilted
+/// line through the feet of two or three of them and part of the horizon can hold more horixels
+/// than the horizon does. But it leaves the horizon's horixels *above* it, in what it calls sky,
+/// while the horizon has the feet below it. So a line scores the horixels on it less those
+/// clearly above it, and the upper consensus is taken when it scores more, holds `min_on`
+/// horixels (a horizon on its own) and has at most a tenth of `first_inliers` above it.
+/// `to_sky` is the unit normal toward the sky.
+fn upper_line(
+    pts: &[Point2<f64>],
+    first_inliers: &[Point2<f64>],
+    first: &Line2,
+    to_sky: &Vector2<f64>,
+    threshold_px: f64,
+    min_on: usize,
+) -> Option<Vec<Point2<f64>>> {
+    let up = |l: &Line2, q: &Point2<f64>| l.signed_distance(q) * l.normal().dot(to_sky).signum();
+    let above: Vec<Point2<f64>> = pts
+        .iter()
+        .copied()
+        .filter(|q| up(first, q) > threshold_px)
+        .collect();
+    if above.len() < 5 {
+        return None;
+    }
+    let r = ransac_line(&above, &consensus(threshold_px, 4)).ok()??;
+    let second = r.fit.line;
+    let on: Vec<Point2<f64>> = pts
+        .iter()
+        .copied()
+        .filter(|q| second.signed_distance(q).abs() <= threshold_px)
+        .collect();
+    let above_second = pts.iter().filter(|q| up(&second, q) > threshold_px).count();
+    let over = first_inliers
+        .iter()
+        .filter(|q| up(&second, q) > threshold_px)
+        .count();
+    let score = |on: usize, above: usize| on as f64 - above as f64;
+    (on.len() >= min_on.max(5)
+        && score(on.len(), above_second) > score(first_inliers.len(), above.len())
+        && over * 10 <= first_inliers.len())
+    .then_some(on)
 }
 
 /// The points of the upper of two parallel edges, when `points` (one per station along a line)
@@ -616,6 +676,55 @@ mod tests {
             widest > 0.6 * band,
             "the band is loose: {widest:.2} of {band:.2}"
         );
+    }
+
+    #[test]
+    fn the_horizon_above_two_banks_feet_is_taken_over_a_line_through_them() {
+        // rendered cloud frame 0005 (seed 31) in points: the horizon at v = 100 but where two
+        // cloud banks nearer than it show their feet 4.5 and 3.1 px below it; every 4 px,
+        // +-0.4 px of scatter
+        let jitter = |i: usize| 0.4 * ((i * 7919 % 13) as f64 / 6.0 - 1.0);
+        let pts: Vec<Point2<f64>> = (0..160)
+            .map(|i| {
+                let u = 4.0 * i as f64;
+                let foot = match u {
+                    u if (50.0..150.0).contains(&u) => 4.5,
+                    u if (175.0..265.0).contains(&u) => 3.1,
+                    _ => 0.0,
+                };
+                Point2::new(u, 100.0 + foot + jitter(i))
+            })
+            .collect();
+        let to_sky = Vector2::new(0.0, -1.0);
+        let params = consensus(1.5, 3);
+        // the case itself: a tilted line through both feet has the larger consensus
+        let r = ransac_line(&pts, &params).unwrap().unwrap();
+        let first: Vec<Point2<f64>> = r.inliers.iter().map(|&i| pts[i]).collect();
+        let level = Line2::from_normal_point(Vector2::new(0.0, 1.0), Point2::new(0.0, 100.0));
+        assert!(
+            r.fit.line.angle_to(&level).to_degrees() > 0.3,
+            "{:?}",
+            r.fit.line
+        );
+        let kept = upper_line(&pts, &first, &r.fit.line, &to_sky, 1.5, 48).unwrap();
+        assert!(kept.iter().all(|q| (q.y - 100.0).abs() < 0.5), "{kept:?}");
+        assert!(kept.len() >= 160 - 48, "{}", kept.len());
+        // the horizon with a remote island's edges above it stays, even with no support asked
+        // of the upper line: a line through the island leaves the horizon in its sky
+        let island: Vec<Point2<f64>> = (0..160)
+            .map(|i| {
+                let u = 4.0 * i as f64;
+                let v = if (300.0..360.0).contains(&u) {
+                    100.0 - 6.0 - 0.05 * (u - 300.0)
+                } else {
+                    100.0
+                };
+                Point2::new(u, v + jitter(i))
+            })
+            .collect();
+        let r = ransac_line(&island, &params).unwrap().unwrap();
+        let first: Vec<Point2<f64>> = r.inliers.iter().map(|&i| island[i]).collect();
+        assert!(upper_line(&island, &first, &r.fit.line, &to_sky, 1.5, 5).is_none());
     }
 
     #[test]
