@@ -15,7 +15,7 @@
 //!    profile's strongest, which is the region method's to place, so the search gives up; or a
 //!    *ramp's end*: the sky's derivative 6-20 px above the peak has its sign, is steady (its
 //!    scatter under 35% of it) and is 15% of the peak or more, the peak stands 1.8 times over it
-//!    and clear of the scatter, the derivative falls to a third within 5 px after it (the sea is
+//!    and three robust standard deviations of the scatter clear of it, the derivative falls to a third within 5 px after it (the sea is
 //!    flat), and no neighbouring angle has more there;
 //! 3. again within half a degree of that angle, every 1/8 deg and every pixel along;
 //! 4. places the knee where the sea's trend ends, read from the ground side: [`StepOnset`] on the
@@ -60,6 +60,9 @@ pub struct KneeParams {
     pub min_step_share: f32,
     /// How many times the sky's trend the peak must be.
     pub min_peak_over_sky: f32,
+    /// How far the peak must stand over the sky's trend, in robust standard deviations of the
+    /// trend's scatter (1.4826 times its median absolute deviation).
+    pub min_peak_over_scatter: f32,
     /// The derivative must fall within this many pixels after the peak...
     pub fall_px: usize,
     /// ...to this share of the peak.
@@ -85,6 +88,7 @@ impl Default for KneeParams {
             max_ramp_scatter: 0.35,
             min_step_share: 0.25,
             min_peak_over_sky: 1.8,
+            min_peak_over_scatter: 3.0,
             fall_px: 5,
             max_fall_share: 0.35,
             segments: 8,
@@ -491,7 +495,7 @@ impl KneeSearch {
                         && base >= p.min_ramp_share * x
                         && scatter <= p.max_ramp_scatter * base;
                     let stands = x >= p.min_peak_over_sky * base.max(0.0)
-                        && x - base > (6.0 * scatter).max(0.3)
+                        && x - base > (p.min_peak_over_scatter * 1.4826 * scatter).max(0.3)
                         && (ramp
                             || (x >= p.min_step_share * strongest[si]
                                 && x >= self.min_contrast / 6.0));
