@@ -7,6 +7,7 @@
 //! at the centre, so it does not grow with the angle); the mean vertical error, the mean of
 //! `|v_detected(u) - v_true(u)|` over the labelled points (InfML-HDD) or over all columns (renders).
 
+use crate::eval_report::{Drawn, Report, Row};
 use crate::horizon::{camera_for, record, Detectors, MethodArg};
 use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
@@ -50,6 +51,10 @@ pub struct EvalArgs {
     /// Write per-frame results as JSON Lines to this file.
     #[arg(long)]
     pub frames_out: Option<PathBuf>,
+    /// Horizon: write a page of the figures to this folder (`report.html`: each frame's error,
+    /// the share within each error, the worst frames drawn).
+    #[arg(long)]
+    pub report: Option<PathBuf>,
 }
 
 struct Item {
@@ -238,6 +243,9 @@ pub fn mean(v: &[f64]) -> f64 {
 }
 
 pub fn run(a: &EvalArgs) -> Result<()> {
+    if a.report.is_some() && !matches!(a.what, What::Horizon) {
+        bail!("--report: horizon sets only (a runway or target set's figures are in its table)");
+    }
     match a.what {
         What::Horizon => run_horizon(a),
         What::Runway => crate::eval_runway::run(a),
@@ -271,6 +279,8 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
         (0, 0, 0, 0, 0, 0);
     let mut faint_found = 0;
     let mut times = Vec::new();
+    let mut rows = Vec::new();
+    let mut frame_height = 0;
     for it in &items {
         let img = alight_image::io::read_gray(&it.path)?;
         let cam = camera_for(&camera, img.width(), img.height(), &mut said)?;
@@ -308,6 +318,20 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
                 .filter_map(|u| line.v_at(u as f64).map(|v| (u as f64, v)))
                 .collect()
         };
+        let drawn = match &it.truth {
+            Truth::Line { line, .. } => Drawn::Line(*line),
+            Truth::Absent { faint: Some(t), .. } => Drawn::Line(*t),
+            Truth::Absent { faint: None, .. } => Drawn::Nothing,
+            Truth::Points(p) => Drawn::Points(p.clone()),
+        };
+        let mut row = Row {
+            name: it.name.clone(),
+            path: it.path.clone(),
+            present: !matches!(it.truth, Truth::Absent { .. }),
+            error: None,
+            found: h.as_ref().map(|d| d.line),
+            truth: drawn,
+        };
         match (&it.truth, &h) {
             (Truth::Absent { .. }, None) => {
                 absent += 1;
@@ -320,6 +344,7 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
                 absent += 1;
                 faint_found += 1;
                 correct += 1;
+                row.error = Some(mean_vertical_error(&d.line, &columns(t)));
             }
             (Truth::Absent { .. }, Some(_)) => {
                 absent += 1;
@@ -350,6 +375,8 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
                 if mv <= 1.0 {
                     correct += 1;
                 }
+                // the set's own measure: Horizon-UAV's bar is on rho
+                row.error = Some(if kind == "render" { mv } else { re });
                 if let (Some(r), Some(p), Some(rr), Some(pp)) = (
                     roll_deg,
                     pitch_deg,
@@ -364,11 +391,14 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
                 total += 1;
                 let mv = mean_vertical_error(&d.line, pts);
                 vert.push(mv);
+                row.error = Some(mv);
                 if mv <= 2.0 {
                     pass += 1;
                 }
             }
         }
+        frame_height = img.height();
+        rows.push(row);
     }
     let n_present = total.max(1) as f64;
     let mut stdout = std::io::stdout().lock();
@@ -410,6 +440,23 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
                 writeln!(stdout, "  {k:28} {x:.4}")?;
             }
         }
+    }
+    if let Some(out) = &a.report {
+        // each set's own bar: Horizon-UAV's rho within 5% of the height, the labelled points'
+        // mean within 2 px, a render's line within 1 px
+        let (metric, bar_px) = match kind {
+            "horizon-uav" => ("rho error", 0.05 * frame_height as f64),
+            "points" => ("mean vertical error", 2.0),
+            _ => ("mean vertical error", 1.0),
+        };
+        let title = format!("alight eval horizon: {}", a.dir.display());
+        let report = Report {
+            title: &title,
+            metric,
+            bar_px,
+        };
+        crate::eval_report::write(out, &report, &summary, &rows)?;
+        eprintln!("report: {}", out.join("report.html").display());
     }
     Ok(())
 }

@@ -3,6 +3,7 @@
 mod camera_file;
 mod campaign;
 mod eval;
+mod eval_report;
 mod eval_runway;
 mod eval_target;
 mod frames;

@@ -78,3 +78,41 @@ fn region_method_on_the_infrared_frames_one_by_one() {
     assert!(f("within_2px_rate") >= 0.87, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
+
+#[test]
+fn the_report_draws_each_frame_and_the_worst() {
+    let out = std::env::temp_dir().join(format!("alight-eval-report-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let run = Command::new(env!("CARGO_BIN_EXE_alight"))
+        .args(["eval", "horizon", "--track", "--json", "--report"])
+        .arg(&out)
+        .arg(data("infrared-horizon"))
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&run.stdout).unwrap();
+    let found = s["with_horizon"].as_u64().unwrap() - s["missed"].as_u64().unwrap();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert_eq!(html.matches("<svg").count(), 2, "two charts");
+    // the first chart's first polyline: one vertex per frame with a line
+    let pts = html
+        .split("<polyline")
+        .nth(1)
+        .and_then(|p| p.split("points=\"").nth(1))
+        .and_then(|p| p.split('"').next())
+        .unwrap();
+    assert_eq!(pts.split_whitespace().count() as u64, found);
+    // six worst frames, each the frame's size, named in the page
+    for k in 1..=6 {
+        let name = format!("worst-{k:02}.png");
+        let img = image::open(out.join(&name)).unwrap();
+        assert_eq!((img.width(), img.height()), (384, 288));
+        assert!(html.contains(&name));
+    }
+    assert!(!out.join("worst-07.png").exists());
+    let _ = std::fs::remove_dir_all(&out);
+}
