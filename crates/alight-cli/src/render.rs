@@ -4,9 +4,9 @@ use crate::{camera_file, overlay};
 use alight_geometry::Camera;
 use alight_sim::render::RenderParams;
 use alight_sim::scenario::{
-    frame_rng, horizon_scene, runway_scene, runway_sequence_scene, shoot, target_scene,
-    HorizonOptions, Look, Occlusion, RunwayOptions, SensorChoice, SequenceStep, Surface,
-    TargetOptions,
+    frame_rng, horizon_scene, horizon_sequence_scene, runway_scene, runway_sequence_scene, shoot,
+    target_scene, HorizonOptions, Look, Occlusion, RunwayOptions, SensorChoice, SequenceStep,
+    Surface, TargetOptions,
 };
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
@@ -99,6 +99,11 @@ pub struct RenderArgs {
     /// Horizon: no attitude-sensor noise (the prior equals the truth).
     #[arg(long)]
     no_vibration: bool,
+    /// Horizon: sequences of this many frames of one scene, the camera vibrating about the
+    /// attitude the sensor reports (Kim et al.'s tracking experiment; score with `alight eval
+    /// horizon --track`); default 1, independent frames.
+    #[arg(long, default_value_t = 1)]
+    sequence_length: u64,
     /// Runway: width, metres.
     #[arg(long, default_value_t = 30.0)]
     runway_width_m: f64,
@@ -123,6 +128,10 @@ pub struct RenderArgs {
     #[arg(long, default_value = "t")]
     marker: String,
 }
+
+/// Mixed into the seed for a horizon sequence's per-frame draws (vibration, noise), so that they
+/// differ from the scenes' own.
+const SEQUENCE_FRAMES: u64 = 0x5EC0_F4A3;
 
 fn default_camera(kind: Kind) -> Result<Camera> {
     Ok(match kind {
@@ -159,6 +168,9 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         None => default_camera(a.kind)?,
     };
     check_fraction(a.no_horizon_fraction, "no-horizon-fraction")?;
+    if a.sequence_length == 0 {
+        bail!("--sequence-length 0: must be 1 frame or more");
+    }
     check_fraction(a.no_target_fraction, "no-target-fraction")?;
     if !(1..=8).contains(&a.supersample) {
         bail!("--supersample {}: must be 1..8", a.supersample);
@@ -256,7 +268,20 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         let mut rng = frame_rng(a.seed, i);
         let (scene, truth_json) = match a.kind {
             Kind::Horizon => {
-                let (s, t) = horizon_scene(&camera, &horizon, &mut rng, &name);
+                let (s, t) = if a.sequence_length <= 1 {
+                    horizon_scene(&camera, &horizon, &mut rng, &name)
+                } else {
+                    // the scene is the independent set's frame of the sequence's number; the
+                    // vibration and the noise are this frame's
+                    rng = frame_rng(a.seed ^ SEQUENCE_FRAMES, i);
+                    horizon_sequence_scene(
+                        &camera,
+                        &horizon,
+                        &frame_rng(a.seed, i / a.sequence_length),
+                        &mut rng,
+                        &name,
+                    )
+                };
                 (s, serde_json::to_value(t)?)
             }
             Kind::Runway => {

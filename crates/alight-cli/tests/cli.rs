@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{alight, tmp};
+use common::{alight, run_ok, tmp};
 use std::path::{Path, PathBuf};
 
 fn small_camera(dir: &Path) -> PathBuf {
@@ -168,6 +168,7 @@ fn bad_input_gives_one_line_error_naming_it_and_exit_2() {
     }
     for args in [
         &["render", "horizon", "--no-horizon-fraction", "2"][..],
+        &["render", "horizon", "--sequence-length", "0"][..],
         &["render", "teapot"][..],
         &["render", "target", "--altitude-range-m", "5,2"][..],
     ] {
@@ -329,4 +330,49 @@ fn horizon_reads_a_y4m_stream_and_names_the_broken_frame() {
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(err.contains("-: frame 2"), "{err}");
     std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn a_horizon_sequence_is_one_scene_vibrating() {
+    // two sequences of three frames: within one, the same world and reported attitude, the
+    // camera's own attitude moving by the vibration (+-0.5 deg of roll); the first frame of
+    // the second sequence is the independent set's frame 1
+    let dir = tmp("sequence");
+    let truths = |d: &Path| -> Vec<serde_json::Value> {
+        std::fs::read_to_string(d.join("truth.jsonl"))
+            .unwrap()
+            .lines()
+            .map(|l| serde_json::from_str(l).unwrap())
+            .collect()
+    };
+    let render = |out: &Path, extra: &[&str]| {
+        run_ok(
+            alight()
+                .args(["render", "horizon", "--supersample", "1", "--out"])
+                .arg(out)
+                .args(extra),
+        );
+    };
+    render(
+        &dir.join("seq"),
+        &["--count", "6", "--sequence-length", "3"],
+    );
+    render(&dir.join("ind"), &["--count", "2"]);
+    let seq = truths(&dir.join("seq"));
+    let ind = truths(&dir.join("ind"));
+    assert_eq!(seq.len(), 6);
+    let f = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();
+    for s in [&seq[0..3], &seq[3..6]] {
+        for k in ["prior_roll_deg", "prior_pitch_deg", "height_m", "yaw_deg"] {
+            assert!(s.iter().all(|t| f(t, k) == f(&s[0], k)), "{k} moved: {s:?}");
+        }
+        for t in s {
+            assert!((f(t, "roll_deg") - f(t, "prior_roll_deg")).abs() <= 0.5 + 1e-9);
+        }
+        assert!(s
+            .windows(2)
+            .all(|w| f(&w[0], "roll_deg") != f(&w[1], "roll_deg")));
+    }
+    assert_eq!(f(&seq[3], "prior_roll_deg"), f(&ind[1], "prior_roll_deg"));
+    assert_ne!(f(&seq[0], "prior_roll_deg"), f(&seq[3], "prior_roll_deg"));
 }

@@ -10,7 +10,8 @@ use alight_geometry::frames::Mount;
 use alight_geometry::{Camera, Line2};
 use alight_sim::render::RenderParams;
 use alight_sim::scenario::{
-    frame_rng, horizon_scene, shoot, HorizonOptions, Look, Occlusion, Surface,
+    frame_rng, horizon_scene, horizon_sequence_scene, shoot, HorizonOptions, Look, Occlusion,
+    Surface,
 };
 use alight_sim::truth::HorizonTruth;
 
@@ -140,17 +141,10 @@ fn paper_kind(
         let img = shoot(&scene, &cam, &RenderParams { supersample: 3 }, &mut rng).unwrap();
         let band = PriorParams::band_for_error(&cam, truth.prior_error_deg.to_radians(), 3.0);
         let prior = prior_of(&cam, &truth);
-        let exact = truth.line.as_ref().map(|t| Line2::new(t.rho, t.theta));
         for (det, (right, roll_err, pitch_err)) in dets.iter_mut().zip(out.iter_mut()) {
             det.set_band_px(band);
             let found = det.detect(&img, prior, false).unwrap();
-            let close = |h: &Horizon| {
-                exact.is_some_and(|t| mean_vertical_error(&h.line, &t, cam.width) <= 1.0)
-            };
-            *right += match &found {
-                Some(h) => close(h),
-                None => !truth.present,
-            } as usize;
+            *right += is_right(&found, &truth, &cam) as usize;
             if let (Some(h), true) = (&found, truth.present) {
                 let (r, p) = attitude_errors(&cam, h, &truth);
                 roll_err.push(r);
@@ -159,6 +153,16 @@ fn paper_kind(
         }
     }
     out
+}
+
+/// Whether a detection is right: a line within 1 px on average over the columns of the truth's
+/// (the horizon's, or a faint one's), or an abstention where no horizon counts.
+fn is_right(found: &Option<Horizon>, truth: &HorizonTruth, cam: &Camera) -> bool {
+    let exact = truth.line.as_ref().map(|t| Line2::new(t.rho, t.theta));
+    match found {
+        Some(h) => exact.is_some_and(|t| mean_vertical_error(&h.line, &t, cam.width) <= 1.0),
+        None => !truth.present,
+    }
 }
 
 fn median(v: &mut [f64]) -> f64 {
@@ -210,4 +214,66 @@ fn the_papers_four_kinds_visible_and_infrared_to_a_pixel() {
         median(&mut rolls) <= 0.1 && median(&mut pitches) <= 0.1,
         "{table}"
     );
+}
+
+#[test]
+fn the_prior_tracker_holds_through_vibration_and_occlusion() {
+    // Kim et al.'s tracking experiment: one scene of each kind, visible and infrared, the camera
+    // vibrating about the attitude the sensor reports (+-0.5 deg of roll, +-3 px) frame to
+    // frame; the prior method in tracking mode (the last inliers' stations in a narrow band,
+    // RANSAC again every 10 frames and when the fit degrades) against the same frames one at a
+    // time. Measured (320x240, 20 frames a scene): tracking 10, 18, 19, 20, 20, 20, 20, 20 of 20
+    // against 10, 20, 20, 20, 20, 20, 20, 20 one at a time (the visible cloud scene's horizon is
+    // as faint as the 1 px bar, either way). Before the tracking band was twice the prior's and
+    // a degraded tracked fit was searched again in the same frame: 8, 17, 17, 20, 20, 20, 20, 16
+    let cam = Camera::from_hfov(320, 240, 60.0).unwrap();
+    let frames = 20;
+    let mut table = String::new();
+    let (mut tracked_total, mut single_total, mut largest_loss) = (0, 0, 0);
+    for (k, occlusion) in [
+        Occlusion::Cloud,
+        Occlusion::Island,
+        Occlusion::Islands,
+        Occlusion::Coast,
+    ]
+    .into_iter()
+    .enumerate()
+    {
+        for look in [Look::Visible, Look::Infrared] {
+            let o = HorizonOptions {
+                occlusion,
+                look,
+                ..HorizonOptions::default()
+            };
+            let base = frame_rng(43, k as u64);
+            let mut tracker = PriorDetector::new(PriorParams::default());
+            let mut single = PriorDetector::new(PriorParams::default());
+            let (mut tracked_right, mut single_right) = (0, 0);
+            for i in 0..frames {
+                let mut rng = frame_rng(44, i);
+                let (scene, truth) = horizon_sequence_scene(&cam, &o, &base, &mut rng, "f");
+                let img = shoot(&scene, &cam, &RenderParams { supersample: 3 }, &mut rng).unwrap();
+                let band =
+                    PriorParams::band_for_error(&cam, truth.prior_error_deg.to_radians(), 3.0);
+                tracker.set_band_px(band);
+                single.set_band_px(band);
+                let prior = prior_of(&cam, &truth);
+                tracked_right +=
+                    is_right(&tracker.detect(&img, prior, true).unwrap(), &truth, &cam) as usize;
+                single_right +=
+                    is_right(&single.detect(&img, prior, false).unwrap(), &truth, &cam) as usize;
+            }
+            table += &format!(
+                "{occlusion:?} {look:?}: tracking {tracked_right}/{frames}, one at a time \
+                 {single_right}/{frames}\n"
+            );
+            largest_loss = largest_loss.max(single_right.saturating_sub(tracked_right));
+            tracked_total += tracked_right;
+            single_total += single_right;
+        }
+    }
+    println!("{table}");
+    // no kind loses more than two frames to tracking, nor all of them together more than four
+    assert!(largest_loss <= 2, "{table}");
+    assert!(tracked_total + 4 >= single_total, "{table}");
 }

@@ -412,6 +412,31 @@ pub fn horizon_scene(
     rng: &mut ChaCha8Rng,
     frame: &str,
 ) -> (Scene, HorizonTruth) {
+    horizon_scene_in(camera, o, rng, None, frame)
+}
+
+/// A frame of a vibration sequence, Kim et al.'s tracking experiment: the world, the sensor and
+/// the attitude the attitude sensor reports are drawn from `base` (the same generator for every
+/// frame of the sequence); the camera's vibration about that attitude (with `o.vibration`) and
+/// the sensor's noise from `rng` (this frame's own).
+pub fn horizon_sequence_scene(
+    camera: &Camera,
+    o: &HorizonOptions,
+    base: &ChaCha8Rng,
+    rng: &mut ChaCha8Rng,
+    frame: &str,
+) -> (Scene, HorizonTruth) {
+    let mut world_rng = base.clone();
+    horizon_scene_in(camera, o, &mut world_rng, Some(rng), frame)
+}
+
+fn horizon_scene_in(
+    camera: &Camera,
+    o: &HorizonOptions,
+    rng: &mut ChaCha8Rng,
+    vibration: Option<&mut ChaCha8Rng>,
+    frame: &str,
+) -> (Scene, HorizonTruth) {
     let sensor = sample_sensor(rng, &o.sensor);
     let infrared = match o.look {
         Look::Infrared => true,
@@ -461,10 +486,17 @@ pub fn horizon_scene(
     let prior = Euler { roll, pitch, yaw };
     // Kim et al.'s experiment: +-0.5 deg of roll, +-3 px of horizon height
     let (roll_error, offset_error_px) = (0.5f64.to_radians(), 3.0);
-    let (jr, jp) = (
+    let (mut jr, mut jp) = (
         uni(rng, -roll_error, roll_error),
         uni(rng, -offset_error_px, offset_error_px) / camera.fy,
     );
+    if let Some(v) = vibration {
+        // drawn after the scene's own, so that the scene is the same whatever the frame
+        (jr, jp) = (
+            uni(v, -roll_error, roll_error),
+            uni(v, -offset_error_px, offset_error_px) / camera.fy,
+        );
+    }
     let prior_error = if o.vibration {
         roll_error.max((offset_error_px / camera.fy).atan())
     } else {

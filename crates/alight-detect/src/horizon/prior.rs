@@ -47,6 +47,9 @@ pub struct PriorParams {
     pub min_inlier_fraction: f64,
     /// Re-run the full search every this many tracked frames.
     pub reinit_every: u32,
+    /// Share of the last frame's inlier stations whose horixels must still agree for a tracked
+    /// fit to stand; under it the fit has degraded, and the frame is searched in the whole band.
+    pub track_min_share: f64,
     /// Half-width of the second, narrow pass around the first fit, pixels.
     pub refine_band_px: f64,
     /// The horixel is the first local maximum from the sky side at this share of the column's
@@ -79,6 +82,7 @@ impl Default for PriorParams {
             inlier_px: 1.5,
             min_inlier_fraction: 0.3,
             reinit_every: 10,
+            track_min_share: 0.8,
             refine_band_px: 3.0,
             first_step_share: Some(0.25),
             occluder_share: Some(0.5),
@@ -152,9 +156,14 @@ impl PriorDetector {
     }
 
     /// Sets the search band's half-width around the prior, pixels (see
-    /// [`PriorParams::band_for_error`]).
+    /// [`PriorParams::band_for_error`]), and the tracking band's to twice that: where the
+    /// attitude sensor's error keeps each frame's horizon within the band of its prior, the
+    /// horizon moves from one frame to the next by up to twice as much (the two frames' errors
+    /// the opposite ways). Narrower, a vibrating camera's horizon left the band at the line's
+    /// ends, and the tracked fit took the edge still in it.
     pub fn set_band_px(&mut self, band_px: f64) {
         self.p.band_px = band_px;
+        self.p.track_band_px = 2.0 * band_px;
     }
 
     /// Forgets the track.
@@ -183,26 +192,47 @@ impl PriorDetector {
         prior: Option<(Line2, Point2<f64>)>,
         track: bool,
     ) -> Result<Option<Horizon>, DetectError> {
-        let tracking = track && self.last.is_some() && self.tracked < self.p.reinit_every;
-        let (line, sky, band, only) = match (&self.last, tracking, prior) {
-            (Some((l, s, cols)), true, _) => (*l, *s, self.p.track_band_px, Some(cols.clone())),
-            (_, _, Some((l, s))) => (l, s, self.p.band_px, None),
-            (Some((l, s, _)), _, None) => (*l, *s, self.p.band_px, None),
-            (None, _, None) => return Ok(None),
+        let tracking = track && self.tracked < self.p.reinit_every;
+        if let (true, Some((last, last_sky, cols))) = (tracking, self.last.clone()) {
+            let band = self.p.track_band_px;
+            if let Some(f) = self.search(frame, last, last_sky, band, Some(&cols)) {
+                if f.3 >= self.p.track_min_share {
+                    return Ok(Some(self.keep(f, true)));
+                }
+            }
+            // the tracked fit degraded (the horizon left the narrow band at some of the last
+            // inliers' stations, or an occluder moved over them): the whole band, this frame
+        }
+        let (line, sky) = match (prior, &self.last) {
+            (Some(p), _) => p,
+            (None, Some((l, s, _))) => (*l, *s),
+            (None, None) => return Ok(None),
         };
-        let Some((mut fit, mut inliers, to_sky, share)) =
-            self.fit_band(frame, line, sky, band, only.as_deref())
-        else {
-            self.reset();
-            return Ok(None);
-        };
+        match self.search(frame, line, sky, self.p.band_px, None) {
+            Some(f) => Ok(Some(self.keep(f, false))),
+            None => {
+                self.reset();
+                Ok(None)
+            }
+        }
+    }
+
+    /// Stages 2-4 in a band of `band` pixels around `line` (at the stations `only` keeps), then
+    /// the second pass in a narrow band around that fit and the onset: the fit, its inliers, the
+    /// unit normal toward the sky and the first pass's inlier share.
+    fn search(
+        &self,
+        frame: &GrayImage,
+        line: Line2,
+        sky: Point2<f64>,
+        band: f64,
+        only: Option<&[f64]>,
+    ) -> Option<BandFit> {
+        let (mut fit, mut inliers, to_sky, share) = self.fit_band(frame, line, sky, band, only)?;
         // a second pass in a narrow band around the first fit, at its inlier stations (the
         // tracking step of Kim et al., within the frame): the horixels of the faint horizon are
         // taken where the first fit says it is, and stray maxima of the wide band drop out
-        let cols: Vec<f64> = inliers
-            .iter()
-            .map(|p| fit.line.direction().dot(&p.coords))
-            .collect();
+        let cols = along(&fit.line, &inliers);
         let near = Point2::from(inliers[0].coords + to_sky * 20.0);
         if let Some((f2, i2, _, _)) =
             self.fit_band(frame, fit.line, near, self.p.refine_band_px, Some(&cols))
@@ -218,24 +248,26 @@ impl PriorDetector {
                 inliers = moved;
             }
         }
+        Some((fit, inliers, to_sky, share))
+    }
+
+    /// The horizon of a search, kept as the track (`tracked`: found in the tracking band).
+    fn keep(&mut self, (fit, inliers, to_sky, share): BandFit, tracked: bool) -> Horizon {
         let n = fit.line.normal();
         let centre =
             inliers.iter().fold(Vector2::zeros(), |a, p| a + p.coords) / inliers.len() as f64;
         let sky_point = Point2::from(centre + n * if n.dot(&to_sky) > 0.0 { 20.0 } else { -20.0 });
-        let cols = inliers
-            .iter()
-            .map(|p| fit.line.direction().dot(&p.coords))
-            .collect();
-        self.tracked = if tracking { self.tracked + 1 } else { 0 };
+        let cols = along(&fit.line, &inliers);
+        self.tracked = if tracked { self.tracked + 1 } else { 0 };
         self.last = Some((fit.line, sky_point, cols));
-        Ok(Some(Horizon {
+        Horizon {
             line: fit.line,
             covariance: fit.covariance,
             sky_point,
             confidence: share.min(1.0),
             inliers,
             method: Method::Prior,
-        }))
+        }
     }
 
     /// Stages 2-4 in a band of `band` pixels around `line` (at the stations `only` keeps, when
@@ -492,6 +524,12 @@ impl PriorDetector {
             -1.0
         }
     }
+}
+
+/// The positions of `points` along `line` (their stations), pixels.
+fn along(line: &Line2, points: &[Point2<f64>]) -> Vec<f64> {
+    let dir = line.direction();
+    points.iter().map(|p| dir.dot(&p.coords)).collect()
 }
 
 /// RANSAC's settings for a line of five horixels or more at `threshold_px`, drawn from `seed`.
