@@ -238,8 +238,13 @@ pub fn median(v: &mut [f64]) -> f64 {
     v[v.len() / 2]
 }
 
+/// The mean of `v`; NaN (`null` in the JSON summary) when there is nothing to average, as
+/// [`median`].
 pub fn mean(v: &[f64]) -> f64 {
-    v.iter().sum::<f64>() / v.len().max(1) as f64
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v.iter().sum::<f64>() / v.len() as f64
 }
 
 pub fn run(a: &EvalArgs) -> Result<()> {
