@@ -222,10 +222,10 @@ fn the_prior_tracker_holds_through_vibration_and_occlusion() {
     // vibrating about the attitude the sensor reports (+-0.5 deg of roll, +-3 px) frame to
     // frame; the prior method in tracking mode (the last inliers' stations in a narrow band,
     // RANSAC again every 10 frames and when the fit degrades) against the same frames one at a
-    // time. Measured (320x240, 20 frames a scene): tracking 10, 18, 19, 20, 20, 20, 20, 20 of 20
-    // against 10, 20, 20, 20, 20, 20, 20, 20 one at a time (the visible cloud scene's horizon is
-    // as faint as the 1 px bar, either way). Before the tracking band was twice the prior's and
-    // a degraded tracked fit was searched again in the same frame: 8, 17, 17, 20, 20, 20, 20, 16
+    // time. Measured (320x240, 20 frames a scene): tracking 10, 20, 20, 20, 20, 20, 20, 20 of 20,
+    // the same as one at a time (the visible cloud scene's horizon is as faint as the 1 px bar,
+    // either way). Before the tracking band was twice the prior's and a degraded tracked fit was
+    // searched again in the same frame: 8, 17, 17, 20, 20, 20, 20, 16
     let cam = Camera::from_hfov(320, 240, 60.0).unwrap();
     let frames = 20;
     let mut table = String::new();
@@ -273,7 +273,7 @@ fn the_prior_tracker_holds_through_vibration_and_occlusion() {
         }
     }
     println!("{table}");
-    // no kind loses more than two frames to tracking, nor all of them together more than four
-    assert!(largest_loss <= 2, "{table}");
-    assert!(tracked_total + 4 >= single_total, "{table}");
+    // no kind loses more than a frame to tracking, nor all of them together more than two
+    assert!(largest_loss <= 1, "{table}");
+    assert!(tracked_total + 2 >= single_total, "{table}");
 }

@@ -195,8 +195,19 @@ impl PriorDetector {
         let tracking = track && self.tracked < self.p.reinit_every;
         if let (true, Some((last, last_sky, cols))) = (tracking, self.last.clone()) {
             let band = self.p.track_band_px;
+            // and as many horixels as a fresh fit needs of the whole line's stations: kept from
+            // frame to frame, the stations could dwindle to a handful that still agreed
+            let all = stations(
+                &last,
+                frame.width(),
+                frame.height(),
+                self.p.column_step_px,
+                1.0,
+            )
+            .len();
+            let enough = |n: usize| n as f64 >= self.p.min_inlier_fraction * all as f64;
             if let Some(f) = self.search(frame, last, last_sky, band, Some(&cols)) {
-                if f.3 >= self.p.track_min_share {
+                if f.3 >= self.p.track_min_share && enough(f.1.len()) {
                     return Ok(Some(self.keep(f, true)));
                 }
             }
