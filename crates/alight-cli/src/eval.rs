@@ -337,19 +337,24 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
             found: h.as_ref().map(|d| d.line),
             truth: drawn,
         };
+        // the error of a line found on a horizon too faint to count
+        let faint_error = match (&it.truth, &h) {
+            (Truth::Absent { faint: Some(t), .. }, Some(d)) => {
+                Some(mean_vertical_error(&d.line, &columns(t)))
+            }
+            _ => None,
+        };
         match (&it.truth, &h) {
             (Truth::Absent { .. }, None) => {
                 absent += 1;
                 correct += 1;
             }
             // a horizon too faint to count, found where it is: right, and no false alarm
-            (Truth::Absent { faint: Some(t), .. }, Some(d))
-                if mean_vertical_error(&d.line, &columns(t)) <= 1.0 =>
-            {
+            (Truth::Absent { .. }, Some(_)) if faint_error.is_some_and(|e| e <= 1.0) => {
                 absent += 1;
                 faint_found += 1;
                 correct += 1;
-                row.error = Some(mean_vertical_error(&d.line, &columns(t)));
+                row.error = faint_error;
             }
             (Truth::Absent { .. }, Some(_)) => {
                 absent += 1;

@@ -7,8 +7,9 @@
 //! (2) every `column_step_px` columns, the derivative of Gaussian along the normal direction at
 //! offsets within `band_px` of the line, the strongest response kept as that column's horixel
 //! (sub-pixel by a parabola through the peak); (3) RANSAC; (4) TLS on the inliers. In tracking mode
-//! only the last inlier columns are searched, in a narrower band, until the fit degrades or every
-//! `reinit_every` frames, when all columns are searched again.
+//! only the last inlier columns are searched, in a band around the last line, until the fit
+//! degrades (then the whole band around the prior, in the same frame) or every `reinit_every`
+//! frames, when all columns are searched again.
 //!
 //! [`PriorParams::paper`] is that method as published. [`PriorParams::default`] adds what the
 //! renders showed it needs, each measured (README, "Horizon"): the horixel is the *first* strong
@@ -33,7 +34,8 @@ use nalgebra::{Point2, Vector2};
 pub struct PriorParams {
     /// Half-width of the search band around the prior, pixels (the paper's 30).
     pub band_px: f64,
-    /// Half-width of the band around the last line in tracking mode, pixels.
+    /// Half-width of the band around the last line in tracking mode, pixels
+    /// ([`PriorDetector::set_band_px`] sets it to twice the prior's band).
     pub track_band_px: f64,
     /// Sampling interval along the line, pixels.
     pub column_step_px: f64,
@@ -193,25 +195,14 @@ impl PriorDetector {
         track: bool,
     ) -> Result<Option<Horizon>, DetectError> {
         let tracking = track && self.tracked < self.p.reinit_every;
-        if let (true, Some((last, last_sky, cols))) = (tracking, self.last.clone()) {
+        if let (true, Some((last, last_sky, cols))) = (tracking, &self.last) {
             let band = self.p.track_band_px;
-            // and as many horixels as a fresh fit needs of the whole line's stations: kept from
-            // frame to frame, the stations could dwindle to a handful that still agreed
-            let all = stations(
-                &last,
-                frame.width(),
-                frame.height(),
-                self.p.column_step_px,
-                1.0,
-            )
-            .len();
-            let enough = |n: usize| n as f64 >= self.p.min_inlier_fraction * all as f64;
-            if let Some(f) = self.search(frame, last, last_sky, band, Some(&cols)) {
-                if f.3 >= self.p.track_min_share && enough(f.1.len()) {
+            if let Some(f) = self.search(frame, *last, *last_sky, band, Some(cols)) {
+                if f.3 >= self.p.track_min_share {
                     return Ok(Some(self.keep(f, true)));
                 }
             }
-            // the tracked fit degraded (the horizon left the narrow band at some of the last
+            // the tracked fit degraded (the horizon left the tracking band at some of the last
             // inliers' stations, or an occluder moved over them): the whole band, this frame
         }
         let (line, sky) = match (prior, &self.last) {
@@ -301,6 +292,9 @@ impl PriorDetector {
             self.p.column_step_px,
             1.0,
         );
+        // a fit needs its share of the whole line's stations, however few it searched: kept from
+        // frame to frame, the tracked stations could dwindle to a handful that still agreed
+        let needed = self.p.min_inlier_fraction * st.len() as f64;
         if let Some(cols) = only {
             // the inlier stations of the last frame, by their position along the line
             st.retain(|p| {
@@ -383,7 +377,7 @@ impl PriorDetector {
             }
         }
         let share = inliers.len() as f64 / st.len().max(1) as f64;
-        if share < self.p.min_inlier_fraction {
+        if share < self.p.min_inlier_fraction || (inliers.len() as f64) < needed {
             return None;
         }
         let fit = fit_line_tls(&inliers).ok()?;
@@ -758,13 +752,14 @@ mod tests {
         let kept = upper_line(&pts, &first, &r.fit.line, &to_sky, 1.5, 48).unwrap();
         assert!(kept.iter().all(|q| (q.y - 100.0).abs() < 0.5), "{kept:?}");
         assert!(kept.len() >= 160 - 48, "{}", kept.len());
-        // the horizon with a remote island's edges above it stays, even with no support asked
-        // of the upper line: a line through the island leaves the horizon in its sky
+        // the horizon with a remote island's flat top 6 px above it stays, with no support
+        // asked of the upper line: all the horizon lies below that top, so only the score (15
+        // horixels on it against the horizon's 145 less 15 above) keeps the horizon
         let island: Vec<Point2<f64>> = (0..160)
             .map(|i| {
                 let u = 4.0 * i as f64;
                 let v = if (300.0..360.0).contains(&u) {
-                    100.0 - 6.0 - 0.05 * (u - 300.0)
+                    94.0
                 } else {
                     100.0
                 };
