@@ -174,8 +174,9 @@ fn median(v: &mut [f64]) -> f64 {
 fn the_papers_four_kinds_visible_and_infrared_to_a_pixel() {
     // Kim et al.'s kinds (cloud; a near island; near and remote islands; a near coast with
     // boats), each visible and infrared, with their noise (+-0.5 deg roll, +-3 px) and the band
-    // derived from that error, 25 frames a kind at 320x240. Measured: ours 24-25 of 25 a kind,
-    // the paper's method 21-25; median roll 0.010-0.026 deg, pitch 0.012-0.036 deg.
+    // derived from that error, 25 frames a kind at 320x240. Measured: ours 25 of 25 on every
+    // kind (24-25 before the onset's far search), the paper's method 21-25; median roll
+    // 0.010-0.023 deg, pitch 0.012-0.035 deg.
     let count = 25;
     let mut table = String::new();
     let (mut rolls, mut pitches) = (vec![], vec![]);
@@ -222,9 +223,9 @@ fn the_prior_tracker_holds_through_vibration_and_occlusion() {
     // vibrating about the attitude the sensor reports (+-0.5 deg of roll, +-3 px) frame to
     // frame; the prior method in tracking mode (the last inliers' stations in a narrow band,
     // RANSAC again every 10 frames and when the fit degrades) against the same frames one at a
-    // time. Measured (320x240, 20 frames a scene): tracking 10, 20, 20, 20, 20, 20, 20, 20 of 20,
-    // the same as one at a time (the visible cloud scene's horizon is as faint as the 1 px bar,
-    // either way). Before the tracking band was twice the prior's and a degraded tracked fit was
+    // time. Measured (320x240, 20 frames a scene): tracking 11, 20, 20, 19, 20, 20, 20, 20 of 20,
+    // one at a time 11, 20, 20, 20, 20, 20, 20, 20 (the visible cloud scene's horizon is as faint
+    // as the 1 px bar, either way; 10 and 10 before the onset's far search). Before the tracking band was twice the prior's and a degraded tracked fit was
     // searched again in the same frame: 8, 17, 17, 20, 20, 20, 20, 16
     let cam = Camera::from_hfov(320, 240, 60.0).unwrap();
     let frames = 20;

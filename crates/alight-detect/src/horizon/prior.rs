@@ -17,7 +17,8 @@
 //! a column whose band has a stronger step just above it is left out (the band reaches into an
 //! occluder: a near island's waterline lies a few pixels below the horizon it hides); each inlier
 //! is moved to where its step begins ([`StepOnset`]: the derivative's peak is pulled toward hazy
-//! ground), and the moved points get a consensus of their own at their own scatter; and the
+//! ground; where that fit lies on its search's sky end, further up), and the moved points get a
+//! consensus of their own at their own scatter; and the
 //! consensus of the horixels above RANSAC's is taken when it leaves fewer of them in its sky
 //! (cloud banks and islands nearer than the horizon show their feet below it: `upper_line`).
 
@@ -405,8 +406,11 @@ impl PriorDetector {
 
     /// Moves each inlier to where its step begins along the normal ([`StepOnset`]), takes the
     /// moved points' own consensus at their own scatter, and fits them again; `None` (the
-    /// inliers as they were) when fewer than half could be moved. `to_sky` is the unit normal
-    /// toward the sky.
+    /// inliers as they were) when fewer than half could be moved. An inlier whose step seems to
+    /// begin beyond the search's reach toward the sky is sought again further up
+    /// ([`StepOnset::locate_far`]: below a faint horizon the ground grows out of the haze and
+    /// pulls the derivative's peak down), and joins the last fit where it agrees with it.
+    /// `to_sky` is the unit normal toward the sky.
     fn onset_fit(
         &self,
         frame: &GrayImage,
@@ -418,6 +422,7 @@ impl PriorDetector {
         let down = -to_sky;
         let mut prof = Vec::with_capacity(2 * HALF as usize + 1);
         let mut moved = Vec::with_capacity(inliers.len());
+        let mut far = Vec::new();
         for q in inliers {
             // the profile is centred on the line's foot, so that a stray point keeps its window
             let foot = q - line.normal() * line.signed_distance(q);
@@ -425,8 +430,14 @@ impl PriorDetector {
                 continue;
             }
             let peak = HALF as f64 + (q - foot).dot(&down);
-            if let Some(o) = self.onset.locate(&prof, peak) {
-                moved.push(foot + down * (o - HALF as f64));
+            match self.onset.locate_or_sky_end(&prof, peak) {
+                Ok(o) => moved.push(foot + down * (o - HALF as f64)),
+                Err(true) => {
+                    if let Some(o) = self.onset.locate_far(&prof, peak) {
+                        far.push(foot + down * (o - HALF as f64));
+                    }
+                }
+                Err(false) => {}
             }
         }
         if moved.len() < 5 || moved.len() * 2 < inliers.len() {
@@ -459,12 +470,13 @@ impl PriorDetector {
             .collect();
         res.sort_by(f64::total_cmp);
         let keep = (3.0 * 1.4826 * res[res.len() / 2]).max(0.5);
-        let kept: Vec<Point2<f64>> = moved
-            .iter()
-            .copied()
-            .filter(|q| f.line.signed_distance(q).abs() <= keep)
-            .collect();
-        if kept.len() >= 5 && kept.len() < moved.len() {
+        // the points sought further up join only here: on a clean horizon under a steepening
+        // sky a few of them land 2-3 px up together, and the upper consensus took them as an
+        // occluder's second edge
+        let within = |q: &&Point2<f64>| f.line.signed_distance(q).abs() <= keep;
+        let moved_within = moved.iter().filter(within).count();
+        let kept: Vec<Point2<f64>> = moved.iter().chain(&far).filter(within).copied().collect();
+        if kept.len() >= 5 && (moved_within < moved.len() || kept.len() > moved_within) {
             f = fit_line_tls(&kept).ok()?;
             moved = kept;
         }

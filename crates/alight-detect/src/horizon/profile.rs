@@ -199,10 +199,14 @@ const ONSET_HALF: i64 = 6;
 /// How far above (sky side) and below the peak `s0` is sought, pixels.
 const ONSET_UP: f64 = 2.5;
 const ONSET_DOWN: f64 = 1.0;
+/// How far above the peak [`StepOnset::locate_far`] seeks `s0`, its window reaching as much
+/// further toward the sky: ground growing out of haze below a faint horizon pulls the peak
+/// 2-4 px down.
+const ONSET_UP_FAR: f64 = 4.5;
 
 impl Default for StepOnset {
     fn default() -> Self {
-        let reach = ONSET_HALF as f64 + ONSET_UP + ONSET_DOWN + 1.0;
+        let reach = ONSET_HALF as f64 + 2.0 * ONSET_UP_FAR - ONSET_UP + ONSET_DOWN + 1.0;
         let n = (reach / ONSET_LATTICE).ceil() as i64;
         let table = ONSET_SIGMAS
             .iter()
@@ -225,9 +229,35 @@ impl StepOnset {
     /// 0.05 px. `None` when the window is short or the best fit lies on the search's end (no
     /// step of that form there), so that callers keep the peak.
     pub fn locate(&self, p: &[f32], peak: f64) -> Option<f64> {
+        self.locate_or_sky_end(p, peak).ok()
+    }
+
+    /// As [`StepOnset::locate`], with `Err(true)` when the best fit lay on the search's sky end
+    /// (the step may begin further up: [`StepOnset::locate_far`]), `Err(false)` otherwise.
+    pub fn locate_or_sky_end(&self, p: &[f32], peak: f64) -> Result<f64, bool> {
+        match self.search(p, peak, ONSET_UP) {
+            Some(Fit::Inside(s0)) => Ok(s0),
+            Some(Fit::SkyEnd) => Err(true),
+            _ => Err(false),
+        }
+    }
+
+    /// Where the step begins, sought up to [`ONSET_UP_FAR`] above `peak` (the window reaching as
+    /// much further toward the sky); `None` as for [`StepOnset::locate`].
+    pub fn locate_far(&self, p: &[f32], peak: f64) -> Option<f64> {
+        match self.search(p, peak, ONSET_UP_FAR)? {
+            Fit::Inside(s0) => Some(s0),
+            _ => None,
+        }
+    }
+
+    /// The least-squares `s0` within `up` px above and [`ONSET_DOWN`] below `peak`, the window
+    /// reaching `up - ONSET_UP` px further toward the sky than [`ONSET_HALF`].
+    fn search(&self, p: &[f32], peak: f64, up: f64) -> Option<Fit> {
         let n = p.len() as i64;
         let c = peak.round() as i64;
-        let (lo, hi) = ((c - ONSET_HALF).max(0), (c + ONSET_HALF).min(n - 1));
+        let extra = (up - ONSET_UP).ceil() as i64;
+        let (lo, hi) = ((c - ONSET_HALF - extra).max(0), (c + ONSET_HALF).min(n - 1));
         if hi - lo < 8 {
             return None;
         }
@@ -261,7 +291,7 @@ impl StepOnset {
         };
         let per = (1.0 / ONSET_LATTICE).round() as i64;
         let (from, to) = (
-            ((peak - ONSET_UP) / ONSET_LATTICE).ceil() as i64,
+            ((peak - up) / ONSET_LATTICE).ceil() as i64,
             ((peak + ONSET_DOWN) / ONSET_LATTICE).floor() as i64,
         );
         let coarse_step = per / 4;
@@ -285,8 +315,24 @@ impl StepOnset {
                 }
             }
         }
-        (best_q > from + 1 && best_q < to - 1).then_some(best_q as f64 * ONSET_LATTICE)
+        Some(if best_q <= from + 1 {
+            Fit::SkyEnd
+        } else if best_q >= to - 1 {
+            Fit::GroundEnd
+        } else {
+            Fit::Inside(best_q as f64 * ONSET_LATTICE)
+        })
     }
+}
+
+/// Where a [`StepOnset`] search's least squares lies.
+enum Fit {
+    /// Inside the search, at this position on the profile.
+    Inside(f64),
+    /// On its sky end: the step may begin further up.
+    SkyEnd,
+    /// On its ground end: no step of that form.
+    GroundEnd,
 }
 
 /// The standard normal density.
@@ -309,6 +355,12 @@ mod tests {
                 120.0 + 40.0 * (-(x - s0) / 2.5).exp()
             }
         };
+        blurred(scene, sigma, n)
+    }
+
+    /// `scene` sampled every pixel, blurred by a Gaussian `sigma` and averaged over each
+    /// pixel, by quadrature.
+    fn blurred(scene: impl Fn(f64) -> f64, sigma: f64, n: usize) -> Vec<f32> {
         (0..n)
             .map(|k| {
                 let (mut acc, mut wsum) = (0.0, 0.0);
@@ -381,6 +433,69 @@ mod tests {
         let flat = vec![100.0f32; 17];
         assert!(fit.locate(&flat, 8.0).is_none_or(|o| o.is_finite()));
         assert!(fit.locate(&flat[..6], 3.0).is_none(), "too short a window");
+    }
+
+    #[test]
+    fn the_far_search_gives_back_the_onsets_a_faint_hazy_horizons_first_search_drops() {
+        use rand::SeedableRng;
+        // a faint horizon in haze, one column's profile: a 0.5-level jump at s0, then ground
+        // growing out of the haze (slowly at first, 14 levels in all), under 3 levels of noise.
+        // The first search reaches 2.5 px above the derivative's peak, which lies low below
+        // such a horizon: the columns whose step seems to begin beyond that reach are dropped
+        // (their fit lies on the search's sky end), so the onsets kept lie low. Sought again
+        // further up, those columns' onsets lie above the kept ones, and the middle of all
+        // moves toward s0.
+        let fit = StepOnset::default();
+        let s0 = 8.3;
+        let clean = blurred(
+            |x: f64| {
+                let t = x - s0;
+                let ground = 0.5 + 14.0 * (1.0 - (-(t / 2.5).powi(2)).exp());
+                150.0 + 0.05 * x + if t < 0.0 { 0.0 } else { ground }
+            },
+            0.8,
+            17,
+        );
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let (mut first, mut far) = (Vec::new(), Vec::new());
+        let mut sky_end = 0;
+        for _ in 0..400 {
+            let p: Vec<f32> = clean
+                .iter()
+                .map(|v| v + 3.0 * alight_sim::sensor::gaussian(&mut rng) as f32)
+                .collect();
+            let d: Vec<f32> = (1..16).map(|k| (p[k + 1] - p[k - 1]) / 2.0).collect();
+            let k = (0..d.len()).max_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap();
+            let peak = k as f64 + 1.0;
+            match fit.locate_or_sky_end(&p, peak) {
+                Ok(o) => first.push(o - s0),
+                Err(true) => {
+                    sky_end += 1;
+                    far.extend(fit.locate_far(&p, peak).map(|o| o - s0));
+                }
+                Err(false) => {}
+            }
+        }
+        let median = |v: &[f64]| {
+            let mut v = v.to_vec();
+            v.sort_by(f64::total_cmp);
+            v[v.len() / 2]
+        };
+        let all: Vec<f64> = first.iter().chain(&far).copied().collect();
+        let (m_first, m_far, m_all) = (median(&first), median(&far), median(&all));
+        // measured: 49 of 400 on the sky end, medians +1.50 (first), -1.20 (far), +1.35 (all)
+        assert!(
+            sky_end >= 30,
+            "the sky end is a common case: {sky_end} of 400"
+        );
+        assert!(
+            m_first > 0.8,
+            "the first search's onsets lie low: {m_first:+.2}"
+        );
+        assert!(
+            m_far < m_first - 1.5 && m_all < m_first - 0.1,
+            "medians from s0: first {m_first:+.2}, far {m_far:+.2}, all {m_all:+.2}"
+        );
     }
 
     #[test]
