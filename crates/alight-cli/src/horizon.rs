@@ -176,6 +176,22 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             bail!("--height-m {h}: must be a height in metres, 0 or more");
         }
     }
+    for (name, v, max) in [
+        ("--prior-pitch-deg", a.prior_pitch_deg, 90.0),
+        ("--prior-roll-deg", a.prior_roll_deg, 180.0),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v.abs() <= max) {
+                bail!("{name} {v}: must be an angle in degrees within +-{max}");
+            }
+        }
+    }
+    // the prior line is the dip cone's, which needs all three; one missing would leave the
+    // others unused without a word
+    let priors = [a.prior_pitch_deg, a.prior_roll_deg, a.height_m];
+    if priors[..2].iter().any(Option::is_some) && priors.iter().any(Option::is_none) {
+        bail!("--prior-pitch-deg and --prior-roll-deg go together, with --height-m");
+    }
     if let Some(e) = a.prior_error_deg {
         if !(e.is_finite() && e > 0.0 && e < 45.0) {
             bail!("--prior-error-deg {e}: must be an error bound in degrees, above 0 and below 45");

@@ -175,6 +175,14 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     if !(1..=8).contains(&a.supersample) {
         bail!("--supersample {}: must be 1..8", a.supersample);
     }
+    for (name, v) in [
+        ("noise-sigma", a.noise_sigma),
+        ("blur-sigma-px", a.blur_sigma_px),
+    ] {
+        if let Some(v) = v.filter(|v| !(v.is_finite() && (0.0..=50.0).contains(v))) {
+            bail!("--{name} {v}: must be 0 to 50");
+        }
+    }
     if a.jpeg_quality.is_some_and(|q| q > 100) {
         bail!("--jpeg-quality: must be 0 (none) to 100");
     }

@@ -169,6 +169,8 @@ fn bad_input_gives_one_line_error_naming_it_and_exit_2() {
     for args in [
         &["render", "horizon", "--no-horizon-fraction", "2"][..],
         &["render", "horizon", "--sequence-length", "0"][..],
+        &["render", "horizon", "--noise-sigma", "nan"][..],
+        &["render", "horizon", "--blur-sigma-px=-1"][..],
         &["render", "teapot"][..],
         &["render", "target", "--altitude-range-m", "5,2"][..],
     ] {
@@ -194,6 +196,47 @@ fn bad_input_gives_one_line_error_naming_it_and_exit_2() {
             "{err}"
         );
     }
+    // so does a nonsense prior attitude, or half of one
+    let h = ["--height-m", "20"];
+    for (args, name) in [
+        (
+            vec!["--prior-pitch-deg", "nan", "--prior-roll-deg", "0"],
+            "--prior-pitch-deg",
+        ),
+        (
+            vec!["--prior-pitch-deg", "1", "--prior-roll-deg", "400"],
+            "--prior-roll-deg",
+        ),
+        (vec!["--prior-pitch-deg", "1"], "--prior-roll-deg"),
+    ] {
+        let out = alight()
+            .arg("horizon")
+            .args(&args)
+            .args(h)
+            .arg("missing.png")
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains(name) && err.trim_end().lines().count() == 1,
+            "{args:?}: {err}"
+        );
+    }
+    let out = alight()
+        .args([
+            "horizon",
+            "--prior-pitch-deg",
+            "1",
+            "--prior-roll-deg",
+            "2",
+            "missing.png",
+        ])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("--height-m"), "no height: {err}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

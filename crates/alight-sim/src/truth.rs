@@ -90,7 +90,8 @@ pub struct HorizonTruth {
     pub occlusion: &'static str,
     /// +1 when the sky is brighter than the surface at the horizon, -1 otherwise.
     pub polarity: i32,
-    /// Meteorological visibility of the haze, metres.
+    /// The haze's extinction length, metres: the distance over which the ground's contrast
+    /// falls to 1/e (the meteorological visibility, to 2%, is 3.9 times it).
     pub visibility_m: f64,
 }
 
