@@ -31,15 +31,16 @@ fn eval(set: &str, method: &str, track: bool) -> serde_json::Value {
 
 #[test]
 fn region_method_on_horizon_uav() {
-    // measured: 99.3% pass, mean angle 0.52 deg, median rho 0.64 px, mean rho 2.15 px (before
-    // the second locator, over the sky's trend: 99.6%, 0.53 deg, 0.64 px, 2.12 px; before the
-    // fit followed curved skylines: 0.72 deg, 0.74 px, 2.48 px)
+    // measured: 99.3% pass, mean angle 0.45 deg, median rho 0.56 px, mean rho 1.58 px (with the
+    // profiles 18 px long each way rather than a sixteenth of the height: 99.3%, 0.52 deg,
+    // 0.64 px, 2.15 px; before the second locator, over the sky's trend: 99.6%, 0.53 deg,
+    // 0.64 px, 2.12 px; before the fit followed curved skylines: 0.72 deg, 0.74 px, 2.48 px)
     let s = eval("horizon-uav", "region", false);
     let f = |k: &str| s[k].as_f64().unwrap();
     assert!(f("pass_rate") >= 0.99, "{s}");
-    assert!(f("mean_angle_error_deg") <= 0.58, "{s}");
-    assert!(f("median_rho_error_px") <= 0.8, "{s}");
-    assert!(f("mean_rho_error_px") <= 2.5, "{s}");
+    assert!(f("mean_angle_error_deg") <= 0.5, "{s}");
+    assert!(f("median_rho_error_px") <= 0.7, "{s}");
+    assert!(f("mean_rho_error_px") <= 1.9, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 

@@ -40,8 +40,13 @@ pub struct RegionParams {
     /// Smallest share of the frame either region may have.
     pub min_fraction: f64,
     /// Half-length of the profiles across the coarse line, full-resolution pixels
-    /// (0: two coarse pixels plus 8).
+    /// (0: two coarse pixels plus 8, or `profile_half_share` of the frame's height if more).
     pub profile_half_px: i32,
+    /// Least half-length of those profiles as a share of the frame's height (0: none). The
+    /// coarse split can lie far below a haze band's top, where the sky ends: on Horizon-UAV,
+    /// with 18 px, 24 frames' lines lay 3-25 px below it. A sixteenth; a twelfth reached cloud
+    /// and island tops above the occluded renders' horizons.
+    pub profile_half_share: f64,
     /// Spacing of the stations along the line, pixels.
     pub station_step_px: f64,
     /// Smallest gray-level change across the horizon on a profile.
@@ -103,6 +108,7 @@ impl RegionParams {
     /// closed loop's horizon tracker were measured with (their own gates judge the line).
     pub fn first_step() -> Self {
         RegionParams {
+            profile_half_share: 0.0,
             sky_trend: false,
             min_confidence: 0.0,
             knee: false,
@@ -118,6 +124,7 @@ impl Default for RegionParams {
             theta_step_deg: 1.0,
             min_fraction: 0.04,
             profile_half_px: 0,
+            profile_half_share: 1.0 / 16.0,
             station_step_px: 4.0,
             min_contrast: 6.0,
             candidates: 1,
@@ -198,6 +205,15 @@ impl RegionDetector {
         })
     }
 
+    /// Half-length of the profiles across a coarse split, pixels ([`RegionParams::profile_half_px`]).
+    fn profile_half(&self) -> i32 {
+        if self.p.profile_half_px > 0 {
+            return self.p.profile_half_px;
+        }
+        let share = (self.p.profile_half_share * self.height as f64).round() as i32;
+        (2 * self.factor as i32 + 8).max(share)
+    }
+
     /// [`sample`] into the profile buffer, noting the rows the profile spans.
     fn sample_noted(
         &mut self,
@@ -244,11 +260,7 @@ impl RegionDetector {
         last: Option<(Line2, Point2<f64>)>,
     ) -> Result<Option<Horizon>, DetectError> {
         self.check(frame)?;
-        let half = if self.p.profile_half_px > 0 {
-            self.p.profile_half_px
-        } else {
-            2 * self.factor as i32 + 8
-        };
+        let half = self.profile_half();
         let mut best: Option<(f64, Horizon, Locator)> = None;
         let splits = self.coarse_candidates(frame, self.p.candidates.max(1));
         for coarse in &splits {
@@ -377,11 +389,7 @@ impl RegionDetector {
         count: usize,
     ) -> Result<Vec<Horizon>, DetectError> {
         self.check(frame)?;
-        let half = if self.p.profile_half_px > 0 {
-            self.p.profile_half_px
-        } else {
-            2 * self.factor as i32 + 8
-        };
+        let half = self.profile_half();
         let mut out: Vec<(f64, Horizon)> = Vec::new();
         for coarse in self.coarse_candidates(frame, count.max(1)) {
             if let Some(h) = self.refine_split(frame, &coarse, half) {
