@@ -19,7 +19,9 @@
 //!    flat), and no neighbouring angle has more there;
 //! 3. again within half a degree of that angle, every 1/8 deg and every pixel along;
 //! 4. places the knee where the sea's trend ends, read from the ground side: [`StepOnset`] on the
-//!    reversed profile, since at a ramp's end the smooth side is the sea's;
+//!    reversed profile, since at a ramp's end the smooth side is the sea's (sought further
+//!    toward the sea when the fit lies on its search's end, [`StepOnset::locate_reaching`]: kept at
+//!    the peak instead, the knee had lain 0.3-0.5 px high on many frames);
 //! 5. places it again on eight segments of the line and fits those that agree (4 or more, within
 //!    2 px) by total least squares: the line, its covariance and its points.
 //!
@@ -586,8 +588,8 @@ impl KneeSearch {
         rev.extend(prof.iter().rev());
         let pos = self
             .onset
-            .locate(rev, (n - 1) as f64 - peak)
-            .map_or(peak, |s0| (n - 1) as f64 - s0);
+            .locate_reaching(rev, (n - 1) as f64 - peak)
+            .map_or(peak, |(s0, _)| (n - 1) as f64 - s0);
         let k = pos.round().clamp(10.0, (n - 3) as f64) as usize;
         let rise = sign * (prof[k + 2] - prof[k - 10]);
         Some((t0 + pos, (s_lo + s_hi) / 2.0, best, rise, t0 + peak))

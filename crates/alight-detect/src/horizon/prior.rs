@@ -22,7 +22,7 @@
 //! consensus of the horixels above RANSAC's is taken when it leaves fewer of them in its sky
 //! (cloud banks and islands nearer than the horizon show their feet below it: `upper_line`).
 
-use super::profile::{bilinear, sample, stations, StepOnset};
+use super::profile::{bilinear, sample, stations, Reach, StepOnset};
 use super::{Horizon, Method};
 use crate::DetectError;
 use alight_geometry::fit::{fit_line_tls, ransac_line, RansacParams};
@@ -408,7 +408,7 @@ impl PriorDetector {
     /// moved points' own consensus at their own scatter, and fits them again; `None` (the
     /// inliers as they were) when fewer than half could be moved. An inlier whose step seems to
     /// begin beyond the search's reach toward the sky is sought again further up
-    /// ([`StepOnset::locate_far`]: below a faint horizon the ground grows out of the haze and
+    /// ([`StepOnset::locate_reaching`]: below a faint horizon the ground grows out of the haze and
     /// pulls the derivative's peak down), and joins the last fit where it agrees with it.
     /// `to_sky` is the unit normal toward the sky.
     fn onset_fit(
@@ -430,14 +430,10 @@ impl PriorDetector {
                 continue;
             }
             let peak = HALF as f64 + (q - foot).dot(&down);
-            match self.onset.locate_or_sky_end(&prof, peak) {
-                Ok(o) => moved.push(foot + down * (o - HALF as f64)),
-                Err(true) => {
-                    if let Some(o) = self.onset.locate_far(&prof, peak) {
-                        far.push(foot + down * (o - HALF as f64));
-                    }
-                }
-                Err(false) => {}
+            match self.onset.locate_reaching(&prof, peak) {
+                Some((o, Reach::First)) => moved.push(foot + down * (o - HALF as f64)),
+                Some((o, Reach::Far)) => far.push(foot + down * (o - HALF as f64)),
+                None => {}
             }
         }
         if moved.len() < 5 || moved.len() * 2 < inliers.len() {

@@ -199,7 +199,7 @@ const ONSET_HALF: i64 = 6;
 /// How far above (sky side) and below the peak `s0` is sought, pixels.
 const ONSET_UP: f64 = 2.5;
 const ONSET_DOWN: f64 = 1.0;
-/// How far above the peak [`StepOnset::locate_far`] seeks `s0`, its window reaching as much
+/// How far above the peak [`StepOnset::locate_reaching`]'s second search seeks `s0`, its window reaching as much
 /// further toward the sky: ground growing out of haze below a faint horizon pulls the peak
 /// 2-4 px down.
 const ONSET_UP_FAR: f64 = 4.5;
@@ -229,25 +229,23 @@ impl StepOnset {
     /// 0.05 px. `None` when the window is short or the best fit lies on the search's end (no
     /// step of that form there), so that callers keep the peak.
     pub fn locate(&self, p: &[f32], peak: f64) -> Option<f64> {
-        self.locate_or_sky_end(p, peak).ok()
-    }
-
-    /// As [`StepOnset::locate`], with `Err(true)` when the best fit lay on the search's sky end
-    /// (the step may begin further up: [`StepOnset::locate_far`]), `Err(false)` otherwise.
-    pub fn locate_or_sky_end(&self, p: &[f32], peak: f64) -> Result<f64, bool> {
-        match self.search(p, peak, ONSET_UP) {
-            Some(Fit::Inside(s0)) => Ok(s0),
-            Some(Fit::SkyEnd) => Err(true),
-            _ => Err(false),
+        match self.search(p, peak, ONSET_UP)? {
+            Fit::Inside(s0) => Some(s0),
+            _ => None,
         }
     }
 
-    /// Where the step begins, sought up to [`ONSET_UP_FAR`] above `peak` (the window reaching as
-    /// much further toward the sky); `None` as for [`StepOnset::locate`].
-    pub fn locate_far(&self, p: &[f32], peak: f64) -> Option<f64> {
-        match self.search(p, peak, ONSET_UP_FAR)? {
-            Fit::Inside(s0) => Some(s0),
-            _ => None,
+    /// As [`StepOnset::locate`], but where the best fit lies on the search's sky end (the step
+    /// may begin further up), sought again up to [`ONSET_UP_FAR`] above `peak`, the window
+    /// reaching as much further toward the sky; with which search found it.
+    pub fn locate_reaching(&self, p: &[f32], peak: f64) -> Option<(f64, Reach)> {
+        match self.search(p, peak, ONSET_UP)? {
+            Fit::Inside(s0) => Some((s0, Reach::First)),
+            Fit::SkyEnd => match self.search(p, peak, ONSET_UP_FAR)? {
+                Fit::Inside(s0) => Some((s0, Reach::Far)),
+                _ => None,
+            },
+            Fit::GroundEnd => None,
         }
     }
 
@@ -325,7 +323,17 @@ impl StepOnset {
     }
 }
 
+/// Which search of [`StepOnset::locate_reaching`] found the step's beginning.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Reach {
+    /// The first, up to 2.5 px above the peak.
+    First,
+    /// The second, further up, after the first's best fit lay on its sky end.
+    Far,
+}
+
 /// Where a [`StepOnset`] search's least squares lies.
+#[derive(Clone, Copy, Debug, PartialEq)]
 enum Fit {
     /// Inside the search, at this position on the profile.
     Inside(f64),
@@ -467,13 +475,13 @@ mod tests {
             let d: Vec<f32> = (1..16).map(|k| (p[k + 1] - p[k - 1]) / 2.0).collect();
             let k = (0..d.len()).max_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap();
             let peak = k as f64 + 1.0;
-            match fit.locate_or_sky_end(&p, peak) {
-                Ok(o) => first.push(o - s0),
-                Err(true) => {
-                    sky_end += 1;
-                    far.extend(fit.locate_far(&p, peak).map(|o| o - s0));
-                }
-                Err(false) => {}
+            if fit.search(&p, peak, ONSET_UP) == Some(Fit::SkyEnd) {
+                sky_end += 1;
+            }
+            match fit.locate_reaching(&p, peak) {
+                Some((o, Reach::First)) => first.push(o - s0),
+                Some((o, Reach::Far)) => far.push(o - s0),
+                None => {}
             }
         }
         let median = |v: &[f64]| {
