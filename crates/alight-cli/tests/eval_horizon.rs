@@ -59,10 +59,11 @@ fn edge_hough_method_on_horizon_uav() {
 
 #[test]
 fn auto_tracking_on_the_infrared_sequence() {
-    // below the bar (within 2 px on 98% of frames). Measured 89.7% within 2 px, 4 of
-    // 233 frames abstained, with the ramp's end on line-aligned profiles (`horizon::knee`;
-    // 88.8% and 3 before its onset was sought beyond the first reach); 55.4% and 38 before it. The labels scatter about every rule on the profiles tried: the
-    // best, on the profile along the labels' own line, is within 2 px on 93% of frames
+    // below the bar (within 2 px on 98% of frames). Measured 89.7% within 2 px, 4 of 233
+    // frames abstained, with the ramp's end on line-aligned profiles (`horizon::knee`; 88.8% and 3
+    // before its onset was sought beyond the first reach); 55.4% and 38 before it. The labels
+    // scatter about every rule on the profiles tried: the best, on the profile along the labels'
+    // own line, is within 2 px on 93% of frames
     let s = eval("infrared-horizon", "auto", true);
     let f = |k: &str| s[k].as_f64().unwrap();
     assert!(f("within_2px_rate") >= 0.88, "{s}");

@@ -220,13 +220,14 @@ fn the_papers_four_kinds_visible_and_infrared_to_a_pixel() {
 #[test]
 fn the_prior_tracker_holds_through_vibration_and_occlusion() {
     // Kim et al.'s tracking experiment: one scene of each kind, visible and infrared, the camera
-    // vibrating about the attitude the sensor reports (+-0.5 deg of roll, +-3 px) frame to
-    // frame; the prior method in tracking mode (the last inliers' stations in a narrow band,
-    // RANSAC again every 10 frames and when the fit degrades) against the same frames one at a
-    // time. Measured (320x240, 20 frames a scene): tracking 11, 20, 20, 19, 20, 20, 20, 20 of 20,
-    // one at a time 11, 20, 20, 20, 20, 20, 20, 20 (the visible cloud scene's horizon is as faint
-    // as the 1 px bar, either way; 10 and 10 before the onset's far search). Before the tracking band was twice the prior's and a degraded tracked fit was
-    // searched again in the same frame: 8, 17, 17, 20, 20, 20, 20, 16
+    // vibrating about the attitude the sensor reports (+-0.5 deg of roll, +-3 px) frame to frame;
+    // the prior method in tracking mode (the last inliers' stations in a narrow band, RANSAC again
+    // every 10 frames and when the fit degrades) against the same frames one at a time. Measured
+    // (320x240, 20 frames a scene): tracking 11, 20, 20, 19, 20, 20, 20, 20 of 20, one at a time
+    // 11, 20, 20, 20, 20, 20, 20, 20 (the visible cloud scene's horizon is as faint as the 1 px
+    // bar, either way; 10 and 10 before the onset's far search). Before the tracking band was twice
+    // the prior's and a degraded tracked fit was searched again in the same frame: 8, 17, 17, 20,
+    // 20, 20, 20, 16
     let cam = Camera::from_hfov(320, 240, 60.0).unwrap();
     let frames = 20;
     let mut table = String::new();

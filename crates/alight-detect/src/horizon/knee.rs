@@ -20,8 +20,8 @@
 //! 3. again within half a degree of that angle, every 1/8 deg and every pixel along;
 //! 4. places the knee where the sea's trend ends, read from the ground side: [`StepOnset`] on the
 //!    reversed profile, since at a ramp's end the smooth side is the sea's (sought further
-//!    toward the sea when the fit lies on its search's end, [`StepOnset::locate_reaching`]: kept at
-//!    the peak instead, the knee had lain 0.3-0.5 px high on many frames);
+//!    toward the sea when the fit lies on its search's end, [`StepOnset::locate_reaching`]:
+//!    kept at the peak instead, the knee had lain 0.3-0.5 px high on many frames);
 //! 5. places it again on eight segments of the line and fits those that agree (4 or more, within
 //!    2 px) by total least squares: the line, its covariance and its points.
 //!

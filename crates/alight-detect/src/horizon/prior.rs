@@ -18,9 +18,9 @@
 //! occluder: a near island's waterline lies a few pixels below the horizon it hides); each inlier
 //! is moved to where its step begins ([`StepOnset`]: the derivative's peak is pulled toward hazy
 //! ground; where that fit lies on its search's sky end, further up), and the moved points get a
-//! consensus of their own at their own scatter; and the
-//! consensus of the horixels above RANSAC's is taken when it leaves fewer of them in its sky
-//! (cloud banks and islands nearer than the horizon show their feet below it: `upper_line`).
+//! consensus of their own at their own scatter; and the consensus of the horixels above
+//! RANSAC's is taken when it leaves fewer of them in its sky (cloud banks and islands nearer
+//! than the horizon show their feet below it: `upper_line`).
 
 use super::profile::{bilinear, sample, stations, Reach, StepOnset};
 use super::{Horizon, Method};

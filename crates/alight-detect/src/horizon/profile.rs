@@ -199,14 +199,16 @@ const ONSET_HALF: i64 = 6;
 /// How far above (sky side) and below the peak `s0` is sought, pixels.
 const ONSET_UP: f64 = 2.5;
 const ONSET_DOWN: f64 = 1.0;
-/// How far above the peak [`StepOnset::locate_reaching`]'s second search seeks `s0`, its window reaching as much
-/// further toward the sky: ground growing out of haze below a faint horizon pulls the peak
-/// 2-4 px down.
+/// How far above the peak [`StepOnset::locate_reaching`]'s second search seeks `s0`, its
+/// window reaching as much further toward the sky: ground growing out of haze below a faint
+/// horizon pulls the peak 2-4 px down.
 const ONSET_UP_FAR: f64 = 4.5;
 
 impl Default for StepOnset {
     fn default() -> Self {
-        let reach = ONSET_HALF as f64 + 2.0 * ONSET_UP_FAR - ONSET_UP + ONSET_DOWN + 1.0;
+        // a sample lies within ONSET_HALF + ONSET_UP_FAR + 1/2 of `s0` on the ground side, and
+        // ONSET_HALF + (ONSET_UP_FAR - ONSET_UP + 1) + ONSET_DOWN + 1/2 on the sky side
+        let reach = ONSET_HALF as f64 + ONSET_UP_FAR + ONSET_DOWN + 2.0;
         let n = (reach / ONSET_LATTICE).ceil() as i64;
         let table = ONSET_SIGMAS
             .iter()
@@ -236,7 +238,7 @@ impl StepOnset {
     }
 
     /// As [`StepOnset::locate`], but where the best fit lies on the search's sky end (the step
-    /// may begin further up), sought again up to [`ONSET_UP_FAR`] above `peak`, the window
+    /// may begin further up), sought again up to 4.5 px above `peak`, the window
     /// reaching as much further toward the sky; with which search found it.
     pub fn locate_reaching(&self, p: &[f32], peak: f64) -> Option<(f64, Reach)> {
         match self.search(p, peak, ONSET_UP)? {

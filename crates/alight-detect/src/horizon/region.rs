@@ -205,7 +205,8 @@ impl RegionDetector {
         })
     }
 
-    /// Half-length of the profiles across a coarse split, pixels ([`RegionParams::profile_half_px`]).
+    /// Half-length of the profiles across a coarse split, pixels
+    /// ([`RegionParams::profile_half_px`]).
     fn profile_half(&self) -> i32 {
         if self.p.profile_half_px > 0 {
             return self.p.profile_half_px;
