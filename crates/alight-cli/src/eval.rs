@@ -446,8 +446,13 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
             items.len()
         )?;
         for (k, v) in summary.as_object().into_iter().flatten() {
-            if let Some(x) = v.as_f64() {
+            // counts as counts, rates and errors to four places, a mean of nothing as n/a
+            if let Some(n) = v.as_u64() {
+                writeln!(stdout, "  {k:28} {n}")?;
+            } else if let Some(x) = v.as_f64() {
                 writeln!(stdout, "  {k:28} {x:.4}")?;
+            } else if v.is_null() {
+                writeln!(stdout, "  {k:28} n/a")?;
             }
         }
     }

@@ -119,3 +119,27 @@ fn the_report_draws_each_frame_and_the_worst() {
     assert!(!out.join("worst-07.png").exists());
     let _ = std::fs::remove_dir_all(&out);
 }
+
+#[test]
+fn the_table_prints_counts_as_counts_and_a_mean_of_nothing_as_na() {
+    // the labelled points have no Hesse line to score angles against: those means are of nothing
+    let out = Command::new(env!("CARGO_BIN_EXE_alight"))
+        .args(["eval", "horizon"])
+        .arg(data("infrared-horizon"))
+        .args(["--method", "region"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let row = |k: &str| -> Vec<String> {
+        let line = text
+            .lines()
+            .find(|l| l.split_whitespace().next() == Some(k))
+            .unwrap_or_else(|| panic!("no {k} row in\n{text}"));
+        line.split_whitespace().map(str::to_string).collect()
+    };
+    assert_eq!(row("frames"), ["frames", "233"], "{text}");
+    assert_eq!(row("mean_angle_error_deg")[1], "n/a", "{text}");
+    let rate: f64 = row("within_2px_rate")[1].parse().unwrap();
+    assert!((0.0..=1.0).contains(&rate) && row("within_2px_rate")[1].len() == 6);
+}
