@@ -729,23 +729,26 @@ mod tests {
         );
     }
 
+    /// A horixel every 4 px over 640 px, at `v(u)` with a fixed pattern of up to `scatter` px.
+    fn stations_at(scatter: f64, v: impl Fn(f64) -> f64) -> Vec<Point2<f64>> {
+        (0..160)
+            .map(|i| {
+                let u = 4.0 * i as f64;
+                Point2::new(u, v(u) + scatter * ((i * 7919 % 13) as f64 / 6.0 - 1.0))
+            })
+            .collect()
+    }
+
     #[test]
     fn the_horizon_above_two_banks_feet_is_taken_over_a_line_through_them() {
         // rendered cloud frame 0005 (seed 31) in points: the horizon at v = 100 but where two
         // cloud banks nearer than it show their feet 4.5 and 3.1 px below it; every 4 px,
         // +-0.4 px of scatter
-        let jitter = |i: usize| 0.4 * ((i * 7919 % 13) as f64 / 6.0 - 1.0);
-        let pts: Vec<Point2<f64>> = (0..160)
-            .map(|i| {
-                let u = 4.0 * i as f64;
-                let foot = match u {
-                    u if (50.0..150.0).contains(&u) => 4.5,
-                    u if (175.0..265.0).contains(&u) => 3.1,
-                    _ => 0.0,
-                };
-                Point2::new(u, 100.0 + foot + jitter(i))
-            })
-            .collect();
+        let pts = stations_at(0.4, |u| match u {
+            u if (50.0..150.0).contains(&u) => 104.5,
+            u if (175.0..265.0).contains(&u) => 103.1,
+            _ => 100.0,
+        });
         let to_sky = Vector2::new(0.0, -1.0);
         let params = consensus(1.5, 3);
         // the case itself: a tilted line through both feet has the larger consensus
@@ -763,17 +766,13 @@ mod tests {
         // the horizon with a remote island's flat top 6 px above it stays, with no support
         // asked of the upper line: all the horizon lies below that top, so only the score (15
         // horixels on it against the horizon's 145 less 15 above) keeps the horizon
-        let island: Vec<Point2<f64>> = (0..160)
-            .map(|i| {
-                let u = 4.0 * i as f64;
-                let v = if (300.0..360.0).contains(&u) {
-                    94.0
-                } else {
-                    100.0
-                };
-                Point2::new(u, v + jitter(i))
-            })
-            .collect();
+        let island = stations_at(0.4, |u| {
+            if (300.0..360.0).contains(&u) {
+                94.0
+            } else {
+                100.0
+            }
+        });
         let r = ransac_line(&island, &params).unwrap().unwrap();
         let first: Vec<Point2<f64>> = r.inliers.iter().map(|&i| island[i]).collect();
         assert!(upper_line(&island, &first, &r.fit.line, &to_sky, 1.5, 5).is_none());
@@ -783,14 +782,8 @@ mod tests {
     fn the_upper_of_two_parallel_edges_is_kept() {
         // the horizon at v = 100 but for columns 400-550, where an island's foot shows 3 px
         // below it; points every 4 px with +-0.3 px of scatter
-        let jitter = |i: usize| 0.3 * ((i * 7919 % 13) as f64 / 6.0 - 1.0);
-        let pts: Vec<Point2<f64>> = (0..160)
-            .map(|i| {
-                let u = 4.0 * i as f64;
-                let foot = (400.0..550.0).contains(&u);
-                Point2::new(u, 100.0 + if foot { 3.0 } else { 0.0 } + jitter(i))
-            })
-            .collect();
+        let foot = |u: f64| (400.0..550.0).contains(&u);
+        let pts = stations_at(0.3, |u| if foot(u) { 103.0 } else { 100.0 });
         let up = Vector2::new(0.0, -1.0);
         let kept = upper_part(&pts, &up, 0.2).unwrap();
         assert!(kept.iter().all(|q| (q.y - 100.0).abs() < 0.5), "{kept:?}");
@@ -799,9 +792,7 @@ mod tests {
         let down = upper_part(&pts, &Vector2::new(0.0, 1.0), 0.2).unwrap();
         assert!(down.iter().all(|q| (q.y - 103.0).abs() < 0.5));
         // one straight edge stays whole
-        let straight: Vec<Point2<f64>> = (0..160)
-            .map(|i| Point2::new(4.0 * i as f64, 100.0 + 0.01 * i as f64 + jitter(i)))
-            .collect();
+        let straight = stations_at(0.3, |u| 100.0 + 0.0025 * u);
         assert_eq!(upper_part(&straight, &up, 0.2).unwrap().len(), 160);
     }
 }
