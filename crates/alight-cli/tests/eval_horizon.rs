@@ -59,26 +59,29 @@ fn edge_hough_method_on_horizon_uav() {
 
 #[test]
 fn auto_tracking_on_the_infrared_sequence() {
-    // below the bar (within 2 px on 98% of frames). Measured 89.7% within 2 px, 4 of 233
-    // frames abstained, with the ramp's end on line-aligned profiles (`horizon::knee`; 88.8% and 3
-    // before its onset was sought beyond the first reach); 55.4% and 38 before it. The labels
-    // scatter about every rule on the profiles tried: the best, on the profile along the labels'
-    // own line, is within 2 px on 93% of frames
+    // below the bar (within 2 px on 98% of frames). Measured 91.0% within 2 px, 4 of 233
+    // frames abstained, with the ramp's end on line-aligned profiles (`horizon::knee`; 89.7%
+    // before a crest below the knee ended the ramp, 88.8% and 3 before its onset was sought
+    // beyond the first reach); 55.4% and 38 before it. The labels scatter about every rule on
+    // the profiles tried: the best, on the profile along the labels' own line, is within 2 px on
+    // 93% of frames; and an exact line would be within 2 px of them on about 97%
+    // (`tools/infrared_labels.py`)
     let s = eval("infrared-horizon", "auto", true);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("within_2px_rate") >= 0.88, "{s}");
+    assert!(f("within_2px_rate") >= 0.9, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 
 #[test]
 fn region_method_on_the_infrared_frames_one_by_one() {
-    // each frame alone (no tracking): measured 88.8% within 2 px, 5 abstained (88.4% and 4
-    // before the ramp's end was sought beyond the onset's first reach; 57.1% and 43
+    // each frame alone (no tracking): measured 90.1% within 2 px, 5 abstained (88.8% before a
+    // crest below the knee ended the ramp; 88.4% and 4 before the ramp's end was sought beyond
+    // the onset's first reach; 57.1% and 43
     // before the ramp's end on line-aligned profiles; 45% and 81 before the locator over the
     // sky's trend)
     let s = eval("infrared-horizon", "region", false);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("within_2px_rate") >= 0.87, "{s}");
+    assert!(f("within_2px_rate") >= 0.89, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 

@@ -11,17 +11,20 @@
 //!    (a Radon transform near the hint's angle);
 //! 2. scans their smoothed derivative from the sky side for the sky's first end, with the
 //!    polarity of the two regions the hint splits (a visible sky brightens toward the horizon
-//!    too, but the ground under it is darker). The end is either a step under a flat sky, at a quarter of the
-//!    profile's strongest, which is the region method's to place, so the search gives up; or a
-//!    *ramp's end*: the sky's derivative 6-20 px above the peak has its sign, is steady (its
-//!    scatter under 35% of it) and is 15% of the peak or more, the peak stands 1.8 times over it
-//!    and three robust standard deviations of the scatter clear of it, the derivative falls to a third within 5 px after it (the sea is
-//!    flat), and no neighbouring angle has more there;
+//!    too, but the ground under it is darker). The end is either a step under a flat sky, at a
+//!    quarter of the profile's strongest, which is the region method's to place, so the search
+//!    gives up; or a *ramp's end*: the sky's derivative 6-20 px above the peak has its sign, is
+//!    steady (its scatter under 35% of it) and is 15% of the peak or more, the peak stands 1.8
+//!    times over it and three robust standard deviations of the scatter clear of it, the
+//!    derivative falls to a third within 5 px after it (the sea is flat), and no neighbouring
+//!    angle has more there;
 //! 3. again within half a degree of that angle, every 1/8 deg and every pixel along;
 //! 4. places the knee where the sea's trend ends, read from the ground side: [`StepOnset`] on the
 //!    reversed profile, since at a ramp's end the smooth side is the sea's (sought further
 //!    toward the sea when the fit lies on its search's end, [`StepOnset::locate_reaching`]:
-//!    kept at the peak instead, the knee had lain 0.3-0.5 px high on many frames);
+//!    kept at the peak instead, the knee had lain 0.3-0.5 px high on many frames); but at the
+//!    profile's crest when it crests within a few pixels below and then falls (the sea just
+//!    below the horizon darker than the sky there: `crest_below`);
 //! 5. places it again on eight segments of the line and fits those that agree (4 or more, within
 //!    2 px) by total least squares: the line, its covariance and its points.
 //!
@@ -75,6 +78,11 @@ pub struct KneeParams {
     pub min_segments: usize,
     /// Largest distance of a segment's knee from the whole line's, pixels.
     pub segment_agree_px: f64,
+    /// A crest this far below the knee or nearer, pixels, ends the ramp instead when the profile
+    /// falls after it (see `crest_fall_share`); 0: no such check.
+    pub crest_reach_px: usize,
+    /// ...by this share of the ramp's rise over the 10 px above the crest, within 3 px.
+    pub crest_fall_share: f32,
 }
 
 impl Default for KneeParams {
@@ -96,6 +104,8 @@ impl Default for KneeParams {
             segments: 8,
             min_segments: 4,
             segment_agree_px: 2.0,
+            crest_reach_px: 4,
+            crest_fall_share: 0.3,
         }
     }
 }
@@ -590,10 +600,54 @@ impl KneeSearch {
             .onset
             .locate_reaching(rev, (n - 1) as f64 - peak)
             .map_or(peak, |(s0, _)| (n - 1) as f64 - s0);
+        let pos = crest_below(
+            prof,
+            pos,
+            sign,
+            self.p.crest_reach_px,
+            self.p.crest_fall_share,
+        )
+        .unwrap_or(pos);
         let k = pos.round().clamp(10.0, (n - 3) as f64) as usize;
         let rise = sign * (prof[k + 2] - prof[k - 10]);
         Some((t0 + pos, (s_lo + s_hi) / 2.0, best, rise, t0 + peak))
     }
+}
+
+/// The crest of the profile `p` (times `sign`) within `reach` samples below the knee `pos`, when
+/// the profile falls after it by `share` of its rise over the 10 samples above it, within 3: the
+/// ramp's end, to a tenth of a sample by a parabola. A thermal sky brightens up to the horizon;
+/// where the sea just below it is darker than the sky there (its grazing reflection of that sky
+/// fading as its own emission grows), the profile peaks at the horizon and falls into the sea,
+/// and the sea's trend read from the ground side may end on the far side of the crest.
+fn crest_below(p: &[f32], pos: f64, sign: f32, reach: usize, share: f32) -> Option<f64> {
+    if reach == 0 {
+        return None;
+    }
+    let from = pos.floor().max(10.0) as usize;
+    let to = (pos.floor() as usize + reach).min(p.len().checked_sub(4)?);
+    if from >= to {
+        return None;
+    }
+    let v = |i: usize| sign * p[i];
+    let c = (from..=to).max_by(|&a, &b| v(a).total_cmp(&v(b)))?;
+    // at either end of the reach the profile rises on (or the knee is past the crest)
+    if c == from || c == to {
+        return None;
+    }
+    let rise = v(c) - v(c - 10);
+    let fall = v(c) - (c + 1..=c + 3).map(v).fold(f32::MAX, f32::min);
+    if rise <= 0.0 || fall < share * rise {
+        return None;
+    }
+    let (a, b, d) = (v(c - 1) as f64, v(c) as f64, v(c + 1) as f64);
+    let den = a - 2.0 * b + d;
+    let sub = if den < 0.0 {
+        (0.5 * (a - d) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    };
+    Some(c as f64 + sub)
 }
 
 /// The sign of the mean gray level of the frame below `line` (away from `up`) less that above
@@ -761,6 +815,43 @@ mod tests {
         assert!(got.confidence > 0.4, "confidence {:.2}", got.confidence);
         // the sky point is on the sky side
         assert!(got.line.signed_distance(&got.sky_point) * got.line.signed_distance(&sky) > 0.0);
+    }
+
+    #[test]
+    fn where_the_sea_below_the_horizon_is_darker_than_the_sky_the_crest_ends_the_ramp() {
+        // the thermal sky up to the horizon, then a sea 6 levels darker, reached within ~3 px as
+        // its grazing reflection of the horizon's sky fades (as in the infrared sequence's
+        // frames with a bright band along the horizon), and the surf below
+        let banded = |t: f64| {
+            if t < 0.0 || (25.0..28.0).contains(&t) {
+                thermal(t)
+            } else {
+                150.0 - 6.0 * (1.0 - (-t / 1.2).exp())
+            }
+        };
+        let (w, h) = (384, 288);
+        let (img, truth) = frame(w, h, 120.3, 1.5, banded, 1.5);
+        let sky = Point2::new(w as f64 / 2.0, 10.0);
+        let surf = Line2::new(truth.rho + 26.0, truth.theta + 1f64.to_radians());
+        let offset = |p: KneeParams| {
+            let got = KneeSearch::new(p)
+                .find(&img, &surf, &sky, None, None, 6.0)
+                .expect("the ramp's end");
+            mean_offset(&got.line, &truth, w)
+        };
+        // measured -0.27 px
+        let e = offset(KneeParams::default());
+        assert!((-0.5..0.5).contains(&e), "mean offset {e:.2} px");
+        // the sea's trend read from the ground side ends beyond the crest, up the sky's ramp
+        // (measured -0.95 px; 1-2 px on the sequence's banded frames)
+        let beyond = offset(KneeParams {
+            crest_reach_px: 0,
+            ..KneeParams::default()
+        });
+        assert!(
+            beyond < e - 0.5,
+            "without the crest {beyond:.2} px, with {e:.2}"
+        );
     }
 
     #[test]
