@@ -59,29 +59,31 @@ fn edge_hough_method_on_horizon_uav() {
 
 #[test]
 fn auto_tracking_on_the_infrared_sequence() {
-    // below the bar (within 2 px on 98% of frames). Measured 91.0% within 2 px, 4 of 233
-    // frames abstained, with the ramp's end on line-aligned profiles (`horizon::knee`; 89.7%
-    // before a crest below the knee ended the ramp, 88.8% and 3 before its onset was sought
+    // below the bar (within 2 px on 98% of frames). Measured 91.8% within 2 px, 1 of 233
+    // frame abstained, with the ramp's end on line-aligned profiles (`horizon::knee`; 91.0% and
+    // 4 before the next coarse splits were tried where the best did not refine, 89.7% before a
+    // crest below the knee ended the ramp, 88.8% and 3 before its onset was sought
     // beyond the first reach); 55.4% and 38 before it. The labels scatter about every rule on
     // the profiles tried: the best, on the profile along the labels' own line, is within 2 px on
     // 93% of frames; and an exact line would be within 2 px of them on about 97%
     // (`tools/infrared_labels.py`)
     let s = eval("infrared-horizon", "auto", true);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("within_2px_rate") >= 0.9, "{s}");
+    assert!(f("within_2px_rate") >= 0.91, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 
 #[test]
 fn region_method_on_the_infrared_frames_one_by_one() {
-    // each frame alone (no tracking): measured 90.1% within 2 px, 5 abstained (88.8% before a
-    // crest below the knee ended the ramp; 88.4% and 4 before the ramp's end was sought beyond
+    // each frame alone (no tracking): measured 91.4% within 2 px, 1 abstained (90.1% and 5
+    // before the next coarse splits were tried; 88.8% before a crest below the knee ended the
+    // ramp; 88.4% and 4 before the ramp's end was sought beyond
     // the onset's first reach; 57.1% and 43
     // before the ramp's end on line-aligned profiles; 45% and 81 before the locator over the
     // sky's trend)
     let s = eval("infrared-horizon", "region", false);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("within_2px_rate") >= 0.89, "{s}");
+    assert!(f("within_2px_rate") >= 0.9, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 
@@ -145,4 +147,48 @@ fn the_table_prints_counts_as_counts_and_a_mean_of_nothing_as_na() {
     assert_eq!(row("mean_angle_error_deg")[1], "n/a", "{text}");
     let rate: f64 = row("within_2px_rate")[1].parse().unwrap();
     assert!((0.0..=1.0).contains(&rate) && row("within_2px_rate")[1].len() == 6);
+}
+
+#[test]
+fn a_horizon_under_a_cloud_base_is_found_by_the_next_split() {
+    // in these two frames the best coarse split lies on a cloud base ~50 px above the horizon,
+    // beyond the refine's profiles, so they had abstained; the next split refines onto the
+    // horizon (a 15-level step). Scored against the authors' 13 points, as `eval` does
+    let dir = data("infrared-horizon");
+    let labels = std::fs::read_to_string(dir.join("labels.jsonl")).unwrap();
+    for name in ["2021-08-29-20-54-12.png", "2021-08-29-20-54-13.png"] {
+        let out = Command::new(env!("CARGO_BIN_EXE_alight"))
+            .args(["horizon", "--json"])
+            .arg(dir.join("images").join(name))
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        let r: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(r["found"], true, "{name}: {r}");
+        let label: serde_json::Value = labels
+            .lines()
+            .map(|l| serde_json::from_str::<serde_json::Value>(l).unwrap())
+            .find(|v| v["raw_file"].as_str().unwrap().ends_with(name))
+            .unwrap();
+        let (p0, p1) = (&r["line"]["p0"], &r["line"]["p1"]);
+        let (x0, y0, x1, y1) = (
+            p0[0].as_f64().unwrap(),
+            p0[1].as_f64().unwrap(),
+            p1[0].as_f64().unwrap(),
+            p1[1].as_f64().unwrap(),
+        );
+        let xs = label["x_coordinate"].as_array().unwrap();
+        let ys = label["y_coordinate"].as_array().unwrap();
+        let err = xs
+            .iter()
+            .zip(ys)
+            .map(|(x, y)| {
+                let x = x.as_f64().unwrap();
+                (y0 + (x - x0) * (y1 - y0) / (x1 - x0) - y.as_f64().unwrap()).abs()
+            })
+            .sum::<f64>()
+            / xs.len() as f64;
+        // measured 1.04 and 1.47 px
+        assert!(err <= 2.0, "{name}: mean vertical error {err:.2} px");
+    }
 }

@@ -18,6 +18,8 @@
 //! (8) Near the line's angle, the end of a thermal sky's ramp on profiles averaged along the line
 //! ([`super::knee`]), kept when it lies at most 4 px below the line and the sky over it is
 //! smooth ([`RegionParams::knee`]).
+//! (9) When neither the best split refines nor a ramp's end is found from it, the next splits in
+//! the criterion's order, until one refines ([`RegionParams::fallback_candidates`]).
 //! Abstains (`Ok(None)`) when the two regions are not separated, the profiles find no edge, or
 //! too few stations agree.
 
@@ -53,6 +55,14 @@ pub struct RegionParams {
     pub min_contrast: f32,
     /// Coarse splits refined and compared on the region criterion.
     pub candidates: usize,
+    /// Further coarse splits, in the criterion's order, tried one by one when none of the
+    /// compared ones refines (a haze band or a cloud base can take the best split tens of
+    /// pixels above a horizon the refine's profiles do not reach); the first that refines is
+    /// kept.
+    pub fallback_candidates: usize,
+    /// Confidence a fallback split's line needs: it was not the frame's best split (on renders
+    /// without a horizon, fog's fallback lines had 0.2; horizons found so, 0.5-0.8).
+    pub fallback_min_confidence: f64,
     /// Separation `|mean_a - mean_b| / sqrt(var_a + var_b)` below which there is no horizon.
     pub min_separation: f64,
     /// Share of stations that must agree on the line.
@@ -104,11 +114,13 @@ enum Locator {
 }
 
 impl RegionParams {
-    /// The first-step locator alone and no confidence floor: what the runway search and the
-    /// closed loop's horizon tracker were measured with (their own gates judge the line).
+    /// The first-step locator alone, no confidence floor and no fallback splits: what the
+    /// runway search and the closed loop's horizon tracker were measured with (their own gates
+    /// judge the line).
     pub fn first_step() -> Self {
         RegionParams {
             profile_half_share: 0.0,
+            fallback_candidates: 0,
             sky_trend: false,
             min_confidence: 0.0,
             knee: false,
@@ -128,6 +140,8 @@ impl Default for RegionParams {
             station_step_px: 4.0,
             min_contrast: 6.0,
             candidates: 1,
+            fallback_candidates: 2,
+            fallback_min_confidence: 0.4,
             min_separation: 0.8,
             min_inlier_fraction: 0.3,
             inlier_px: 1.5,
@@ -263,8 +277,9 @@ impl RegionDetector {
         self.check(frame)?;
         let half = self.profile_half();
         let mut best: Option<(f64, Horizon, Locator)> = None;
-        let splits = self.coarse_candidates(frame, self.p.candidates.max(1));
-        for coarse in &splits {
+        let compared = self.p.candidates.max(1);
+        let splits = self.coarse_candidates(frame, compared + self.p.fallback_candidates);
+        for coarse in splits.iter().take(compared) {
             if coarse.separation < self.p.min_separation {
                 continue;
             }
@@ -278,30 +293,29 @@ impl RegionDetector {
             }
         }
         self.follows_knee = false;
-        if self.p.knee {
-            // the refined line's angle and sky side guide the search, else the best split's;
-            // then the last line's, if far from that
-            let refined = best.as_ref().map(|(_, h, _)| (h.line, h.sky_point));
-            let first = refined.or_else(|| splits.first().map(|c| (c.line, c.sky_point)));
-            let far = |(l, _): &(Line2, Point2<f64>)| {
-                first.is_none_or(|(f, _)| f.angle_to(l) > 1f64.to_radians())
-            };
-            let hints = first.into_iter().chain(last.filter(far));
-            for (line, sky) in hints {
-                // a refined line is the sky's edge, or lies below it (on surf) or just above it
-                // (on the ramp's steepening): the ramp's end is not far below it
-                let deepest = refined.map(|_| KNEE_BELOW_PX);
-                let k = self
-                    .knee
-                    .find(frame, &line, &sky, None, deepest, self.p.min_contrast)
-                    .filter(|k| self.keeps_knee(frame, k))
-                    .filter(|k| {
-                        refined.is_none_or(|(l, s)| depth_below(&l, &s, k) <= KNEE_BELOW_PX)
-                    });
-                if k.is_some() {
-                    self.follows_knee = true;
-                    return Ok(k);
+        // the refined line's angle and sky side guide the ramp-end search, else the best split's
+        let refined = best.as_ref().map(|(_, h, _)| (h.line, h.sky_point));
+        let first = refined.or_else(|| splits.first().map(|c| (c.line, c.sky_point)));
+        if let Some(k) = self.knee_near(frame, first, refined.is_some(), last) {
+            return Ok(Some(k));
+        }
+        if best.is_none() {
+            // nothing at the compared splits: the next ones, in order, until one refines
+            for coarse in splits.iter().skip(compared) {
+                if coarse.separation < self.p.min_separation {
+                    continue;
                 }
+                let Some(h) = self.refine_split(frame, coarse, half) else {
+                    continue;
+                };
+                let hint = Some((h.line, h.sky_point));
+                if let Some(k) = self.knee_near(frame, hint, true, None) {
+                    return Ok(Some(k));
+                }
+                if h.confidence >= self.p.fallback_min_confidence {
+                    best = Some((0.0, h, self.locator));
+                }
+                break;
             }
         }
         // tracking goes on with the locator of the line kept
@@ -310,6 +324,43 @@ impl RegionDetector {
         };
         self.locator = locator;
         Ok(Some(h).filter(|h| h.confidence >= self.p.min_confidence))
+    }
+
+    /// The ramp's end a whole search keeps ([`super::knee`]), sought from `first` (a line and a
+    /// pixel on its sky side; `refined`: a refined line, so the ramp's end is not far below it),
+    /// then from the last line, if that lies over a degree off `first`; `None` when the knee
+    /// search is off or finds none. Sets whether the track follows a ramp's end.
+    fn knee_near(
+        &mut self,
+        frame: &GrayImage,
+        first: Option<(Line2, Point2<f64>)>,
+        refined: bool,
+        last: Option<(Line2, Point2<f64>)>,
+    ) -> Option<Horizon> {
+        if !self.p.knee {
+            return None;
+        }
+        let far = |(l, _): &(Line2, Point2<f64>)| {
+            first.is_none_or(|(f, _)| f.angle_to(l) > 1f64.to_radians())
+        };
+        let hints = first.into_iter().chain(last.filter(far));
+        // a refined line is the sky's edge, or lies below it (on surf) or just above it (on the
+        // ramp's steepening): the ramp's end is not far below it
+        let deepest = refined.then_some(KNEE_BELOW_PX);
+        for (line, sky) in hints {
+            let k = self
+                .knee
+                .find(frame, &line, &sky, None, deepest, self.p.min_contrast)
+                .filter(|k| self.keeps_knee(frame, k))
+                .filter(|k| {
+                    !refined || first.is_none_or(|(l, s)| depth_below(&l, &s, k) <= KNEE_BELOW_PX)
+                });
+            if k.is_some() {
+                self.follows_knee = true;
+                return k;
+            }
+        }
+        None
     }
 
     /// The tracked step near the last line (`line`, sky side `sky`), within `half_px` of it: the
