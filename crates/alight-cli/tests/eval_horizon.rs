@@ -59,14 +59,14 @@ fn edge_hough_method_on_horizon_uav() {
 
 #[test]
 fn auto_tracking_on_the_infrared_sequence() {
-    // below the bar (within 2 px on 98% of frames). Measured 91.8% within 2 px, 1 of 233
-    // frame abstained, with the ramp's end on line-aligned profiles (`horizon::knee`; 91.0% and
-    // 4 before the next coarse splits were tried where the best did not refine, 89.7% before a
-    // crest below the knee ended the ramp, 88.8% and 3 before its onset was sought
-    // beyond the first reach); 55.4% and 38 before it. The labels scatter about every rule on
-    // the profiles tried: the best, on the profile along the labels' own line, is within 2 px on
-    // 93% of frames; and an exact line would be within 2 px of them on about 97%
-    // (`tools/infrared_labels.py`)
+    // below the bar (within 2 px on 98% of frames). Measured 92.3% within 2 px, 1 of 233
+    // frame abstained, with the ramp's end on line-aligned profiles (`horizon::knee`). Before:
+    // 91.8% with the tracked band as far up as down; 91.0% and 4 abstained before the next
+    // coarse splits were tried where the best did not refine; 89.7% before a crest below the
+    // knee ended the ramp; 88.8% and 3 before its onset was sought beyond the first reach;
+    // 55.4% and 38 before the knee. The labels scatter about every rule on the profiles tried:
+    // the best, on the profile along the labels' own line, is within 2 px on 93% of frames;
+    // and an exact line would be within 2 px of them on about 97% (`tools/infrared_labels.py`)
     let s = eval("infrared-horizon", "auto", true);
     let f = |k: &str| s[k].as_f64().unwrap();
     assert!(f("within_2px_rate") >= 0.91, "{s}");

@@ -83,6 +83,11 @@ pub struct KneeParams {
     pub crest_reach_px: usize,
     /// ...by this share of the ramp's rise over the 10 px above the crest, within 3 px.
     pub crest_fall_share: f32,
+    /// How much further toward the sky than toward the ground a tracked search seeks the ramp's
+    /// end, pixels. A track slips onto a surf line below the horizon, never above the sky's first
+    /// end; on the infrared sequence the horizon moved 11 px up between two frames a second
+    /// apart, and the 10 px band followed the surf below it.
+    pub track_up_px: usize,
 }
 
 impl Default for KneeParams {
@@ -106,6 +111,7 @@ impl Default for KneeParams {
             segment_agree_px: 2.0,
             crest_reach_px: 4,
             crest_fall_share: 0.3,
+            track_up_px: 4,
         }
     }
 }
@@ -174,7 +180,12 @@ impl KneeSearch {
     /// How far beyond the tracking band a tracked [`KneeSearch::find`] reads toward the sky
     /// (the sky's trend above the peak), pixels.
     pub fn reach_above_px(&self) -> f64 {
-        (self.p.sky_from_px + 4) as f64
+        (self.p.track_up_px + self.sky_reach()) as f64
+    }
+
+    /// How far above a peak its sky's trend is read, with a margin, pixels.
+    fn sky_reach(&self) -> usize {
+        self.p.sky_from_px + 4
     }
 
     /// The horizon at a ramp's end on the line-aligned profiles near `hint` (its sky side the
@@ -213,7 +224,7 @@ impl KneeSearch {
                 (lo.min(x), hi.max(x))
             })
         };
-        let above = self.reach_above_px();
+        let above = self.sky_reach() as f64;
         let below = (self.p.fall_px + 8) as f64;
         // the sky ends with the polarity of the two regions the hint splits: a visible sky also
         // brightens toward the horizon, but the ground below it is darker
@@ -243,13 +254,14 @@ impl KneeSearch {
                 (fine, t0, f)
             }
             Some(b) => {
-                let t0 = (-b - above).floor();
-                let n = (b + above + below) as usize + 1;
+                let up = b + self.p.track_up_px as f64;
+                let t0 = (-up - above).floor();
+                let n = (up + above + b + below) as usize + 1;
                 let fine = fine_around(0.0, self.p.track_angle_half_deg);
                 self.profiles(frame, &origin, &down, &fine, 2.0, t0, n);
                 let at = (-t0) as usize;
                 let f =
-                    self.first_end(Some((at.saturating_sub(b as usize), at + b as usize + 1)))?;
+                    self.first_end(Some((at.saturating_sub(up as usize), at + b as usize + 1)))?;
                 (fine, t0, f)
             }
         };
@@ -877,6 +889,37 @@ mod tests {
                 "read {lo:.0}..{hi:.0} about {v:.0}"
             );
         }
+    }
+
+    #[test]
+    fn a_track_that_slipped_onto_surf_below_the_band_comes_back_up_to_the_horizon() {
+        // the horizon 11 px above the last line, which lay along a surf line: the band of 10 px
+        // about it does not hold the ramp's end, the band reaching 4 px further up does
+        let surfy = |t: f64| {
+            if (11.0..13.0).contains(&t) {
+                170.0
+            } else {
+                thermal(t)
+            }
+        };
+        let (w, h) = (384, 288);
+        let (img, truth) = frame(w, h, 130.0, 0.8, surfy, 1.5);
+        let sky = Point2::new(w as f64 / 2.0, 10.0);
+        let last = Line2::new(truth.rho + 11.0, truth.theta);
+        let got = KneeSearch::new(KneeParams::default())
+            .find(&img, &last, &sky, Some(10.0), None, 6.0)
+            .expect("the ramp's end");
+        let e = mean_offset(&got.line, &truth, w);
+        assert!((-1.0..0.3).contains(&e), "mean offset {e:.2} px");
+        let level = KneeSearch::new(KneeParams {
+            track_up_px: 0,
+            ..KneeParams::default()
+        })
+        .find(&img, &last, &sky, Some(10.0), None, 6.0);
+        assert!(
+            level.is_none_or(|k| mean_offset(&k.line, &truth, w) > 5.0),
+            "a band as far up as down reaches the horizon"
+        );
     }
 
     #[test]
