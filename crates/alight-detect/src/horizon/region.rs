@@ -56,9 +56,9 @@ pub struct RegionParams {
     /// Coarse splits refined and compared on the region criterion.
     pub candidates: usize,
     /// Further coarse splits, in the criterion's order, tried one by one when none of the
-    /// compared ones refines (a haze band or a cloud base can take the best split tens of
-    /// pixels above a horizon the refine's profiles do not reach); the first that refines is
-    /// kept.
+    /// compared ones refines and no ramp's end is found from them (a haze band or a cloud base
+    /// can take the best split tens of pixels above a horizon the refine's profiles do not
+    /// reach): the first that refines decides, its line kept at `fallback_min_confidence`.
     pub fallback_candidates: usize,
     /// Confidence a fallback split's line needs: it was not the frame's best split (on renders
     /// without a horizon, fog's fallback lines had 0.2; horizons found so, 0.5-0.8).
