@@ -33,7 +33,7 @@
 //! between the two, and no single rule on the profiles reproduces them to 2 px on more than 93%
 //! of the frames, even with the labels' own line (the closing note of issue 3 has the figures).
 
-use super::profile::{smoothed_derivative_into, StepOnset};
+use super::profile::{parabola_peak, smoothed_derivative_into, StepOnset};
 use super::{Horizon, Method};
 use alight_geometry::fit::fit_line_tls;
 use alight_geometry::Line2;
@@ -280,10 +280,7 @@ impl KneeSearch {
                 peak.value as f64,
                 at_angle(peak.angle + 1),
             );
-            let den = a - 2.0 * b + c;
-            if den < 0.0 {
-                angle += (0.5 * (a - c) / den).clamp(-0.5, 0.5) * self.p.fine_step_deg.to_radians();
-            }
+            angle += parabola_peak(a, b, c) * self.p.fine_step_deg.to_radians();
         }
         let d = rotate(&down, angle);
         let e = Vector2::new(-d.y, d.x);
@@ -597,14 +594,8 @@ impl KneeSearch {
         if best <= 0.0 || at == lo || at == hi {
             return None;
         }
-        let (a, b, c) = (der[at - 1] as f64, der[at] as f64, der[at + 1] as f64);
-        let den = a - 2.0 * b + c;
-        let sub = if den.abs() > 1e-12 {
-            (0.5 * (a - c) / den).clamp(-0.5, 0.5)
-        } else {
-            0.0
-        };
-        let peak = at as f64 + sub;
+        let v = |i: usize| (sign * der[i]) as f64;
+        let peak = at as f64 + parabola_peak(v(at - 1), v(at), v(at + 1));
         // a ramp's end is read from the ground side: reversed, the sea's trend comes first
         rev.clear();
         rev.extend(prof.iter().rev());
@@ -628,7 +619,7 @@ impl KneeSearch {
 
 /// The crest of the profile `p` (times `sign`) within `reach` samples below the knee `pos`, when
 /// the profile falls after it by `share` of its rise over the 10 samples above it, within 3: the
-/// ramp's end, to a tenth of a sample by a parabola. A thermal sky brightens up to the horizon;
+/// ramp's end, sub-sample by a parabola. A thermal sky brightens up to the horizon;
 /// where the sea just below it is darker than the sky there (its grazing reflection of that sky
 /// fading as its own emission grows), the profile peaks at the horizon and falls into the sea,
 /// and the sea's trend read from the ground side may end on the far side of the crest.
@@ -652,14 +643,7 @@ fn crest_below(p: &[f32], pos: f64, sign: f32, reach: usize, share: f32) -> Opti
     if rise <= 0.0 || fall < share * rise {
         return None;
     }
-    let (a, b, d) = (v(c - 1) as f64, v(c) as f64, v(c + 1) as f64);
-    let den = a - 2.0 * b + d;
-    let sub = if den < 0.0 {
-        (0.5 * (a - d) / den).clamp(-0.5, 0.5)
-    } else {
-        0.0
-    };
-    Some(c as f64 + sub)
+    Some(c as f64 + parabola_peak(v(c - 1) as f64, v(c) as f64, v(c + 1) as f64))
 }
 
 /// The sign of the mean gray level of the frame below `line` (away from `up`) less that above

@@ -22,7 +22,7 @@
 //! RANSAC's is taken when it leaves fewer of them in its sky (cloud banks and islands nearer
 //! than the horizon show their feet below it: `upper_line`).
 
-use super::profile::{bilinear, sample, stations, Reach, StepOnset};
+use super::profile::{bilinear, parabola_peak, sample, stations, Reach, StepOnset};
 use super::{Horizon, Method};
 use crate::DetectError;
 use alight_geometry::fit::{fit_line_tls, ransac_line, RansacParams};
@@ -349,9 +349,7 @@ impl PriorDetector {
                         .response(frame, &(p + down * (s0 + 1.0)), &down)
                         .map(|r| r * sign);
                     let off = match (a, c) {
-                        (Some(a), Some(c)) if a + c - 2.0 * best < 0.0 => {
-                            (0.5 * (a - c) / (a + c - 2.0 * best)).clamp(-0.5, 0.5) as f64
-                        }
+                        (Some(a), Some(c)) => parabola_peak(a as f64, best as f64, c as f64),
                         _ => 0.0,
                     };
                     pts.push(p + down * (s0 + off));

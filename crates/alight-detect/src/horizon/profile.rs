@@ -120,19 +120,25 @@ pub(super) fn smoothed_derivative_into(p: &[f32], d: &mut [f32]) {
     }
 }
 
+/// Where the vertex of the parabola through `(-1, a)`, `(0, b)`, `(1, c)` lies, within half a
+/// sample of the middle one: the sub-sample position of a maximum at `b`; 0 when the three do
+/// not bend down (no maximum there).
+pub(crate) fn parabola_peak(a: f64, b: f64, c: f64) -> f64 {
+    let den = a - 2.0 * b + c;
+    if den < 0.0 {
+        (0.5 * (a - c) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    }
+}
+
 /// The first local maximum of the step strength `d` (one per profile sample) at `threshold` or
 /// more, sub-pixel by a parabola, with the profile's contrast across it over 6 samples.
 fn first_peak(p: &[f32], d: &[f32], threshold: f32) -> Option<(f64, f32)> {
     let n = p.len();
     for i in 3..d.len().saturating_sub(3) {
         if d[i] >= threshold && d[i] >= d[i - 1] && d[i] > d[i + 1] {
-            let (a, b, c) = (d[i - 1] as f64, d[i] as f64, d[i + 1] as f64);
-            let den = a - 2.0 * b + c;
-            let off = if den < 0.0 {
-                (0.5 * (a - c) / den).clamp(-0.5, 0.5)
-            } else {
-                0.0
-            };
+            let off = parabola_peak(d[i - 1] as f64, d[i] as f64, d[i + 1] as f64);
             let lo = p[i.saturating_sub(3)];
             let hi = p[(i + 3).min(n - 1)];
             return Some((i as f64 + off, (hi - lo).abs()));
@@ -180,7 +186,7 @@ pub fn sky_edge_over_trend(p: &[f32], min_contrast: f32, k: f32) -> Option<(f64,
 /// The peak of a derivative is pulled toward the ground whenever the ground keeps changing after
 /// the step, as hazy ground below a horizon does (it grows out of the haze's brightness row by
 /// row): on rendered horizons the pull is 0.1-0.5 px, up to 1.5 px where the jump is small
-/// against the ramp after it. [`StepOnset::locate`] fits the profile near the peak with the sky
+/// against the ramp after it. [`StepOnset::locate_reaching`] fits the profile near the peak with the sky
 /// as a straight trend up to `s0`, there a jump, then a ground trend with its own slope and
 /// curvature, all seen through a Gaussian blur, and takes the `s0` of least squares.
 pub struct StepOnset {
@@ -227,19 +233,11 @@ impl Default for StepOnset {
 
 impl StepOnset {
     /// Where the step near the derivative peak `peak` (a position on the profile `p`, sampled
-    /// every pixel from the sky side) begins, within 2.5 px above and 1 px below the peak, to
-    /// 0.05 px. `None` when the window is short or the best fit lies on the search's end (no
-    /// step of that form there), so that callers keep the peak.
-    pub fn locate(&self, p: &[f32], peak: f64) -> Option<f64> {
-        match self.search(p, peak, ONSET_UP)? {
-            Fit::Inside(s0) => Some(s0),
-            _ => None,
-        }
-    }
-
-    /// As [`StepOnset::locate`], but where the best fit lies on the search's sky end (the step
-    /// may begin further up), sought again up to 4.5 px above `peak`, the window
-    /// reaching as much further toward the sky; with which search found it.
+    /// every pixel from the sky side) begins, to 0.05 px, with which search found it: first
+    /// within 2.5 px above and 1 px below the peak; where that fit lies on its sky end (the step
+    /// may begin further up), again up to 4.5 px above `peak`, the window reaching as much
+    /// further toward the sky. `None` when the window is short or the best fit lies on a
+    /// search's end (no step of that form there), so that callers keep the peak.
     pub fn locate_reaching(&self, p: &[f32], peak: f64) -> Option<(f64, Reach)> {
         match self.search(p, peak, ONSET_UP)? {
             Fit::Inside(s0) => Some((s0, Reach::First)),
@@ -430,7 +428,7 @@ mod tests {
             let k = (0..d.len()).max_by(|&a, &b| d[a].total_cmp(&d[b])).unwrap();
             let (a, b, c) = (d[k - 1], d[k], d[k + 1]);
             let peak = k as f64 + 1.0 + 0.5 * (a - c) / (a - 2.0 * b + c);
-            let onset = fit.locate(&p, peak).expect("a step");
+            let (onset, _) = fit.locate_reaching(&p, peak).expect("a step");
             // measured: onset 0.15-0.30 px from s0, the peak 0.35-0.52 px (ratio 0.43-0.58);
             // the ground's exponential is not of the fit's form, so some pull remains
             assert!(
@@ -441,8 +439,13 @@ mod tests {
         // a flat profile has no step: whatever position it gives, it must not fail on the
         // singular fit; a window under 9 samples gives none
         let flat = vec![100.0f32; 17];
-        assert!(fit.locate(&flat, 8.0).is_none_or(|o| o.is_finite()));
-        assert!(fit.locate(&flat[..6], 3.0).is_none(), "too short a window");
+        assert!(fit
+            .locate_reaching(&flat, 8.0)
+            .is_none_or(|(o, _)| o.is_finite()));
+        assert!(
+            fit.locate_reaching(&flat[..6], 3.0).is_none(),
+            "too short a window"
+        );
     }
 
     #[test]
