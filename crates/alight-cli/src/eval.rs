@@ -55,6 +55,10 @@ pub struct EvalArgs {
     /// the share within each error, the worst frames drawn).
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// A bar on the summary, `FIELD>=X`, `FIELD<=X` or `FIELD==X` (repeatable): exit 1 when
+    /// any is missed, naming the measured value.
+    #[arg(long, value_parser = crate::need::parse)]
+    pub need: Vec<crate::need::Need>,
 }
 
 struct Item {
@@ -251,11 +255,12 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     if a.report.is_some() && !matches!(a.what, What::Horizon) {
         bail!("--report: horizon sets only (a runway or target set's figures are in its table)");
     }
-    match a.what {
-        What::Horizon => run_horizon(a),
-        What::Runway => crate::eval_runway::run(a),
-        What::Target => crate::eval_target::run(a),
-    }
+    let summary = match a.what {
+        What::Horizon => run_horizon(a)?,
+        What::Runway => crate::eval_runway::run(a)?,
+        What::Target => crate::eval_target::run(a)?,
+    };
+    crate::need::check(&a.dir.display().to_string(), &summary, &a.need)
 }
 
 /// Parses `--method` for a subcommand's method type.
@@ -272,7 +277,7 @@ pub fn method_of<M: ValueEnum>(s: &Option<String>, default: M) -> Result<M> {
     }
 }
 
-fn run_horizon(a: &EvalArgs) -> Result<()> {
+fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
     let (items, camera, kind) = load(&a.dir)?;
     let method = method_of(&a.method, MethodArg::Auto)?;
     let mut det = Detectors::new(method);
@@ -473,5 +478,5 @@ fn run_horizon(a: &EvalArgs) -> Result<()> {
         crate::eval_report::write(out, &report, &summary, &rows)?;
         eprintln!("report: {}", out.join("report.html").display());
     }
-    Ok(())
+    Ok(summary)
 }

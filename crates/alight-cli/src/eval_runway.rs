@@ -84,7 +84,7 @@ fn angle_errors(s: &ApproachState, r: &Row) -> [f64; 3] {
 /// as misplaced (another strip taken for the runway), pixels.
 const MISPLACED_PX: f64 = 5.0;
 
-pub fn run(a: &EvalArgs) -> Result<()> {
+pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
     let method = method_of(&a.method, RunwayMethod::Default)?;
     let (rows, cam, model) = load(&a.dir)?;
     let mut det = RunwayDetectors::new(method, model);
@@ -177,7 +177,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     });
     if a.json {
         writeln!(stdout, "{}", serde_json::to_string(&summary)?)?;
-        return Ok(());
+        return Ok(summary);
     }
     let f = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
     writeln!(
@@ -238,5 +238,5 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         "  time                       {:.1} ms a frame",
         f("mean_ms_per_frame")
     )?;
-    Ok(())
+    Ok(summary)
 }

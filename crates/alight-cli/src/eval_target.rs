@@ -90,7 +90,7 @@ fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len().max(1) as f64).sqrt()
 }
 
-pub fn run(a: &EvalArgs) -> Result<()> {
+pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
     let method = method_of(&a.method, TargetMethod::Default)?;
     let (rows, cam, marker) = load(&a.dir)?;
     let altitude = crate::target::altitude_of(&a.altitude_range_m)?;
@@ -180,7 +180,7 @@ pub fn run(a: &EvalArgs) -> Result<()> {
     let mut stdout = std::io::stdout().lock();
     if a.json {
         writeln!(stdout, "{}", serde_json::to_string(&summary)?)?;
-        return Ok(());
+        return Ok(summary);
     }
     let f = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
     writeln!(
@@ -237,5 +237,5 @@ pub fn run(a: &EvalArgs) -> Result<()> {
         g("moments"),
         g("attitude")
     )?;
-    Ok(())
+    Ok(summary)
 }

@@ -8,6 +8,7 @@ mod eval_runway;
 mod eval_target;
 mod frames;
 mod horizon;
+mod need;
 mod overlay;
 mod render;
 mod report;
@@ -58,6 +59,10 @@ fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
+        Err(e) if e.downcast_ref::<need::Unmet>().is_some() => {
+            eprintln!("alight: {e}");
+            ExitCode::from(1)
+        }
         Err(e) => {
             // one line, naming the input (each error carries its context)
             eprintln!("alight: {}", format!("{e:#}").replace('\n', " "));

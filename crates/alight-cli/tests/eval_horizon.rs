@@ -1,12 +1,13 @@
-//! Horizon figures on real frames nobody on this project made (`../shared/data`), held a little
-//! below what was measured so a regression fails. A missing data set fails the test.
+//! Horizon figures on real frames nobody on this project made: the committed subsets of
+//! `fixtures/real/` (the full sets are scored with `alight eval --need` in `.ci/run`). A missing
+//! fixture fails the test.
 
 use std::path::PathBuf;
 use std::process::Command;
 
 fn data(set: &str) -> PathBuf {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data")
+        .join("../../fixtures/real")
         .join(set);
     assert!(p.exists(), "missing data set {}", p.display());
     p
@@ -31,60 +32,40 @@ fn eval(set: &str, method: &str, track: bool) -> serde_json::Value {
 
 #[test]
 fn region_method_on_horizon_uav() {
-    // measured: 99.3% pass, mean angle 0.45 deg, median rho 0.56 px, mean rho 1.58 px (with the
-    // profiles 18 px long each way rather than a sixteenth of the height: 99.3%, 0.52 deg,
-    // 0.64 px, 2.15 px; before the second locator, over the sky's trend: 99.6%, 0.53 deg,
-    // 0.64 px, 2.12 px; before the fit followed curved skylines: 0.72 deg, 0.74 px, 2.48 px)
+    // the subset's 13 frames: measured 100% pass, mean angle 0.43 deg, median rho 0.57 px, mean
+    // rho 1.78 px (the full set's bars are in .ci/run)
     let s = eval("horizon-uav", "region", false);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("pass_rate") >= 0.99, "{s}");
+    assert_eq!(f("pass_rate"), 1.0, "{s}");
     assert!(f("mean_angle_error_deg") <= 0.5, "{s}");
     assert!(f("median_rho_error_px") <= 0.7, "{s}");
-    assert!(f("mean_rho_error_px") <= 1.9, "{s}");
+    assert!(f("mean_rho_error_px") <= 2.0, "{s}");
     assert_eq!(f("false_alarms"), 0.0);
 }
 
 #[test]
 fn edge_hough_method_on_horizon_uav() {
-    // document 000's method lands on the strongest edge (treelines, runway edges): measured 54%
-    // pass; held so that a change to it is seen
+    // document 000's method lands on the strongest edge (treelines, runway edges): on the
+    // subset measured 77% pass with a mean angle error of 12 deg, against the region method's
+    // 100% and 0.43 deg
     let s = eval("horizon-uav", "edge", false);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("pass_rate") >= 0.5, "{s}");
+    assert!(f("pass_rate") >= 0.6, "{s}");
     assert!(
-        f("pass_rate") < 0.9,
-        "the edge method should not pass the region method's bar: {s}"
+        f("mean_angle_error_deg") > 5.0,
+        "the edge method should not match the region method: {s}"
     );
 }
 
 #[test]
-fn auto_tracking_on_the_infrared_sequence() {
-    // below the bar (within 2 px on 98% of frames). Measured 92.3% within 2 px, 1 of 233
-    // frame abstained, with the ramp's end on line-aligned profiles (`horizon::knee`). Before:
-    // 91.8% with the tracked band as far up as down; 91.0% and 4 abstained before the next
-    // coarse splits were tried where the best did not refine; 89.7% before a crest below the
-    // knee ended the ramp; 88.8% and 3 before its onset was sought beyond the first reach;
-    // 55.4% and 38 before the knee. The labels scatter about every rule on the profiles tried:
-    // the best, on the profile along the labels' own line, is within 2 px on 93% of frames;
-    // and an exact line would be within 2 px of them on about 97% (`tools/infrared_labels.py`)
-    let s = eval("infrared-horizon", "auto", true);
+fn auto_on_the_infrared_frames_one_by_one() {
+    // the authors' 13 points a frame, each frame alone: measured 11 of 13 within 2 px, median
+    // 1.25 px
+    let s = eval("infrared-horizon", "auto", false);
     let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("within_2px_rate") >= 0.91, "{s}");
-    assert_eq!(f("false_alarms"), 0.0);
-}
-
-#[test]
-fn region_method_on_the_infrared_frames_one_by_one() {
-    // each frame alone (no tracking): measured 91.4% within 2 px, 1 abstained (90.1% and 5
-    // before the next coarse splits were tried; 88.8% before a crest below the knee ended the
-    // ramp; 88.4% and 4 before the ramp's end was sought beyond
-    // the onset's first reach; 57.1% and 43
-    // before the ramp's end on line-aligned profiles; 45% and 81 before the locator over the
-    // sky's trend)
-    let s = eval("infrared-horizon", "region", false);
-    let f = |k: &str| s[k].as_f64().unwrap();
-    assert!(f("within_2px_rate") >= 0.9, "{s}");
-    assert_eq!(f("false_alarms"), 0.0);
+    assert!(f("within_2px_rate") >= 0.8, "{s}");
+    assert!(f("median_vertical_error_px") <= 1.5, "{s}");
+    assert_eq!(f("missed"), 0.0);
 }
 
 #[test]
@@ -143,7 +124,7 @@ fn the_table_prints_counts_as_counts_and_a_mean_of_nothing_as_na() {
             .unwrap_or_else(|| panic!("no {k} row in\n{text}"));
         line.split_whitespace().map(str::to_string).collect()
     };
-    assert_eq!(row("frames"), ["frames", "233"], "{text}");
+    assert_eq!(row("frames"), ["frames", "13"], "{text}");
     assert_eq!(row("mean_angle_error_deg")[1], "n/a", "{text}");
     let rate: f64 = row("within_2px_rate")[1].parse().unwrap();
     assert!((0.0..=1.0).contains(&rate) && row("within_2px_rate")[1].len() == 6);
@@ -191,4 +172,25 @@ fn a_horizon_under_a_cloud_base_is_found_by_the_next_split() {
         // measured 1.04 and 1.47 px
         assert!(err <= 2.0, "{name}: mean vertical error {err:.2} px");
     }
+}
+
+#[test]
+fn a_missed_need_exits_1_and_a_met_one_0() {
+    let run = |need: &str| {
+        Command::new(env!("CARGO_BIN_EXE_alight"))
+            .args(["eval", "horizon", "--method", "region", "--json", "--need", need])
+            .arg(data("horizon-uav"))
+            .output()
+            .unwrap()
+    };
+    assert_eq!(run("pass_rate>=0.5").status.code(), Some(0));
+    let missed = run("mean_angle_error_deg<=0.01");
+    assert_eq!(missed.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&missed.stderr);
+    assert!(err.contains("horizon-uav") && err.contains("measured"), "{err}");
+    // the summary is still printed in full
+    let s: serde_json::Value = serde_json::from_slice(&missed.stdout).unwrap();
+    assert_eq!(s["frames"], 13);
+    // a field the summary lacks is bad usage, not a pass
+    assert_eq!(run("pas_rate>=0").status.code(), Some(2));
 }

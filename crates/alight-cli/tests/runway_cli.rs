@@ -123,22 +123,21 @@ fn eval_runway_prints_the_summary() {
 
 #[test]
 fn no_false_runway_on_the_real_uav_frames() {
-    // Horizon-UAV (../shared/data): frames near an airfield, some with a runway in view, but
-    // none on a straight-in approach inside the detector's envelope. Measured: no frame of the
-    // 277 reports a runway (before the envelope and the straightness veto, 49 did: strips of
-    // trees, tracks and roads); the bar allows one.
+    // Horizon-UAV's frames near an airfield (the committed subset; .ci/run counts the full
+    // set's): strips of trees, tracks and roads, and no straight-in approach inside the
+    // detector's envelope, so no runway may be reported
     let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/horizon-uav/images");
-    assert!(dir.exists(), "missing data set {}", dir.display());
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/real/horizon-uav/images");
+    assert!(dir.exists(), "missing fixture {}", dir.display());
     let mut frames: Vec<PathBuf> = std::fs::read_dir(&dir)
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
     frames.sort();
-    assert_eq!(frames.len(), 277);
+    assert_eq!(frames.len(), 13);
     let found = json_lines(alight().args(["runway", "--json"]).args(&frames))
         .iter()
         .filter(|r| r["found"] == true)
         .count();
-    assert!(found <= 1, "{found} frames report a runway");
+    assert_eq!(found, 0, "{found} frames report a runway");
 }

@@ -81,7 +81,7 @@ fn horizon(c: &mut Criterion) {
         b.iter(|| pt.detect(&img, prior, true).unwrap().is_some())
     });
     let ir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("../../../shared/data/infrared-horizon/images/2021-08-29-20-39-20.png");
+        .join("../../fixtures/real/infrared-horizon/images/2021-08-29-20-39-20.png");
     match image::open(&ir) {
         Ok(f) => {
             let f = f.to_luma8();
