@@ -9,6 +9,11 @@ pub mod horizon;
 pub mod runway;
 pub mod target;
 
+/// The README's Rust example, compiled and run as a doctest so that it stays true.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+pub struct ReadmeExample;
+
 /// What went wrong in a detector (bad parameters or buffers; "nothing found" is not an error).
 #[derive(Debug, thiserror::Error)]
 pub enum DetectError {
