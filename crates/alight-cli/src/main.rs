@@ -6,6 +6,7 @@ mod eval;
 mod eval_report;
 mod eval_runway;
 mod eval_target;
+mod fly;
 mod frames;
 mod horizon;
 mod need;
@@ -41,6 +42,8 @@ enum Command {
     Target(target::TargetArgs),
     /// Fly a vision-guided landing in closed loop (flight model, wind, rendered frames, detectors, autopilot).
     Simulate(simulate::SimulateArgs),
+    /// Run beside an autopilot: live video in, detections out over MAVLink (PX4, ArduPilot).
+    Fly(fly::FlyArgs),
     /// Score a detector on a labelled set (real frames or `alight render` output).
     Eval(eval::EvalArgs),
     /// Render scenes with exact truth: horizon, runway approach or landing target.
@@ -55,6 +58,7 @@ fn main() -> ExitCode {
         Command::Target(args) => target::run(&args),
         Command::Simulate(args) => simulate::run(&args),
         Command::Eval(args) => eval::run(&args),
+        Command::Fly(args) => fly::run(&args),
         Command::Render(args) => render::run(&args),
     };
     match result {

@@ -178,7 +178,9 @@ fn a_horizon_under_a_cloud_base_is_found_by_the_next_split() {
 fn a_missed_need_exits_1_and_a_met_one_0() {
     let run = |need: &str| {
         Command::new(env!("CARGO_BIN_EXE_alight"))
-            .args(["eval", "horizon", "--method", "region", "--json", "--need", need])
+            .args([
+                "eval", "horizon", "--method", "region", "--json", "--need", need,
+            ])
             .arg(data("horizon-uav"))
             .output()
             .unwrap()
@@ -187,7 +189,10 @@ fn a_missed_need_exits_1_and_a_met_one_0() {
     let missed = run("mean_angle_error_deg<=0.01");
     assert_eq!(missed.status.code(), Some(1));
     let err = String::from_utf8_lossy(&missed.stderr);
-    assert!(err.contains("horizon-uav") && err.contains("measured"), "{err}");
+    assert!(
+        err.contains("horizon-uav") && err.contains("measured"),
+        "{err}"
+    );
     // the summary is still printed in full
     let s: serde_json::Value = serde_json::from_slice(&missed.stdout).unwrap();
     assert_eq!(s["frames"], 13);

@@ -22,10 +22,11 @@ use alight_control::hover::{
     Vehicle,
 };
 use alight_detect::target::{Expected, TargetDetector, TargetParams};
+use alight_estimate::vtol::{TargetFix, TargetRelativeFilter};
 use alight_geometry::frames::Mount;
 use alight_geometry::target::Marker;
 use alight_geometry::Camera;
-use nalgebra::{Matrix3, Point2, RowVector3, UnitQuaternion, Vector3, Vector4};
+use nalgebra::{Point2, UnitQuaternion, Vector3, Vector4};
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
 
@@ -144,116 +145,12 @@ pub struct VtolFlight {
     pub landing_point: Vector3<f64>,
 }
 
-/// A fix of the landing point: its time (exposure) and the vehicle's position relative to it,
-/// NED, metres.
-#[derive(Clone, Copy, Debug)]
-struct Fix {
-    time_s: f64,
-    rel: Vector3<f64>,
-    sigma_m: f64,
-}
-
-/// Per-axis Kalman filter on the position relative to the landing point, its velocity and the
-/// accelerometer's bias (which also takes the attitude estimate's tilt error times gravity),
-/// driven by the accelerometers and corrected by delayed vision fixes against the estimate kept
-/// for their exposure time.
-#[derive(Clone, Debug)]
-struct RelativeFilter {
-    p: Vector3<f64>,
-    v: Vector3<f64>,
-    bias: Vector3<f64>,
-    cov: [Matrix3<f64>; 3],
-    history: VecDeque<(f64, Vector3<f64>)>,
-}
-
-/// White acceleration noise of the filter's model, m/s^2 per root hertz.
-const ACCEL_NOISE: f64 = 0.3;
 /// Noise of the autopilot's velocity, m/s.
 const VELOCITY_SIGMA: f64 = 0.1;
-/// Random walk of the accelerometer bias, m/s^2 per root second.
-const BIAS_WALK: f64 = 0.01;
 
-impl RelativeFilter {
-    fn new(p: Vector3<f64>) -> Self {
-        RelativeFilter {
-            p,
-            v: Vector3::zeros(),
-            bias: Vector3::zeros(),
-            cov: [Matrix3::from_diagonal(&Vector3::new(100.0, 1.0, 0.01)); 3],
-            history: VecDeque::new(),
-        }
-    }
-
-    fn predict(&mut self, t: f64, accel: &Vector3<f64>, dt: f64) {
-        let a = accel - self.bias;
-        self.p += self.v * dt + a * (0.5 * dt * dt);
-        self.v += a * dt;
-        let f = Matrix3::new(1.0, dt, -0.5 * dt * dt, 0.0, 1.0, -dt, 0.0, 0.0, 1.0);
-        let qa = ACCEL_NOISE * ACCEL_NOISE;
-        let q = Matrix3::new(
-            qa * dt.powi(4) / 4.0,
-            qa * dt.powi(3) / 2.0,
-            0.0,
-            qa * dt.powi(3) / 2.0,
-            qa * dt * dt,
-            0.0,
-            0.0,
-            0.0,
-            BIAS_WALK * BIAS_WALK * dt,
-        );
-        for c in &mut self.cov {
-            *c = f * *c * f.transpose() + q;
-        }
-        self.history.push_back((t, self.p));
-        while self.history.len() > 1 && self.history[0].0 < t - 1.0 {
-            self.history.pop_front();
-        }
-    }
-
-    /// A velocity measurement (the autopilot's satellite-aided velocity), NED m/s.
-    fn correct_velocity(&mut self, v: &Vector3<f64>, sigma: f64) {
-        let r = sigma * sigma;
-        for k in 0..3 {
-            let c = self.cov[k];
-            let s = c[(1, 1)] + r;
-            let gain = c.column(1) / s;
-            let y = v[k] - self.v[k];
-            self.p[k] += gain[0] * y;
-            self.v[k] += gain[1] * y;
-            self.bias[k] += gain[2] * y;
-            // measures the velocity: H = [0 1 0]
-            self.cov[k] = (Matrix3::identity() - gain * RowVector3::new(0.0, 1.0, 0.0)) * c;
-        }
-    }
-
-    fn correct(&mut self, fix: &Fix) {
-        // the estimate at the exposure: the innovation is measured there and applied now
-        let then = self
-            .history
-            .iter()
-            .min_by(|a, b| {
-                (a.0 - fix.time_s)
-                    .abs()
-                    .total_cmp(&(b.0 - fix.time_s).abs())
-            })
-            .map_or(self.p, |h| h.1);
-        let r = fix.sigma_m * fix.sigma_m;
-        for k in 0..3 {
-            let c = self.cov[k];
-            let s = c[(0, 0)] + r;
-            let gain = c.column(0) / s;
-            let y = fix.rel[k] - then[k];
-            self.p[k] += gain[0] * y;
-            self.v[k] += gain[1] * y;
-            self.bias[k] += gain[2] * y;
-            // measures the position: H = [1 0 0]
-            self.cov[k] = (Matrix3::identity() - gain * RowVector3::new(1.0, 0.0, 0.0)) * c;
-        }
-        let d = self.p - then;
-        for h in &mut self.history {
-            h.1 += d;
-        }
-    }
+/// A time of the loop, seconds, in the estimator's microseconds.
+fn micros(t_s: f64) -> i64 {
+    (t_s * 1e6).round() as i64
 }
 
 /// Target detectors for bands of height, each expecting the T at heights within a factor of
@@ -386,10 +283,10 @@ pub fn fly_vtol(
     let mut turbulence = Turbulence::new(sc.turbulence, frame_rng(seed, 2));
     let mut render_rng = frame_rng(seed, 3);
     // before the first fix the filter holds where it starts (its own dead reckoning)
-    let mut filter = RelativeFilter::new(Vector3::new(0.0, 0.0, -sc.start_height_m));
-    let hold = filter.p;
+    let mut filter = TargetRelativeFilter::new(Vector3::new(0.0, 0.0, -sc.start_height_m));
+    let hold = filter.position();
     let mut have_fix = false;
-    let mut pending: VecDeque<(f64, Fix)> = VecDeque::new();
+    let mut pending: VecDeque<(f64, TargetFix)> = VecDeque::new();
     let mut last_fix_time: Option<f64> = None;
     let dt = 1.0 / sc.control_hz;
     let frame_every = (sc.control_hz / sc.camera_hz).round().max(1.0) as usize;
@@ -426,7 +323,7 @@ pub fn fly_vtol(
                 &mut render_rng,
             )?;
             stats.frames += 1;
-            let det = bands.for_height(-filter.p.z);
+            let det = bands.for_height(-filter.position().z);
             let found = det.detect(&img).ok().and_then(|f| f.target);
             // the fit's pose also when withheld for its mirror ambiguity: the two planar
             // solutions differ in tilt, hardly in where the T is, and the attitude comes from
@@ -442,9 +339,9 @@ pub fn fly_vtol(
                 stats.fixes += 1;
                 pending.push_back((
                     t + sc.latency_s,
-                    Fix {
-                        time_s: t,
-                        rel,
+                    TargetFix {
+                        capture_us: micros(t),
+                        relative_ned_m: rel,
                         sigma_m: 0.01 + 0.006 * range,
                     },
                 ));
@@ -453,16 +350,16 @@ pub fn fly_vtol(
         while pending.front().is_some_and(|(at, _)| *at <= t + 1e-9) {
             let (_, fix) = pending.pop_front().expect("a pending fix");
             if !have_fix {
-                filter = RelativeFilter::new(fix.rel);
+                filter = TargetRelativeFilter::new(fix.relative_ned_m);
                 have_fix = true;
             } else {
                 filter.correct(&fix);
             }
-            last_fix_time = Some(fix.time_s);
+            last_fix_time = Some(fix.capture_us as f64 * 1e-6);
         }
         let estimate = HoverEstimate {
-            position: filter.p,
-            velocity: filter.v,
+            position: filter.position(),
+            velocity: filter.velocity(),
             attitude: est_att,
             rates: state.rates,
         };
@@ -481,8 +378,8 @@ pub fn fly_vtol(
             time_s: t,
             state,
             truth_rel: state.position - landing,
-            estimate_rel: filter.p,
-            estimate_vel: filter.v,
+            estimate_rel: filter.position(),
+            estimate_vel: filter.velocity(),
             phase: guide.phase,
             fix_age_s: fix_age,
             command,
@@ -495,7 +392,7 @@ pub fn fly_vtol(
         // the accelerometers, as the autopilot's attitude puts them in NED
         let specific_body = state.attitude.inverse() * (force / quad.mass - gravity());
         let accel = est_att * specific_body + gravity() + accel_bias;
-        filter.predict(t + dt, &accel, dt);
+        filter.predict(micros(t + dt), &accel, dt);
         // the autopilot's velocity (satellite aided) at 5 Hz: it holds the vehicle before the
         // first fix and keeps the accelerometer bias observable when the T is out of view
         if step % velocity_every == 0 {

@@ -1,0 +1,71 @@
+//! Opening a MAVLink connection from a connection string (`udpout:HOST:PORT`, `udpin:HOST:PORT`,
+//! `tcpout:HOST:PORT`, `tcpin:HOST:PORT`, `serial:PORT:BAUD`, as the mavlink crate and pymavlink
+//! spell them). A `udpout` to a loopback address also sends from loopback: the crate binds its
+//! sending socket to every interface, and nothing of ours listens beyond loopback unless asked.
+
+use crate::dialect::MavMessage;
+use mavlink::{Connectable, Connection, UdpConfig, UdpMode};
+use std::io;
+use std::net::{ToSocketAddrs, UdpSocket};
+
+/// Opens `address`.
+///
+/// # Errors
+/// The crate's: an address it cannot parse (`AddrNotAvailable`), or one it cannot open.
+pub fn open(address: &str) -> io::Result<Connection<MavMessage>> {
+    if let Some(dest) = address.strip_prefix("udpout:") {
+        let to = dest
+            .to_socket_addrs()?
+            .next()
+            .ok_or_else(|| io::Error::new(io::ErrorKind::AddrNotAvailable, dest.to_string()))?;
+        if to.ip().is_loopback() {
+            let from = if to.is_ipv4() {
+                "127.0.0.1:0"
+            } else {
+                "[::1]:0"
+            };
+            let socket = UdpSocket::bind(from)?;
+            socket.connect(to)?;
+            return UdpConfig::from_socket(socket, UdpMode::Udpout)?.connect::<MavMessage>();
+        }
+    }
+    mavlink::connect::<MavMessage>(address)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::heartbeat::{header, heartbeat};
+    use mavlink::MavConnection;
+
+    #[test]
+    fn a_loopback_udpout_reaches_a_loopback_udpin_and_hears_back_from_loopback() {
+        let server = open("udpin:127.0.0.1:0");
+        // the crate binds the port given; pick a free one first
+        drop(server);
+        let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
+        let port = probe.local_addr().unwrap().port();
+        drop(probe);
+        let server = open(&format!("udpin:127.0.0.1:{port}")).unwrap();
+        let client = open(&format!("udpout:127.0.0.1:{port}")).unwrap();
+        client.send(&header(7, 0), &heartbeat()).unwrap();
+        let (h, m) = server.recv().unwrap();
+        assert_eq!(h.system_id, 7);
+        assert!(matches!(m, MavMessage::HEARTBEAT(_)));
+        // the server answers the address it heard from
+        server.send(&header(1, 0), &heartbeat()).unwrap();
+        let (h, _) = client.recv().unwrap();
+        assert_eq!(h.system_id, 1);
+    }
+
+    #[test]
+    fn a_malformed_address_is_an_error() {
+        for bad in [
+            "udpout:nowhere",
+            "carrier-pigeon:1",
+            "udpout:127.0.0.1:notaport",
+        ] {
+            assert!(open(bad).is_err(), "{bad}");
+        }
+    }
+}

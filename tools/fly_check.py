@@ -1,0 +1,274 @@
+#!/usr/bin/env python3
+"""`alight fly --mode vtol` against an autopilot played by pymavlink, on loopback.
+
+Renders frames of the T with exact truth (`alight render target`), encodes them as an MP4 with
+ffmpeg, and runs `alight fly` on that video while this script plays the autopilot: HEARTBEAT at
+1 Hz, ATTITUDE at 50 Hz and LOCAL_POSITION_NED at 30 Hz in its own clock (CLOCK_MONOTONIC plus an
+offset), answering alight's TIMESYNC requests and, as PX4 does, sending its own. Optionally
+MAVProxy forwards between the two. Every LANDING_TARGET is decoded by pymavlink and checked
+against the render's truth:
+
+- the frame and fields the autopilot expects (PX4: MAV_FRAME_LOCAL_NED; ArduPilot:
+  MAV_FRAME_BODY_FRD; position_valid 1; distance = |x, y, z|);
+- the position: the T's landing point (its area centroid) from the truth's pose, through the
+  downward mount, the autopilot's attitude and position, within 2% of the range (median);
+- time_usec: the frame's capture time (from alight's log, CLOCK_MONOTONIC) in the autopilot's
+  clock within 1 ms: for ArduPilot directly; for PX4 after mapping it as PX4's receiver does,
+  through the offset this script's own TIMESYNC requests measured.
+
+Prints one JSON summary line and exits 1 when a bar is missed.
+"""
+
+import argparse
+import json
+import math
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+
+os.environ["MAVLINK20"] = "1"
+from pymavlink import mavutil  # noqa: E402
+
+# the default T of CONVENTIONS.md: crossbar 1.00 x 0.25 m centred on the origin, stem 0.25 m wide
+# reaching 0.75 m below the crossbar; its area centroid is the landing point
+CROSSBAR_AREA = 1.0 * 0.25
+STEM_AREA = 0.25 * 0.75
+CENTROID = (0.0, STEM_AREA * (0.125 + 0.375) / (CROSSBAR_AREA + STEM_AREA), 0.0)
+
+# the autopilot's state while the frames play: fixed, so that each message's expected value is
+# known whatever frame the attitude sample meets
+ATTITUDE = (0.05, -0.03, 0.7)  # roll, pitch, yaw, rad
+POSITION = (3.0, -2.0, -4.0)  # NED, m
+CLOCK_OFFSET_NS = 123_456_789_000  # the autopilot's clock ahead of CLOCK_MONOTONIC
+
+
+def free_port():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    port = s.getsockname()[1]
+    s.close()
+    return port
+
+
+def mat_vec(m, v):
+    return [sum(m[i][k] * v[k] for k in range(3)) for i in range(3)]
+
+
+def mat_mul(a, b):
+    return [[sum(a[i][k] * b[k][j] for k in range(3)) for j in range(3)] for i in range(3)]
+
+
+def world_from_body(roll, pitch, yaw):
+    cr, sr, cp, sp, cy, sy = (math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch),
+                              math.cos(yaw), math.sin(yaw))
+    rz = [[cy, -sy, 0], [sy, cy, 0], [0, 0, 1]]
+    ry = [[cp, 0, sp], [0, 1, 0], [-sp, 0, cp]]
+    rx = [[1, 0, 0], [0, cr, -sr], [0, sr, cr]]
+    return mat_mul(rz, mat_mul(ry, rx))
+
+
+BODY_FROM_CAM = [[0, -1, 0], [1, 0, 0], [0, 0, 1]]  # CONVENTIONS.md, downward mount
+
+
+def quat_to_mat(q):
+    w, x, y, z = q
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]]
+
+
+def angle_between(a, b):
+    # the angle of a^T b, degrees
+    t = sum(a[k][i] * b[k][i] for i in range(3) for k in range(3))
+    return math.degrees(math.acos(max(-1.0, min(1.0, (t - 1) / 2))))
+
+
+def median(v):
+    v = sorted(v)
+    return v[len(v) // 2] if v else float("nan")
+
+
+def render(alight, work, count, seed):
+    cam = os.path.join(work, "camera.toml")
+    with open(cam, "w") as f:
+        f.write("width = 640\nheight = 480\nhfov_deg = 80.0\n")
+    out = os.path.join(work, "set")
+    subprocess.run([alight, "render", "target", "--count", str(count), "--seed", str(seed),
+                    "--camera", cam, "--out", out], check=True, stdout=subprocess.DEVNULL)
+    video = os.path.join(work, "descent.mp4")
+    subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-framerate", "10", "-i",
+                    os.path.join(out, "%04d.png"), "-c:v", "libx264", "-pix_fmt", "yuv420p",
+                    "-crf", "10", video], check=True)
+    with open(os.path.join(out, "truth.jsonl")) as f:
+        truth = [json.loads(line) for line in f]
+    return cam, video, truth
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--alight", required=True)
+    ap.add_argument("--autopilot", choices=["px4", "ardupilot"], required=True)
+    ap.add_argument("--mavproxy", action="store_true", help="forward through MAVProxy")
+    ap.add_argument("--work", required=True)
+    ap.add_argument("--count", type=int, default=40)
+    ap.add_argument("--seed", type=int, default=11)
+    a = ap.parse_args()
+
+    shutil.rmtree(a.work, ignore_errors=True)
+    os.makedirs(a.work)
+    cam, video, truth = render(a.alight, a.work, a.count, a.seed)
+
+    ap_port = free_port()
+    apm = mavutil.mavlink_connection(f"udpin:127.0.0.1:{ap_port}", source_system=1,
+                                     source_component=1, dialect="ardupilotmega")
+    alight_port = ap_port
+    mavproxy = None
+    if a.mavproxy:
+        alight_port = free_port()
+        mavproxy = subprocess.Popen(
+            [os.path.join(os.path.dirname(sys.executable), "mavproxy.py"),
+             f"--master=udpout:127.0.0.1:{ap_port}", f"--out=udpin:127.0.0.1:{alight_port}",
+             "--daemon", "--non-interactive", "--nowait",
+             f"--state-basedir={a.work}", "--default-modules=", "--streamrate=-1"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)
+        time.sleep(2.0)
+
+    log = os.path.join(a.work, "log")
+    fly = subprocess.Popen(
+        [a.alight, "fly", "--mode", "vtol", "--camera", cam, "--video", video,
+         "--mavlink", f"udpout:127.0.0.1:{alight_port}", "--autopilot", a.autopilot,
+         "--log", log],
+        stdin=subprocess.DEVNULL, stderr=open(os.path.join(a.work, "fly.stderr"), "w"))
+
+    def ap_ns():
+        return time.monotonic_ns() + CLOCK_OFFSET_NS
+
+    mav = apm.mav
+    autopilot_type = (mavutil.mavlink.MAV_AUTOPILOT_PX4 if a.autopilot == "px4"
+                      else mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA)
+    targets, bad, trips = [], 0, []
+    next_hb = next_att = next_pos = next_ts = 0.0
+    started = time.monotonic()
+    while fly.poll() is None and time.monotonic() - started < 120:
+        now = time.monotonic()
+        boot_ms = (ap_ns() // 1_000_000) & 0xFFFFFFFF
+        if apm.clients:  # the udpin side has heard from alight (or MAVProxy)
+            if now >= next_hb:
+                mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_QUADROTOR, autopilot_type, 0, 0,
+                                   mavutil.mavlink.MAV_STATE_ACTIVE)
+                next_hb = now + 1.0
+            if now >= next_att:
+                mav.attitude_send(boot_ms, *ATTITUDE, 0.0, 0.0, 0.0)
+                next_att = now + 0.02
+            if now >= next_pos:
+                mav.local_position_ned_send(boot_ms, *POSITION, 0.0, 0.0, 0.0)
+                next_pos = now + 1 / 30
+            if a.autopilot == "px4" and now >= next_ts:
+                mav.timesync_send(0, ap_ns())
+                next_ts = now + 0.2
+        m = apm.recv_match(blocking=True, timeout=0.005)
+        if m is None:
+            continue
+        t = m.get_type()
+        if t == "BAD_DATA":
+            bad += 1
+        elif t == "TIMESYNC":
+            if m.tc1 == 0:
+                mav.timesync_send(ap_ns(), m.ts1)
+            else:
+                rx = ap_ns()
+                trips.append((rx - m.ts1, m.tc1 - (m.ts1 + rx) // 2))  # rtt, alight's - ours
+        elif t == "LANDING_TARGET":
+            targets.append(m)
+    if fly.poll() is None:
+        fly.kill()
+    fly_rc = fly.wait()
+    if mavproxy:
+        mavproxy.terminate()
+        mavproxy.wait()
+
+    frames = [json.loads(line) for line in open(os.path.join(log, "frames.jsonl"))]
+    by_time = {}
+    for f in frames:
+        if f["sent"]:
+            by_time[f["time_usec"]] = f
+    # PX4's view of alight's clock: its own round trips' shortest
+    px4_offset_ns = min(trips)[1] if trips else None
+
+    frame_ok = {"px4": mavutil.mavlink.MAV_FRAME_LOCAL_NED,
+                "ardupilot": mavutil.mavlink.MAV_FRAME_BODY_FRD}[a.autopilot]
+    wrong_fields, pos_err, time_err, rot_err, unmatched = 0, [], [], [], 0
+    r_wb = world_from_body(*ATTITUDE)
+    for m in targets:
+        # BODY_FRD's x, y, z are the line of sight, as long as the distance (ArduPilot divides
+        # them by it); LOCAL_NED's are a place
+        los = math.sqrt(m.x ** 2 + m.y ** 2 + m.z ** 2)
+        if not (m.frame == frame_ok and m.position_valid == 1 and m.type == 2 and m.distance > 0
+                and (a.autopilot == "px4" or abs(los - m.distance) < 1e-3 * m.distance + 1e-3)):
+            wrong_fields += 1
+        f = by_time.get(m.time_usec)
+        if f is None:
+            unmatched += 1
+            continue
+        tr = truth[f["frame"]]
+        if not tr.get("present", True):
+            pos_err.append(float("inf"))
+            continue
+        r_ct = tr["R_cam_from_target"]
+        p_cam = [a_ + b_ for a_, b_ in zip(mat_vec(r_ct, CENTROID), tr["t_cam_m"])]
+        body = mat_vec(BODY_FROM_CAM, p_cam)
+        r_bt = mat_mul(BODY_FROM_CAM, r_ct)
+        if a.autopilot == "px4":
+            expected = [p + q for p, q in zip(POSITION, mat_vec(r_wb, body))]
+            expected_r = mat_mul(r_wb, r_bt)
+        else:
+            expected = body
+            expected_r = r_bt
+        rng = math.sqrt(sum(x * x for x in p_cam))
+        got = (m.x, m.y, m.z)
+        pos_err.append(math.sqrt(sum((g - e) ** 2 for g, e in zip(got, expected))) / rng)
+        rot_err.append(angle_between(quat_to_mat(m.q), expected_r))
+        capture_ap_us = f["capture_us"] + CLOCK_OFFSET_NS / 1000
+        if a.autopilot == "px4":
+            # PX4's receiver: its time = the sender's time - (sender's clock - its clock)
+            mapped = (m.time_usec - px4_offset_ns / 1000) if px4_offset_ns is not None else math.inf
+        else:
+            mapped = m.time_usec
+        time_err.append(abs(mapped - capture_ap_us) / 1000.0)
+
+    present = [i for i, t in enumerate(truth) if t.get("present", True)]
+    found_present = sum(1 for f in frames if f["found"] and f["frame"] in present)
+    summary = {
+        "autopilot": a.autopilot,
+        "mavproxy": a.mavproxy,
+        "fly_exit": fly_rc,
+        "frames": len(frames),
+        "frames_with_t": len(present),
+        "found_with_t": found_present,
+        "landing_targets_logged": sum(1 for f in frames if f["sent"]),
+        "landing_targets_decoded": len(targets),
+        "bad_data": bad,
+        "wrong_fields": wrong_fields,
+        "unmatched": unmatched,
+        "median_position_error_pct": 100 * median(pos_err),
+        "max_time_error_ms": max(time_err) if time_err else None,
+        "median_rotation_error_deg": median(rot_err),
+        "timesync_round_trips": len(trips),
+    }
+    print(json.dumps(summary))
+    ok = (fly_rc == 0 and len(frames) == len(truth) and len(targets) > 0
+          and len(targets) == summary["landing_targets_logged"] and bad == 0
+          and wrong_fields == 0 and unmatched == 0
+          and summary["median_position_error_pct"] <= 2.0
+          and summary["max_time_error_ms"] is not None and summary["max_time_error_ms"] <= 1.0
+          and found_present >= 0.8 * len(present))
+    if not ok:
+        print(f"fly_check: bar not met; see {a.work}", file=sys.stderr)
+    sys.exit(0 if ok else 1)
+
+
+if __name__ == "__main__":
+    main()
