@@ -1,0 +1,173 @@
+//! `alight fly` end to end on loopback: a Y4M stream of rendered T frames on standard input, an
+//! autopilot played by a UDP socket that answers TIMESYNC and puts garbage on the link (the
+//! parser skips it to the next valid frame); and the
+//! one-line errors for inputs that cannot be flown. (`tools/fly_check.py` checks every field
+//! against pymavlink and the render's truth in `.ci/run`.)
+
+mod common;
+
+use alight_image::y4m::Y4mWriter;
+use alight_link::dialect::{MavFrame, MavMessage, TIMESYNC_DATA};
+use alight_link::heartbeat::header;
+use alight_link::mavlink::{self, MavlinkReader};
+use common::{alight, run_ok, tmp};
+use std::io::Write;
+use std::net::UdpSocket;
+use std::process::Stdio;
+use std::time::{Duration, Instant};
+
+/// Renders `count` target frames at 320x240 and returns the folder.
+fn rendered(name: &str, count: usize) -> std::path::PathBuf {
+    let dir = tmp(name);
+    std::fs::write(dir.join("cam.toml"), "width = 320\nheight = 240\nhfov_deg = 80.0\n").unwrap();
+    run_ok(
+        alight()
+            .args(["render", "target", "--count", &count.to_string(), "--seed", "5"])
+            .args(["--no-target-fraction", "0", "--camera"])
+            .arg(dir.join("cam.toml"))
+            .arg("--out")
+            .arg(dir.join("set")),
+    );
+    dir
+}
+
+/// The frames of `dir/set` as one Y4M stream.
+fn y4m(dir: &std::path::Path, count: usize) -> Vec<u8> {
+    let mut w = Y4mWriter::new(Vec::new(), 320, 240, (10, 1)).unwrap();
+    for i in 0..count {
+        let img = image::open(dir.join("set").join(format!("{i:04}.png")))
+            .unwrap()
+            .to_luma8();
+        w.write_frame(&img).unwrap();
+    }
+    w.finish().unwrap()
+}
+
+#[test]
+fn landing_targets_reach_the_autopilot_through_garbage_on_the_link() {
+    let count = 6;
+    let dir = rendered("fly-loop", count);
+    let stream = y4m(&dir, count);
+    let autopilot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    autopilot
+        .set_read_timeout(Some(Duration::from_millis(50)))
+        .unwrap();
+    let port = autopilot.local_addr().unwrap().port();
+    let mut fly = alight()
+        .args(["fly", "--mode", "vtol", "--autopilot", "ardupilot", "--video", "-"])
+        .args(["--mavlink", &format!("udpout:127.0.0.1:{port}"), "--camera"])
+        .arg(dir.join("set").join("camera.toml"))
+        .args(["--stall-s", "5"])
+        .stdin(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // the stream's header now (the runtime reads it before it opens the link), its frames once
+    // the autopilot has answered a TIMESYNC (ArduPilot's messages wait for its clock)
+    let split = stream.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let mut stdin = fly.stdin.take();
+    stdin.as_mut().unwrap().write_all(&stream[..split]).unwrap();
+    let mut targets = Vec::new();
+    let mut requests = 0;
+    let start = Instant::now();
+    let mut buf = [0u8; 2048];
+    while start.elapsed() < Duration::from_secs(30) {
+        let Ok((n, from)) = autopilot.recv_from(&mut buf) else {
+            if fly.try_wait().unwrap().is_some() {
+                break;
+            }
+            continue;
+        };
+        let Ok((_, msg)) = MavlinkReader::new(&buf[..n]).read_any_message::<MavMessage>() else {
+            continue;
+        };
+        match msg {
+            MavMessage::TIMESYNC(ts) if ts.tc1 == 0 => {
+                requests += 1;
+                // garbage first, then the answer: the runtime must skip the one and take the other
+                autopilot.send_to(b"\xfd\x09garbage\x00\xff\xfe not mavlink", from).unwrap();
+                let answer = MavMessage::TIMESYNC(TIMESYNC_DATA {
+                    tc1: ts.ts1 + 3_000_000_000,
+                    ts1: ts.ts1,
+                    target_system: 1,
+                    target_component: 191,
+                });
+                let mut out = Vec::new();
+                mavlink::write_v2_msg(&mut out, header(1, 0), &answer).unwrap();
+                autopilot.send_to(&out, from).unwrap();
+                // at the second request the first answer has long been taken: the frames, then the
+                // end of the stream (dropping the pipe closes it)
+                if requests == 2 {
+                    if let Some(mut s) = stdin.take() {
+                        s.write_all(&stream[split..]).unwrap();
+                    }
+                }
+            }
+            MavMessage::LANDING_TARGET(t) => targets.push(t),
+            _ => {}
+        }
+    }
+    let status = fly.wait().unwrap();
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut fly.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(status.success(), "{err}");
+    // every frame shows the T: each gives a LANDING_TARGET in BODY_FRD, stamped in the
+    // autopilot's clock (3 s ahead of ours)
+    assert_eq!(targets.len(), count, "{err}");
+    for t in &targets {
+        assert_eq!(t.frame, MavFrame::MAV_FRAME_BODY_FRD);
+        assert!(t.distance > 1.0 && t.distance < 8.0, "{t:?}");
+        assert!(t.time_usec > 3_000_000, "{t:?}");
+    }
+}
+
+#[test]
+fn inputs_that_cannot_be_flown_are_one_line_errors() {
+    let dir = tmp("fly-bad");
+    std::fs::write(dir.join("cam.toml"), "width = 640\nheight = 480\nhfov_deg = 80.0\n").unwrap();
+    let cam = dir.join("cam.toml");
+    let small = {
+        let mut w = Y4mWriter::new(Vec::new(), 64, 48, (10, 1)).unwrap();
+        w.write_frame(&image::GrayImage::new(64, 48)).unwrap();
+        w.finish().unwrap()
+    };
+    let cases: Vec<(Vec<&str>, Vec<u8>, &str)> = vec![
+        (vec!["--mode", "fixed-wing"], vec![], "not built yet"),
+        (vec!["--mode", "vtol"], small, "cam.toml: the camera is 640x480"),
+        (vec!["--mode", "vtol"], b"not a y4m stream".to_vec(), "-: "),
+        (
+            vec!["--mode", "vtol", "--latency-ms", "NaN"],
+            vec![],
+            "--latency-ms",
+        ),
+    ];
+    for (args, input, says) in cases {
+        let mut c = alight();
+        c.args(["fly", "--autopilot", "px4", "--video", "-", "--mavlink"])
+            .arg("udpout:127.0.0.1:9")
+            .arg("--camera")
+            .arg(&cam)
+            .args(&args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped());
+        let mut child = c.spawn().unwrap();
+        let mut stdin = child.stdin.take().unwrap();
+        let _ = stdin.write_all(&input);
+        drop(stdin);
+        let out = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(says) && err.lines().count() == 1, "{args:?}: {err}");
+    }
+    // ffmpeg missing from PATH: said, naming the source
+    let out = alight()
+        .args(["fly", "--mode", "vtol", "--autopilot", "px4", "--video", "in.mp4", "--camera"])
+        .arg(&cam)
+        .env("PATH", "")
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("in.mp4: cannot run ffmpeg"), "{err}");
+}
