@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{alight, run_ok, tmp};
+use common::{alight, json_lines, run_ok, tmp};
 use std::path::{Path, PathBuf};
 
 fn small_camera(dir: &Path) -> PathBuf {
@@ -418,4 +418,45 @@ fn a_horizon_sequence_is_one_scene_vibrating() {
     }
     assert_eq!(f(&seq[3], "prior_roll_deg"), f(&ind[1], "prior_roll_deg"));
     assert_ne!(f(&seq[0], "prior_roll_deg"), f(&seq[3], "prior_roll_deg"));
+}
+
+#[test]
+fn an_opencv_or_ros_calibration_file_is_the_same_camera_as_its_toml() {
+    let dir = tmp("calibration-yaml");
+    let cam = small_camera(&dir);
+    run_ok(
+        alight()
+            .args(["render", "horizon", "--count", "1", "--seed", "2"])
+            .args(["--no-horizon-fraction", "0", "--camera"])
+            .arg(&cam)
+            .arg("--out")
+            .arg(dir.join("set")),
+    );
+    let c =
+        alight_geometry::Camera::from_toml_str(&std::fs::read_to_string(&cam).unwrap()).unwrap();
+    let k = format!("[{}, 0, {}, 0, {}, {}, 0, 0, 1]", c.fx, c.cx, c.fy, c.cy);
+    let ros = format!(
+        "image_width: {}\nimage_height: {}\ncamera_matrix:\n  rows: 3\n  cols: 3\n  data: {k}\n\
+         distortion_model: plumb_bob\ndistortion_coefficients:\n  rows: 1\n  cols: 5\n  data: [0, 0, 0, 0, 0]\n",
+        c.width, c.height
+    );
+    let opencv = format!(
+        "%YAML:1.0\n---\nimage_width: {}\nimage_height: {}\ncamera_matrix: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: {k}\n",
+        c.width, c.height
+    );
+    std::fs::write(dir.join("ros.yaml"), ros).unwrap();
+    std::fs::write(dir.join("opencv.yml"), opencv).unwrap();
+    let frame = dir.join("set").join("0000.png");
+    let run = |camera: &Path| {
+        json_lines(
+            alight()
+                .args(["horizon", "--json", "--camera"])
+                .arg(camera)
+                .arg(&frame),
+        )
+    };
+    let toml = run(&cam);
+    assert_eq!(toml[0]["found"], true);
+    assert_eq!(run(&dir.join("ros.yaml")), toml);
+    assert_eq!(run(&dir.join("opencv.yml")), toml);
 }

@@ -19,10 +19,21 @@ use std::time::{Duration, Instant};
 /// Renders `count` target frames at 320x240 and returns the folder.
 fn rendered(name: &str, count: usize) -> std::path::PathBuf {
     let dir = tmp(name);
-    std::fs::write(dir.join("cam.toml"), "width = 320\nheight = 240\nhfov_deg = 80.0\n").unwrap();
+    std::fs::write(
+        dir.join("cam.toml"),
+        "width = 320\nheight = 240\nhfov_deg = 80.0\n",
+    )
+    .unwrap();
     run_ok(
         alight()
-            .args(["render", "target", "--count", &count.to_string(), "--seed", "5"])
+            .args([
+                "render",
+                "target",
+                "--count",
+                &count.to_string(),
+                "--seed",
+                "5",
+            ])
             .args(["--no-target-fraction", "0", "--camera"])
             .arg(dir.join("cam.toml"))
             .arg("--out")
@@ -54,7 +65,15 @@ fn landing_targets_reach_the_autopilot_through_garbage_on_the_link() {
         .unwrap();
     let port = autopilot.local_addr().unwrap().port();
     let mut fly = alight()
-        .args(["fly", "--mode", "vtol", "--autopilot", "ardupilot", "--video", "-"])
+        .args([
+            "fly",
+            "--mode",
+            "vtol",
+            "--autopilot",
+            "ardupilot",
+            "--video",
+            "-",
+        ])
         .args(["--mavlink", &format!("udpout:127.0.0.1:{port}"), "--camera"])
         .arg(dir.join("set").join("camera.toml"))
         .args(["--stall-s", "5"])
@@ -85,7 +104,9 @@ fn landing_targets_reach_the_autopilot_through_garbage_on_the_link() {
             MavMessage::TIMESYNC(ts) if ts.tc1 == 0 => {
                 requests += 1;
                 // garbage first, then the answer: the runtime must skip the one and take the other
-                autopilot.send_to(b"\xfd\x09garbage\x00\xff\xfe not mavlink", from).unwrap();
+                autopilot
+                    .send_to(b"\xfd\x09garbage\x00\xff\xfe not mavlink", from)
+                    .unwrap();
                 let answer = MavMessage::TIMESYNC(TIMESYNC_DATA {
                     tc1: ts.ts1 + 3_000_000_000,
                     ts1: ts.ts1,
@@ -124,7 +145,11 @@ fn landing_targets_reach_the_autopilot_through_garbage_on_the_link() {
 #[test]
 fn inputs_that_cannot_be_flown_are_one_line_errors() {
     let dir = tmp("fly-bad");
-    std::fs::write(dir.join("cam.toml"), "width = 640\nheight = 480\nhfov_deg = 80.0\n").unwrap();
+    std::fs::write(
+        dir.join("cam.toml"),
+        "width = 640\nheight = 480\nhfov_deg = 80.0\n",
+    )
+    .unwrap();
     let cam = dir.join("cam.toml");
     let small = {
         let mut w = Y4mWriter::new(Vec::new(), 64, 48, (10, 1)).unwrap();
@@ -133,7 +158,11 @@ fn inputs_that_cannot_be_flown_are_one_line_errors() {
     };
     let cases: Vec<(Vec<&str>, Vec<u8>, &str)> = vec![
         (vec!["--mode", "fixed-wing"], vec![], "not built yet"),
-        (vec!["--mode", "vtol"], small, "cam.toml: the camera is 640x480"),
+        (
+            vec!["--mode", "vtol"],
+            small,
+            "cam.toml: the camera is 640x480",
+        ),
         (vec!["--mode", "vtol"], b"not a y4m stream".to_vec(), "-: "),
         (
             vec!["--mode", "vtol", "--latency-ms", "NaN"],
@@ -158,11 +187,23 @@ fn inputs_that_cannot_be_flown_are_one_line_errors() {
         let out = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(err.contains(says) && err.lines().count() == 1, "{args:?}: {err}");
+        assert!(
+            err.contains(says) && err.lines().count() == 1,
+            "{args:?}: {err}"
+        );
     }
     // ffmpeg missing from PATH: said, naming the source
     let out = alight()
-        .args(["fly", "--mode", "vtol", "--autopilot", "px4", "--video", "in.mp4", "--camera"])
+        .args([
+            "fly",
+            "--mode",
+            "vtol",
+            "--autopilot",
+            "px4",
+            "--video",
+            "in.mp4",
+            "--camera",
+        ])
         .arg(&cam)
         .env("PATH", "")
         .output()
