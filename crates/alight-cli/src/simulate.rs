@@ -5,6 +5,7 @@
 
 use crate::report;
 use alight_control::cascade::{Gains, Guidance};
+use alight_estimate::runway_nav::RunwayNavParams;
 use alight_geometry::Camera;
 use alight_sim::fixed_wing::{trim, Airframe};
 use alight_sim::landing::{fly, Approach, Flight, Tick};
@@ -124,7 +125,7 @@ impl Default for VisionFile {
             runway_hz: v.runway_hz,
             horizon_hz: v.horizon_hz,
             latency_s: v.latency_s,
-            velocity_sigma_mps: v.velocity_sigma_mps,
+            velocity_sigma_mps: v.nav.velocity_sigma_mps,
             band_frames: v.band_frames,
         }
     }
@@ -257,7 +258,10 @@ pub fn fly_once(
         "",
     );
     let params = VisionParams {
-        alpha_trim: trimmed.alpha,
+        nav: RunwayNavParams {
+            alpha_trim: trimmed.alpha,
+            ..s.vision.nav
+        },
         ..s.vision
     };
     let mut nav = VisionNav::new(params, s.cam, scene.clone(), frame_rng(seed, 1));
@@ -336,8 +340,11 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             runway_hz: v.runway_hz,
             horizon_hz: v.horizon_hz,
             latency_s: v.latency_s,
-            velocity_sigma_mps: v.velocity_sigma_mps,
             band_frames: v.band_frames,
+            nav: RunwayNavParams {
+                velocity_sigma_mps: v.velocity_sigma_mps,
+                ..RunwayNavParams::default()
+            },
             ..VisionParams::default()
         },
     };

@@ -5,6 +5,7 @@
 //! (as the loop runs) and whole.
 
 use alight_control::cascade::{Gains, Guidance};
+use alight_estimate::runway_nav::RunwayNavParams;
 use alight_geometry::Camera;
 use alight_sim::fixed_wing::{trim, Airframe};
 use alight_sim::landing::{fly, Approach};
@@ -53,7 +54,10 @@ fn closed_loop(c: &mut Criterion) {
         ("loop_10s_simulated_whole_frames", false),
     ] {
         let params = VisionParams {
-            alpha_trim: trimmed.alpha,
+            nav: RunwayNavParams {
+                alpha_trim: trimmed.alpha,
+                ..RunwayNavParams::default()
+            },
             band_frames,
             ..VisionParams::default()
         };

@@ -2,6 +2,7 @@
 //! them, the cascaded autopilot on their estimates, the Aerosonde flying.
 
 use alight_control::cascade::{Gains, Guidance};
+use alight_estimate::runway_nav::RunwayNavParams;
 use alight_geometry::Camera;
 use alight_sim::fixed_wing::Airframe;
 use alight_sim::landing::{fly, Approach, Flight, Outcome};
@@ -26,7 +27,10 @@ fn a_vision_guided_landing() {
         .unwrap()
         .alpha;
     let p = VisionParams {
-        alpha_trim,
+        nav: RunwayNavParams {
+            alpha_trim,
+            ..RunwayNavParams::default()
+        },
         ..VisionParams::default()
     };
     let mut nav = VisionNav::new(p, cam, scene, frame_rng(5, 1));
@@ -73,7 +77,10 @@ fn frames_shot_in_the_tracker_s_band_fly_the_same_flight() {
         .alpha;
     let flight = |band_frames: bool| {
         let p = VisionParams {
-            alpha_trim,
+            nav: RunwayNavParams {
+                alpha_trim,
+                ..RunwayNavParams::default()
+            },
             band_frames,
             ..VisionParams::default()
         };
