@@ -253,9 +253,17 @@ impl Autopilot {
         self.flaring
     }
 
-    /// The actuator commands for the next `dt` seconds.
+    /// The actuator commands for the next `dt` seconds: the outer loops' [`AttitudeTarget`],
+    /// then the inner loops to it.
     pub fn update(&mut self, e: &Estimate, c: &Command, dt: f64) -> Controls {
-        let [p, q, r] = e.rates;
+        let t = self.targets(e, c, dt);
+        self.surfaces(&t, e, dt)
+    }
+
+    /// The outer loops alone: the bank, pitch and throttle to fly for the next `dt` seconds (what
+    /// an autopilot that runs its own attitude loops is sent), and the go-around's and flare's
+    /// decisions.
+    pub fn targets(&mut self, e: &Estimate, c: &Command, dt: f64) -> AttitudeTarget {
         let g = self.gains;
         // far out there is time to find the runway again: the coast allowed grows with height
         let coast = g.max_coast_s * (e.height_m / g.decision_height_m).max(1.0);
@@ -270,21 +278,17 @@ impl Autopilot {
         }
         if self.going_around {
             // climb out on the runway heading, wings level, full power
-            let bank_cmd = self.heading.update(wrap(-e.heading), 0.0, dt);
-            let aileron = self.bank.update(bank_cmd - e.bank, p, dt);
-            let pitch_cmd = self.trim_pitch + g.go_around_pitch;
-            let elevator = self.trim.elevator - self.pitch.update(pitch_cmd - e.pitch, q, dt);
-            return Controls {
-                elevator,
-                aileron,
-                rudder: self.trim.rudder + g.yaw_damper * r,
+            return AttitudeTarget {
+                bank: self.heading.update(wrap(-e.heading), 0.0, dt),
+                pitch: self.trim_pitch + g.go_around_pitch,
                 throttle: 1.0,
+                decrab_rudder: 0.0,
             };
         }
         if self.guidance == Guidance::Scheduled && e.height_m < self.gains.flare_height_m {
             self.flaring = true;
         }
-        // lateral: course -> heading -> bank -> aileron
+        // lateral: course -> heading -> bank
         let y = e.lateral_m;
         let heading_cmd = match self.guidance {
             Guidance::Document => self.course.update(-e.lateral, 0.0, dt),
@@ -305,29 +309,27 @@ impl Autopilot {
             (Guidance::Scheduled, Some(course)) => wrap(heading_cmd - course),
             _ => wrap(heading_cmd - e.heading),
         };
-        let mut bank_cmd = self.heading.update(track_error, 0.0, dt);
+        let mut bank = self.heading.update(track_error, 0.0, dt);
         if self.guidance == Guidance::Scheduled && e.height_m < self.gains.low_bank_height_m {
             // near the ground the wings stay nearly level: a tip strikes at about 10 deg
             let lim = self.gains.low_bank_limit;
-            bank_cmd = bank_cmd.clamp(-lim, lim);
+            bank = bank.clamp(-lim, lim);
         }
-        let aileron = self.bank.update(bank_cmd - e.bank, p, dt);
-        let rudder = self.trim.rudder
-            + self.gains.yaw_damper * r
-            + if self.flaring && g.decrab_height_m > 0.0 && e.height_m < g.decrab_height_m {
+        let decrab_rudder =
+            if self.flaring && g.decrab_height_m > 0.0 && e.height_m < g.decrab_height_m {
                 // positive rudder yaws left with this airframe: a nose-right heading needs it
                 self.decrab.update(e.heading, 0.0, dt)
             } else {
                 0.0
             };
-        // longitudinal: elevation -> pitch -> elevator, airspeed -> throttle
+        // longitudinal: elevation -> pitch, airspeed -> throttle
         let pitch_offset = match self.guidance {
             Guidance::Document => self.elevation.update(c.elevation - e.elevation, 0.0, dt),
             Guidance::Scheduled if self.flaring => {
                 // |h|: an estimate at or below the ground while still flying is biased low by
                 // at least that much, and floating on at the touchdown sink would land hundreds
-                // of metres long (2 m low: 330 m). So the sink grows with |h| on both sides,
-                // and a bias b either way meets the ground at `b / tau` plus the touchdown sink
+                // of metres long. So the sink grows with |h| on both sides, and a bias b either
+                // way meets the ground at `b / tau` plus the touchdown sink
                 let sink_cmd = e.height_m.abs() / self.gains.flare_tau_s + c.touchdown_sink_mps;
                 // sinking faster than asked: pitch up
                 self.sink.update(-e.climb_mps - sink_cmd, 0.0, dt)
@@ -336,8 +338,7 @@ impl Autopilot {
                 let want = (e.distance_m + c.aim_m).max(0.0) * c.elevation.tan();
                 // damping on the height error's rate: the climb against the path's own (the
                 // airspeed stands for the ground speed; a headwind's share is left to the
-                // integrator). Without it the loop sagged under the path near the threshold
-                // and landed 90 m in
+                // integrator); without it the loop sags under the path near the threshold
                 let path_climb = if e.distance_m + c.aim_m > 0.0 {
                     -e.airspeed * c.elevation.tan()
                 } else {
@@ -347,20 +348,45 @@ impl Autopilot {
                     .update(want - e.height_m, e.climb_mps - path_climb, dt)
             }
         };
-        let pitch_cmd = self.trim_pitch + pitch_offset;
-        let elevator = self.trim.elevator - self.pitch.update(pitch_cmd - e.pitch, q, dt);
         // the airspeed is held through the flare: with the throttle closed this airframe's
         // speed (and lift) decays faster than the flare can round out
         let throttle = (self.trim.throttle
             + self.airspeed.update(c.airspeed - e.airspeed, 0.0, dt))
         .clamp(0.0, 1.0);
+        AttitudeTarget {
+            bank,
+            pitch: self.trim_pitch + pitch_offset,
+            throttle,
+            decrab_rudder,
+        }
+    }
+
+    /// The inner loops: aileron and elevator to the target's bank and pitch with rate damping,
+    /// the yaw damper (and the decrab) on the rudder.
+    pub fn surfaces(&mut self, t: &AttitudeTarget, e: &Estimate, dt: f64) -> Controls {
+        let [p, q, r] = e.rates;
+        let aileron = self.bank.update(t.bank - e.bank, p, dt);
+        let elevator = self.trim.elevator - self.pitch.update(t.pitch - e.pitch, q, dt);
         Controls {
             elevator,
             aileron,
-            rudder,
-            throttle,
+            rudder: self.trim.rudder + self.gains.yaw_damper * r + t.decrab_rudder,
+            throttle: t.throttle,
         }
     }
+}
+
+/// What the outer loops ask of the inner ones.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct AttitudeTarget {
+    /// Bank, radians (right wing down positive).
+    pub bank: f64,
+    /// Pitch, radians (nose up positive).
+    pub pitch: f64,
+    /// Throttle, 0-1.
+    pub throttle: f64,
+    /// Rudder added by the decrab in the flare, radians (0 unless a decrab height is set).
+    pub decrab_rudder: f64,
 }
 
 /// An angle wrapped to (-pi, pi].
@@ -371,5 +397,106 @@ fn wrap(a: f64) -> f64 {
         PI
     } else {
         w
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn autopilot() -> Autopilot {
+        let trim = Controls {
+            elevator: -0.05,
+            aileron: 0.0,
+            rudder: 0.0,
+            throttle: 0.4,
+        };
+        Autopilot::new(Guidance::Scheduled, Gains::default(), trim, 0.02)
+    }
+
+    /// On the glide path 1 km out at 25 m/s, level, on the centreline, a fresh fix.
+    fn on_path() -> (Estimate, Command) {
+        let c = Command {
+            elevation: 3f64.to_radians(),
+            airspeed: 25.0,
+            aim_m: 150.0,
+            touchdown_sink_mps: 0.15,
+        };
+        let d = 1000.0;
+        let h = (d + c.aim_m) * c.elevation.tan();
+        let e = Estimate {
+            elevation: h.atan2(d),
+            distance_m: d,
+            height_m: h,
+            climb_mps: -25.0 * c.elevation.tan(),
+            airspeed: 25.0,
+            course: Some(0.0),
+            ..Estimate::default()
+        };
+        (e, c)
+    }
+
+    #[test]
+    fn the_outer_loops_steer_back_toward_the_centreline_and_the_path() {
+        let (e, c) = on_path();
+        // right of the centreline: bank left
+        let right = Estimate {
+            lateral_m: 20.0,
+            lateral: (20.0f64).atan2(1000.0),
+            ..e
+        };
+        assert!(autopilot().targets(&right, &c, 0.02).bank < -0.01);
+        // above the path: pitch below the on-path target
+        let on = autopilot().targets(&e, &c, 0.02);
+        let high = Estimate {
+            height_m: e.height_m + 15.0,
+            ..e
+        };
+        assert!(autopilot().targets(&high, &c, 0.02).pitch < on.pitch - 0.01);
+        // slow: more throttle than on speed
+        let slow = Estimate {
+            airspeed: 22.0,
+            ..e
+        };
+        assert!(autopilot().targets(&slow, &c, 0.02).throttle > on.throttle);
+        // on the path, on the centreline, on speed: level wings, the trim's pitch and throttle
+        assert!(on.bank.abs() < 1e-9 && (on.pitch - 0.02).abs() < 1e-3);
+        assert!((on.throttle - 0.4).abs() < 1e-9);
+    }
+
+    #[test]
+    fn vision_lost_too_long_above_the_decision_height_goes_around() {
+        let (e, c) = on_path();
+        let mut ap = autopilot();
+        let coasting = Estimate {
+            fix_age_s: 6.0 * e.height_m / 12.0 + 0.1,
+            heading: 0.1,
+            ..e
+        };
+        let t = ap.targets(&coasting, &c, 0.02);
+        assert!(ap.going_around());
+        assert_eq!(t.throttle, 1.0);
+        assert!((t.pitch - (0.02 + Gains::default().go_around_pitch)).abs() < 1e-12);
+        // back to the runway heading: nose right of it, bank left
+        assert!(t.bank < 0.0);
+        // and it stays around once a fix comes back
+        ap.targets(&e, &c, 0.02);
+        assert!(ap.going_around());
+    }
+
+    #[test]
+    fn the_inner_loops_roll_and_pitch_toward_the_target() {
+        let (e, _) = on_path();
+        let t = AttitudeTarget {
+            bank: 0.2,
+            pitch: 0.1,
+            throttle: 0.5,
+            decrab_rudder: 0.0,
+        };
+        let s = autopilot().surfaces(&t, &e, 0.02);
+        // positive aileron rolls right; negative elevator (trailing edge up) pitches up
+        assert!(s.aileron > 0.0);
+        assert!(s.elevator < -0.05);
+        assert_eq!(s.throttle, 0.5);
     }
 }
