@@ -5,6 +5,7 @@
 //! `Ok(None)` when there is nothing to find.
 #![deny(missing_docs)]
 
+pub mod approach;
 pub mod horizon;
 pub mod runway;
 pub mod target;

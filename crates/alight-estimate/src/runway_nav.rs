@@ -26,7 +26,8 @@
 //!   offset.
 
 use crate::Estimate;
-use alight_geometry::frames::{Euler, Mount};
+use alight_geometry::frames::Mount;
+pub use alight_geometry::measurement::{HorizonFix, RunwayFix};
 use alight_geometry::Camera;
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 use std::collections::VecDeque;
@@ -94,32 +95,6 @@ impl Default for RunwayNavParams {
             velocity_hz: 5.0,
         }
     }
-}
-
-/// A runway detector's pose of the camera, at its capture time.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct RunwayFix {
-    /// Exposure time, microseconds.
-    pub capture_us: i64,
-    /// The camera's position in the runway frame, metres.
-    pub position_m: Vector3<f64>,
-    /// One-sigma uncertainty along the runway frame's x, y, z, metres.
-    pub sigma_m: Vector3<f64>,
-    /// The aircraft's attitude relative to the runway frame (through the forward mount).
-    pub attitude: Euler,
-    /// From a detection afresh, not from tracking the last fix.
-    pub fresh: bool,
-}
-
-/// A horizon's roll and pitch, at its capture time.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HorizonFix {
-    /// Exposure time, microseconds.
-    pub capture_us: i64,
-    /// Roll, radians.
-    pub roll: f64,
-    /// Pitch, radians.
-    pub pitch: f64,
 }
 
 /// What the estimator did with a horizon fix.
@@ -514,6 +489,7 @@ fn consistent(fixes: &[Kept]) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use alight_geometry::frames::Euler;
 
     fn camera() -> Camera {
         Camera::from_hfov(360, 240, 40.0).unwrap()

@@ -6,6 +6,7 @@
 //! and by vision fixes that arrive after their exposure: a fix's innovation is measured against
 //! the estimate kept for its capture time and applied now, so latency does not lag the estimate.
 
+pub use alight_geometry::measurement::TargetFix;
 use nalgebra::{Matrix3, RowVector3, Vector3};
 use std::collections::VecDeque;
 
@@ -15,17 +16,6 @@ pub const ACCEL_NOISE: f64 = 0.3;
 pub const BIAS_WALK: f64 = 0.01;
 /// How long the estimates kept for delayed fixes reach back, microseconds.
 pub const HISTORY_US: i64 = 1_000_000;
-
-/// A vision fix: the vehicle's position relative to the landing point at `capture_us`.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TargetFix {
-    /// Exposure time, microseconds (the clock the filter is driven in).
-    pub capture_us: i64,
-    /// Vehicle minus landing point, NED, metres.
-    pub relative_ned_m: Vector3<f64>,
-    /// Standard deviation of each axis, metres.
-    pub sigma_m: f64,
-}
 
 /// The relative-position filter.
 #[derive(Clone, Debug)]

@@ -10,6 +10,7 @@ pub mod fit;
 pub mod frames;
 pub mod horizon;
 pub mod line;
+pub mod measurement;
 pub mod polygon;
 pub mod pose;
 pub mod runway;

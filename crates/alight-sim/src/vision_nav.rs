@@ -12,14 +12,12 @@ use crate::render::{CameraPose, Rays};
 use crate::scenario::{shoot_rays, shoot_rays_rows, Scene};
 use crate::sensor::gaussian;
 use alight_control::cascade::Estimate;
-use alight_detect::horizon::region::RegionParams;
-use alight_detect::horizon::tracker::HorizonTracker;
-use alight_detect::runway::{RunwayDetector, RunwayParams};
+use alight_detect::approach::{ApproachParams, ApproachVision, NavHint};
+use alight_detect::runway::RunwayParams;
 use alight_estimate::runway_nav::{
     HorizonFix, HorizonOutcome, RunwayFix, RunwayNav, RunwayNavParams,
 };
-use alight_geometry::attitude::attitude_from_horizon;
-use alight_geometry::frames::{attitude_from_world_from_cam, Mount};
+use alight_geometry::frames::Mount;
 use alight_geometry::Camera;
 use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
@@ -37,11 +35,8 @@ pub struct VisionParams {
     pub gyro_noise: f64,
     /// Airspeed sensor noise, m/s.
     pub airspeed_noise: f64,
-    /// Runway fixes refused in a row before the runway is searched for afresh.
-    pub refusals_before_search: usize,
-    /// Tracked horizon frames between whole-frame searches. A tracked line the gate refuses
-    /// starts a search at once, so this only bounds how long an accepted track goes unchecked.
-    pub horizon_search_every: u32,
+    /// Which detector reads which frame.
+    pub approach: ApproachParams,
     /// The camera's true mount against the nominal one the estimator assumes: a rotation vector
     /// in the body frame, radians (a misalignment the calibration missed).
     pub camera_misalignment: [f64; 3],
@@ -63,8 +58,7 @@ impl Default for VisionParams {
             latency_s: 0.05,
             gyro_noise: 0.002,
             airspeed_noise: 0.2,
-            refusals_before_search: 3,
-            horizon_search_every: 100,
+            approach: ApproachParams::default(),
             camera_misalignment: [0.0; 3],
             band_frames: true,
             nav: RunwayNavParams::default(),
@@ -142,18 +136,15 @@ pub struct VisionStats {
 /// the estimator fed by their readings.
 pub struct VisionNav {
     p: VisionParams,
-    camera: Camera,
     scene: Scene,
     rays: Rays,
-    runway: RunwayDetector,
-    horizon: HorizonTracker,
+    vision: ApproachVision,
     rng: ChaCha8Rng,
     nav: RunwayNav,
     pending: Vec<Pending>,
     next_frame: f64,
     next_runway: f64,
     last_t: f64,
-    tracking: bool,
     /// When the next satellite-aided velocity reading is due, seconds.
     next_velocity: f64,
     /// What vision did so far.
@@ -166,17 +157,8 @@ impl VisionNav {
         let runway_width_m = RunwayParams::default().model.width_m;
         VisionNav {
             p,
-            runway: RunwayDetector::new(RunwayParams::default(), camera),
-            horizon: {
-                let mut h =
-                    HorizonTracker::new(RegionParams::first_step(), camera.width, camera.height);
-                h.reinit_every = p.horizon_search_every;
-                // the estimator gates each horizon against the gyro-held attitude instead
-                h.max_move_px = f64::INFINITY;
-                h
-            },
+            vision: ApproachVision::new(p.approach, RunwayParams::default(), camera),
             nav: RunwayNav::new(p.nav, camera, runway_width_m),
-            camera,
             scene,
             rays: Rays::one_per_pixel(&camera),
             rng,
@@ -184,7 +166,6 @@ impl VisionNav {
             next_frame: 0.0,
             next_runway: 0.0,
             last_t: 0.0,
-            tracking: false,
             next_velocity: 0.0,
             stats: VisionStats::default(),
         }
@@ -230,6 +211,16 @@ impl VisionNav {
         Some(estimate)
     }
 
+    /// What the estimator says that steers the looking.
+    fn hint(&self) -> NavHint {
+        NavHint {
+            has_estimate: self.nav.has_estimate(),
+            refusals: self.nav.refusals(),
+            threshold_in_view: self.nav.threshold_in_view(),
+            height_m: self.nav.height_m(),
+        }
+    }
+
     /// Renders the camera's frame from the truth and runs the detectors due.
     fn look(&mut self, t: f64, truth: &State) {
         let m = nalgebra::Rotation3::from_scaled_axis(Vector3::from(self.p.camera_misalignment));
@@ -246,60 +237,34 @@ impl VisionNav {
             return;
         };
         self.stats.frames += 1;
+        let hint = self.hint();
         let clock = std::time::Instant::now();
         if runway_due {
             self.next_runway += 1.0 / self.p.runway_hz;
-            if !self.nav.threshold_in_view() {
-                // the approach's last seconds: the threshold has left the view (under the
-                // nose), the detector has nothing to fit; the horizon keeps the attitude
-                self.tracking = false;
-                let found = self.horizon.step(&frame, true);
-                self.stats.horizon_s += clock.elapsed().as_secs_f64();
-                self.take_horizon(found.ok().flatten(), ready, t);
-                return;
-            }
-            let fresh = !(self.tracking && self.nav.refusals() < self.p.refusals_before_search);
-            let found = if !fresh {
-                self.runway.track(&frame)
+            let out = self.vision.runway_frame(&frame, micros(t), &hint);
+            let spent = clock.elapsed().as_secs_f64();
+            if out.to_horizon {
+                self.stats.horizon_s += spent;
             } else {
-                self.stats.runway_searches += 1;
-                // with an estimate, the tracked horizon has passed its attitude gate: the
-                // runway is looked for below it alone
-                match (self.nav.has_estimate(), self.horizon.last()) {
-                    (true, Some(hz)) => self.runway.detect_under(&frame, hz),
-                    _ => self.runway.detect(&frame),
-                }
-            };
-            self.stats.runway_s += clock.elapsed().as_secs_f64();
-            match found {
-                Ok(Some(r)) => {
-                    self.tracking = true;
-                    let position = r.fit.pose.camera_position();
-                    // runway-frame x, y, z sigmas from distance, lateral, height; doubled, as
-                    // the fit's own covariance ignores correlated edge errors, and floored
-                    let (_, lin) = r.sigmas;
-                    let sigma = Vector3::new(lin[0], lin[1], lin[2]).map(|v| (2.0 * v).max(1.0));
-                    let attitude = attitude_from_world_from_cam(
-                        &r.fit.pose.rotation.inverse(),
-                        &Mount::Forward,
-                    );
-                    let fix = RunwayFix {
-                        capture_us: micros(t),
-                        position_m: position,
-                        sigma_m: sigma,
-                        attitude,
-                        fresh,
-                    };
-                    self.pending.push(Pending::Runway(ready, fix));
-                    self.stats.runway_fixes += 1;
-                }
-                _ => self.tracking = false,
+                self.stats.runway_s += spent;
+            }
+            self.stats.runway_searches += out.searched as usize;
+            if let Some(fix) = out.runway {
+                self.pending.push(Pending::Runway(ready, fix));
+                self.stats.runway_fixes += 1;
+            }
+            if let Some(fix) = out.horizon {
+                self.pending.push(Pending::Horizon(ready, fix));
+                self.stats.horizon_fixes += 1;
             }
             return;
         }
-        let found = self.horizon.step(&frame, true);
+        let found = self.vision.horizon_frame(&frame, micros(t), &hint);
         self.stats.horizon_s += clock.elapsed().as_secs_f64();
-        self.take_horizon(found.ok().flatten(), ready, t);
+        if let Some(fix) = found {
+            self.pending.push(Pending::Horizon(ready, fix));
+            self.stats.horizon_fixes += 1;
+        }
     }
 
     /// A horizon-only frame rendered in the band of rows the tracker reads, and tracked: true
@@ -308,7 +273,7 @@ impl VisionNav {
     fn look_at_band(&mut self, ready: f64, t: f64) -> bool {
         // the second refine pass and the trace move at most a few pixels past the first band
         const MARGIN_PX: f64 = 6.0;
-        let Some(want) = self.horizon.rows_to_follow(MARGIN_PX) else {
+        let Some(want) = self.vision.horizon_mut().rows_to_follow(MARGIN_PX) else {
             return false;
         };
         let start = self.rng.get_word_pos();
@@ -317,43 +282,25 @@ impl VisionNav {
         self.stats.render_s += clock.elapsed().as_secs_f64();
         let clock = std::time::Instant::now();
         let found = match &shot {
-            Ok((frame, rows)) => self.horizon.follow_within(frame, rows.clone()),
+            Ok((frame, rows)) => self.vision.horizon_mut().follow_within(frame, rows.clone()),
             Err(_) => None,
         };
         self.stats.horizon_s += clock.elapsed().as_secs_f64();
-        if found.is_none() {
+        let Some(found) = found else {
             self.rng.set_word_pos(start);
             self.stats.band_misses += 1;
             return false;
-        }
+        };
         self.stats.frames += 1;
         self.stats.band_frames += 1;
-        self.take_horizon(found, ready, t);
-        true
-    }
-
-    /// Queues the attitude of a horizon found on the frame captured at `t`, usable at `ready`.
-    fn take_horizon(&mut self, found: Option<alight_detect::horizon::Horizon>, ready: f64, t: f64) {
-        let height = self.nav.height_m();
-        let Some(hz) = found else {
-            return;
-        };
-        if let Some(a) = attitude_from_horizon(
-            &self.camera,
-            &Mount::Forward,
-            &hz.line,
-            &hz.covariance,
-            &hz.sky_point,
-            height,
-        ) {
-            let fix = HorizonFix {
-                capture_us: micros(t),
-                roll: a.roll,
-                pitch: a.pitch,
-            };
+        if let Some(fix) = self
+            .vision
+            .horizon_fix(&found, micros(t), self.nav.height_m())
+        {
             self.pending.push(Pending::Horizon(ready, fix));
             self.stats.horizon_fixes += 1;
         }
+        true
     }
 
     /// Hands the estimator the fixes whose latency has passed, in the order they were made.
@@ -368,8 +315,7 @@ impl VisionNav {
                 Pending::Runway(_, fix) => self.nav.take_runway(&fix),
                 Pending::Horizon(_, fix) => {
                     if self.nav.take_horizon(&fix) == HorizonOutcome::Refused {
-                        // the tracker follows that line: look for the horizon afresh
-                        self.horizon.reset();
+                        self.vision.horizon_refused();
                     }
                 }
             }
