@@ -1,5 +1,7 @@
 #!/usr/bin/env python3
-"""`alight fly --mode vtol` against an autopilot played by pymavlink, on loopback.
+"""`alight fly` against an autopilot played by pymavlink, on loopback.
+
+VTOL (`--mode vtol`, the default):
 
 Renders frames of the T with exact truth (`alight render target`), encodes them as an MP4 with
 ffmpeg, and runs `alight fly` on that video while this script plays the autopilot: HEARTBEAT at
@@ -15,6 +17,17 @@ against the render's truth:
 - time_usec: the frame's capture time (from alight's log, CLOCK_MONOTONIC) in the autopilot's
   clock within 1 ms: for ArduPilot directly; for PX4 after mapping it as PX4's receiver does,
   through the offset this script's own TIMESYNC requests measured.
+
+Fixed wing (`--mode fixed-wing`): a rendered straight-in approach (`alight render runway
+--sequence-step-m 2.5`: 25 m/s at 10 frames a second), the autopilot sending ATTITUDE, VFR_HUD,
+LOCAL_POSITION_NED (the approach's velocity) and GPS_GLOBAL_ORIGIN; `alight fly --control
+--runway-threshold ...` must send SET_ATTITUDE_TARGET at 10 Hz or more once it has an estimate
+(finite, body rates ignored, addressed to the autopilot) and ODOMETRY whose position, turned back
+into the runway frame by this script's own geodesy, is the state alight logged (within 5 cm),
+and whose errors against the render's truth, seen from the threshold, are within half an ILS
+needle's full scale (medians: the lateral angle within 1.25 deg, the elevation within 0.35 deg),
+and the distance within 10% (the estimator's floor on a fix's range sigma: a short clip keeps
+most of the first fixes' range error).
 
 Prints one JSON summary line and exits 1 when a bar is missed.
 """
@@ -107,9 +120,144 @@ def render(alight, work, count, seed):
     return cam, video, truth
 
 
+# the runway on the earth for the fixed-wing run, and the autopilot's local origin 800 m south
+# and 300 m west of its threshold (flat earth, as alight's conversion)
+THRESHOLD = (21.3, -157.9, 4.0, 75.0)  # lat, lon, alt m, heading deg
+EARTH_R = 6_371_000.0
+ORIGIN = (21.3 - 800.0 / (EARTH_R * math.pi / 180),
+          -157.9 + 300.0 / (EARTH_R * math.pi / 180 * math.cos(math.radians(21.3))), 2.0)
+
+
+def threshold_ned():
+    k = EARTH_R * math.pi / 180
+    return ((THRESHOLD[0] - ORIGIN[0]) * k,
+            (THRESHOLD[1] - ORIGIN[1]) * k * math.cos(math.radians(ORIGIN[0])),
+            ORIGIN[2] - THRESHOLD[2])
+
+
+def rz(a):
+    c, s_ = math.cos(a), math.sin(a)
+    return [[c, -s_, 0], [s_, c, 0], [0, 0, 1]]
+
+
+def fixed_wing(a):
+    os.makedirs(a.work)
+    cam = os.path.join(a.work, "camera.toml")
+    with open(cam, "w") as f:
+        f.write("width = 480\nheight = 320\nhfov_deg = 50.0\n")
+    out = os.path.join(a.work, "set")
+    subprocess.run([a.alight, "render", "runway", "--count", str(a.count), "--seed", str(a.seed),
+                    "--sequence-step-m", "2.5", "--camera", cam, "--out", out], check=True,
+                   stdout=subprocess.DEVNULL)
+    video = os.path.join(a.work, "approach.mp4")
+    subprocess.run(["ffmpeg", "-loglevel", "error", "-y", "-framerate", "10", "-i",
+                    os.path.join(out, "%04d.png"), "-c:v", "libx264", "-pix_fmt", "yuv420p",
+                    "-crf", "10", video], check=True)
+    truth = [json.loads(line) for line in open(os.path.join(out, "truth.jsonl"))]
+    pos = [(-t["distance_m"], t["lateral_m"], -t["height_m"]) for t in truth]
+    r_nr = rz(math.radians(THRESHOLD[3]))
+    v_run = [(p1 - p0) * 10 for p0, p1 in zip(pos[0], pos[-1])]
+    v_run = [v / (len(pos) - 1) for v in v_run]
+    v_ned = mat_vec(r_nr, v_run)
+
+    port = free_port()
+    apm = mavutil.mavlink_connection(f"udpin:127.0.0.1:{port}", source_system=1,
+                                     source_component=1, dialect="ardupilotmega")
+    log = os.path.join(a.work, "log")
+    fly = subprocess.Popen(
+        [a.alight, "fly", "--mode", "fixed-wing", "--camera", cam, "--video", video,
+         "--mavlink", f"udpout:127.0.0.1:{port}", "--autopilot", a.autopilot, "--control",
+         "--runway-threshold", ",".join(str(x) for x in THRESHOLD), "--log", log],
+        stdin=subprocess.DEVNULL, stderr=open(os.path.join(a.work, "fly.stderr"), "w"))
+    mav = apm.mav
+    targets, odos = [], []
+    nxt = {"hb": 0.0, "att": 0.0, "pos": 0.0, "hud": 0.0, "origin": 0.0}
+    t0 = time.monotonic()
+    while fly.poll() is None and time.monotonic() - t0 < 120:
+        now = time.monotonic()
+        boot_ms = int((time.monotonic_ns() + CLOCK_OFFSET_NS) // 1_000_000) & 0xFFFFFFFF
+        if apm.clients:
+            if now >= nxt["hb"]:
+                mav.heartbeat_send(mavutil.mavlink.MAV_TYPE_FIXED_WING,
+                                   mavutil.mavlink.MAV_AUTOPILOT_ARDUPILOTMEGA, 0, 0,
+                                   mavutil.mavlink.MAV_STATE_ACTIVE)
+                nxt["hb"] = now + 1.0
+            if now >= nxt["att"]:
+                mav.attitude_send(boot_ms, 0.0, 0.03, math.radians(THRESHOLD[3]), 0, 0, 0)
+                nxt["att"] = now + 0.02
+            if now >= nxt["pos"]:
+                mav.local_position_ned_send(boot_ms, 0, 0, 0, *v_ned)
+                nxt["pos"] = now + 0.05
+            if now >= nxt["hud"]:
+                mav.vfr_hud_send(25.0, 25.0, int(THRESHOLD[3]), 0, 0.0, 0.0)
+                nxt["hud"] = now + 0.1
+            if now >= nxt["origin"]:
+                mav.gps_global_origin_send(int(ORIGIN[0] * 1e7), int(ORIGIN[1] * 1e7),
+                                           int(ORIGIN[2] * 1e3))
+                nxt["origin"] = now + 1.0
+        m = apm.recv_match(blocking=True, timeout=0.005)
+        if m is None:
+            continue
+        if m.get_type() == "TIMESYNC" and m.tc1 == 0:
+            mav.timesync_send(time.monotonic_ns() + CLOCK_OFFSET_NS, m.ts1)
+        elif m.get_type() == "SET_ATTITUDE_TARGET":
+            targets.append((time.monotonic(), m))
+        elif m.get_type() == "ODOMETRY":
+            odos.append(m)
+    if fly.poll() is None:
+        fly.kill()
+    fly_rc = fly.wait()
+    frames = [json.loads(line) for line in open(os.path.join(log, "frames.jsonl"))]
+    by_time = {f["time_usec"]: f for f in frames if f["sent"]}
+    th = threshold_ned()
+    r_rn = [[r_nr[j][i] for j in range(3)] for i in range(3)]
+    errs, across, height, wrong = [], [], [], 0
+    for m in odos:
+        f = by_time.get(m.time_usec)
+        if f is None:
+            wrong += 1
+            continue
+        p_run = mat_vec(r_rn, [m.x - th[0], m.y - th[1], m.z - th[2]])
+        logged = f["position_m"]
+        if math.dist(p_run, logged) > 0.05:
+            wrong += 1
+        tr = pos[f["frame"]]
+        errs.append(abs(p_run[0] - tr[0]) / abs(tr[0]))
+        # angles seen from the threshold: atan2(lateral, distance), atan2(height, distance)
+        across.append(abs(math.degrees(math.atan2(p_run[1], -p_run[0])
+                                       - math.atan2(tr[1], -tr[0]))))
+        height.append(abs(math.degrees(math.atan2(-p_run[2], -p_run[0])
+                                       - math.atan2(-tr[2], -tr[0]))))
+    span = targets[-1][0] - targets[0][0] if len(targets) > 1 else 0.0
+    rate = (len(targets) - 1) / span if span > 0 else 0.0
+    bad_targets = sum(1 for _, m in targets
+                      if not (all(math.isfinite(x) for x in m.q) and 0 <= m.thrust <= 1
+                              and m.type_mask == 7 and m.target_system == 1))
+    summary = {
+        "mode": "fixed-wing", "autopilot": a.autopilot, "fly_exit": fly_rc,
+        "frames": len(frames), "runway_fixes": sum(1 for f in frames if f["found"]),
+        "attitude_targets": len(targets), "attitude_target_hz": rate,
+        "bad_attitude_targets": bad_targets, "odometry": len(odos),
+        "odometry_not_the_estimate": wrong,
+        "median_distance_error_pct": 100 * median(errs),
+        "median_lateral_angle_error_deg": median(across),
+        "median_elevation_error_deg": median(height),
+    }
+    print(json.dumps(summary))
+    ok = (fly_rc == 0 and len(frames) == len(truth) and len(targets) > 10 and rate >= 10
+          and bad_targets == 0 and len(odos) > 10 and wrong == 0
+          and summary["median_distance_error_pct"] <= 10.0
+          and summary["median_lateral_angle_error_deg"] <= 1.25
+          and summary["median_elevation_error_deg"] <= 0.35)
+    if not ok:
+        print(f"fly_check: bar not met; see {a.work}", file=sys.stderr)
+    sys.exit(0 if ok else 1)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--alight", required=True)
+    ap.add_argument("--mode", choices=["vtol", "fixed-wing"], default="vtol")
     ap.add_argument("--autopilot", choices=["px4", "ardupilot"], required=True)
     ap.add_argument("--mavproxy", action="store_true", help="forward through MAVProxy")
     ap.add_argument("--work", required=True)
@@ -118,6 +266,8 @@ def main():
     a = ap.parse_args()
 
     shutil.rmtree(a.work, ignore_errors=True)
+    if a.mode == "fixed-wing":
+        return fixed_wing(a)
     os.makedirs(a.work)
     cam, video, truth = render(a.alight, a.work, a.count, a.seed)
 

@@ -9,8 +9,15 @@
 //! time (PX4), and a stalled video sends nothing.
 
 use crate::target::{altitude_of, marker_of};
+use alight_control::cascade::{Autopilot as Cascade, Command, Gains, Guidance};
+use alight_control::Controls;
+use alight_detect::runway::RunwayParams;
 use alight_detect::target::{Expected, TargetParams};
+use alight_estimate::runway_nav::RunwayNavParams;
 use alight_link::dialect::MavMessage;
+use alight_link::fixed_wing::{
+    odometry, set_attitude_target, FixedWingPath, GeoPoint, RunwayThreshold,
+};
 use alight_link::frame_path::VtolFramePath;
 use alight_link::heartbeat::{header, heartbeat};
 use alight_link::landing_target::Autopilot;
@@ -33,8 +40,8 @@ use std::time::Duration;
 pub enum FlyMode {
     /// A VTOL over a landing marker: LANDING_TARGET for the autopilot's precision landing.
     Vtol,
-    /// A fixed wing on a runway (not built yet: the runway estimator still lives in the
-    /// simulator).
+    /// A fixed wing on a runway: the runway-relative estimate, and with `--control` the attitude
+    /// to fly (SET_ATTITUDE_TARGET), with `--runway-threshold` the position (ODOMETRY).
     FixedWing,
 }
 
@@ -65,9 +72,38 @@ pub struct FlyArgs {
     /// The autopilot's firmware: the frame and clock of LANDING_TARGET follow it.
     #[arg(long, value_enum)]
     autopilot: AutopilotArg,
-    /// Fixed wing: send the autopilot's attitude and thrust commands (not built yet).
+    /// Fixed wing: send the cascade's bank, pitch and throttle as SET_ATTITUDE_TARGET (ArduPlane
+    /// in GUIDED, PX4 in OFFBOARD), at the autopilot's attitude rate up to 20 Hz.
     #[arg(long)]
     control: bool,
+    /// Fixed wing: the runway's threshold centre and landing direction, LAT,LON,ALT_M,HEADING_DEG
+    /// (degrees, metres above mean sea level, degrees true): the vision position is then sent as
+    /// ODOMETRY in the autopilot's local frame (once it has said its GPS_GLOBAL_ORIGIN), and its
+    /// local velocity is used.
+    #[arg(long, value_parser = RunwayThreshold::parse)]
+    runway_threshold: Option<RunwayThreshold>,
+    /// Fixed wing: the runway's width, metres.
+    #[arg(long, default_value_t = 30.0)]
+    runway_width_m: f64,
+    /// Fixed wing: runway detections a second (the other frames go to the horizon).
+    #[arg(long, default_value_t = 2.0)]
+    runway_hz: f64,
+    /// Fixed wing, `--control`: the glide path, degrees.
+    #[arg(long, default_value_t = 3.0)]
+    glide_deg: f64,
+    /// Fixed wing, `--control`: the approach airspeed, m/s.
+    #[arg(long, default_value_t = 25.0)]
+    airspeed_mps: f64,
+    /// Fixed wing, `--control`: the glide path's aiming point past the threshold, metres.
+    #[arg(long, default_value_t = 150.0)]
+    aim_m: f64,
+    /// Fixed wing, `--control`: the aircraft's pitch on the approach, degrees (the outer loops
+    /// work about it).
+    #[arg(long, default_value_t = 2.0)]
+    trim_pitch_deg: f64,
+    /// Fixed wing, `--control`: its throttle on the approach, 0-1.
+    #[arg(long, default_value_t = 0.5)]
+    trim_throttle: f64,
     /// Write `frames.jsonl` (every frame's detection) and `mavlink.jsonl` (every message sent and
     /// received) here.
     #[arg(long)]
@@ -195,13 +231,88 @@ impl Link {
     }
 }
 
-pub fn run(a: &FlyArgs) -> Result<()> {
-    if a.mode == FlyMode::FixedWing || a.control {
-        bail!(
-            "alight fly --mode fixed-wing and --control are not built yet: the runway estimator \
-             still lives in the simulator (alight simulate)"
-        );
+/// The work on frames, by what lands.
+enum Path {
+    Vtol(Box<VtolFramePath>),
+    FixedWing(Box<FixedWingPath>),
+}
+
+fn finite(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
+    if !(v.is_finite() && (lo..=hi).contains(&v)) {
+        bail!("{name} {v}: expected a number from {lo} to {hi}");
     }
+    Ok(())
+}
+
+fn path_of(a: &FlyArgs, camera: &alight_geometry::Camera, fps: f64) -> Result<Path> {
+    let autopilot = match a.autopilot {
+        AutopilotArg::Px4 => Autopilot::Px4,
+        AutopilotArg::Ardupilot => Autopilot::Ardupilot,
+    };
+    if a.mode == FlyMode::Vtol {
+        let params = TargetParams {
+            expected: Expected {
+                marker: marker_of(&a.marker)?,
+                altitude_m: altitude_of(&a.altitude_range_m)?,
+                ..Expected::default()
+            },
+            ..TargetParams::default()
+        };
+        let path = VtolFramePath::new(camera, params, autopilot)
+            .with_context(|| format!("{}: the target detector", a.camera.display()))?;
+        return Ok(Path::Vtol(Box::new(path)));
+    }
+    let mut runway = RunwayParams::default();
+    runway.model.width_m = a.runway_width_m;
+    let control = a.control.then(|| {
+        let trim = Controls {
+            elevator: 0.0,
+            aileron: 0.0,
+            rudder: 0.0,
+            throttle: a.trim_throttle,
+        };
+        let cascade = Cascade::new(
+            Guidance::Scheduled,
+            Gains::default(),
+            trim,
+            a.trim_pitch_deg.to_radians(),
+        );
+        let command = Command {
+            elevation: a.glide_deg.to_radians(),
+            airspeed: a.airspeed_mps,
+            aim_m: a.aim_m,
+            touchdown_sink_mps: 0.15,
+        };
+        (cascade, command)
+    });
+    let every = (fps / a.runway_hz).round().max(1.0) as u64;
+    Ok(Path::FixedWing(Box::new(FixedWingPath::new(
+        *camera,
+        runway,
+        RunwayNavParams::default(),
+        every,
+        control,
+        a.runway_threshold,
+    ))))
+}
+
+/// The flags' values, before anything is opened.
+fn check(a: &FlyArgs) -> Result<()> {
+    if a.mode == FlyMode::Vtol && (a.control || a.runway_threshold.is_some()) {
+        bail!("--control and --runway-threshold are for --mode fixed-wing");
+    }
+    finite("--runway-width-m", a.runway_width_m, 1.0, 200.0)?;
+    finite("--runway-hz", a.runway_hz, 0.01, 100.0)?;
+    finite("--glide-deg", a.glide_deg, 0.5, 15.0)?;
+    finite("--airspeed-mps", a.airspeed_mps, 1.0, 200.0)?;
+    finite("--aim-m", a.aim_m, -1000.0, 3000.0)?;
+    finite("--trim-pitch-deg", a.trim_pitch_deg, -30.0, 30.0)?;
+    finite("--trim-throttle", a.trim_throttle, 0.0, 1.0)?;
+    Ok(())
+}
+
+pub fn run(a: &FlyArgs) -> Result<()> {
+    check(a)?;
     if !(a.latency_ms.is_finite() && a.latency_ms >= 0.0) {
         bail!(
             "--latency-ms {}: expected a finite number >= 0",
@@ -212,22 +323,10 @@ pub fn run(a: &FlyArgs) -> Result<()> {
         bail!("--stall-s {}: expected a finite number > 0", a.stall_s);
     }
     let camera = crate::camera_file::read(&a.camera)?;
-    let marker = marker_of(&a.marker)?;
-    let altitude_m = altitude_of(&a.altitude_range_m)?;
     let autopilot = match a.autopilot {
         AutopilotArg::Px4 => Autopilot::Px4,
         AutopilotArg::Ardupilot => Autopilot::Ardupilot,
     };
-    let params = TargetParams {
-        expected: Expected {
-            marker,
-            altitude_m,
-            ..Expected::default()
-        },
-        ..TargetParams::default()
-    };
-    let mut path = VtolFramePath::new(&camera, params, autopilot)
-        .with_context(|| format!("{}: the target detector", a.camera.display()))?;
     let video = VideoSource::open(&a.video)?;
     if video.size() != (camera.width, camera.height) {
         bail!(
@@ -240,6 +339,7 @@ pub fn run(a: &FlyArgs) -> Result<()> {
             video.size().1
         );
     }
+    let mut path = path_of(a, &camera, video.fps())?;
     let conn: Arc<dyn MavConnection<MavMessage> + Send + Sync> = Arc::new(
         alight_link::connection::open(&a.mavlink)
             .with_context(|| format!("--mavlink {}: cannot open", a.mavlink))?,
@@ -303,6 +403,8 @@ pub fn run(a: &FlyArgs) -> Result<()> {
     let mut lost_said = false;
     let stall_us = (a.stall_s * 1e6) as i64;
     let mut video_error = None;
+    let mut origin: Option<GeoPoint> = None;
+    let mut last_target_us = i64::MIN / 2;
     loop {
         let now = now_us();
         if now >= next_heartbeat {
@@ -349,6 +451,50 @@ pub fn run(a: &FlyArgs) -> Result<()> {
                         }
                     }
                     vehicle.update(h.system_id, &m, rx_us);
+                    if let Path::FixedWing(path) = &mut path {
+                        match &m {
+                            MavMessage::ATTITUDE(att) => {
+                                let rates = nalgebra::Vector3::new(
+                                    att.rollspeed as f64,
+                                    att.pitchspeed as f64,
+                                    att.yawspeed as f64,
+                                );
+                                if rates.iter().all(|r| r.is_finite()) {
+                                    path.on_rates(&rates, rx_us);
+                                }
+                                // the attitude to fly, up to 20 Hz, only on live data: frames
+                                // coming and the autopilot's attitude just in
+                                let due = rx_us - last_target_us >= 50_000;
+                                if a.control && due && !stalled {
+                                    let dt = ((rx_us - last_target_us) as f64 * 1e-6).min(0.5);
+                                    if let Some(t) = path.control(dt) {
+                                        let m = set_attitude_target(
+                                            &t,
+                                            att.yaw as f64,
+                                            att.time_boot_ms,
+                                            link.system_id,
+                                            1,
+                                        );
+                                        link.send(&MavMessage::SET_ATTITUDE_TARGET(m), &mut logs)?;
+                                        counts.sent += 1;
+                                        last_target_us = rx_us;
+                                    }
+                                }
+                            }
+                            MavMessage::VFR_HUD(hud) => path.on_airspeed(hud.airspeed as f64),
+                            MavMessage::LOCAL_POSITION_NED(p) => path.on_velocity_ned(
+                                &nalgebra::Vector3::new(p.vx as f64, p.vy as f64, p.vz as f64),
+                            ),
+                            MavMessage::GPS_GLOBAL_ORIGIN(g) => {
+                                origin = Some(GeoPoint {
+                                    lat_deg: g.latitude as f64 * 1e-7,
+                                    lon_deg: g.longitude as f64 * 1e-7,
+                                    alt_m: g.altitude as f64 * 1e-3,
+                                });
+                            }
+                            _ => {}
+                        }
+                    }
                 }
                 LinkEvent::Garbage(e) => {
                     if counts.garbage == 0 {
@@ -376,31 +522,73 @@ pub fn run(a: &FlyArgs) -> Result<()> {
                 }
                 let capture_us = arrival_us - latency_us;
                 let t0 = now_us();
-                let out = path
-                    .process(&img, capture_us, &vehicle, &clock)
-                    .with_context(|| format!("{}: frame {index}", a.video))?;
-                let work_us = now_us() - t0;
+                // the time a message about this frame carries, in the clock its autopilot wants
+                let stamp = match autopilot {
+                    Autopilot::Px4 => Some(capture_us),
+                    Autopilot::Ardupilot => clock.to_remote_us(capture_us),
+                };
                 counts.frames += 1;
-                if out.point_cam_m.is_some() {
-                    counts.found += 1;
-                }
-                if let Some(m) = &out.message {
-                    link.send(&MavMessage::LANDING_TARGET(m.clone()), &mut logs)?;
-                    counts.sent += 1;
-                }
-                logs.frame(&json!({
-                    "frame": index,
-                    "found": out.point_cam_m.is_some(),
-                    "capture_us": capture_us,
-                    "arrival_us": arrival_us,
-                    "work_ms": work_us as f64 / 1000.0,
-                    "candidates": out.candidates,
-                    "landing_point_cam_m": out.point_cam_m.map(|p| [p.x, p.y, p.z]),
-                    "sent": out.message.is_some(),
-                    "time_usec": out.message.as_ref().map(|m| m.time_usec),
-                    "not_sent": out.not_sent.map(|e| e.to_string()),
-                    "clock_offset_us": clock.offset_ns().map(|o| o as f64 / 1000.0),
-                }))?;
+                let record = match &mut path {
+                    Path::Vtol(path) => {
+                        let out = path
+                            .process(&img, capture_us, &vehicle, &clock)
+                            .with_context(|| format!("{}: frame {index}", a.video))?;
+                        if out.point_cam_m.is_some() {
+                            counts.found += 1;
+                        }
+                        if let Some(m) = &out.message {
+                            link.send(&MavMessage::LANDING_TARGET(m.clone()), &mut logs)?;
+                            counts.sent += 1;
+                        }
+                        json!({
+                            "candidates": out.candidates,
+                            "found": out.point_cam_m.is_some(),
+                            "landing_point_cam_m": out.point_cam_m.map(|p| [p.x, p.y, p.z]),
+                            "sent": out.message.is_some(),
+                            "time_usec": out.message.as_ref().map(|m| m.time_usec),
+                            "not_sent": out.not_sent.map(|e| e.to_string()),
+                        })
+                    }
+                    Path::FixedWing(path) => {
+                        let out = path.on_frame(&img, capture_us);
+                        if out.runway.is_some() {
+                            counts.found += 1;
+                        }
+                        let state = path.state();
+                        let odo = match (a.runway_threshold, origin, state, stamp) {
+                            (Some(th), Some(o), Some(st), Some(t)) => {
+                                Some(odometry(&st, &th, &o, t.max(0) as u64))
+                            }
+                            _ => None,
+                        };
+                        if let Some(m) = &odo {
+                            link.send(&MavMessage::ODOMETRY(m.clone()), &mut logs)?;
+                            counts.sent += 1;
+                        }
+                        let e = path.estimate();
+                        json!({
+                            "found": out.runway.is_some(),
+                            "runway_position_m": out.runway.map(|f| [f.position_m.x, f.position_m.y, f.position_m.z]),
+                            "horizon_roll_deg": out.horizon.map(|f| f.roll.to_degrees()),
+                            "horizon_pitch_deg": out.horizon.map(|f| f.pitch.to_degrees()),
+                            "horizon_refused": out.horizon_refused,
+                            "distance_m": e.map(|e| e.distance_m),
+                            "lateral_m": e.map(|e| e.lateral_m),
+                            "height_m": e.map(|e| e.height_m),
+                            "heading_deg": e.map(|e| e.heading.to_degrees()),
+                            "position_m": state.map(|s| [s.position_m.x, s.position_m.y, s.position_m.z]),
+                            "sent": odo.is_some(),
+                            "time_usec": odo.as_ref().map(|m| m.time_usec),
+                        })
+                    }
+                };
+                let mut record = record;
+                record["frame"] = json!(index);
+                record["capture_us"] = json!(capture_us);
+                record["arrival_us"] = json!(arrival_us);
+                record["work_ms"] = json!((now_us() - t0) as f64 / 1000.0);
+                record["clock_offset_us"] = json!(clock.offset_ns().map(|o| o as f64 / 1000.0));
+                logs.frame(&record)?;
             }
             Ok(VideoEvent::Failed(e)) => {
                 video_error = Some(e);
@@ -435,7 +623,7 @@ pub fn run(a: &FlyArgs) -> Result<()> {
     }
     logs.flush()?;
     eprintln!(
-        "\ralight fly: {} frames, {} with the marker, {} LANDING_TARGET sent; {} messages in, {} unreadable",
+        "\ralight fly: {} frames, {} with the marker or runway, {} messages sent; {} messages in, {} unreadable",
         counts.frames, counts.found, counts.sent, counts.received, counts.garbage
     );
     if let Some(e) = video_error {

@@ -157,7 +157,16 @@ fn inputs_that_cannot_be_flown_are_one_line_errors() {
         w.finish().unwrap()
     };
     let cases: Vec<(Vec<&str>, Vec<u8>, &str)> = vec![
-        (vec!["--mode", "fixed-wing"], vec![], "not built yet"),
+        (
+            vec!["--mode", "vtol", "--control"],
+            vec![],
+            "--control and --runway-threshold are for --mode fixed-wing",
+        ),
+        (
+            vec!["--mode", "fixed-wing", "--runway-threshold", "91,0,0,0"],
+            vec![],
+            "LAT (-90..90)",
+        ),
         (
             vec!["--mode", "vtol"],
             small,
@@ -187,10 +196,13 @@ fn inputs_that_cannot_be_flown_are_one_line_errors() {
         let out = child.wait_with_output().unwrap();
         let err = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
-        assert!(
-            err.contains(says) && err.lines().count() == 1,
-            "{args:?}: {err}"
-        );
+        // one line naming the problem (clap adds its pointer to --help below a flag's)
+        let first = err.lines().next().unwrap_or("");
+        let lines = err
+            .lines()
+            .filter(|l| !l.is_empty() && !l.contains("--help"))
+            .count();
+        assert!(first.contains(says) && lines == 1, "{args:?}: {err}");
     }
     // ffmpeg missing from PATH: said, naming the source
     let out = alight()

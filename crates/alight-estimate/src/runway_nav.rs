@@ -119,6 +119,19 @@ struct Nav {
     variance: Vector3<f64>,
 }
 
+/// The estimate in the runway frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RunwayState {
+    /// The aircraft's position, runway frame, metres.
+    pub position_m: Vector3<f64>,
+    /// Its velocity, runway frame, m/s.
+    pub velocity_mps: Vector3<f64>,
+    /// Its attitude relative to the runway frame (`runway_from_body`).
+    pub attitude: UnitQuaternion<f64>,
+    /// The position's variance along x, y, z, m^2.
+    pub variance_m2: Vector3<f64>,
+}
+
 /// A pose fix kept to confirm or restart: capture time (s), position, sigmas.
 type Kept = (f64, Vector3<f64>, Vector3<f64>);
 
@@ -185,6 +198,16 @@ impl RunwayNav {
     /// The capture time of the last runway fix taken, microseconds.
     pub fn last_runway_us(&self) -> Option<i64> {
         self.last_runway_us
+    }
+
+    /// The state, when there is an estimate.
+    pub fn state(&self) -> Option<RunwayState> {
+        self.nav.map(|n| RunwayState {
+            position_m: n.position,
+            velocity_mps: n.velocity_ned,
+            attitude: n.attitude,
+            variance_m2: n.variance,
+        })
     }
 
     /// Height above the runway, metres, when there is an estimate.

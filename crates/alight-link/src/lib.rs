@@ -5,6 +5,7 @@
 //! - [`vehicle`]: the autopilot's attitude, position and range, kept with their times;
 //! - [`landing_target`]: LANDING_TARGET as PX4 and ArduPilot each take it;
 //! - [`frame_path`]: one frame from pixels to the message, without I/O;
+//! - [`fixed_wing`]: SET_ATTITUDE_TARGET and ODOMETRY from the runway-relative estimate;
 //! - [`video`]: Y4M on standard input, or ffmpeg for files, devices and network streams;
 //! - [`heartbeat`]: our HEARTBEAT as an onboard computer.
 //!
@@ -13,6 +14,7 @@
 #![deny(missing_docs)]
 
 pub mod connection;
+pub mod fixed_wing;
 pub mod frame_path;
 pub mod landing_target;
 pub mod timesync;
