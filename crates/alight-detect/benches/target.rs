@@ -5,21 +5,13 @@
 use alight_detect::target::paper::{PaperParams, PaperTargetDetector};
 use alight_detect::target::{TargetDetector, TargetParams};
 use alight_geometry::Camera;
-use alight_sim::render::RenderParams;
-use alight_sim::scenario::{frame_rng, shoot, target_scene, TargetOptions};
+use alight_sim::scenario::target_frames;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::time::Duration;
 
 fn target(c: &mut Criterion) {
     let cam = Camera::from_fov(737, 575, 95.0, 59.0).unwrap();
-    let o = TargetOptions::default();
-    let frames: Vec<_> = (0..8)
-        .map(|i| {
-            let mut rng = frame_rng(43, i);
-            let (scene, _) = target_scene(&cam, &o, &mut rng, "f");
-            shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap()
-        })
-        .collect();
+    let frames = target_frames(&cam, 43, 8).unwrap();
     let mut g = c.benchmark_group("target");
     g.warm_up_time(Duration::from_millis(300))
         .measurement_time(Duration::from_secs(3))

@@ -10,21 +10,13 @@ use alight_link::frame_path::VtolFramePath;
 use alight_link::landing_target::Autopilot;
 use alight_link::timesync::ClockOffset;
 use alight_link::vehicle::VehicleState;
-use alight_sim::render::RenderParams;
-use alight_sim::scenario::{frame_rng, shoot, target_scene, TargetOptions};
+use alight_sim::scenario::target_frames;
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::time::Duration;
 
 fn frame_path(c: &mut Criterion) {
     let cam = Camera::from_fov(737, 575, 95.0, 59.0).unwrap();
-    let o = TargetOptions::default();
-    let frames: Vec<_> = (0..8)
-        .map(|i| {
-            let mut rng = frame_rng(43, i);
-            let (scene, _) = target_scene(&cam, &o, &mut rng, "f");
-            shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap()
-        })
-        .collect();
+    let frames = target_frames(&cam, 43, 8).unwrap();
     // the autopilot's state, sampled at 50 Hz over the last second
     let mut vehicle = VehicleState::new();
     for k in 0..50u32 {

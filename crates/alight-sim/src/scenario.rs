@@ -913,6 +913,22 @@ fn polygon_centroid(v: &[[f64; 2]]) -> [f64; 2] {
     [cx / (3.0 * a), cy / (3.0 * a)]
 }
 
+/// Frames `0..count` of the landing-target set `alight render target --seed seed` draws with the
+/// default options, rendered at full quality (the benches' fixed workload).
+///
+/// # Errors
+/// [`SimError`] when a frame cannot be rendered for `camera`.
+pub fn target_frames(camera: &Camera, seed: u64, count: u64) -> Result<Vec<GrayImage>, SimError> {
+    let o = TargetOptions::default();
+    (0..count)
+        .map(|i| {
+            let mut rng = frame_rng(seed, i);
+            let (scene, _) = target_scene(camera, &o, &mut rng, "f");
+            shoot(&scene, camera, &RenderParams::default(), &mut rng)
+        })
+        .collect()
+}
+
 /// Draws a landing-target scene (downward camera) and its truth.
 pub fn target_scene(
     camera: &Camera,
