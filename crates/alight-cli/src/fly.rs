@@ -24,7 +24,7 @@ use alight_link::landing_target::Autopilot;
 use alight_link::mavlink::{self, MavConnection, MavHeader};
 use alight_link::timesync::ClockOffset;
 use alight_link::vehicle::VehicleState;
-use alight_link::video::VideoSource;
+use alight_link::video::{SourceKind, VideoSource};
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use serde_json::json;
@@ -216,6 +216,8 @@ struct Link {
     conn: Arc<dyn MavConnection<MavMessage> + Send + Sync>,
     system_id: u8,
     sequence: u8,
+    /// Sends failed since the last that went through.
+    failing: usize,
 }
 
 impl Link {
@@ -223,9 +225,21 @@ impl Link {
         let h = header(self.system_id as u32, self.sequence);
         self.sequence = self.sequence.wrapping_add(1);
         let t = now_us();
-        if let Err(e) = self.conn.send(&h, m) {
-            // the link may come back (a UDP peer not up yet, a cable); keep running, say so
-            eprintln!("alight fly: send failed: {e}");
+        match self.conn.send(&h, m) {
+            // the link may come back (a UDP peer not up yet, a cable): keep running, and say so
+            // once, not at every message
+            Err(e) => {
+                if self.failing == 0 {
+                    eprintln!("alight fly: send failed: {e}; still trying");
+                }
+                self.failing += 1;
+            }
+            Ok(_) => {
+                if self.failing > 0 {
+                    eprintln!("alight fly: sending again after {} failed", self.failing);
+                }
+                self.failing = 0;
+            }
         }
         logs.message("tx", t, &h, m)
     }
@@ -364,23 +378,44 @@ pub fn run(a: &FlyArgs) -> Result<()> {
             }
         });
     }
-    let (video_tx, video_rx) = mpsc::sync_channel::<VideoEvent>(2);
+    // a camera, a stream or a file played at its rate: one frame waits at most, and a frame that
+    // comes while one waits is dropped, so that each arrival time is when the frame came, not
+    // when the detector was free (a backlog would age every capture time). Standard input is
+    // read at the detector's pace: a recorded stream piped in loses no frame
+    let drop_late = SourceKind::parse(&a.video) != SourceKind::Stdin;
+    let (video_tx, video_rx) = mpsc::sync_channel::<VideoEvent>(1);
+    let dropped = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let latency_us = (a.latency_ms * 1000.0).round() as i64;
     {
         let mut video = video;
+        let dropped = Arc::clone(&dropped);
         std::thread::spawn(move || {
             let (w, h) = video.size();
             let mut index = 0;
             loop {
                 let mut img = image::GrayImage::new(w, h);
-                let event = match video.next_frame(&mut img) {
-                    Ok(true) => VideoEvent::Frame(index, now_us(), img),
+                match video.next_frame(&mut img) {
+                    Ok(true) => {
+                        let frame = VideoEvent::Frame(index, now_us(), img);
+                        if !drop_late {
+                            if video_tx.send(frame).is_err() {
+                                return;
+                            }
+                        } else {
+                            match video_tx.try_send(frame) {
+                                Ok(()) => {}
+                                Err(mpsc::TrySendError::Full(_)) => {
+                                    dropped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                }
+                                Err(mpsc::TrySendError::Disconnected(_)) => return,
+                            }
+                        }
+                    }
                     Ok(false) => return,
-                    Err(e) => VideoEvent::Failed(e.to_string()),
-                };
-                let failed = matches!(event, VideoEvent::Failed(_));
-                if video_tx.send(event).is_err() || failed {
-                    return;
+                    Err(e) => {
+                        let _ = video_tx.send(VideoEvent::Failed(e.to_string()));
+                        return;
+                    }
                 }
                 index += 1;
             }
@@ -391,6 +426,7 @@ pub fn run(a: &FlyArgs) -> Result<()> {
         conn,
         system_id: a.system_id,
         sequence: 0,
+        failing: 0,
     };
     let mut vehicle = VehicleState::new();
     let mut clock = ClockOffset::new();
@@ -623,8 +659,13 @@ pub fn run(a: &FlyArgs) -> Result<()> {
     }
     logs.flush()?;
     eprintln!(
-        "\ralight fly: {} frames, {} with the marker or runway, {} messages sent; {} messages in, {} unreadable",
-        counts.frames, counts.found, counts.sent, counts.received, counts.garbage
+        "\ralight fly: {} frames ({} dropped while the detector was busy), {} with the marker or runway, {} messages sent; {} messages in, {} unreadable",
+        counts.frames,
+        dropped.load(std::sync::atomic::Ordering::Relaxed),
+        counts.found,
+        counts.sent,
+        counts.received,
+        counts.garbage
     );
     if let Some(e) = video_error {
         bail!("{e}");
