@@ -322,20 +322,13 @@ fn check(a: &FlyArgs) -> Result<()> {
     finite("--aim-m", a.aim_m, -1000.0, 3000.0)?;
     finite("--trim-pitch-deg", a.trim_pitch_deg, -30.0, 30.0)?;
     finite("--trim-throttle", a.trim_throttle, 0.0, 1.0)?;
+    finite("--latency-ms", a.latency_ms, 0.0, 10_000.0)?;
+    finite("--stall-s", a.stall_s, 0.001, 3600.0)?;
     Ok(())
 }
 
 pub fn run(a: &FlyArgs) -> Result<()> {
     check(a)?;
-    if !(a.latency_ms.is_finite() && a.latency_ms >= 0.0) {
-        bail!(
-            "--latency-ms {}: expected a finite number >= 0",
-            a.latency_ms
-        );
-    }
-    if !(a.stall_s.is_finite() && a.stall_s > 0.0) {
-        bail!("--stall-s {}: expected a finite number > 0", a.stall_s);
-    }
     let camera = crate::camera_file::read(&a.camera)?;
     let autopilot = match a.autopilot {
         AutopilotArg::Px4 => Autopilot::Px4,
@@ -353,322 +346,421 @@ pub fn run(a: &FlyArgs) -> Result<()> {
             video.size().1
         );
     }
-    let mut path = path_of(a, &camera, video.fps())?;
+    let path = path_of(a, &camera, video.fps())?;
     let conn: Arc<dyn MavConnection<MavMessage> + Send + Sync> = Arc::new(
         alight_link::connection::open(&a.mavlink)
             .with_context(|| format!("--mavlink {}: cannot open", a.mavlink))?,
     );
-    let mut logs = Logs::open(&a.log)?;
+    let logs = Logs::open(&a.log)?;
 
-    let (link_tx, link_rx) = mpsc::channel::<LinkEvent>();
-    {
-        let conn = Arc::clone(&conn);
-        std::thread::spawn(move || loop {
-            let event = match conn.recv() {
-                Ok((h, m)) => LinkEvent::Message(h, Box::new(m), now_us()),
-                Err(mavlink::error::MessageReadError::Io(e)) => {
-                    let lost = LinkEvent::Lost(e.to_string());
-                    std::thread::sleep(Duration::from_millis(100));
-                    lost
-                }
-                Err(e) => LinkEvent::Garbage(e.to_string()),
-            };
-            if link_tx.send(event).is_err() {
-                return;
-            }
-        });
-    }
-    // a camera, a stream or a file played at its rate: one frame waits at most, and a frame that
-    // comes while one waits is dropped, so that each arrival time is when the frame came, not
-    // when the detector was free (a backlog would age every capture time). Standard input is
-    // read at the detector's pace: a recorded stream piped in loses no frame
+    let link_rx = spawn_link_reader(Arc::clone(&conn));
     let drop_late = SourceKind::parse(&a.video) != SourceKind::Stdin;
-    let (video_tx, video_rx) = mpsc::sync_channel::<VideoEvent>(1);
-    let dropped = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let (video_rx, dropped) = spawn_video_reader(video, drop_late);
     let latency_us = (a.latency_ms * 1000.0).round() as i64;
-    {
-        let mut video = video;
-        let dropped = Arc::clone(&dropped);
-        std::thread::spawn(move || {
-            let (w, h) = video.size();
-            let mut index = 0;
-            loop {
-                let mut img = image::GrayImage::new(w, h);
-                match video.next_frame(&mut img) {
-                    Ok(true) => {
-                        let frame = VideoEvent::Frame(index, now_us(), img);
-                        if !drop_late {
-                            if video_tx.send(frame).is_err() {
-                                return;
-                            }
-                        } else {
-                            match video_tx.try_send(frame) {
-                                Ok(()) => {}
-                                Err(mpsc::TrySendError::Full(_)) => {
-                                    dropped.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                                }
-                                Err(mpsc::TrySendError::Disconnected(_)) => return,
-                            }
-                        }
-                    }
-                    Ok(false) => return,
-                    Err(e) => {
-                        let _ = video_tx.send(VideoEvent::Failed(e.to_string()));
-                        return;
-                    }
-                }
-                index += 1;
-            }
-        });
-    }
-
-    let mut link = Link {
-        conn,
-        system_id: a.system_id,
-        sequence: 0,
-        failing: 0,
+    let mut rt = Runtime {
+        a,
+        autopilot,
+        link: Link {
+            conn,
+            system_id: a.system_id,
+            sequence: 0,
+            failing: 0,
+        },
+        logs,
+        path,
+        vehicle: VehicleState::new(),
+        clock: ClockOffset::new(),
+        counts: Counts::default(),
+        timesyncs_sent: 0,
+        last_frame_us: now_us(),
+        stalled: false,
+        lost_said: false,
+        origin: None,
+        last_target_us: i64::MIN / 2,
+        latency_us,
     };
-    let mut vehicle = VehicleState::new();
-    let mut clock = ClockOffset::new();
-    let mut counts = Counts::default();
     let start_us = now_us();
     let (mut next_heartbeat, mut next_timesync, mut next_status) = (start_us, start_us, start_us);
-    let mut timesyncs_sent = 0;
-    let mut last_frame_us = start_us;
-    let mut stalled = false;
-    let mut lost_said = false;
-    let stall_us = (a.stall_s * 1e6) as i64;
-    let mut video_error = None;
-    let mut origin: Option<GeoPoint> = None;
-    let mut last_target_us = i64::MIN / 2;
-    loop {
+    let video_error = loop {
         let now = now_us();
         if now >= next_heartbeat {
-            link.send(&heartbeat(), &mut logs)?;
+            rt.link.send(&heartbeat(), &mut rt.logs)?;
             next_heartbeat += 1_000_000;
         }
         if now >= next_timesync {
-            let req = MavMessage::TIMESYNC(ClockOffset::request(now * 1000));
-            link.send(&req, &mut logs)?;
-            timesyncs_sent += 1;
-            // ten round trips in the first second for a quick offset, then one a second
-            next_timesync = now
-                + if timesyncs_sent < 10 {
-                    100_000
-                } else {
-                    1_000_000
-                };
+            next_timesync = now + rt.send_timesync(now)?;
         }
         while let Ok(event) = link_rx.try_recv() {
-            match event {
-                LinkEvent::Message(h, m, rx_us) => {
-                    let m = *m;
-                    counts.received += 1;
-                    logs.message("rx", rx_us, &h, &m)?;
-                    lost_said = false;
-                    if let MavMessage::TIMESYNC(ts) = &m {
-                        if let Some(mut answer) = ClockOffset::answer(ts, now_us() * 1000) {
-                            // a TIMESYNC answer is addressed to the node that asked
-                            answer.target_system = h.system_id.min(255) as u8;
-                            answer.target_component = h.component_id;
-                            link.send(&MavMessage::TIMESYNC(answer), &mut logs)?;
-                        } else {
-                            clock.take_answer(ts, rx_us * 1000);
-                        }
-                    }
-                    if let MavMessage::HEARTBEAT(hb) = &m {
-                        // the autopilot's own heartbeat names the system we belong to
-                        let is_autopilot = !matches!(
-                            hb.autopilot,
-                            alight_link::dialect::MavAutopilot::MAV_AUTOPILOT_INVALID
-                        );
-                        if is_autopilot && h.system_id <= 255 {
-                            link.system_id = h.system_id as u8;
-                        }
-                    }
-                    vehicle.update(h.system_id, &m, rx_us);
-                    if let Path::FixedWing(path) = &mut path {
-                        match &m {
-                            MavMessage::ATTITUDE(att) => {
-                                let rates = nalgebra::Vector3::new(
-                                    att.rollspeed as f64,
-                                    att.pitchspeed as f64,
-                                    att.yawspeed as f64,
-                                );
-                                if rates.iter().all(|r| r.is_finite()) {
-                                    path.on_rates(&rates, rx_us);
-                                }
-                                // the attitude to fly, up to 20 Hz, only on live data: frames
-                                // coming and the autopilot's attitude just in
-                                let due = rx_us - last_target_us >= 50_000;
-                                if a.control && due && !stalled {
-                                    let dt = ((rx_us - last_target_us) as f64 * 1e-6).min(0.5);
-                                    if let Some(t) = path.control(dt) {
-                                        let m = set_attitude_target(
-                                            &t,
-                                            att.yaw as f64,
-                                            att.time_boot_ms,
-                                            link.system_id,
-                                            1,
-                                        );
-                                        link.send(&MavMessage::SET_ATTITUDE_TARGET(m), &mut logs)?;
-                                        counts.sent += 1;
-                                        last_target_us = rx_us;
-                                    }
-                                }
-                            }
-                            MavMessage::VFR_HUD(hud) => path.on_airspeed(hud.airspeed as f64),
-                            MavMessage::LOCAL_POSITION_NED(p) => path.on_velocity_ned(
-                                &nalgebra::Vector3::new(p.vx as f64, p.vy as f64, p.vz as f64),
-                            ),
-                            MavMessage::GPS_GLOBAL_ORIGIN(g) => {
-                                origin = Some(GeoPoint {
-                                    lat_deg: g.latitude as f64 * 1e-7,
-                                    lon_deg: g.longitude as f64 * 1e-7,
-                                    alt_m: g.altitude as f64 * 1e-3,
-                                });
-                            }
-                            _ => {}
-                        }
-                    }
-                }
-                LinkEvent::Garbage(e) => {
-                    if counts.garbage == 0 {
-                        eprintln!(
-                            "alight fly: unreadable bytes on {} ({e}); skipped",
-                            a.mavlink
-                        );
-                    }
-                    counts.garbage += 1;
-                }
-                LinkEvent::Lost(e) => {
-                    if !lost_said {
-                        eprintln!("alight fly: link {}: {e}; still trying", a.mavlink);
-                        lost_said = true;
-                    }
-                }
-            }
+            rt.on_link(event)?;
         }
         match video_rx.recv_timeout(Duration::from_millis(10)) {
             Ok(VideoEvent::Frame(index, arrival_us, img)) => {
-                last_frame_us = arrival_us;
-                if stalled {
-                    eprintln!("alight fly: video {}: frames again", a.video);
-                    stalled = false;
-                }
-                let capture_us = arrival_us - latency_us;
-                let t0 = now_us();
-                // the time a message about this frame carries, in the clock its autopilot wants
-                let stamp = match autopilot {
-                    Autopilot::Px4 => Some(capture_us),
-                    Autopilot::Ardupilot => clock.to_remote_us(capture_us),
-                };
-                counts.frames += 1;
-                let record = match &mut path {
-                    Path::Vtol(path) => {
-                        let out = path
-                            .process(&img, capture_us, &vehicle, &clock)
-                            .with_context(|| format!("{}: frame {index}", a.video))?;
-                        if out.point_cam_m.is_some() {
-                            counts.found += 1;
-                        }
-                        if let Some(m) = &out.message {
-                            link.send(&MavMessage::LANDING_TARGET(m.clone()), &mut logs)?;
-                            counts.sent += 1;
-                        }
-                        json!({
-                            "candidates": out.candidates,
-                            "found": out.point_cam_m.is_some(),
-                            "landing_point_cam_m": out.point_cam_m.map(|p| [p.x, p.y, p.z]),
-                            "sent": out.message.is_some(),
-                            "time_usec": out.message.as_ref().map(|m| m.time_usec),
-                            "not_sent": out.not_sent.map(|e| e.to_string()),
-                        })
-                    }
-                    Path::FixedWing(path) => {
-                        let out = path.on_frame(&img, capture_us);
-                        if out.runway.is_some() {
-                            counts.found += 1;
-                        }
-                        let state = path.state();
-                        let odo = match (a.runway_threshold, origin, state, stamp) {
-                            (Some(th), Some(o), Some(st), Some(t)) => {
-                                Some(odometry(&st, &th, &o, t.max(0) as u64))
-                            }
-                            _ => None,
-                        };
-                        if let Some(m) = &odo {
-                            link.send(&MavMessage::ODOMETRY(m.clone()), &mut logs)?;
-                            counts.sent += 1;
-                        }
-                        let e = path.estimate();
-                        json!({
-                            "found": out.runway.is_some(),
-                            "runway_position_m": out.runway.map(|f| [f.position_m.x, f.position_m.y, f.position_m.z]),
-                            "horizon_roll_deg": out.horizon.map(|f| f.roll.to_degrees()),
-                            "horizon_pitch_deg": out.horizon.map(|f| f.pitch.to_degrees()),
-                            "horizon_refused": out.horizon_refused,
-                            "distance_m": e.map(|e| e.distance_m),
-                            "lateral_m": e.map(|e| e.lateral_m),
-                            "height_m": e.map(|e| e.height_m),
-                            "heading_deg": e.map(|e| e.heading.to_degrees()),
-                            "position_m": state.map(|s| [s.position_m.x, s.position_m.y, s.position_m.z]),
-                            "sent": odo.is_some(),
-                            "time_usec": odo.as_ref().map(|m| m.time_usec),
-                        })
-                    }
-                };
-                let mut record = record;
-                record["frame"] = json!(index);
-                record["capture_us"] = json!(capture_us);
-                record["arrival_us"] = json!(arrival_us);
-                record["work_ms"] = json!((now_us() - t0) as f64 / 1000.0);
-                record["clock_offset_us"] = json!(clock.offset_ns().map(|o| o as f64 / 1000.0));
-                logs.frame(&record)?;
+                rt.on_frame(index, arrival_us, &img)?
             }
-            Ok(VideoEvent::Failed(e)) => {
-                video_error = Some(e);
-                break;
-            }
-            Err(RecvTimeoutError::Timeout) => {
-                if !stalled && now_us() - last_frame_us > stall_us {
-                    eprintln!(
-                        "alight fly: video {}: no frame for {:.1} s; nothing is sent until frames come",
-                        a.video, a.stall_s
-                    );
-                    stalled = true;
-                }
-            }
-            Err(RecvTimeoutError::Disconnected) => break,
+            Ok(VideoEvent::Failed(e)) => break Some(e),
+            Err(RecvTimeoutError::Timeout) => rt.check_stall(),
+            Err(RecvTimeoutError::Disconnected) => break None,
         }
         let now = now_us();
         if now >= next_status {
-            eprint!(
-                "\ralight fly: {} frames, {} found, {} sent; link {} in, {} unreadable; clock {}   ",
-                counts.frames,
-                counts.found,
-                counts.sent,
-                counts.received,
-                counts.garbage,
-                clock
-                    .offset_ns()
-                    .map_or("not synced".to_string(), |o| format!("{:+.3} s", o as f64 * 1e-9))
-            );
+            rt.status();
             next_status = now + 1_000_000;
         }
-    }
-    logs.flush()?;
+    };
+    rt.logs.flush()?;
+    let c = &rt.counts;
     eprintln!(
         "\ralight fly: {} frames ({} dropped while the detector was busy), {} with the marker or runway, {} messages sent; {} messages in, {} unreadable",
-        counts.frames,
+        c.frames,
         dropped.load(std::sync::atomic::Ordering::Relaxed),
-        counts.found,
-        counts.sent,
-        counts.received,
-        counts.garbage
+        c.found,
+        c.sent,
+        c.received,
+        c.garbage
     );
     if let Some(e) = video_error {
         bail!("{e}");
     }
     Ok(())
+}
+
+/// Reads the link on a thread of its own: messages with their arrival times, unreadable bytes,
+/// transport failures (retried every 100 ms).
+fn spawn_link_reader(
+    conn: Arc<dyn MavConnection<MavMessage> + Send + Sync>,
+) -> mpsc::Receiver<LinkEvent> {
+    let (tx, rx) = mpsc::channel::<LinkEvent>();
+    std::thread::spawn(move || loop {
+        let event = match conn.recv() {
+            Ok((h, m)) => LinkEvent::Message(h, Box::new(m), now_us()),
+            Err(mavlink::error::MessageReadError::Io(e)) => {
+                std::thread::sleep(Duration::from_millis(100));
+                LinkEvent::Lost(e.to_string())
+            }
+            Err(e) => LinkEvent::Garbage(e.to_string()),
+        };
+        if tx.send(event).is_err() {
+            return;
+        }
+    });
+    rx
+}
+
+/// Reads the video on a thread of its own, each frame with its arrival time. With `drop_late`
+/// (a camera, a stream or a file played at its rate) one frame waits at most, and a frame that
+/// comes while one waits is dropped and counted, so that each arrival time is when the frame
+/// came, not when the detector was free (a backlog would age every capture time); without it
+/// (standard input) the video is read at the detector's pace and loses no frame.
+fn spawn_video_reader(
+    mut video: VideoSource,
+    drop_late: bool,
+) -> (
+    mpsc::Receiver<VideoEvent>,
+    Arc<std::sync::atomic::AtomicUsize>,
+) {
+    let (tx, rx) = mpsc::sync_channel::<VideoEvent>(1);
+    let dropped = Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let counter = Arc::clone(&dropped);
+    std::thread::spawn(move || {
+        let (w, h) = video.size();
+        for index in 0.. {
+            let mut img = image::GrayImage::new(w, h);
+            match video.next_frame(&mut img) {
+                Ok(true) => {
+                    let frame = VideoEvent::Frame(index, now_us(), img);
+                    let gone = if drop_late {
+                        match tx.try_send(frame) {
+                            Ok(()) => false,
+                            Err(mpsc::TrySendError::Full(_)) => {
+                                counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                false
+                            }
+                            Err(mpsc::TrySendError::Disconnected(_)) => true,
+                        }
+                    } else {
+                        tx.send(frame).is_err()
+                    };
+                    if gone {
+                        return;
+                    }
+                }
+                Ok(false) => return,
+                Err(e) => {
+                    let _ = tx.send(VideoEvent::Failed(e.to_string()));
+                    return;
+                }
+            }
+        }
+    });
+    (rx, dropped)
+}
+
+/// The runtime's state between events: the link, the logs, the work on frames and what the
+/// autopilot has said.
+struct Runtime<'a> {
+    a: &'a FlyArgs,
+    autopilot: Autopilot,
+    link: Link,
+    logs: Logs,
+    path: Path,
+    vehicle: VehicleState,
+    clock: ClockOffset,
+    counts: Counts,
+    timesyncs_sent: usize,
+    last_frame_us: i64,
+    stalled: bool,
+    lost_said: bool,
+    /// The autopilot's local origin (GPS_GLOBAL_ORIGIN), for ODOMETRY.
+    origin: Option<GeoPoint>,
+    /// When the last SET_ATTITUDE_TARGET went, microseconds.
+    last_target_us: i64,
+    latency_us: i64,
+}
+
+impl Runtime<'_> {
+    /// Sends a TIMESYNC request; returns the time to the next, microseconds (ten round trips in
+    /// the first second for a quick offset, then one a second).
+    fn send_timesync(&mut self, now: i64) -> Result<i64> {
+        let req = MavMessage::TIMESYNC(ClockOffset::request(now * 1000));
+        self.link.send(&req, &mut self.logs)?;
+        self.timesyncs_sent += 1;
+        Ok(if self.timesyncs_sent < 10 {
+            100_000
+        } else {
+            1_000_000
+        })
+    }
+
+    fn on_link(&mut self, event: LinkEvent) -> Result<()> {
+        match event {
+            LinkEvent::Message(h, m, rx_us) => self.on_message(&h, &m, rx_us)?,
+            LinkEvent::Garbage(e) => {
+                if self.counts.garbage == 0 {
+                    eprintln!(
+                        "alight fly: unreadable bytes on {} ({e}); skipped",
+                        self.a.mavlink
+                    );
+                }
+                self.counts.garbage += 1;
+            }
+            LinkEvent::Lost(e) => {
+                if !self.lost_said {
+                    eprintln!("alight fly: link {}: {e}; still trying", self.a.mavlink);
+                    self.lost_said = true;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn on_message(&mut self, h: &MavHeader, m: &MavMessage, rx_us: i64) -> Result<()> {
+        self.counts.received += 1;
+        self.logs.message("rx", rx_us, h, m)?;
+        self.lost_said = false;
+        match m {
+            MavMessage::TIMESYNC(ts) => match ClockOffset::answer(ts, now_us() * 1000) {
+                Some(mut answer) => {
+                    // a TIMESYNC answer is addressed to the node that asked
+                    answer.target_system = h.system_id.min(255) as u8;
+                    answer.target_component = h.component_id;
+                    self.link
+                        .send(&MavMessage::TIMESYNC(answer), &mut self.logs)?;
+                }
+                None => {
+                    self.clock.take_answer(ts, rx_us * 1000);
+                }
+            },
+            // the autopilot's own heartbeat names the system we belong to
+            MavMessage::HEARTBEAT(hb)
+                if hb.autopilot != alight_link::dialect::MavAutopilot::MAV_AUTOPILOT_INVALID
+                    && h.system_id <= 255 =>
+            {
+                self.link.system_id = h.system_id as u8;
+            }
+            _ => {}
+        }
+        self.vehicle.update(h.system_id, m, rx_us);
+        if matches!(self.path, Path::FixedWing(_)) {
+            self.on_fixed_wing_message(m, rx_us)?;
+        }
+        Ok(())
+    }
+
+    /// What the fixed wing's estimator and cascade take from the autopilot.
+    fn on_fixed_wing_message(&mut self, m: &MavMessage, rx_us: i64) -> Result<()> {
+        let Path::FixedWing(path) = &mut self.path else {
+            return Ok(());
+        };
+        match m {
+            MavMessage::ATTITUDE(att) => {
+                let rates = nalgebra::Vector3::new(
+                    att.rollspeed as f64,
+                    att.pitchspeed as f64,
+                    att.yawspeed as f64,
+                );
+                if rates.iter().all(|r| r.is_finite()) {
+                    path.on_rates(&rates, rx_us);
+                }
+                // the attitude to fly, up to 20 Hz, only on live data: frames coming and the
+                // autopilot's attitude just in
+                let since = rx_us - self.last_target_us;
+                if self.a.control && since >= 50_000 && !self.stalled {
+                    if let Some(t) = path.control((since as f64 * 1e-6).min(0.5)) {
+                        let target = set_attitude_target(
+                            &t,
+                            att.yaw as f64,
+                            att.time_boot_ms,
+                            self.link.system_id,
+                            1,
+                        );
+                        self.link
+                            .send(&MavMessage::SET_ATTITUDE_TARGET(target), &mut self.logs)?;
+                        self.counts.sent += 1;
+                        self.last_target_us = rx_us;
+                    }
+                }
+            }
+            MavMessage::VFR_HUD(hud) => path.on_airspeed(hud.airspeed as f64),
+            MavMessage::LOCAL_POSITION_NED(p) => path.on_velocity_ned(&nalgebra::Vector3::new(
+                p.vx as f64,
+                p.vy as f64,
+                p.vz as f64,
+            )),
+            MavMessage::GPS_GLOBAL_ORIGIN(g) => {
+                self.origin = Some(GeoPoint {
+                    lat_deg: g.latitude as f64 * 1e-7,
+                    lon_deg: g.longitude as f64 * 1e-7,
+                    alt_m: g.altitude as f64 * 1e-3,
+                });
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn on_frame(&mut self, index: usize, arrival_us: i64, img: &image::GrayImage) -> Result<()> {
+        self.last_frame_us = arrival_us;
+        if self.stalled {
+            eprintln!("alight fly: video {}: frames again", self.a.video);
+            self.stalled = false;
+        }
+        let capture_us = arrival_us - self.latency_us;
+        let t0 = now_us();
+        self.counts.frames += 1;
+        let mut record = match &mut self.path {
+            Path::Vtol(_) => self.vtol_frame(index, capture_us, img)?,
+            Path::FixedWing(_) => self.fixed_wing_frame(capture_us, img)?,
+        };
+        record["frame"] = json!(index);
+        record["capture_us"] = json!(capture_us);
+        record["arrival_us"] = json!(arrival_us);
+        record["work_ms"] = json!((now_us() - t0) as f64 / 1000.0);
+        record["clock_offset_us"] = json!(self.clock.offset_ns().map(|o| o as f64 / 1000.0));
+        self.logs.frame(&record)
+    }
+
+    fn vtol_frame(
+        &mut self,
+        index: usize,
+        capture_us: i64,
+        img: &image::GrayImage,
+    ) -> Result<serde_json::Value> {
+        let Path::Vtol(path) = &mut self.path else {
+            bail!("a VTOL frame on a fixed wing's path");
+        };
+        let out = path
+            .process(img, capture_us, &self.vehicle, &self.clock)
+            .with_context(|| format!("{}: frame {index}", self.a.video))?;
+        if out.point_cam_m.is_some() {
+            self.counts.found += 1;
+        }
+        if let Some(m) = &out.message {
+            self.link
+                .send(&MavMessage::LANDING_TARGET(m.clone()), &mut self.logs)?;
+            self.counts.sent += 1;
+        }
+        Ok(json!({
+            "candidates": out.candidates,
+            "found": out.point_cam_m.is_some(),
+            "landing_point_cam_m": out.point_cam_m.map(|p| [p.x, p.y, p.z]),
+            "sent": out.message.is_some(),
+            "time_usec": out.message.as_ref().map(|m| m.time_usec),
+            "not_sent": out.not_sent.map(|e| e.to_string()),
+        }))
+    }
+
+    fn fixed_wing_frame(
+        &mut self,
+        capture_us: i64,
+        img: &image::GrayImage,
+    ) -> Result<serde_json::Value> {
+        let Path::FixedWing(path) = &mut self.path else {
+            bail!("a fixed wing's frame on a VTOL's path");
+        };
+        let out = path.on_frame(img, capture_us);
+        if out.runway.is_some() {
+            self.counts.found += 1;
+        }
+        // the time a message about this frame carries, in the clock its autopilot wants
+        let stamp = match self.autopilot {
+            Autopilot::Px4 => Some(capture_us),
+            Autopilot::Ardupilot => self.clock.to_remote_us(capture_us),
+        };
+        let state = path.state();
+        let odo = match (self.a.runway_threshold, self.origin, state, stamp) {
+            (Some(th), Some(o), Some(st), Some(t)) => Some(odometry(&st, &th, &o, t.max(0) as u64)),
+            _ => None,
+        };
+        let e = path.estimate().copied();
+        if let Some(m) = &odo {
+            self.link
+                .send(&MavMessage::ODOMETRY(m.clone()), &mut self.logs)?;
+            self.counts.sent += 1;
+        }
+        let xyz = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+        Ok(json!({
+            "found": out.runway.is_some(),
+            "runway_position_m": out.runway.map(|f| xyz(&f.position_m)),
+            "horizon_roll_deg": out.horizon.map(|f| f.roll.to_degrees()),
+            "horizon_pitch_deg": out.horizon.map(|f| f.pitch.to_degrees()),
+            "horizon_refused": out.horizon_refused,
+            "distance_m": e.map(|e| e.distance_m),
+            "lateral_m": e.map(|e| e.lateral_m),
+            "height_m": e.map(|e| e.height_m),
+            "heading_deg": e.map(|e| e.heading.to_degrees()),
+            "position_m": state.map(|s| xyz(&s.position_m)),
+            "sent": odo.is_some(),
+            "time_usec": odo.as_ref().map(|m| m.time_usec),
+        }))
+    }
+
+    /// No frame just now: a video silent for `--stall-s` is said once, and nothing is sent on
+    /// its last frame's data until frames come again.
+    fn check_stall(&mut self) {
+        if !self.stalled && now_us() - self.last_frame_us > (self.a.stall_s * 1e6) as i64 {
+            eprintln!(
+                "alight fly: video {}: no frame for {:.1} s; nothing is sent until frames come",
+                self.a.video, self.a.stall_s
+            );
+            self.stalled = true;
+        }
+    }
+
+    fn status(&self) {
+        let c = &self.counts;
+        eprint!(
+            "\ralight fly: {} frames, {} found, {} sent; link {} in, {} unreadable; clock {}   ",
+            c.frames,
+            c.found,
+            c.sent,
+            c.received,
+            c.garbage,
+            self.clock
+                .offset_ns()
+                .map_or("not synced".to_string(), |o| format!(
+                    "{:+.3} s",
+                    o as f64 * 1e-9
+                ))
+        );
+    }
 }
