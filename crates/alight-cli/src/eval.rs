@@ -234,12 +234,9 @@ pub fn frames_bar(n: usize) -> indicatif::ProgressBar {
     bar
 }
 
+/// The median of `v`; NaN (`null` in the JSON summary) for none.
 pub fn median(v: &mut [f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    alight_geometry::stats::median(v).unwrap_or(f64::NAN)
 }
 
 /// The mean of `v`; NaN (`null` in the JSON summary) when there is nothing to average, as

@@ -166,8 +166,7 @@ fn is_right(found: &Option<Horizon>, truth: &HorizonTruth, cam: &Camera) -> bool
 }
 
 fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    alight_geometry::stats::median(v).expect("samples to take the median of")
 }
 
 #[test]

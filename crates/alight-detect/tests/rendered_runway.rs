@@ -21,8 +21,7 @@ fn camera() -> Camera {
 }
 
 fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    alight_geometry::stats::median(v).expect("samples to take the median of")
 }
 
 /// Errors of one detection against its truth: worse threshold corner (px), heading, elevation,

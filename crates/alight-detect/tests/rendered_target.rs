@@ -22,8 +22,7 @@ fn camera() -> Camera {
 const QUALITY: RenderParams = RenderParams { supersample: 2 };
 
 fn median(v: &mut [f64]) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[v.len() / 2]
+    alight_geometry::stats::median(v).expect("samples to take the median of")
 }
 
 fn rms(v: &[f64]) -> f64 {

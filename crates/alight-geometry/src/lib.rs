@@ -14,6 +14,7 @@ pub mod measurement;
 pub mod polygon;
 pub mod pose;
 pub mod runway;
+pub mod stats;
 pub mod target;
 pub mod vanishing;
 

@@ -702,10 +702,9 @@ fn straight(v: &[f32]) -> (f32, f32) {
     (mv - b * mj, b)
 }
 
-/// The median of `v` (reordered).
+/// The median of `v` (reordered; 0 for none).
 fn median(v: &mut [f32]) -> f32 {
-    v.sort_by(f32::total_cmp);
-    v[v.len() / 2]
+    alight_geometry::stats::median(v).unwrap_or(0.0)
 }
 
 #[cfg(test)]
