@@ -37,6 +37,29 @@ pub fn read_opt(path: &Option<std::path::PathBuf>) -> Result<Option<Camera>> {
     path.as_ref().map(|p| read(p)).transpose()
 }
 
+/// The camera to use for a frame size: the file's, or the documented default (said once).
+pub fn camera_for(file: &Option<Camera>, w: u32, h: u32, said: &mut bool) -> Result<Camera> {
+    match file {
+        Some(c) => {
+            if (c.width, c.height) != (w, h) {
+                bail!(
+                    "camera file is {}x{} but the frame is {w}x{h}",
+                    c.width,
+                    c.height
+                );
+            }
+            Ok(*c)
+        }
+        None => {
+            if !*said {
+                eprintln!("alight: no --camera: assuming a centred principal point and a 60 deg horizontal field of view");
+                *said = true;
+            }
+            Ok(Camera::from_hfov(w, h, 60.0)?)
+        }
+    }
+}
+
 /// Writes a camera file.
 pub fn write(camera: &Camera, path: &Path) -> Result<()> {
     std::fs::write(path, camera.to_toml_string())

@@ -7,8 +7,9 @@
 //! at the centre, so it does not grow with the angle); the mean vertical error, the mean of
 //! `|v_detected(u) - v_true(u)|` over the labelled points (InfML-HDD) or over all columns (renders).
 
+use crate::camera_file::camera_for;
 use crate::eval_report::{Drawn, Report, Row};
-use crate::horizon::{camera_for, record, Detectors, MethodArg};
+use crate::horizon::{record, Detectors, MethodArg};
 use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::Line2;

@@ -6,8 +6,8 @@
 //! and the relative distance error, for the full pose and, beside it, for document 000's
 //! vanishing-point angles from the same detection; false runways on frames without one.
 
+use crate::camera_file::camera_for;
 use crate::eval::{frames_bar, frames_out, mean, median, method_of, EvalArgs};
-use crate::horizon::camera_for;
 use crate::runway::{record, Found, RunwayDetectors, RunwayMethod};
 use alight_geometry::runway::{ApproachState, RunwayModel};
 use anyhow::{bail, Context, Result};

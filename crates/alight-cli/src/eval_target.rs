@@ -9,7 +9,8 @@
 //! vanishing-point attitude (it estimates no position).
 
 use crate::eval::{frames_bar, frames_out, mean, median, method_of, EvalArgs};
-use crate::target::{add_times, marker_of, record, TargetDetectors, TargetMethod};
+use crate::marker_file::marker_of;
+use crate::target::{add_times, record, TargetDetectors, TargetMethod};
 use alight_detect::target::StageTimes;
 use alight_geometry::pose::rotation_error;
 use alight_geometry::target::Marker;
@@ -93,7 +94,7 @@ fn rms(v: &[f64]) -> f64 {
 pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
     let method = method_of(&a.method, TargetMethod::Default)?;
     let (rows, cam, marker) = load(&a.dir)?;
-    let altitude = crate::target::altitude_of(&a.altitude_range_m)?;
+    let altitude = crate::marker_file::altitude_of(&a.altitude_range_m)?;
     let mut det = TargetDetectors::new(method, marker.clone(), altitude);
     let mut frames_out = frames_out(a)?;
     let (mut present, mut identified, mut wrong, mut absent, mut false_pos) = (0, 0, 0, 0, 0);

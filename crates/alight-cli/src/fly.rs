@@ -8,7 +8,7 @@
 //! Nothing is sent on stale data: a frame's message needs the autopilot's state at its capture
 //! time (PX4), and a stalled video sends nothing.
 
-use crate::target::{altitude_of, marker_of};
+use crate::marker_file::{altitude_of, marker_of};
 use alight_control::cascade::{Autopilot as Cascade, Command, Gains, Guidance};
 use alight_control::Controls;
 use alight_detect::runway::RunwayParams;

@@ -141,29 +141,6 @@ impl Detectors {
     }
 }
 
-/// The camera to use for a frame size: the file's, or the documented default (said once).
-pub fn camera_for(file: &Option<Camera>, w: u32, h: u32, said: &mut bool) -> Result<Camera> {
-    match file {
-        Some(c) => {
-            if (c.width, c.height) != (w, h) {
-                bail!(
-                    "camera file is {}x{} but the frame is {w}x{h}",
-                    c.width,
-                    c.height
-                );
-            }
-            Ok(*c)
-        }
-        None => {
-            if !*said {
-                eprintln!("alight: no --camera: assuming a centred principal point and a 60 deg horizontal field of view");
-                *said = true;
-            }
-            Ok(Camera::from_hfov(w, h, 60.0)?)
-        }
-    }
-}
-
 pub fn run(a: &HorizonArgs) -> Result<()> {
     let camera_file = camera_file::read_opt(&a.camera)?;
     if a.method == MethodArg::Prior
@@ -203,8 +180,9 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let errors = frames::for_each_frame(&a.inputs, |f| {
-        let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)
-            .with_context(|| f.name.clone())?;
+        let cam =
+            camera_file::camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)
+                .with_context(|| f.name.clone())?;
         let prior = match (a.prior_roll_deg, a.prior_pitch_deg, a.height_m) {
             (Some(r), Some(p), Some(h)) => {
                 predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), h)

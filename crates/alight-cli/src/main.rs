@@ -9,6 +9,7 @@ mod eval_target;
 mod fly;
 mod frames;
 mod horizon;
+mod marker_file;
 mod need;
 mod overlay;
 mod render;

@@ -250,7 +250,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         sensor,
         ..RunwayOptions::default()
     };
-    let marker = crate::target::marker_of(&a.marker)?;
+    let marker = crate::marker_file::marker_of(&a.marker)?;
     if matches!(a.kind, Kind::Target) {
         std::fs::write(a.out.join("marker.toml"), marker.to_toml_string())
             .with_context(|| format!("{}: cannot write marker.toml", a.out.display()))?;

@@ -1,7 +1,7 @@
 //! `alight runway`: the runway, its vanishing point and threshold, and the runway-relative
 //! state (document 000's angles and the full 6-DOF pose) in image files or a Y4M stream.
 
-use crate::horizon::camera_for;
+use crate::camera_file::camera_for;
 use crate::{camera_file, frames, overlay};
 use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
 use alight_detect::runway::paper::{PaperDetector, PaperParams, PaperRunway};

@@ -1,7 +1,8 @@
 //! `alight target`: the landing marker (the T by default), its identification and the vehicle's
 //! 6-DOF pose relative to it, in image files or a Y4M stream.
 
-use crate::horizon::camera_for;
+use crate::camera_file::camera_for;
+use crate::marker_file::{altitude_of, marker_of};
 use crate::{camera_file, frames, overlay};
 use alight_detect::target::paper::{PaperFrame, PaperParams, PaperTargetDetector};
 use alight_detect::target::{
@@ -12,12 +13,12 @@ use alight_geometry::pose::{propagate, Pose};
 use alight_geometry::target::{vehicle_attitude, Marker};
 use alight_geometry::{Camera, Line2};
 use alight_image::GrayImage;
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use nalgebra::{Point2, Vector3};
 use serde_json::{json, Value};
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::time::Duration;
 
 /// Target method.
@@ -58,34 +59,6 @@ pub struct TargetArgs {
     /// per frame and in total on standard error.
     #[arg(long)]
     timings: bool,
-}
-
-/// Reads `--marker`: a file, or a built-in name.
-pub fn marker_of(arg: &str) -> Result<Marker> {
-    let p = Path::new(arg);
-    if p.exists() {
-        let text = std::fs::read_to_string(p)
-            .with_context(|| format!("{}: cannot read marker file", p.display()))?;
-        return Marker::from_toml_str(&text).with_context(|| p.display().to_string());
-    }
-    match arg.to_ascii_lowercase().as_str() {
-        "t" => Ok(Marker::default_t()),
-        "h" => Ok(Marker::helipad_h(1.0)?),
-        _ => bail!("--marker {arg}: no such file (built-in markers: t, h)"),
-    }
-}
-
-/// Reads `--altitude-range-m MIN,MAX`.
-pub fn altitude_of(arg: &str) -> Result<(f64, f64)> {
-    let v: Vec<f64> = arg
-        .split(',')
-        .map(|s| s.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| anyhow::anyhow!("--altitude-range-m {arg}: expected MIN,MAX in metres"))?;
-    match v[..] {
-        [lo, hi] if lo.is_finite() && hi.is_finite() && lo > 0.0 && hi >= lo => Ok((lo, hi)),
-        _ => bail!("--altitude-range-m {arg}: expected 0 < MIN <= MAX, metres"),
-    }
 }
 
 /// What either method found in a frame.
