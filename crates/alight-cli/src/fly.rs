@@ -355,7 +355,7 @@ pub fn run(a: &FlyArgs) -> Result<()> {
 
     let link_rx = spawn_link_reader(Arc::clone(&conn));
     let drop_late = SourceKind::parse(&a.video) != SourceKind::Stdin;
-    let (video_rx, dropped) = spawn_video_reader(video, drop_late);
+    let (video_rx, recycle, dropped) = spawn_video_reader(video, drop_late);
     let latency_us = (a.latency_ms * 1000.0).round() as i64;
     let mut rt = Runtime {
         a,
@@ -395,7 +395,9 @@ pub fn run(a: &FlyArgs) -> Result<()> {
         }
         match video_rx.recv_timeout(Duration::from_millis(10)) {
             Ok(VideoEvent::Frame(index, arrival_us, img)) => {
-                rt.on_frame(index, arrival_us, &img)?
+                rt.on_frame(index, arrival_us, &img)?;
+                // the reader may have ended; then the buffer is simply dropped
+                let _ = recycle.send(img);
             }
             Ok(VideoEvent::Failed(e)) => break Some(e),
             Err(RecvTimeoutError::Timeout) => rt.check_stall(),
@@ -456,25 +458,34 @@ fn spawn_video_reader(
     drop_late: bool,
 ) -> (
     mpsc::Receiver<VideoEvent>,
+    mpsc::Sender<image::GrayImage>,
     Arc<std::sync::atomic::AtomicUsize>,
 ) {
     let (tx, rx) = mpsc::sync_channel::<VideoEvent>(1);
+    // frames the main loop is done with come back to be read into again: no allocation a frame
+    let (recycle_tx, recycle_rx) = mpsc::channel::<image::GrayImage>();
     let dropped = Arc::new(std::sync::atomic::AtomicUsize::new(0));
     let counter = Arc::clone(&dropped);
     std::thread::spawn(move || {
         let (w, h) = video.size();
+        let mut spare = None;
         for index in 0.. {
-            let mut img = image::GrayImage::new(w, h);
+            let mut img = spare
+                .take()
+                .or_else(|| recycle_rx.try_recv().ok())
+                .unwrap_or_else(|| image::GrayImage::new(w, h));
             match video.next_frame(&mut img) {
                 Ok(true) => {
                     let frame = VideoEvent::Frame(index, now_us(), img);
                     let gone = if drop_late {
                         match tx.try_send(frame) {
                             Ok(()) => false,
-                            Err(mpsc::TrySendError::Full(_)) => {
+                            Err(mpsc::TrySendError::Full(VideoEvent::Frame(_, _, img))) => {
                                 counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                                spare = Some(img);
                                 false
                             }
+                            Err(mpsc::TrySendError::Full(_)) => false,
                             Err(mpsc::TrySendError::Disconnected(_)) => true,
                         }
                     } else {
@@ -492,7 +503,7 @@ fn spawn_video_reader(
             }
         }
     });
-    (rx, dropped)
+    (rx, recycle_tx, dropped)
 }
 
 /// The runtime's state between events: the link, the logs, the work on frames and what the
@@ -701,11 +712,7 @@ impl Runtime<'_> {
         if out.runway.is_some() {
             self.counts.found += 1;
         }
-        // the time a message about this frame carries, in the clock its autopilot wants
-        let stamp = match self.autopilot {
-            Autopilot::Px4 => Some(capture_us),
-            Autopilot::Ardupilot => self.clock.to_remote_us(capture_us),
-        };
+        let stamp = self.autopilot.stamp(capture_us, &self.clock);
         let state = path.state();
         let odo = match (self.a.runway_threshold, self.origin, state, stamp) {
             (Some(th), Some(o), Some(st), Some(t)) => Some(odometry(&st, &th, &o, t.max(0) as u64)),

@@ -40,9 +40,7 @@ mod tests {
 
     #[test]
     fn a_loopback_udpout_reaches_a_loopback_udpin_and_hears_back_from_loopback() {
-        let server = open("udpin:127.0.0.1:0");
-        // the crate binds the port given; pick a free one first
-        drop(server);
+        // the crate binds the port given: pick a free one first
         let probe = UdpSocket::bind("127.0.0.1:0").unwrap();
         let port = probe.local_addr().unwrap().port();
         drop(probe);

@@ -270,6 +270,11 @@ mod tests {
     }
 }
 
+/// The longest gap between two rate samples integrated as one step, seconds: across a longer
+/// one (a link outage) the rates are unknown, and the estimate coasts on the last attitude rather
+/// than on a rate held for seconds.
+const MAX_STEP_S: f64 = 0.5;
+
 /// The fixed wing's frame path and estimator, with no I/O: frames go to the approach's
 /// detectors, their fixes to the estimator at once (they arrive after their latency already),
 /// the autopilot's rates, airspeed and velocity propagate it, and the outer loops give the
@@ -352,7 +357,7 @@ impl FixedWingPath {
     pub fn on_rates(&mut self, rates: &Vector3<f64>, now_us: i64) -> Option<Estimate> {
         let dt = self
             .last_propagated_us
-            .map_or(0.0, |l| ((now_us - l) as f64 * 1e-6).clamp(0.0, 0.5));
+            .map_or(0.0, |l| ((now_us - l) as f64 * 1e-6).clamp(0.0, MAX_STEP_S));
         self.last_propagated_us = Some(now_us);
         self.nav
             .propagate(dt, rates, self.airspeed_mps, self.velocity.take());

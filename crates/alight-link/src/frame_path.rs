@@ -94,18 +94,18 @@ impl VtolFramePath {
                 attitude,
                 position_ned_m: local.position_ned_m,
             });
-        let time_usec = match self.autopilot {
-            Autopilot::Px4 => Some(capture_us),
-            Autopilot::Ardupilot => clock.to_remote_us(capture_us),
-        };
-        let message = time_usec.ok_or(NotSent::NoClock).and_then(|t| {
-            landing_target(
-                self.autopilot,
-                &sighting,
-                at_capture.as_ref(),
-                t.max(0) as u64,
-            )
-        });
+        let message = self
+            .autopilot
+            .stamp(capture_us, clock)
+            .ok_or(NotSent::NoClock)
+            .and_then(|t| {
+                landing_target(
+                    self.autopilot,
+                    &sighting,
+                    at_capture.as_ref(),
+                    t.max(0) as u64,
+                )
+            });
         let (message, not_sent) = match message {
             Ok(m) => (Some(m), None),
             Err(e) => (None, Some(e)),

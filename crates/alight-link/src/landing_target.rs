@@ -16,6 +16,7 @@
 //! CONVENTIONS.md's downward mount); `size_x`, `size_y` its angular size.
 
 use crate::dialect::{LandingTargetType, MavBool, MavFrame, LANDING_TARGET_DATA};
+use crate::timesync::ClockOffset;
 use alight_geometry::frames::{Euler, Mount};
 use nalgebra::{Rotation3, UnitQuaternion, Vector3};
 
@@ -46,6 +47,18 @@ pub struct VehicleAtCapture {
     pub attitude: Euler,
     /// Local position, NED, metres.
     pub position_ned_m: Vector3<f64>,
+}
+
+impl Autopilot {
+    /// The `time_usec` a message about a frame captured at `capture_us` (our clock) carries for
+    /// this autopilot: ours for PX4 (it maps it through TIMESYNC itself), its own for ArduPilot
+    /// (`None` until TIMESYNC has an answer, so that every message carries one clock).
+    pub fn stamp(self, capture_us: i64, clock: &ClockOffset) -> Option<i64> {
+        match self {
+            Autopilot::Px4 => Some(capture_us),
+            Autopilot::Ardupilot => clock.to_remote_us(capture_us),
+        }
+    }
 }
 
 /// Why no message can be made for a sighting.
@@ -87,7 +100,7 @@ pub fn landing_target(
     let body_from_cam = Mount::Downward.body_from_cam();
     let p_body = body_from_cam * p;
     let body_from_target = body_from_cam * sighting.cam_from_target;
-    let size = (sighting.extent_m / distance).atan() as f32;
+    let size = (2.0 * (0.5 * sighting.extent_m / distance).atan()) as f32;
     let (frame, xyz, q) = match autopilot {
         Autopilot::Ardupilot => (MavFrame::MAV_FRAME_BODY_FRD, p_body, body_from_target),
         Autopilot::Px4 => {
