@@ -56,10 +56,28 @@ pub struct EvalArgs {
     /// the share within each error, the worst frames drawn).
     #[arg(long)]
     pub report: Option<PathBuf>,
+    /// Runway: labels of real frames in DIR (JSON Lines from `tools/label_runways.py`); the
+    /// runway's side lines are scored against them.
+    #[arg(long)]
+    pub labels: Option<PathBuf>,
+    /// With `--labels`: the frames scored (the labels mark whole clips held out from tuning).
+    #[arg(long, value_enum, default_value = "all")]
+    pub split: Split,
     /// A bar on the summary, `FIELD>=X`, `FIELD<=X` or `FIELD==X` (repeatable): exit 1 when
     /// any is missed, naming the measured value.
     #[arg(long, value_parser = crate::need::parse)]
     pub need: Vec<crate::need::Need>,
+}
+
+/// Which labelled frames an evaluation scores.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Split {
+    /// Every frame.
+    All,
+    /// The frames not held out.
+    Tuning,
+    /// The clips held out from tuning.
+    HeldOut,
 }
 
 struct Item {

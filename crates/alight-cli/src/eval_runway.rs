@@ -4,7 +4,9 @@
 //! truth). Reported: the share found; the threshold-corner errors (both corners pooled, and the
 //! worse of the two per frame); median absolute errors of heading, elevation and lateral angle
 //! and the relative distance error, for the full pose and, beside it, for document 000's
-//! vanishing-point angles from the same detection; false runways on frames without one.
+//! vanishing-point angles from the same detection; false runways on frames without one. A strip
+//! found without its threshold on a frame with one in view counts as partial, not found. Real
+//! frames with runway labels (`--labels`) are scored in [`crate::eval_runway_real`].
 
 use crate::camera_file::camera_for;
 use crate::eval::{frames_bar, frames_out, mean, median, method_of, EvalArgs};
@@ -85,6 +87,9 @@ fn angle_errors(s: &ApproachState, r: &Row) -> [f64; 3] {
 const MISPLACED_PX: f64 = 5.0;
 
 pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
+    if let Some(labels) = &a.labels {
+        return crate::eval_runway_real::run(a, labels);
+    }
     let method = method_of(&a.method, RunwayMethod::Default)?;
     let (rows, cam, model) = load(&a.dir)?;
     let mut det = RunwayDetectors::new(method, model);
@@ -92,6 +97,7 @@ pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
     let mut said = true;
     let (mut present, mut found, mut absent, mut false_runways) = (0usize, 0usize, 0usize, 0usize);
     let mut misplaced = 0usize;
+    let mut partial = 0usize;
     let (mut corner, mut worse) = (Vec::new(), Vec::new());
     let mut full: [Vec<f64>; 4] = Default::default();
     let mut doc: [Vec<f64>; 3] = Default::default();
@@ -100,10 +106,10 @@ pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
     for r in &rows {
         bar.inc(1);
         let path = a.dir.join(&r.frame);
-        let img = alight_image::io::read_gray(&path)?;
+        let (img, colour) = alight_image::io::read_frame(&path)?;
         let cam = camera_for(&Some(cam), img.width(), img.height(), &mut said)?;
         let t0 = std::time::Instant::now();
-        let f = det.run(&img, &cam, a.track)?;
+        let f = det.run(&img, colour.as_ref(), &cam, a.track)?;
         times.push(t0.elapsed().as_secs_f64() * 1e3);
         if let Some(out) = frames_out.as_mut() {
             writeln!(
@@ -119,6 +125,11 @@ pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
         }
         present += 1;
         let Some(f) = f else { continue };
+        if matches!(f, Found::Strip(_)) {
+            // a strip without its threshold: a set with the threshold in view scores corners
+            partial += 1;
+            continue;
+        }
         found += 1;
         let (pts, full_state, doc_state) = match &f {
             Found::Model(m) => (
@@ -127,6 +138,7 @@ pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
                 m.document_state,
             ),
             Found::Paper(p, s) => ([p.threshold_left, p.threshold_right], None, *s),
+            Found::Strip(_) => unreachable!("counted as partial above"),
         };
         let e: Vec<f64> = pts
             .iter()
@@ -161,6 +173,7 @@ pub fn run(a: &EvalArgs) -> Result<serde_json::Value> {
         "frames": rows.len(),
         "with_runway": present,
         "found_rate": found as f64 / present.max(1) as f64,
+        "partial_rate": partial as f64 / present.max(1) as f64,
         "misplaced_rate": misplaced as f64 / found.max(1) as f64,
         "without_runway": absent,
         "false_runway_rate": false_runways as f64 / absent.max(1) as f64,

@@ -2,6 +2,7 @@
 
 use alight_image::y4m::Y4mReader;
 use alight_image::{GrayImage, ImageError};
+use image::RgbImage;
 use std::path::PathBuf;
 
 /// One frame or the error reading it.
@@ -10,6 +11,8 @@ pub struct Frame<'a> {
     pub name: String,
     /// The pixels.
     pub image: &'a GrayImage,
+    /// The colour pixels, when the input has colour (image files; a Y4M stream is read as luma).
+    pub colour: Option<&'a RgbImage>,
 }
 
 /// Calls `f` on every frame of `inputs` in order. Returns the errors met (one line each, naming
@@ -36,6 +39,7 @@ pub fn for_each_frame(
                     Ok(true) => f(Frame {
                         name: index.to_string(),
                         image: &buf,
+                        colour: None,
                     })?,
                     Ok(false) => break,
                     Err(e) => {
@@ -45,8 +49,8 @@ pub fn for_each_frame(
                 }
             }
         } else {
-            match alight_image::io::read_gray(input) {
-                Ok(image) => {
+            match alight_image::io::read_frame(input) {
+                Ok((image, colour)) => {
                     let name = input.file_name().map_or_else(
                         || input.display().to_string(),
                         |n| n.to_string_lossy().into_owned(),
@@ -54,6 +58,7 @@ pub fn for_each_frame(
                     f(Frame {
                         name,
                         image: &image,
+                        colour: colour.as_ref(),
                     })?
                 }
                 Err(ImageError::Read { path, reason }) => errors.push(format!("{path}: {reason}")),

@@ -5,6 +5,7 @@ mod campaign;
 mod eval;
 mod eval_report;
 mod eval_runway;
+mod eval_runway_real;
 mod eval_target;
 mod fly;
 mod frames;

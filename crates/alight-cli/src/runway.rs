@@ -5,7 +5,7 @@ use crate::camera_file::camera_for;
 use crate::{camera_file, frames, overlay};
 use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
 use alight_detect::runway::paper::{PaperDetector, PaperParams, PaperRunway};
-use alight_detect::runway::{Runway, RunwayDetector, RunwayParams};
+use alight_detect::runway::{Runway, RunwayDetector, RunwayParams, RunwayStrip};
 use alight_geometry::attitude::attitude_from_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::runway::{vanishing_state, ApproachState, RunwayModel};
@@ -60,6 +60,8 @@ pub enum Found {
     Model(Box<Runway>),
     /// Document 000's result with its angles (none when no horizon was found).
     Paper(PaperRunway, Option<ApproachState>),
+    /// The default method's paved strip: no threshold in view, what its sides tell.
+    Strip(Box<RunwayStrip>),
 }
 
 /// The detectors, made lazily for the first frame's size.
@@ -86,8 +88,16 @@ impl RunwayDetectors {
         }
     }
 
-    /// Runs the chosen method on a frame seen by `cam`.
-    pub fn run(&mut self, img: &GrayImage, cam: &Camera, track: bool) -> Result<Option<Found>> {
+    /// Runs the chosen method on a frame seen by `cam`; `colour`, the frame's RGB pixels when
+    /// it has them, lets the default method find a runway without its threshold by the
+    /// pavement's chroma (else by its gray level).
+    pub fn run(
+        &mut self,
+        img: &GrayImage,
+        colour: Option<&image::RgbImage>,
+        cam: &Camera,
+        track: bool,
+    ) -> Result<Option<Found>> {
         if img.dimensions() != self.size {
             self.size = img.dimensions();
             let (w, h) = self.size;
@@ -100,8 +110,25 @@ impl RunwayDetectors {
         Ok(match self.method {
             RunwayMethod::Default => {
                 let d = self.default.as_mut().context("runway detector")?;
+                // the paved strip first: when it runs off the frame's border the threshold is
+                // not in view and the full pose (which needs it) is not tried
+                let chroma = colour.map(|rgb| {
+                    let mut c = GrayImage::new(rgb.width(), rgb.height());
+                    alight_image::io::rgb_to_chroma(rgb, &mut c).map(|_| c)
+                });
+                let strip = match chroma.transpose()? {
+                    Some(c) => d.detect_strip(img, &c)?,
+                    None => d.detect_strip(img, img)?,
+                };
+                if strip.as_ref().is_some_and(|s| s.strip.near_end_cut) {
+                    d.reset();
+                    return Ok(strip.map(|s| Found::Strip(Box::new(s))));
+                }
                 let r = if track { d.track(img)? } else { d.detect(img)? };
-                r.map(|r| Found::Model(Box::new(r)))
+                match r {
+                    Some(r) => Some(Found::Model(Box::new(r))),
+                    None => strip.map(|s| Found::Strip(Box::new(s))),
+                }
             }
             RunwayMethod::Paper => {
                 let (p, e) = self.paper.as_mut().context("paper detector")?;
@@ -213,6 +240,41 @@ pub fn record(name: &str, cam: &Camera, found: Option<&Found>) -> Value {
             }
             v
         }
+        Found::Strip(r) => {
+            let st = &r.strip;
+            let pt = |p: &nalgebra::Point2<f64>| [p.x, p.y];
+            let mut v = json!({
+                "frame": name,
+                "found": true,
+                "method": "default",
+                "partial": true,
+                "near_end_cut": st.near_end_cut,
+                "far_end_visible": st.far_end_visible,
+                "left_edge": line_json(&st.left_edge, cam),
+                "right_edge": line_json(&st.right_edge, cam),
+                "vanishing_point_px": pt(&st.vanishing_point),
+                "near_px": [pt(&st.near[0]), pt(&st.near[1])],
+                "far_px": [pt(&st.far[0]), pt(&st.far[1])],
+                "contrast": st.contrast,
+                "support": st.support,
+                "edge_rms_px": st.edge_rms_px,
+                "elevation_deg": null,
+                "lateral_deg": null,
+                "distance_m": null,
+            });
+            if st.far_end_visible {
+                v["corners_px"] = json!([pt(&st.far[1]), pt(&st.far[0])]);
+                v["corner_names"] = json!(["far_right", "far_left"]);
+            }
+            if let Some(s) = &r.state {
+                v["heading_deg"] = json!(s.heading.to_degrees());
+                v["roll_deg"] = json!(s.roll.to_degrees());
+                v["pitch_deg"] = json!(s.pitch.to_degrees());
+                v["lateral_m"] = json!(s.lateral_m);
+                v["height_m"] = json!(s.height_m);
+            }
+            v
+        }
         Found::Paper(r, state) => {
             let mut v = json!({
                 "frame": name,
@@ -266,6 +328,22 @@ pub fn draw(img: &GrayImage, found: Option<&Found>) -> image::RgbImage {
                 overlay::point(&mut rgb, [p.x, p.y], overlay::RED);
             }
         }
+        Some(Found::Strip(r)) => {
+            line(&mut rgb, &r.horizon.line, overlay::CYAN);
+            for pts in &r.strip.edge_points {
+                for p in pts {
+                    overlay::dot(&mut rgb, [p.x, p.y], overlay::YELLOW);
+                }
+            }
+            let st = &r.strip;
+            let poly = [
+                [st.near[0].x, st.near[0].y],
+                [st.far[0].x, st.far[0].y],
+                [st.far[1].x, st.far[1].y],
+                [st.near[1].x, st.near[1].y],
+            ];
+            overlay::polygon(&mut rgb, &poly, overlay::GREEN);
+        }
         Some(Found::Paper(r, _)) => {
             line(&mut rgb, &r.left_edge, overlay::GREEN);
             line(&mut rgb, &r.right_edge, overlay::GREEN);
@@ -300,10 +378,20 @@ pub fn run(a: &RunwayArgs) -> Result<()> {
     let errors = frames::for_each_frame(&a.inputs, |f| {
         let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)
             .with_context(|| f.name.clone())?;
-        let found = det.run(f.image, &cam, a.track)?;
+        let found = det.run(f.image, f.colour, &cam, a.track)?;
         let rec = record(&f.name, &cam, found.as_ref());
         if a.json {
             writeln!(out, "{}", serde_json::to_string(&rec)?)?;
+        } else if rec["partial"].as_bool() == Some(true) {
+            let num = |k: &str| rec[k].as_f64().unwrap_or(f64::NAN);
+            writeln!(
+                out,
+                "{}: runway without its threshold, heading {:.2} deg, lateral {:.1} m, height {:.1} m",
+                f.name,
+                num("heading_deg"),
+                num("lateral_m"),
+                num("height_m")
+            )?;
         } else if rec["found"].as_bool() == Some(true) {
             let num = |k: &str| rec[k].as_f64().unwrap_or(f64::NAN);
             write!(

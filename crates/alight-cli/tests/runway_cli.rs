@@ -122,22 +122,46 @@ fn eval_runway_prints_the_summary() {
 }
 
 #[test]
-fn no_false_runway_on_the_real_uav_frames() {
-    // Horizon-UAV's frames near an airfield (the committed subset; .ci/run counts the full
-    // set's): strips of trees, tracks and roads, and no straight-in approach inside the
-    // detector's envelope, so no runway may be reported
+fn real_runways_without_their_threshold_are_found_on_their_labelled_sides() {
+    // Horizon-UAV frames with hand-made runway labels (tools/label_runways.py; the full set's
+    // bars are in .ci/run): eight approaches with the near end below the frame, seven frames
+    // of fields, tracks, roads and an apron. Measured: all eight found and placed, side error
+    // median 1.17 px, no false runway
     let dir =
-        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/real/horizon-uav/images");
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/real/horizon-uav-runways");
     assert!(dir.exists(), "missing fixture {}", dir.display());
-    let mut frames: Vec<PathBuf> = std::fs::read_dir(&dir)
-        .unwrap()
-        .map(|e| e.unwrap().path())
-        .collect();
-    frames.sort();
-    assert_eq!(frames.len(), 13);
-    let found = json_lines(alight().args(["runway", "--json"]).args(&frames))
+    let out = alight()
+        .args(["eval", "runway"])
+        .arg(&dir)
+        .arg("--labels")
+        .arg(dir.join("runways.jsonl"))
+        .arg("--json")
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert_eq!(f("with_runway"), 8.0, "{s}");
+    assert_eq!(f("found_rate"), 1.0, "{s}");
+    assert_eq!(f("placed_rate"), 1.0, "{s}");
+    assert!(f("median_side_error_px") <= 2.0, "{s}");
+    assert_eq!(f("false_runways"), 0.0, "{s}");
+    // and each found frame says what a runway without its threshold tells
+    let frames: Vec<PathBuf> = ["c2-converted.mp4-00.04.12.298-00.06.07.792_0.jpg"]
         .iter()
-        .filter(|r| r["found"] == true)
-        .count();
-    assert_eq!(found, 0, "{found} frames report a runway");
+        .map(|f| dir.join(f))
+        .collect();
+    let r = &json_lines(alight().args(["runway", "--json"]).args(&frames))[0];
+    assert_eq!(r["found"], true, "{r}");
+    assert_eq!(r["partial"], true, "{r}");
+    assert_eq!(r["near_end_cut"], true, "{r}");
+    assert!(r["distance_m"].is_null(), "{r}");
+    assert!(
+        r["heading_deg"].is_number() && r["height_m"].as_f64().unwrap() > 0.0,
+        "{r}"
+    );
 }

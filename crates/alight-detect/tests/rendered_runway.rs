@@ -334,3 +334,56 @@ fn document_pipeline_finds_the_two_bounding_lines_of_a_plain_runway() {
         assert!((p - q).norm() < 4.0, "corner {p:?} for {q:?}");
     }
 }
+
+#[test]
+fn a_runway_whose_threshold_is_below_the_frame_gives_heading_height_and_lateral_offset() {
+    // 30-40 m short of the threshold at 30-45 m: the threshold and its bars are below the
+    // frame, the runway runs from the frame's bottom to the horizon
+    let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+    let o = RunwayOptions {
+        distance_m: (30.0, 40.0),
+        glide_deg: (45.0, 50.0),
+        pitch_deg: (-2.0, 0.0),
+        max_roll_deg: 10.0,
+        max_heading_deg: 8.0,
+        ..RunwayOptions::default()
+    };
+    // the sides found are the dark pavement's, inside the white side stripes (0.9 m each):
+    // the width between them is the runway's less two stripes
+    let markings = alight_detect::runway::Markings::default();
+    let p = RunwayParams {
+        model: alight_geometry::runway::RunwayModel {
+            width_m: o.width_m - 2.0 * markings.side_stripe_m,
+            length_m: o.length_m,
+        },
+        ..RunwayParams::default()
+    };
+    let mut det = RunwayDetector::new(p, cam);
+    let (mut n, mut found) = (0, 0);
+    let mut err: [Vec<f64>; 3] = Default::default();
+    for i in 0..12 {
+        let mut rng = frame_rng(4100, i);
+        let (scene, truth) = runway_scene(&cam, &o, &mut rng, "f");
+        let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
+        n += 1;
+        let Some(r) = det.detect_strip(&img, &img).unwrap() else {
+            continue;
+        };
+        found += 1;
+        assert!(r.strip.near_end_cut, "{:?}", r.strip);
+        let s = r.state.expect("the sides make a runway");
+        err[0].push((s.heading.to_degrees() - truth.heading_deg).abs());
+        err[1].push((s.height_m / truth.height_m - 1.0).abs() * 100.0);
+        err[2].push((s.lateral_m - truth.lateral_m).abs());
+    }
+    let m: Vec<f64> = err.iter_mut().map(|v| median(v)).collect();
+    eprintln!(
+        "strip: found {found}/{n}; medians: heading {:.3} deg, height {:.2}%, lateral {:.2} m",
+        m[0], m[1], m[2]
+    );
+    // measured: 12 of 12 found; heading 0.004 deg, height 0.99%, lateral 0.02 m
+    assert!(found >= 11, "found {found} of {n}");
+    assert!(m[0] <= 0.5, "heading median {} deg", m[0]);
+    assert!(m[1] <= 2.0, "height median {}%", m[1]);
+    assert!(m[2] <= 1.0, "lateral median {} m", m[2]);
+}

@@ -14,7 +14,7 @@
 use crate::frames::{attitude_from_world_from_cam, dip_angle, Mount};
 use crate::pose::{self, LmParams};
 pub use crate::pose::{ideal_project, ideal_ray, Pose, PoseFit};
-use crate::{Camera, GeometryError};
+use crate::{Camera, GeometryError, Line2};
 use nalgebra::{Matrix3, Point2, Rotation3, Vector3};
 
 /// Runway dimensions, metres.
@@ -172,6 +172,80 @@ pub fn vanishing_state(
         lateral_m: None,
         height_m: None,
     }
+}
+
+/// What a runway seen without its threshold tells (the near end below the frame): heading, roll
+/// and pitch relative to the runway, and the camera's height and lateral offset. Angles in
+/// radians, lengths in metres; `lateral_m` is the camera's position along the runway frame's y
+/// (right of the centreline positive), `height_m` above the runway plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StripState {
+    /// Body yaw relative to the runway axis, radians (positive: nose right of the runway).
+    pub heading: f64,
+    /// Vehicle roll relative to the runway plane, radians.
+    pub roll: f64,
+    /// Vehicle pitch relative to the runway plane, radians.
+    pub pitch: f64,
+    /// Camera position along the runway frame's y, metres.
+    pub lateral_m: f64,
+    /// Camera height above the runway plane, metres.
+    pub height_m: f64,
+}
+
+/// The [`StripState`] of a runway's side lines `left` and `right` (ideal pixels, the image's
+/// left and right side looking toward the far end), the ground's `down` direction in the camera
+/// frame (unit, e.g. from the horizon) and the runway's width.
+///
+/// The sides meet at the vanishing point, whose ray levelled by `down` is the runway's
+/// direction x; y = down x x. Each side back-projects to a plane through the camera with
+/// normal `n` (the image line pulled back through the intrinsics); the side's ground line at
+/// `y_i` below a camera at height `h` lies on it, `n . (h down + y_i y) = 0`, so the two sides
+/// give `y_i / h`, and the known width between them gives `h`. `None` when the sides do not meet
+/// in front of the camera, are on the wrong sides of each other, or look along the ground.
+pub fn strip_state(
+    camera: &Camera,
+    left: &Line2,
+    right: &Line2,
+    down: &Vector3<f64>,
+    width_m: f64,
+    mount: &Mount,
+) -> Option<StripState> {
+    let vp = left.intersect(right)?;
+    let g = down.try_normalize(1e-12)?;
+    let ray = ideal_ray(camera, &vp);
+    let x = (ray - g * ray.dot(&g)).try_normalize(1e-9)?;
+    let y = g.cross(&x);
+    let plane = |l: &Line2| {
+        let (a, b, c) = (l.theta.cos(), l.theta.sin(), -l.rho);
+        Vector3::new(
+            a * camera.fx,
+            b * camera.fy,
+            a * camera.cx + b * camera.cy + c,
+        )
+    };
+    let ratio = |l: &Line2| {
+        let n = plane(l);
+        let across = n.dot(&y);
+        (across.abs() > 1e-12).then(|| -n.dot(&g) / across)
+    };
+    let (rl, rr) = (ratio(left)?, ratio(right)?);
+    if !(rr - rl > 1e-9 && width_m > 0.0) {
+        return None;
+    }
+    let height = width_m / (rr - rl);
+    let world_from_cam = Rotation3::from_matrix_unchecked(Matrix3::from_rows(&[
+        x.transpose(),
+        y.transpose(),
+        g.transpose(),
+    ]));
+    let att = attitude_from_world_from_cam(&world_from_cam, mount);
+    Some(StripState {
+        heading: att.yaw,
+        roll: att.roll,
+        pitch: att.pitch,
+        lateral_m: -0.5 * (rl + rr) * height,
+        height_m: height,
+    })
 }
 
 /// A first pose from the runway direction `vp_ray` (camera frame, toward the far end), the two

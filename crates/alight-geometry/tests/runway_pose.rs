@@ -205,3 +205,45 @@ fn document_state_matches_the_exact_one_for_a_level_aircraft() {
     assert!((s.heading - t.heading).abs().to_degrees() < 0.3);
     assert!((s.elevation - t.elevation).abs().to_degrees() < 0.3);
 }
+
+#[test]
+fn strip_state_reads_height_lateral_and_attitude_from_the_sides_alone() {
+    // a camera over the runway, short of the far end, its threshold behind it
+    let cam = camera();
+    for (att, lat, h) in [
+        (Euler::from_degrees(5.0, -8.0, 7.0), 6.0, 40.0),
+        (Euler::from_degrees(-12.0, -15.0, -4.0), -11.0, 25.0),
+        (Euler::from_degrees(0.0, -3.0, 0.0), 0.0, 120.0),
+    ] {
+        let p = pose(-200.0, lat, h, &att);
+        let line = |b| {
+            let (q, d) = MODEL.boundary(b);
+            p.project_line(&cam, &q, &d).unwrap()
+        };
+        let down = p.rotation * Vector3::new(0.0, 0.0, 1.0);
+        let s = alight_geometry::runway::strip_state(
+            &cam,
+            &line(Boundary::Left),
+            &line(Boundary::Right),
+            &down,
+            MODEL.width_m,
+            &Mount::Forward,
+        )
+        .unwrap();
+        assert!((s.heading - att.yaw).abs() < 1e-9, "{s:?}");
+        assert!((s.roll - att.roll).abs() < 1e-9, "{s:?}");
+        assert!((s.pitch - att.pitch).abs() < 1e-9, "{s:?}");
+        assert!((s.lateral_m - lat).abs() < 1e-6, "{s:?}");
+        assert!((s.height_m - h).abs() < 1e-6, "{s:?}");
+        // the sides swapped are no runway
+        assert!(alight_geometry::runway::strip_state(
+            &cam,
+            &line(Boundary::Right),
+            &line(Boundary::Left),
+            &down,
+            MODEL.width_m,
+            &Mount::Forward,
+        )
+        .is_none());
+    }
+}

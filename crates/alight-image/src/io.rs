@@ -29,6 +29,20 @@ pub fn rgb_to_gray(src: &RgbImage, dst: &mut GrayImage) -> Result<(), ImageError
     Ok(())
 }
 
+/// Chroma of an RGB image into a caller-owned buffer: `max(R, G, B) - min(R, G, B)`, the
+/// colour's distance from the grey axis (HSV's chroma), 0-255. Pavement (asphalt, concrete) is
+/// near grey whatever its brightness; vegetation and soil are not.
+///
+/// # Errors
+/// [`ImageError::SizeMismatch`] when `dst` is not the size of `src`.
+pub fn rgb_to_chroma(src: &RgbImage, dst: &mut GrayImage) -> Result<(), ImageError> {
+    crate::check_same_size(src, dst, "chroma output")?;
+    for (d, s) in dst.as_mut().iter_mut().zip(src.as_raw().chunks_exact(3)) {
+        *d = s[0].max(s[1]).max(s[2]) - s[0].min(s[1]).min(s[2]);
+    }
+    Ok(())
+}
+
 /// Converts a decoded image of any 8-bit layout to gray.
 ///
 /// # Errors
@@ -69,12 +83,7 @@ pub fn to_gray(img: DynamicImage, name: &str) -> Result<GrayImage, ImageError> {
     }
 }
 
-/// Reads a PNG, JPEG or PGM/PPM file as an 8-bit gray frame.
-///
-/// # Errors
-/// [`ImageError::Read`] naming the file when it cannot be opened, is not an image, is truncated or
-/// corrupt, is empty, or is not 8-bit.
-pub fn read_gray(path: &Path) -> Result<GrayImage, ImageError> {
+fn decode(path: &Path) -> Result<DynamicImage, ImageError> {
     let name = path.display().to_string();
     let read_err = |reason: String| ImageError::Read {
         path: name.clone(),
@@ -87,8 +96,31 @@ pub fn read_gray(path: &Path) -> Result<GrayImage, ImageError> {
     if reader.format().is_none() {
         return Err(read_err("not a PNG, JPEG or PGM/PPM image".to_string()));
     }
-    let img = reader.decode().map_err(|e| read_err(e.to_string()))?;
-    to_gray(img, &name)
+    reader.decode().map_err(|e| read_err(e.to_string()))
+}
+
+/// Reads a PNG, JPEG or PGM/PPM file as an 8-bit gray frame.
+///
+/// # Errors
+/// [`ImageError::Read`] naming the file when it cannot be opened, is not an image, is truncated or
+/// corrupt, is empty, or is not 8-bit.
+pub fn read_gray(path: &Path) -> Result<GrayImage, ImageError> {
+    to_gray(decode(path)?, &path.display().to_string())
+}
+
+/// Reads an image file as an 8-bit gray frame and, when the file has colour, its RGB pixels
+/// (detectors that read colour: the runway's pavement by its chroma).
+///
+/// # Errors
+/// As [`read_gray`].
+pub fn read_frame(path: &Path) -> Result<(GrayImage, Option<RgbImage>), ImageError> {
+    let img = decode(path)?;
+    let colour = match &img {
+        DynamicImage::ImageRgb8(rgb) => Some(rgb.clone()),
+        DynamicImage::ImageRgba8(_) => Some(img.to_rgb8()),
+        _ => None,
+    };
+    Ok((to_gray(img, &path.display().to_string())?, colour))
 }
 
 /// Reads an image file as 8-bit RGB (gray files are expanded), for overlays drawn in colour.
@@ -127,6 +159,28 @@ pub fn write_png<I: Into<DynamicImage>>(img: I, path: &Path) -> Result<(), Image
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn chroma_is_the_distance_from_the_grey_axis() {
+        // greys of any brightness are 0; a colour's chroma is its largest channel less its
+        // smallest, whichever they are
+        let px = [
+            ([0u8, 0, 0], 0u8),
+            ([128, 128, 128], 0),
+            ([255, 255, 255], 0),
+            ([200, 100, 50], 150),
+            ([50, 100, 200], 150),
+            ([90, 110, 40], 70),
+            ([255, 0, 255], 255),
+        ];
+        let src = RgbImage::from_fn(px.len() as u32, 1, |x, _| image::Rgb(px[x as usize].0));
+        let mut dst = GrayImage::new(px.len() as u32, 1);
+        rgb_to_chroma(&src, &mut dst).unwrap();
+        for (i, (_, c)) in px.iter().enumerate() {
+            assert_eq!(dst.get_pixel(i as u32, 0)[0], *c, "{:?}", px[i].0);
+        }
+        assert!(rgb_to_chroma(&src, &mut GrayImage::new(1, 1)).is_err());
+    }
 
     #[test]
     fn bt601_fixed_point_matches_float_weights() {

@@ -4,9 +4,13 @@ use alight_geometry::Line2;
 use alight_image::GrayImage;
 use nalgebra::{Point2, Vector2};
 
-/// Bilinear sample at `(u, v)` pixels (pixel centres at integers); `None` outside the image.
+/// Bilinear sample at `(u, v)` pixels (pixel centres at integers) of an 8-bit or float gray
+/// image; `None` outside the image.
 #[inline]
-pub fn bilinear(img: &GrayImage, u: f64, v: f64) -> Option<f32> {
+pub fn bilinear<P>(img: &image::ImageBuffer<image::Luma<P>, Vec<P>>, u: f64, v: f64) -> Option<f32>
+where
+    P: image::Primitive + Into<f32>,
+{
     let (w, h) = (img.width() as f64, img.height() as f64);
     if !(u >= 0.0 && v >= 0.0 && u <= w - 1.0 && v <= h - 1.0) {
         return None;
@@ -17,7 +21,7 @@ pub fn bilinear(img: &GrayImage, u: f64, v: f64) -> Option<f32> {
         (y0 + 1).min(img.height() - 1),
     );
     let (fx, fy) = ((u - x0 as f64) as f32, (v - y0 as f64) as f32);
-    let p = |x, y| img.get_pixel(x, y)[0] as f32;
+    let p = |x, y| -> f32 { img.get_pixel(x, y)[0].into() };
     let top = p(x0, y0) + (p(x1, y0) - p(x0, y0)) * fx;
     let bottom = p(x0, y1) + (p(x1, y1) - p(x0, y1)) * fx;
     Some(top + (bottom - top) * fy)

@@ -12,6 +12,7 @@
 pub mod measure;
 pub mod paper;
 pub mod search;
+pub mod strip;
 
 use crate::horizon::prior::{PriorDetector, PriorParams};
 use crate::horizon::region::{RegionDetector, RegionParams};
@@ -19,8 +20,9 @@ use crate::horizon::Horizon;
 use crate::DetectError;
 use alight_geometry::frames::Mount;
 use alight_geometry::runway::{
-    approach_sigmas, approach_state, initial_pose, refine_pose, vanishing_state, ApproachState,
-    Boundary, Corner, Feature, PoseFit, RefineParams, RunwayModel, RunwayPose,
+    approach_sigmas, approach_state, initial_pose, refine_pose, strip_state, vanishing_state,
+    ApproachState, Boundary, Corner, Feature, PoseFit, RefineParams, RunwayModel, RunwayPose,
+    StripState,
 };
 use alight_geometry::vanishing::{intersect_lines, VanishingPoint};
 use alight_geometry::{fit::fit_line_tls, Camera, Line2};
@@ -31,6 +33,7 @@ use measure::{
 };
 use nalgebra::{Point2, Rotation3, Unit, Vector2, Vector3};
 use search::{HorizonFrame, SearchParams, Strip, StripSearch};
+use strip::{PavedStrip, StripDetector, StripParams};
 
 /// A detected runway, in image pixels (the frame's own, distorted, coordinates for points;
 /// lines in ideal pinhole pixels, equal to the frame's for a camera without distortion).
@@ -69,6 +72,18 @@ pub struct Runway {
     pub edge_sigma_px: f64,
     /// Edge points the fit used, per boundary, ideal pixels.
     pub edge_points: Vec<(Boundary, Vec<Point2<f64>>)>,
+}
+
+/// A runway found as a paved strip, without its threshold.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunwayStrip {
+    /// The strip, frame pixels.
+    pub strip: PavedStrip,
+    /// What its sides tell (`None` when they do not make a runway of the model's width in front
+    /// of the camera).
+    pub state: Option<StripState>,
+    /// The horizon it was found below.
+    pub horizon: Horizon,
 }
 
 /// The runway's paint, as ICAO Annex 14 lays it out for a runway 30 m wide or more; the edge
@@ -206,6 +221,8 @@ pub struct RunwayParams {
     pub mount: Mount,
     /// The approach a runway is reported in.
     pub envelope: Envelope,
+    /// The paved-strip detector, for a runway without its threshold in view.
+    pub strip: StripParams,
 }
 
 impl Default for RunwayParams {
@@ -241,6 +258,7 @@ impl Default for RunwayParams {
             track_horizon_px: 12,
             mount: Mount::Forward,
             envelope: Envelope::default(),
+            strip: StripParams::default(),
         }
     }
 }
@@ -256,6 +274,7 @@ pub struct RunwayDetector {
     last: Option<Runway>,
     /// The fix before the last, for the motion between them.
     previous: Option<RunwayPose>,
+    strips: Option<StripDetector>,
 }
 
 impl RunwayDetector {
@@ -282,6 +301,7 @@ impl RunwayDetector {
             profile: Vec::new(),
             last: None,
             previous: None,
+            strips: None,
         }
     }
 
@@ -519,6 +539,60 @@ impl RunwayDetector {
     pub fn reset(&mut self) {
         self.last = None;
         self.previous = None;
+    }
+
+    /// A runway without its threshold in view (seen from over it or short of it with the near
+    /// end below the frame, its paint faded or none): the paved strip of `surface` (pavement
+    /// lower than the ground beside it, see [`strip`]) below the best horizon of `frame`, with
+    /// what its sides tell of the approach.
+    ///
+    /// # Errors
+    /// [`DetectError::FrameSize`] for a frame or surface of another size than the camera's.
+    pub fn detect_strip(
+        &mut self,
+        frame: &GrayImage,
+        surface: &GrayImage,
+    ) -> Result<Option<RunwayStrip>, DetectError> {
+        self.check(frame)?;
+        self.check(surface)?;
+        let Some(hz) = self.horizon.candidates(frame, 1)?.into_iter().next() else {
+            return Ok(None);
+        };
+        let Some(hf) = horizon_frame(&hz, &self.camera) else {
+            return Ok(None);
+        };
+        let det = match &mut self.strips {
+            Some(d) => d,
+            None => self.strips.insert(StripDetector::new(
+                self.p.strip,
+                self.camera.width,
+                self.camera.height,
+            )?),
+        };
+        let Some(strip) = det.detect(surface, &hf)? else {
+            return Ok(None);
+        };
+        let cam = self.camera;
+        // the sides as ideal lines: their points undistorted and refitted
+        let ideal = |pts: &[Point2<f64>]| {
+            let q: Vec<Point2<f64>> = pts.iter().filter_map(|p| cam.undistort_pixel(p)).collect();
+            fit_line_tls(&q).ok().map(|f| f.line)
+        };
+        let state = match (
+            ideal(&strip.edge_points[0]),
+            ideal(&strip.edge_points[1]),
+            horizon_down(&cam, &hz),
+        ) {
+            (Some(l), Some(r), Some(down)) => {
+                strip_state(&cam, &l, &r, &down, self.p.model.width_m, &self.p.mount)
+            }
+            _ => None,
+        };
+        Ok(Some(RunwayStrip {
+            strip,
+            state,
+            horizon: hz,
+        }))
     }
 
     /// The pose fit from a strip, with the horizon's tilt, then (when `untied`) without it.
