@@ -1,5 +1,6 @@
 //! `alight`: vision-based landing for unmanned aircraft. One subcommand per job.
 
+mod calibrate;
 mod camera_file;
 mod campaign;
 mod eval;
@@ -50,6 +51,8 @@ enum Command {
     Eval(eval::EvalArgs),
     /// Render scenes with exact truth: horizon, runway approach or landing target.
     Render(render::RenderArgs),
+    /// Estimate an unknown lens's radial distortion from the horizon's bow across frames.
+    Calibrate(calibrate::CalibrateArgs),
 }
 
 fn main() -> ExitCode {
@@ -62,6 +65,7 @@ fn main() -> ExitCode {
         Command::Eval(args) => eval::run(&args),
         Command::Fly(args) => fly::run(&args),
         Command::Render(args) => render::run(&args),
+        Command::Calibrate(args) => calibrate::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

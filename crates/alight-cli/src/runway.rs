@@ -111,7 +111,9 @@ impl RunwayDetectors {
             RunwayMethod::Default => {
                 let d = self.default.as_mut().context("runway detector")?;
                 // the paved strip first: when it runs off the frame's border the threshold is
-                // not in view and the full pose (which needs it) is not tried
+                // not in view and the full pose (which needs it) is not tried; on a colour frame
+                // the full pose is tried only below a strip found with its near end in view (the
+                // chroma is the stronger cue, and the full pose's acquisition the slower stage)
                 let chroma = colour.map(|rgb| {
                     let mut c = GrayImage::new(rgb.width(), rgb.height());
                     alight_image::io::rgb_to_chroma(rgb, &mut c).map(|_| c)
@@ -120,7 +122,8 @@ impl RunwayDetectors {
                     Some(c) => d.detect_strip(img, &c)?,
                     None => d.detect_strip(img, img)?,
                 };
-                if strip.as_ref().is_some_and(|s| s.strip.near_end_cut) {
+                let cut = strip.as_ref().is_some_and(|s| s.strip.near_end_cut);
+                if cut || (colour.is_some() && strip.is_none()) {
                     d.reset();
                     return Ok(strip.map(|s| Found::Strip(Box::new(s))));
                 }

@@ -9,6 +9,7 @@ pub mod error;
 pub mod fit;
 pub mod frames;
 pub mod horizon;
+pub mod lens;
 pub mod line;
 pub mod measurement;
 pub mod polygon;

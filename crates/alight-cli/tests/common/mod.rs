@@ -37,12 +37,25 @@ pub fn json_lines(c: &mut Command) -> Vec<serde_json::Value> {
         .collect()
 }
 
+/// A file `DIR/broken.png` that starts as a PNG and is not one.
+pub fn broken_png(dir: &std::path::Path) -> PathBuf {
+    let bad = dir.join("broken.png");
+    std::fs::write(&bad, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    bad
+}
+
+/// The contract for bad input: exit 2 and one line on standard error naming `what`.
+pub fn assert_fails_naming(out: &std::process::Output, what: &str) {
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains(what) && err.lines().count() == 1, "{err}");
+}
+
 /// Runs `subcommand --json --camera DIR/camera.toml DIR/0000.png broken.png` and checks the
 /// contract for a bad input among good ones: exit 2, one line on standard error naming the bad
 /// file, and the good frame's JSON line still printed.
 pub fn assert_bad_file_reported(subcommand: &str, dir: &std::path::Path) {
-    let bad = dir.join("broken.png");
-    std::fs::write(&bad, b"\x89PNG\r\n\x1a\nnot really").unwrap();
+    let bad = broken_png(dir);
     let out = alight()
         .args([subcommand, "--json", "--camera"])
         .arg(dir.join("camera.toml"))
@@ -50,12 +63,7 @@ pub fn assert_bad_file_reported(subcommand: &str, dir: &std::path::Path) {
         .arg(&bad)
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        err.contains("broken.png") && err.lines().count() == 1,
-        "{err}"
-    );
+    assert_fails_naming(&out, "broken.png");
     assert_eq!(
         String::from_utf8_lossy(&out.stdout).lines().count(),
         1,

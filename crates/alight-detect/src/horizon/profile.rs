@@ -72,6 +72,31 @@ pub fn sample(
     true
 }
 
+/// The sky's edge ([`sky_edge`]) on profiles across `line` every `step_px`, each running
+/// `half_px` either side of it from the sky (the side of `sky`) into the ground, pixels: the
+/// horizon's own points, curved as the lens shows it, not their line.
+pub fn sky_edge_points(
+    img: &GrayImage,
+    line: &Line2,
+    sky: &Point2<f64>,
+    step_px: f64,
+    half_px: i32,
+    min_contrast: f32,
+) -> Vec<Point2<f64>> {
+    let to_sky = alight_geometry::attitude::toward_sky(line, sky);
+    let down = -to_sky;
+    let mut prof = Vec::new();
+    stations(line, img.width(), img.height(), step_px, 2.0)
+        .into_iter()
+        .filter_map(|p| {
+            if !sample(img, &p, &down, half_px, &mut prof) {
+                return None;
+            }
+            sky_edge(&prof, min_contrast).map(|(t, _)| p + down * (t - half_px as f64))
+        })
+        .collect()
+}
+
 /// Where the sky ends on a profile running from sky (index 0) into the ground.
 ///
 /// The sky is smooth; where it ends the profile steps toward the ground's level, sharply at a sea
