@@ -29,9 +29,9 @@
 //!    2 px) by total least squares: the line, its covariance and its points.
 //!
 //! Tracking runs 2-5 within the tracker's band of the last line, within half a degree of it.
-//! On the infrared sequence the knee lies 0-4 px below the derivative's peak; the labels lie
-//! between the two, and no single rule on the profiles reproduces them to 2 px on more than 93%
-//! of the frames, even with the labels' own line (the closing note of issue 3 has the figures).
+//! On a hazy or thermal horizon the knee can lie a few pixels below the derivative's peak; a
+//! person's label may lie anywhere between the two, so the rule is the knee (where the sky
+//! ends), not a compromise fitted to labels.
 
 use super::profile::{parabola_peak, smoothed_derivative_into, StepOnset};
 use super::{Horizon, Method};

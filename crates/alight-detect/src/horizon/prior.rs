@@ -11,8 +11,8 @@
 //! degrades (then the whole band around the prior, in the same frame) or every `reinit_every`
 //! frames, when all columns are searched again.
 //!
-//! [`PriorParams::paper`] is that method as published. [`PriorParams::default`] adds what the
-//! renders showed it needs, each measured (README, "Horizon"): the horixel is the *first* strong
+//! [`PriorParams::paper`] is that method as published. [`PriorParams::default`] adds what
+//! occluded and hazy horizons need (`docs/methods/horizon.md`): the horixel is the *first* strong
 //! step from the sky side rather than the strongest (a treeline below the sky's end is stronger);
 //! a column whose band has a stronger step just above it is left out (the band reaches into an
 //! occluder: a near island's waterline lies a few pixels below the horizon it hides); each inlier

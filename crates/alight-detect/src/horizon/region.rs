@@ -44,10 +44,9 @@ pub struct RegionParams {
     /// Half-length of the profiles across the coarse line, full-resolution pixels
     /// (0: two coarse pixels plus 8, or `profile_half_share` of the frame's height if more).
     pub profile_half_px: i32,
-    /// Least half-length of those profiles as a share of the frame's height (0: none). The
-    /// coarse split can lie far below a haze band's top, where the sky ends: on Horizon-UAV,
-    /// with 18 px, 24 frames' lines lay 3-25 px below it. A sixteenth; a twelfth reached cloud
-    /// and island tops above the occluded renders' horizons.
+    /// Least half-length of those profiles as a share of the frame's height (0: none): the
+    /// coarse split can lie far below a haze band's top, where the sky ends, and profiles too
+    /// long reach cloud and island tops above a horizon they hide.
     pub profile_half_share: f64,
     /// Spacing of the stations along the line, pixels.
     pub station_step_px: f64,
@@ -114,9 +113,8 @@ enum Locator {
 }
 
 impl RegionParams {
-    /// The first-step locator alone, no confidence floor and no fallback splits: what the
-    /// runway search and the closed loop's horizon tracker were measured with (their own gates
-    /// judge the line).
+    /// The first-step locator alone, no confidence floor and no fallback splits: the preset of
+    /// the runway search and the closed loop's horizon tracker, whose own gates judge the line.
     pub fn first_step() -> Self {
         RegionParams {
             profile_half_share: 0.0,

@@ -6,6 +6,9 @@
 //!   horizon's own points ([`measure`](mod@measure), `alight_geometry::runway`); the strip whose pose fits best
 //!   and whose inside is darker than the ground beside it is the runway. In tracking mode the last
 //!   pose predicts where to measure, and the search runs again only when the fit fails.
+//! * the paved strip ([`strip`], [`RunwayDetector::detect_strip`]): a runway without its
+//!   threshold in view (seen from over it, or its paint faded), by the pavement's chroma or gray
+//!   level, with what its sides tell (heading, roll, pitch, height and lateral offset).
 //! * document 000's pipeline ([`paper`]): dilation, Otsu (or local) threshold, Sobel edges,
 //!   small-region removal, the 3x3 line masks, the Hough transform and its two bounding peaks.
 
