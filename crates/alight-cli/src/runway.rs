@@ -71,6 +71,8 @@ pub struct RunwayDetectors {
     size: (u32, u32),
     default: Option<RunwayDetector>,
     paper: Option<(PaperDetector, EdgeDetector)>,
+    /// The colour frame's chroma, reused frame after frame.
+    chroma: GrayImage,
 }
 
 impl RunwayDetectors {
@@ -85,6 +87,7 @@ impl RunwayDetectors {
             size: (0, 0),
             default: None,
             paper: None,
+            chroma: GrayImage::new(0, 0),
         }
     }
 
@@ -114,12 +117,14 @@ impl RunwayDetectors {
                 // not in view and the full pose (which needs it) is not tried; on a colour frame
                 // the full pose is tried only below a strip found with its near end in view (the
                 // chroma is the stronger cue, and the full pose's acquisition the slower stage)
-                let chroma = colour.map(|rgb| {
-                    let mut c = GrayImage::new(rgb.width(), rgb.height());
-                    alight_image::io::rgb_to_chroma(rgb, &mut c).map(|_| c)
-                });
-                let strip = match chroma.transpose()? {
-                    Some(c) => d.detect_strip(img, &c)?,
+                let strip = match colour {
+                    Some(rgb) => {
+                        if self.chroma.dimensions() != rgb.dimensions() {
+                            self.chroma = GrayImage::new(rgb.width(), rgb.height());
+                        }
+                        alight_image::io::rgb_to_chroma(rgb, &mut self.chroma)?;
+                        d.detect_strip(img, &self.chroma)?
+                    }
                     None => d.detect_strip(img, img)?,
                 };
                 let cut = strip.as_ref().is_some_and(|s| s.strip.near_end_cut);

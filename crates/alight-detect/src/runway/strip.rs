@@ -490,6 +490,7 @@ impl StripDetector {
         let mut lines = [c.left.line; 2];
         let mut points: [Vec<Point2<f64>>; 2] = Default::default();
         let mut rms = 0.0f64;
+        let mut steps = Vec::new();
         for (k, (s, sign)) in [(&c.left, -1.0), (&c.right, 1.0)].into_iter().enumerate() {
             let (a, b) = (at(s, c.run.0), at(s, c.run.1));
             let out = outward(s, sign, hz);
@@ -497,7 +498,7 @@ impl StripDetector {
             let mut pts = Vec::with_capacity(n + 1);
             for i in 0..=n {
                 let p = a + (b - a) * (i as f64 / n.max(1) as f64);
-                if let Some(q) = self.step_along(&p, &out) {
+                if let Some(q) = self.step_along(&p, &out, &mut steps) {
                     pts.push(q);
                 }
             }
@@ -545,11 +546,17 @@ impl StripDetector {
     /// the lightly smoothed surface: the outermost rise toward `out` of at least half the largest
     /// (patches and stains on the pavement step too, less than its edge, and inside it); `None`
     /// when the largest is below `min_step` per 1.5 pixels or the edge is at the search's end.
-    fn step_along(&self, p: &Point2<f64>, out: &Vector2<f64>) -> Option<Point2<f64>> {
+    /// `d` holds the rises along the search (a buffer reused from station to station).
+    fn step_along(
+        &self,
+        p: &Point2<f64>,
+        out: &Vector2<f64>,
+        d: &mut Vec<f32>,
+    ) -> Option<Point2<f64>> {
         const DT: f64 = 0.25;
         let n = (2.0 * self.p.reach_px / DT).round() as usize;
         let t0 = -self.p.reach_px;
-        let mut d = Vec::with_capacity(n + 1);
+        d.clear();
         for i in 0..=n {
             let t = t0 + i as f64 * DT;
             let hi = at_point(&self.fine, &(p + out * (t + 0.75)))?;
