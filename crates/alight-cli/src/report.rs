@@ -170,7 +170,7 @@ pub fn annotated_frames(
         let mut det = RunwayDetector::new(RunwayParams::default(), *cam);
         let found = det.detect(&img)?;
         let rec = found.map(|r| crate::runway::Found::Model(Box::new(r)));
-        let rgb = crate::runway::draw(&img, rec.as_ref());
+        let rgb = crate::runway::draw(&img, None, rec.as_ref());
         let name = format!("frame_{k}.png");
         overlay::save(&rgb, out, &name)?;
         let d = -tick.state.position.x;

@@ -305,9 +305,13 @@ pub fn record(name: &str, cam: &Camera, found: Option<&Found>) -> Value {
     }
 }
 
-/// Draws a result over a frame.
-pub fn draw(img: &GrayImage, found: Option<&Found>) -> image::RgbImage {
-    let mut rgb = overlay::to_rgb(img);
+/// Draws a result over a frame (over its colour pixels when it has them).
+pub fn draw(
+    img: &GrayImage,
+    colour: Option<&image::RgbImage>,
+    found: Option<&Found>,
+) -> image::RgbImage {
+    let mut rgb = colour.cloned().unwrap_or_else(|| overlay::to_rgb(img));
     let (w, h) = (rgb.width(), rgb.height());
     let line = |rgb: &mut image::RgbImage, l: &Line2, c| {
         if let Some((a, b)) = l.clip(w, h) {
@@ -428,7 +432,7 @@ pub fn run(a: &RunwayArgs) -> Result<()> {
         }
         out.flush()?;
         if let Some(dir) = &a.overlay {
-            let rgb = draw(f.image, found.as_ref());
+            let rgb = draw(f.image, f.colour, found.as_ref());
             overlay::save(&rgb, dir, &f.name)?;
         }
         Ok(())
