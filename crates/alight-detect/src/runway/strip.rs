@@ -481,7 +481,6 @@ impl StripDetector {
         } else {
             hits as f64 / seen as f64
         }
-        .clamp(0.0, 1.0)
     }
 
     /// Stage 3: both sides measured again over the run and refitted.
@@ -504,12 +503,12 @@ impl StripDetector {
             }
             let fit = trimmed_fit(pts)?;
             // a side is straight and clear along the run: most stations find it on the line
-            if (fit.2.len() as f64) < self.p.min_measured * (n + 1) as f64 {
+            if (fit.1.len() as f64) < self.p.min_measured * (n + 1) as f64 {
                 return None;
             }
-            rms = rms.max(fit.1);
+            rms = rms.max(fit.0.rms_px);
             lines[k] = fit.0.line;
-            points[k] = fit.2;
+            points[k] = fit.1;
         }
         let vp = lines[0].intersect(&lines[1])?;
         let depth_vp = hz.down.dot(&(vp - hz.origin));
@@ -646,35 +645,27 @@ fn longest_run(v: &[f32], tau: f32) -> Option<(usize, usize, f64)> {
 }
 
 /// TLS line through `pts` with residuals over 2.5 median (at least one pixel) dropped twice:
-/// the fit, its RMS residual and the points kept.
+/// the fit and the points kept (at least 8).
 fn trimmed_fit(
     mut pts: Vec<Point2<f64>>,
-) -> Option<(alight_geometry::fit::LineFit, f64, Vec<Point2<f64>>)> {
+) -> Option<(alight_geometry::fit::LineFit, Vec<Point2<f64>>)> {
     for _ in 0..2 {
         if pts.len() < 8 {
             return None;
         }
-        let fit = fit_line_tls(&pts).ok()?;
-        let mut r: Vec<f64> = pts
-            .iter()
-            .map(|p| fit.line.signed_distance(p).abs())
-            .collect();
-        let mut sorted = r.clone();
-        let cut = (2.5 * alight_geometry::stats::median(&mut sorted)?).max(1.0);
+        let line = fit_line_tls(&pts).ok()?.line;
+        let r: Vec<f64> = pts.iter().map(|p| line.signed_distance(p).abs()).collect();
+        let cut = (2.5 * alight_geometry::stats::median(&mut r.clone())?).max(1.0);
         let mut k = 0;
         pts.retain(|_| {
-            let keep = r[k] <= cut;
             k += 1;
-            keep
+            r[k - 1] <= cut
         });
-        r.clear();
     }
     if pts.len() < 8 {
         return None;
     }
-    let fit = fit_line_tls(&pts).ok()?;
-    let rms = fit.rms_px;
-    Some((fit, rms, pts))
+    Some((fit_line_tls(&pts).ok()?, pts))
 }
 
 fn at_point(img: &GrayF32, p: &Point2<f64>) -> Option<f32> {
