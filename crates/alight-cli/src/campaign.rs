@@ -3,7 +3,8 @@
 //! campaign's seed and its index (reproducible, whatever the number of jobs); the runs go in
 //! parallel (rayon).
 
-use crate::simulate::{fly_once, summary_of, Setup};
+use crate::simulate::{fly_once, fly_once_through, summary_of, Setup, Vision};
+use alight_link::landing_target::Autopilot;
 use alight_sim::landing::{Approach, Outcome};
 use anyhow::{Context, Result};
 use rand::Rng;
@@ -37,13 +38,39 @@ pub fn count(rows: &[Value], o: Outcome) -> usize {
     rows.iter().filter(|r| r["outcome"] == name).count()
 }
 
-/// The outcome counts of `campaign.json`.
+/// The outcome counts of `campaign.json`; `error`: runs over the link that could not be flown
+/// (see [`link_error_row`]).
 pub fn outcomes(rows: &[Value]) -> Value {
     json!({
         "landed": count(rows, Outcome::Landed),
         "go_around": count(rows, Outcome::GoAround),
         "crash": count(rows, Outcome::Crash),
+        "error": link_errors(rows).0,
     })
+}
+
+/// The row of a run over the link that could not be flown (`alight fly` gone, the machine too
+/// busy to keep real time): no landing to judge, so not one of the outcomes, and not within any
+/// limit; the campaign goes on.
+pub fn link_error_row(i: usize, seed: u64, e: &anyhow::Error) -> Value {
+    json!({"run": i, "seed": seed, "outcome": "error", "error": format!("{e:#}")})
+}
+
+/// How many runs could not be flown, and the first one's error.
+pub fn link_errors(rows: &[Value]) -> (usize, Option<String>) {
+    let errors: Vec<&Value> = rows.iter().filter(|r| r["outcome"] == "error").collect();
+    let first = errors
+        .first()
+        .map(|r| format!("run {}: {}", r["run"], r["error"].as_str().unwrap_or("")));
+    (errors.len(), first)
+}
+
+/// The line a campaign prints for runs that could not be flown, when there were some.
+pub fn say_link_errors(o: &mut impl Write, rows: &[Value]) -> Result<()> {
+    if let (n @ 1.., Some(first)) = link_errors(rows) {
+        writeln!(o, "  not flown    {n:>4}  ({first})")?;
+    }
+    Ok(())
 }
 
 /// The campaign's progress bar.
@@ -58,6 +85,56 @@ pub fn runs_bar(runs: usize) -> indicatif::ProgressBar {
     bar
 }
 
+/// Runs `one(i)` for `i` in `0..runs` on `jobs` workers (default: one a core, two a core for
+/// runs in real time), the results in run order. Runs in simulated time go to a rayon pool. Runs
+/// in real time (over a MAVLink link) each get a thread of their own: in a rayon pool a worker
+/// waiting on the renderer's parallel loop may take up a whole other run meanwhile and fall
+/// behind real time by as long; and such a run keeps a core a third to a half busy (the
+/// simulation's renders and `alight fly` together), which leaves room for the rest of the
+/// machine at two a core.
+pub fn map_runs(
+    runs: usize,
+    jobs: Option<usize>,
+    real_time: bool,
+    one: impl Fn(usize) -> Result<Value> + Sync,
+) -> Result<Vec<Result<Value>>> {
+    if !real_time {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs.unwrap_or(0))
+            .build()
+            .context("--jobs")?;
+        return Ok(pool.install(|| (0..runs).into_par_iter().map(&one).collect()));
+    }
+    let jobs = jobs.unwrap_or(2 * rayon::current_num_threads()).max(1);
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let mut results: Vec<(usize, Result<Value>)> = std::thread::scope(|scope| {
+        let workers: Vec<_> = (0..jobs)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        if i >= runs {
+                            return done;
+                        }
+                        done.push((i, one(i)));
+                    }
+                })
+            })
+            .collect();
+        workers
+            .into_iter()
+            .flat_map(|w| {
+                w.join().unwrap_or_else(|_| {
+                    vec![(runs, Err(anyhow::anyhow!("a campaign worker panicked")))]
+                })
+            })
+            .collect()
+    });
+    results.sort_by_key(|(i, _)| *i);
+    Ok(results.into_iter().map(|(_, r)| r).collect())
+}
+
 /// Run `i` of a campaign of `seed`: its approach (start offsets, crosswind, turbulence seed),
 /// its setup (the camera misalignment, up to 0.5 deg about each body axis) and its seed.
 pub fn draw(setup: &Setup, base: &Approach, seed: u64, i: usize) -> (Approach, Setup, u64) {
@@ -68,39 +145,57 @@ pub fn draw(setup: &Setup, base: &Approach, seed: u64, i: usize) -> (Approach, S
     (ap, setup, ap.seed)
 }
 
-pub fn run(
-    setup: &Setup,
-    base: &Approach,
-    seed: u64,
-    runs: usize,
-    jobs: Option<usize>,
-    out: &Path,
-) -> Result<()> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.unwrap_or(0))
-        .build()
-        .context("--jobs")?;
+/// A campaign's plan: how many runs from which seed, on how many jobs, the bars on its summary
+/// and where its files go.
+pub struct Plan<'a> {
+    /// The campaign's seed.
+    pub seed: u64,
+    /// Runs.
+    pub runs: usize,
+    /// Parallel jobs (default: see [`map_runs`]).
+    pub jobs: Option<usize>,
+    /// `--need` bars on `campaign.json`.
+    pub needs: &'a [crate::need::Need],
+    /// The output folder.
+    pub out: &'a Path,
+}
+
+/// A fixed-wing campaign, in process or with each run `through` the MAVLink link.
+pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilot>) -> Result<()> {
+    let Plan {
+        seed,
+        runs,
+        jobs,
+        needs,
+        out,
+    } = *plan;
     let bar = runs_bar(runs);
     let wall = std::time::Instant::now();
-    let results: Vec<Result<Value>> = pool.install(|| {
-        (0..runs)
-            .into_par_iter()
-            .map(|i| {
-                let (ap, setup, run_seed) = draw(setup, base, seed, i);
-                let mis = setup.vision.camera_misalignment;
+    let results = map_runs(runs, jobs, through.is_some(), |i| {
+        let (ap, setup, run_seed) = draw(setup, base, seed, i);
+        let mis = setup.vision.camera_misalignment;
+        let mut s = match through {
+            None => {
                 let (f, stats, _, wall_s) = fly_once(&setup, &ap, run_seed, |_| {})?;
-                let mut s = summary_of(&f, &stats, run_seed, wall_s);
-                s["run"] = json!(i);
-                s["start_lateral_m"] = json!(ap.start_lateral_m);
-                s["start_height_offset_m"] = json!(ap.start_height_offset_m);
-                s["crosswind_mps"] = json!(ap.wind_ned.y);
-                s["camera_misalignment_deg"] =
-                    json!(mis.iter().map(|v| v.to_degrees().abs()).fold(0.0, f64::max));
-                bar.inc(1);
-                Ok(s)
-            })
-            .collect()
-    });
+                summary_of(&f, &stats, run_seed, wall_s)
+            }
+            Some(autopilot) => {
+                let dir = out.join("link").join(format!("run-{i}"));
+                match fly_once_through(&setup, &ap, run_seed, autopilot, &dir, false, |_| {}) {
+                    Ok((f, link, _, wall_s)) => Vision::Link(link).summary(&f, run_seed, wall_s),
+                    Err(e) => link_error_row(i, run_seed, &e),
+                }
+            }
+        };
+        s["run"] = json!(i);
+        s["start_lateral_m"] = json!(ap.start_lateral_m);
+        s["start_height_offset_m"] = json!(ap.start_height_offset_m);
+        s["crosswind_mps"] = json!(ap.wind_ned.y);
+        s["camera_misalignment_deg"] =
+            json!(mis.iter().map(|v| v.to_degrees().abs()).fold(0.0, f64::max));
+        bar.inc(1);
+        Ok(s)
+    })?;
     bar.finish_and_clear();
     let rows: Vec<Value> = results.into_iter().collect::<Result<_>>()?;
     let wall_s = wall.elapsed().as_secs_f64();
@@ -136,6 +231,8 @@ pub fn run(
         "seed": seed,
         "outcomes": outcomes(&rows),
         "landed_within_limits": within,
+        "landed_within_limits_rate": within as f64 / runs.max(1) as f64,
+        "crashes": count(Outcome::Crash),
         "dispersion": {
             "touchdown_along_m": {"mean": along_m, "std": along_s},
             "touchdown_lateral_m": {"mean": lat_m, "std": lat_s},
@@ -153,6 +250,7 @@ pub fn run(
     )?;
     writeln!(o, "  go-around    {:>4}", count(Outcome::GoAround))?;
     writeln!(o, "  crash        {:>4}", count(Outcome::Crash))?;
+    say_link_errors(&mut o, &rows)?;
     writeln!(o, "  touchdown    along {along_m:.0} +- {along_s:.0} m, lateral {lat_m:.1} +- {lat_s:.1} m, sink {sink_m:.2} +- {sink_s:.2} m/s")?;
     writeln!(
         o,
@@ -160,7 +258,7 @@ pub fn run(
         out.display(),
         out.display()
     )?;
-    Ok(())
+    crate::need::check(&out.display().to_string(), &campaign, needs)
 }
 
 /// `runs.csv`: one row per run, the `keys` of its summary.

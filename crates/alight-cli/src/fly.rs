@@ -54,6 +54,15 @@ pub enum AutopilotArg {
     Ardupilot,
 }
 
+impl From<AutopilotArg> for Autopilot {
+    fn from(a: AutopilotArg) -> Autopilot {
+        match a {
+            AutopilotArg::Px4 => Autopilot::Px4,
+            AutopilotArg::Ardupilot => Autopilot::Ardupilot,
+        }
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct FlyArgs {
     /// What lands.
@@ -104,6 +113,10 @@ pub struct FlyArgs {
     /// Fixed wing, `--control`: its throttle on the approach, 0-1.
     #[arg(long, default_value_t = 0.5)]
     trim_throttle: f64,
+    /// Fixed wing: its angle of attack on the approach, degrees (its trim): between velocity
+    /// readings the estimator's flight path is the pitch less it.
+    #[arg(long, default_value_t = 0.0)]
+    alpha_trim_deg: f64,
     /// Write `frames.jsonl` (every frame's detection) and `mavlink.jsonl` (every message sent and
     /// received) here.
     #[arg(long)]
@@ -111,11 +124,16 @@ pub struct FlyArgs {
     /// The marker: `t`, `h` or a marker file.
     #[arg(long, default_value = "t")]
     marker: String,
-    /// Likely camera heights above the marker, metres, MIN,MAX.
+    /// Likely camera heights above the marker, metres, MIN,MAX (a range wider than a factor of
+    /// three is covered by bands of detectors, chosen by the last sighting's height or the
+    /// autopilot's downward DISTANCE_SENSOR).
     #[arg(long, default_value = "2,5")]
     altitude_range_m: String,
-    /// From exposure to a frame's arrival, milliseconds: the capture time is the arrival time
-    /// minus this.
+    /// Likely largest roll and pitch of the vehicle, degrees.
+    #[arg(long, default_value_t = 10.0)]
+    max_tilt_deg: f64,
+    /// From exposure to a frame's arrival, milliseconds: the capture time of a frame whose
+    /// stream does not stamp it (a Y4M frame's `XCAPTURE_US`) is its arrival time minus this.
     #[arg(long, default_value_t = 0.0)]
     latency_ms: f64,
     /// No frame for this long, seconds: the video is stalled (nothing is sent until frames
@@ -143,7 +161,8 @@ enum LinkEvent {
 }
 
 enum VideoEvent {
-    Frame(usize, i64, image::GrayImage),
+    /// Index, arrival time and the stream's capture time (our clock, microseconds), pixels.
+    Frame(usize, i64, Option<i64>, image::GrayImage),
     Failed(String),
 }
 
@@ -259,16 +278,13 @@ fn finite(name: &str, v: f64, lo: f64, hi: f64) -> Result<()> {
 }
 
 fn path_of(a: &FlyArgs, camera: &alight_geometry::Camera, fps: f64) -> Result<Path> {
-    let autopilot = match a.autopilot {
-        AutopilotArg::Px4 => Autopilot::Px4,
-        AutopilotArg::Ardupilot => Autopilot::Ardupilot,
-    };
+    let autopilot = Autopilot::from(a.autopilot);
     if a.mode == FlyMode::Vtol {
         let params = TargetParams {
             expected: Expected {
                 marker: marker_of(&a.marker)?,
                 altitude_m: altitude_of(&a.altitude_range_m)?,
-                ..Expected::default()
+                max_tilt_deg: a.max_tilt_deg,
             },
             ..TargetParams::default()
         };
@@ -303,7 +319,10 @@ fn path_of(a: &FlyArgs, camera: &alight_geometry::Camera, fps: f64) -> Result<Pa
     Ok(Path::FixedWing(Box::new(FixedWingPath::new(
         *camera,
         runway,
-        RunwayNavParams::default(),
+        RunwayNavParams {
+            alpha_trim: a.alpha_trim_deg.to_radians(),
+            ..RunwayNavParams::default()
+        },
         every,
         control,
         a.runway_threshold,
@@ -322,18 +341,17 @@ fn check(a: &FlyArgs) -> Result<()> {
     finite("--aim-m", a.aim_m, -1000.0, 3000.0)?;
     finite("--trim-pitch-deg", a.trim_pitch_deg, -30.0, 30.0)?;
     finite("--trim-throttle", a.trim_throttle, 0.0, 1.0)?;
+    finite("--alpha-trim-deg", a.alpha_trim_deg, -20.0, 20.0)?;
     finite("--latency-ms", a.latency_ms, 0.0, 10_000.0)?;
     finite("--stall-s", a.stall_s, 0.001, 3600.0)?;
+    finite("--max-tilt-deg", a.max_tilt_deg, 0.0, 60.0)?;
     Ok(())
 }
 
 pub fn run(a: &FlyArgs) -> Result<()> {
     check(a)?;
     let camera = crate::camera_file::read(&a.camera)?;
-    let autopilot = match a.autopilot {
-        AutopilotArg::Px4 => Autopilot::Px4,
-        AutopilotArg::Ardupilot => Autopilot::Ardupilot,
-    };
+    let autopilot = Autopilot::from(a.autopilot);
     let video = VideoSource::open(&a.video)?;
     if video.size() != (camera.width, camera.height) {
         bail!(
@@ -394,8 +412,8 @@ pub fn run(a: &FlyArgs) -> Result<()> {
             rt.on_link(event)?;
         }
         match video_rx.recv_timeout(Duration::from_millis(10)) {
-            Ok(VideoEvent::Frame(index, arrival_us, img)) => {
-                rt.on_frame(index, arrival_us, &img)?;
+            Ok(VideoEvent::Frame(index, arrival_us, stamp_us, img)) => {
+                rt.on_frame(index, arrival_us, stamp_us, &img)?;
                 // the reader may have ended; then the buffer is simply dropped
                 let _ = recycle.send(img);
             }
@@ -476,11 +494,11 @@ fn spawn_video_reader(
                 .unwrap_or_else(|| image::GrayImage::new(w, h));
             match video.next_frame(&mut img) {
                 Ok(true) => {
-                    let frame = VideoEvent::Frame(index, now_us(), img);
+                    let frame = VideoEvent::Frame(index, now_us(), video.capture_us(), img);
                     let gone = if drop_late {
                         match tx.try_send(frame) {
                             Ok(()) => false,
-                            Err(mpsc::TrySendError::Full(VideoEvent::Frame(_, _, img))) => {
+                            Err(mpsc::TrySendError::Full(VideoEvent::Frame(_, _, _, img))) => {
                                 counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                                 spare = Some(img);
                                 false
@@ -649,13 +667,21 @@ impl Runtime<'_> {
         Ok(())
     }
 
-    fn on_frame(&mut self, index: usize, arrival_us: i64, img: &image::GrayImage) -> Result<()> {
+    /// A frame: captured when the stream says (a Y4M frame's `XCAPTURE_US`, the same monotonic
+    /// clock as ours), else at its arrival less `--latency-ms`.
+    fn on_frame(
+        &mut self,
+        index: usize,
+        arrival_us: i64,
+        stamp_us: Option<i64>,
+        img: &image::GrayImage,
+    ) -> Result<()> {
         self.last_frame_us = arrival_us;
         if self.stalled {
             eprintln!("alight fly: video {}: frames again", self.a.video);
             self.stalled = false;
         }
-        let capture_us = arrival_us - self.latency_us;
+        let capture_us = stamp_us.unwrap_or(arrival_us - self.latency_us);
         let t0 = now_us();
         self.counts.frames += 1;
         let mut record = match &mut self.path {
@@ -665,6 +691,11 @@ impl Runtime<'_> {
         record["frame"] = json!(index);
         record["capture_us"] = json!(capture_us);
         record["arrival_us"] = json!(arrival_us);
+        record["capture_from"] = json!(if stamp_us.is_some() {
+            "stream"
+        } else {
+            "arrival"
+        });
         record["work_ms"] = json!((now_us() - t0) as f64 / 1000.0);
         record["clock_offset_us"] = json!(self.clock.offset_ns().map(|o| o as f64 / 1000.0));
         self.logs.frame(&record)

@@ -20,6 +20,7 @@ mod runway;
 mod simulate;
 mod simulate_vtol;
 mod target;
+mod through_mavlink;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -4,14 +4,18 @@
 //! Writes the log (CSV and JSON Lines), `summary.json`, annotated frames and `report.html`.
 
 use crate::report;
+use crate::through_mavlink::{LinkCamera, LinkPilot, LinkStats};
 use alight_control::cascade::{Gains, Guidance};
+use alight_detect::runway::RunwayParams;
 use alight_estimate::runway_nav::RunwayNavParams;
 use alight_geometry::Camera;
-use alight_sim::fixed_wing::{trim, Airframe};
-use alight_sim::landing::{fly, Approach, Flight, Tick};
+use alight_link::landing_target::Autopilot;
+use alight_sim::fixed_wing::{trim, Airframe, Trim};
+use alight_sim::landing::{fly, fly_with, Approach, Flight, Pilot, Tick};
 use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions, Scene};
 use alight_sim::vision_nav::{VisionNav, VisionParams, VisionStats};
 use alight_sim::wind::Dryden;
+use alight_sim::SimError;
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde::Deserialize;
@@ -47,6 +51,18 @@ pub struct SimulateArgs {
     /// the T from 10 m (the scenario file's `[vtol]` table).
     #[arg(long, value_enum, default_value_t = Kind::FixedWing)]
     scenario: Kind,
+    /// VTOL: close the loop over MAVLink: the simulated vehicle plays the autopilot on a
+    /// loopback UDP socket, `alight fly` runs on the other side with the frames piped to it as
+    /// video, and its LANDING_TARGET messages are the estimator's only fixes (in real time).
+    #[arg(long)]
+    through_mavlink: bool,
+    /// With `--runs`: a bar on a field of `campaign.json` (`landed_within_limits_rate>=0.95`,
+    /// `crashes==0`, `landed_within_0_3_m_rate>=0.95`); the command exits 1 when one is missed.
+    #[arg(long, value_parser = crate::need::parse, requires = "runs")]
+    need: Vec<crate::need::Need>,
+    /// With `--through-mavlink`: the autopilot the simulated vehicle plays.
+    #[arg(long, value_enum, default_value_t = crate::fly::AutopilotArg::Px4)]
+    autopilot: crate::fly::AutopilotArg,
 }
 
 /// The kind of landing.
@@ -237,13 +253,8 @@ pub struct Setup {
     pub vision: VisionParams,
 }
 
-/// One vision-guided flight: the flight, what vision did, the scene it looked at, wall seconds.
-pub fn fly_once(
-    s: &Setup,
-    ap: &Approach,
-    seed: u64,
-    mut on_time: impl FnMut(f64),
-) -> Result<(Flight, VisionStats, Scene, f64)> {
+/// The airframe's trim for the approach, and the scene of the run's seed.
+fn trim_and_scene(s: &Setup, ap: &Approach, seed: u64) -> Result<(Trim, Scene)> {
     let trimmed = trim(&s.airframe, ap.airspeed, -ap.glide).with_context(|| {
         format!(
             "the Aerosonde cannot trim at {} m/s on a {} deg path",
@@ -257,6 +268,17 @@ pub fn fly_once(
         &mut frame_rng(seed, 0),
         "",
     );
+    Ok((trimmed, scene))
+}
+
+/// One vision-guided flight: the flight, what vision did, the scene it looked at, wall seconds.
+pub fn fly_once(
+    s: &Setup,
+    ap: &Approach,
+    seed: u64,
+    mut on_time: impl FnMut(f64),
+) -> Result<(Flight, VisionStats, Scene, f64)> {
+    let (trimmed, scene) = trim_and_scene(s, ap, seed)?;
     let params = VisionParams {
         nav: RunwayNavParams {
             alpha_trim: trimmed.alpha,
@@ -272,6 +294,114 @@ pub fn fly_once(
     })
     .context("the approach does not trim")?;
     Ok((flight, nav.stats, scene, wall.elapsed().as_secs_f64()))
+}
+
+/// What made a fixed-wing flight's estimates: the vision loop in process, or `alight fly` over
+/// MAVLink.
+pub enum Vision {
+    /// In process: what vision did.
+    InProcess(VisionStats),
+    /// Over the link: what it carried.
+    Link(LinkStats),
+}
+
+impl Vision {
+    /// The flight's summary: [`summary_of`], with the link's figures in `link` (and no vision
+    /// counters, which are `alight fly`'s, in its log) for a flight over the link.
+    pub fn summary(&self, f: &Flight, seed: u64, wall_s: f64) -> serde_json::Value {
+        match self {
+            Vision::InProcess(stats) => summary_of(f, stats, seed, wall_s),
+            Vision::Link(link) => {
+                let mut s = summary_of(f, &VisionStats::default(), seed, wall_s);
+                s["vision"] = serde_json::Value::Null;
+                s["link"] = json!(link);
+                s
+            }
+        }
+    }
+}
+
+/// Tells `on_time` the simulated time at each tick of the pilot it wraps (the progress bar).
+struct Progress<'a, P, F> {
+    pilot: &'a mut P,
+    on_time: F,
+}
+
+impl<P: Pilot, F: FnMut(f64)> Pilot for Progress<'_, P, F> {
+    fn control(
+        &mut self,
+        t: f64,
+        state: &alight_sim::fixed_wing::State,
+        va: f64,
+        dt: f64,
+    ) -> Result<
+        (
+            alight_control::Controls,
+            Option<alight_control::cascade::Estimate>,
+        ),
+        SimError,
+    > {
+        (self.on_time)(t);
+        self.pilot.control(t, state, va, dt)
+    }
+
+    fn going_around(&self) -> bool {
+        self.pilot.going_around()
+    }
+}
+
+/// One flight closed over MAVLink: `alight fly --mode fixed-wing --control` beside the simulated
+/// aircraft playing `autopilot` (see [`crate::through_mavlink`]); the same scene, camera
+/// misalignment and sensor noise as [`fly_once`]. Its files go to `dir`, its logs too with `log`.
+pub fn fly_once_through(
+    s: &Setup,
+    ap: &Approach,
+    seed: u64,
+    autopilot: Autopilot,
+    dir: &Path,
+    log: bool,
+    on_time: impl FnMut(f64),
+) -> Result<(Flight, LinkStats, Scene, f64)> {
+    let (trimmed, scene) = trim_and_scene(s, ap, seed)?;
+    let (start, trim_controls) =
+        alight_sim::landing::start(&s.airframe, ap).context("the approach does not trim")?;
+    let cam = LinkCamera {
+        camera: s.cam,
+        scene: scene.clone(),
+        misalignment: s.vision.camera_misalignment,
+        hz: s.vision.horizon_hz.max(s.vision.runway_hz),
+        runway_width_m: RunwayParams::default().model.width_m,
+        noise: (
+            s.vision.gyro_noise,
+            s.vision.airspeed_noise,
+            s.vision.nav.velocity_sigma_mps,
+        ),
+    };
+    let mut pilot = LinkPilot::start(
+        autopilot,
+        ap,
+        trim_controls,
+        start.attitude.euler_angles().1,
+        trimmed.alpha,
+        s.gains,
+        cam,
+        frame_rng(seed, 1),
+        dir,
+        log,
+    )?;
+    let wall = std::time::Instant::now();
+    let flight = fly_with(
+        &s.airframe,
+        ap,
+        &mut Progress {
+            pilot: &mut pilot,
+            on_time,
+        },
+    );
+    // the runtime is finished whatever the flight did, so that none is left behind
+    let link = pilot.finish();
+    let flight = flight?;
+    Ok((flight, link?, scene, wall.elapsed().as_secs_f64()))
 }
 
 /// The summary of one flight (`summary.json`, a row of `runs.csv`).
@@ -320,8 +450,14 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         if a.run.is_some() {
             bail!("--run: re-flying one campaign run is for the fixed-wing scenario");
         }
-        return crate::simulate_vtol::run(&sc.vtol, seed, a.runs, a.jobs, &a.out).map_err(named);
+        let vision = match a.through_mavlink {
+            true => crate::simulate_vtol::Vision::Link(a.autopilot.into()),
+            false => crate::simulate_vtol::Vision::InProcess,
+        };
+        return crate::simulate_vtol::run(&sc.vtol, seed, a.runs, a.jobs, vision, &a.need, &a.out)
+            .map_err(named);
     }
+    let through = a.through_mavlink.then_some(Autopilot::from(a.autopilot));
     check_finite("autopilot.gains", &sc.autopilot.gains).map_err(named)?;
     let ap = approach_of(&sc.approach, seed).map_err(named)?;
     let v = &sc.vision;
@@ -350,7 +486,18 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     };
     create_out(&a.out)?;
     if let Some(n) = a.runs {
-        return crate::campaign::run(&setup, &ap, seed, n, a.jobs, &a.out);
+        return crate::campaign::run(
+            &setup,
+            &ap,
+            &crate::campaign::Plan {
+                seed,
+                runs: n,
+                jobs: a.jobs,
+                needs: &a.need,
+                out: &a.out,
+            },
+            through,
+        );
     }
     let (ap, setup, seed) = match a.run {
         Some(k) => crate::campaign::draw(&setup, &ap, seed, k),
@@ -364,12 +511,23 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
     );
     bar.set_message("simulate");
-    let (flight, stats, scene, wall_s) =
-        fly_once(&setup, &ap, seed, |t| bar.set_position(t as u64))?;
+    let on_time = |t: f64| bar.set_position(t as u64);
+    let (flight, vision, scene, wall_s) = match through {
+        None => {
+            let (flight, stats, scene, wall_s) = fly_once(&setup, &ap, seed, on_time)?;
+            (flight, Vision::InProcess(stats), scene, wall_s)
+        }
+        Some(autopilot) => {
+            let dir = a.out.join("link");
+            let (flight, link, scene, wall_s) =
+                fly_once_through(&setup, &ap, seed, autopilot, &dir, true, on_time)?;
+            (flight, Vision::Link(link), scene, wall_s)
+        }
+    };
     bar.finish_and_clear();
     write_logs(&a.out, &flight.log)?;
     let duration_s = flight.log.last().map_or(0.0, |k| k.time_s);
-    let mut summary = summary_of(&flight, &stats, seed, wall_s);
+    let mut summary = vision.summary(&flight, seed, wall_s);
     summary["guidance"] = json!(setup.guidance);
     write_json(&a.out, "summary.json", &summary)?;
     let frames = report::annotated_frames(&a.out, &flight, &scene, &setup.cam)?;

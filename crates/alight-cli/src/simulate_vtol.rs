@@ -3,16 +3,17 @@
 
 use crate::report::{chart, page, Series};
 use crate::target::{draw, Outcome as TargetOutcome, TargetDetectors};
+use crate::through_mavlink::{LinkStats, LinkVision};
 use alight_control::hover::{HoverGains, LandingParams};
 use alight_geometry::frames::Mount;
 use alight_geometry::target::Marker;
+use alight_link::landing_target::Autopilot;
 use alight_sim::landing::Outcome;
 use alight_sim::render::{CameraPose, RenderParams};
 use alight_sim::scenario::{frame_rng, shoot};
-use alight_sim::vtol::{fly_vtol, vtol_camera, VtolFlight, VtolScenario};
+use alight_sim::vtol::{fly_vtol, fly_vtol_with, vtol_camera, VtolFlight, VtolScenario};
 use anyhow::{bail, Context, Result};
 use rand::Rng;
-use rayon::prelude::*;
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::io::Write;
@@ -48,6 +49,37 @@ impl Default for VtolFile {
             max_time_s: v.max_time_s,
             landing: v.landing,
             gains: v.gains,
+        }
+    }
+}
+
+/// Where a flight's fixes of the T come from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Vision {
+    /// The target detector in this process.
+    InProcess,
+    /// `alight fly` over a loopback MAVLink link, the simulated vehicle playing this autopilot.
+    Link(Autopilot),
+}
+
+/// One flight, its fixes from `vision`; a link flight's files (camera, `alight fly`'s stderr and,
+/// with `log`, its logs) go to `dir`.
+fn fly_one(
+    sc: &VtolScenario,
+    seed: u64,
+    vision: Vision,
+    dir: &Path,
+    log: bool,
+    on_time: impl FnMut(f64),
+) -> Result<(VtolFlight, Option<LinkStats>)> {
+    match vision {
+        Vision::InProcess => Ok((fly_vtol(sc, seed, on_time)?, None)),
+        Vision::Link(autopilot) => {
+            let mut link = LinkVision::start(autopilot, sc, dir, log)?;
+            let flight = fly_vtol_with(sc, seed, &mut link, on_time);
+            // the runtime is finished whatever the flight did, so that none is left behind
+            let stats = link.finish();
+            Ok((flight?, Some(stats?)))
         }
     }
 }
@@ -117,12 +149,14 @@ pub fn run(
     seed: u64,
     runs: Option<usize>,
     jobs: Option<usize>,
+    vision: Vision,
+    needs: &[crate::need::Need],
     out: &Path,
 ) -> Result<()> {
     let sc = scenario_of(file)?;
     crate::simulate::create_out(out)?;
     if let Some(n) = runs {
-        return campaign(&sc, seed, n, jobs, out);
+        return campaign(&sc, seed, n, jobs, vision, needs, out);
     }
     let bar = indicatif::ProgressBar::new(sc.max_time_s.ceil() as u64);
     bar.set_style(
@@ -133,11 +167,16 @@ pub fn run(
     );
     bar.set_message("simulate vtol");
     let wall = std::time::Instant::now();
-    let flight = fly_vtol(&sc, seed, |t| bar.set_position(t as u64))?;
+    let (flight, link) = fly_one(&sc, seed, vision, &out.join("link"), true, |t| {
+        bar.set_position(t as u64)
+    })?;
     let wall_s = wall.elapsed().as_secs_f64();
     bar.finish_and_clear();
     write_logs(out, &flight)?;
-    let summary = summary_of(&flight, seed, wall_s);
+    let mut summary = summary_of(&flight, seed, wall_s);
+    if let Some(link) = link {
+        summary["link"] = json!(link);
+    }
     crate::simulate::write_json(out, "summary.json", &summary)?;
     let frames = annotated_frames(out, &flight)?;
     write_html(out, &flight, &summary, &frames)?;
@@ -394,38 +433,45 @@ fn campaign(
     seed: u64,
     runs: usize,
     jobs: Option<usize>,
+    vision: Vision,
+    needs: &[crate::need::Need],
     out: &Path,
 ) -> Result<()> {
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.unwrap_or(0))
-        .build()
-        .context("--jobs")?;
     let bar = crate::campaign::runs_bar(runs);
     let wall = std::time::Instant::now();
-    let results: Vec<Result<Value>> = pool.install(|| {
-        (0..runs)
-            .into_par_iter()
-            .map(|i| {
-                let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
-                let mut rng = frame_rng(run_seed, u64::MAX);
-                // a wind of up to 5 m/s from anywhere; the pad, the T's place and heading, the
-                // turbulence and the attitude errors come from the run's seed
-                let speed = rng.random_range(0.0..=5.0);
-                let from = rng.random_range(0.0..std::f64::consts::TAU);
-                let sc = VtolScenario {
-                    wind_ned: nalgebra::Vector3::new(speed * from.cos(), speed * from.sin(), 0.0),
-                    ..base.clone()
-                };
-                let t0 = std::time::Instant::now();
-                let f = fly_vtol(&sc, run_seed, |_| {})?;
-                let mut s = summary_of(&f, run_seed, t0.elapsed().as_secs_f64());
-                s["run"] = json!(i);
-                s["wind_mps"] = json!(speed);
+    let one = |i: usize| -> Result<Value> {
+        let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+        let mut rng = frame_rng(run_seed, u64::MAX);
+        // a wind of up to 5 m/s from anywhere; the pad, the T's place and heading, the
+        // turbulence and the attitude errors come from the run's seed
+        let speed = rng.random_range(0.0..=5.0);
+        let from = rng.random_range(0.0..std::f64::consts::TAU);
+        let sc = VtolScenario {
+            wind_ned: nalgebra::Vector3::new(speed * from.cos(), speed * from.sin(), 0.0),
+            ..base.clone()
+        };
+        let t0 = std::time::Instant::now();
+        let dir = out.join("link").join(format!("run-{i}"));
+        let (f, link) = match fly_one(&sc, run_seed, vision, &dir, false, |_| {}) {
+            Ok(flown) => flown,
+            Err(e) if vision != Vision::InProcess => {
                 bar.inc(1);
-                Ok(s)
-            })
-            .collect()
-    });
+                return Ok(crate::campaign::link_error_row(i, run_seed, &e));
+            }
+            Err(e) => return Err(e),
+        };
+        let mut s = summary_of(&f, run_seed, t0.elapsed().as_secs_f64());
+        if let Some(link) = link {
+            s["link_latency_ms"] = json!(link.median_latency_ms);
+            s["link_max_lag_ms"] = json!(link.max_lag_ms);
+            s["link"] = json!(link);
+        }
+        s["run"] = json!(i);
+        s["wind_mps"] = json!(speed);
+        bar.inc(1);
+        Ok(s)
+    };
+    let results = crate::campaign::map_runs(runs, jobs, vision != Vision::InProcess, one)?;
     bar.finish_and_clear();
     let rows: Vec<Value> = results.into_iter().collect::<Result<_>>()?;
     let wall_s = wall.elapsed().as_secs_f64();
@@ -445,6 +491,8 @@ fn campaign(
             "duration_s",
             "wall_s",
             "wind_mps",
+            "link_latency_ms",
+            "link_max_lag_ms",
         ],
     )?;
     let count = |o: Outcome| crate::campaign::count(&rows, o);
@@ -467,11 +515,30 @@ fn campaign(
         "seed": seed,
         "outcomes": crate::campaign::outcomes(&rows),
         "landed_within_0_3_m": on_target,
+        "landed_within_0_3_m_rate": on_target as f64 / runs.max(1) as f64,
+        "crashes": count(Outcome::Crash),
         "dispersion": {
             "touchdown_error_m": {"mean": mean, "std": std, "median": pick(0.5), "p95": pick(0.95), "max": errors.last()},
         },
         "wall_s": wall_s,
     });
+    let mut campaign = campaign;
+    if let Vision::Link(autopilot) = vision {
+        let mut latency: Vec<f64> = rows
+            .iter()
+            .filter_map(|r| r["link_latency_ms"].as_f64())
+            .collect();
+        latency.sort_by(f64::total_cmp);
+        let lag = rows
+            .iter()
+            .filter_map(|r| r["link_max_lag_ms"].as_f64())
+            .fold(0.0, f64::max);
+        campaign["link"] = json!({
+            "autopilot": format!("{autopilot:?}").to_lowercase(),
+            "median_latency_ms": latency.get(latency.len() / 2),
+            "max_lag_ms": lag,
+        });
+    }
     crate::simulate::write_json(out, "campaign.json", &campaign)?;
     let mut o = std::io::stdout().lock();
     writeln!(o, "{runs} VTOL runs in {wall_s:.1} s")?;
@@ -486,6 +553,7 @@ fn campaign(
         count(Outcome::GoAround)
     )?;
     writeln!(o, "  crash        {:>4}", count(Outcome::Crash))?;
+    crate::campaign::say_link_errors(&mut o, &rows)?;
     writeln!(
         o,
         "  error        mean {mean:.3} +- {std:.3} m, median {:.3} m, 95% {:.3} m",
@@ -498,5 +566,5 @@ fn campaign(
         out.display(),
         out.display()
     )?;
-    Ok(())
+    crate::need::check(&out.display().to_string(), &campaign, needs)
 }

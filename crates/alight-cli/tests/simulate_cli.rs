@@ -195,3 +195,101 @@ fn simulate_vtol_lands_on_the_t_and_writes_its_folder() {
         assert!(!d.join("o").exists());
     }
 }
+
+/// One VTOL landing through the MAVLink loop (`alight fly` beside the simulated vehicle playing
+/// `autopilot`), and the same seed in process: the link's landing must be the in-process one's
+/// within a few centimetres of wander (the link's timing is the machine's, not the simulation's).
+fn a_vtol_landing_over_mavlink(autopilot: &str, frame: &str, seed: &str) {
+    let d = tmp(&format!("simulate-link-{autopilot}"));
+    let read = |p: std::path::PathBuf| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+    };
+    let mut summaries = Vec::new();
+    for link in [true, false] {
+        let out = d.join(if link { "link" } else { "in-process" });
+        let mut cmd = alight();
+        cmd.args(["simulate", "--scenario", "vtol", "--seed", seed, "--out"])
+            .arg(&out);
+        if link {
+            cmd.args(["--through-mavlink", "--autopilot", autopilot]);
+        }
+        run_ok(&mut cmd);
+        summaries.push(read(out.join("summary.json")));
+    }
+    let (s, inp) = (&summaries[0], &summaries[1]);
+    assert_eq!(s["outcome"], "landed", "{s}");
+    assert!(s["touchdown_error_m"].as_f64().unwrap() <= 0.3, "{s}");
+    let off = |k: &str| s[k].as_f64().unwrap() - inp[k].as_f64().unwrap();
+    let apart = off("touchdown_north_m").hypot(off("touchdown_east_m"));
+    assert!(
+        apart < 0.15,
+        "{apart} m from the in-process touchdown: {s} {inp}"
+    );
+    // every fix came over the link, each LANDING_TARGET read
+    let link = &s["link"];
+    let targets = link["landing_targets"].as_u64().unwrap();
+    assert!(targets > 100, "{link}");
+    assert_eq!(link["unread"], 0, "{link}");
+    assert_eq!(s["vision"]["fixes"].as_u64().unwrap(), targets, "{s}");
+    // the runtime's own logs: frames stamped by the stream, messages in the autopilot's frame
+    let dir = d.join("link").join("link").join("fly");
+    let frames = std::fs::read_to_string(dir.join("frames.jsonl")).unwrap();
+    let first: serde_json::Value = serde_json::from_str(frames.lines().next().unwrap()).unwrap();
+    assert_eq!(first["capture_from"], "stream", "{first}");
+    let mavlink = std::fs::read_to_string(dir.join("mavlink.jsonl")).unwrap();
+    let sent: Vec<serde_json::Value> = mavlink
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .filter(|m: &serde_json::Value| {
+            m["dir"] == "tx" && m["message"]["type"] == "LANDING_TARGET"
+        })
+        .collect();
+    assert_eq!(sent.len() as u64, targets);
+    assert!(
+        sent.iter().all(|m| m["message"]["frame"]["type"] == frame),
+        "{}",
+        sent[0]
+    );
+}
+
+#[test]
+fn a_vtol_landing_closed_over_mavlink_to_px4_lands_as_in_process() {
+    a_vtol_landing_over_mavlink("px4", "MAV_FRAME_LOCAL_NED", "1");
+}
+
+#[test]
+fn a_vtol_landing_closed_over_mavlink_to_ardupilot_lands_as_in_process() {
+    a_vtol_landing_over_mavlink("ardupilot", "MAV_FRAME_BODY_FRD", "2");
+}
+
+#[test]
+fn a_fixed_wing_landing_closed_over_mavlink_lands_within_the_limits() {
+    // `alight fly --mode fixed-wing --control` estimates and steers; the simulated aircraft
+    // plays the autopilot and flies its attitude targets with its own inner loops
+    let d = tmp("simulate-link-fixed-wing");
+    let out = d.join("out");
+    run_ok(
+        alight()
+            .args(["simulate", "--through-mavlink", "--seed", "1", "--out"])
+            .arg(&out),
+    );
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["outcome"], "landed", "{s}");
+    let f = |k: &str| s[k].as_f64().unwrap();
+    assert!(f("touchdown_lateral_m").abs() <= 3.0, "{s}");
+    assert!((100.0..=400.0).contains(&f("touchdown_along_m")), "{s}");
+    assert!(f("sink_rate_mps") <= 1.5, "{s}");
+    // steered by the link alone: targets at 10 Hz or more once the estimate exists, none stale
+    let link = &s["link"];
+    let targets = link["attitude_targets"].as_f64().unwrap();
+    assert!(targets >= 10.0 * 0.8 * f("duration_s"), "{link}");
+    assert_eq!(link["stale_ticks"], 0, "{link}");
+    let mavlink =
+        std::fs::read_to_string(out.join("link").join("fly").join("mavlink.jsonl")).unwrap();
+    let odometry = mavlink
+        .lines()
+        .filter(|l| l.contains("\"dir\":\"tx\"") && l.contains("\"type\":\"ODOMETRY\""))
+        .count();
+    assert!(odometry > 100, "{odometry} ODOMETRY sent");
+}

@@ -3,6 +3,11 @@
 //! Only the luma plane is kept: Y4M's Y is already the BT.601 luma the pipeline works on. Chroma
 //! planes (`C420*`, `C422`, `C444`, `Cmono`) are skipped without being stored, so memory stays one
 //! frame whatever the stream's length. The writer emits `Cmono` (8-bit gray, read by ffmpeg as `gray`).
+//!
+//! A frame may carry its exposure time as the application parameter `XCAPTURE_US=<integer>` on
+//! its `FRAME` line ([`CAPTURE_PARAM`]): microseconds of the machine's monotonic clock
+//! (CLOCK_MONOTONIC, the clock V4L2 stamps its buffers with). Other frame parameters are ignored,
+//! as the format asks of parameters a reader does not know.
 
 use crate::{GrayImage, ImageError};
 use std::io::{BufRead, Read, Write};
@@ -47,6 +52,9 @@ impl Chroma {
     }
 }
 
+/// The `FRAME` line's parameter that carries the frame's capture time, monotonic microseconds.
+pub const CAPTURE_PARAM: &str = "XCAPTURE_US=";
+
 /// A Y4M stream reader; [`Y4mReader::read_frame`] fills one gray frame at a time.
 pub struct Y4mReader<R: BufRead> {
     input: R,
@@ -58,6 +66,7 @@ pub struct Y4mReader<R: BufRead> {
     fps: (u32, u32),
     next_index: usize,
     skip: Vec<u8>,
+    capture_us: Option<i64>,
 }
 
 fn read_line<R: BufRead>(input: &mut R, limit: usize) -> std::io::Result<Option<String>> {
@@ -133,6 +142,7 @@ impl<R: BufRead> Y4mReader<R> {
             fps,
             next_index: 0,
             skip: vec![0; chroma.chroma_bytes(width as usize, height as usize)],
+            capture_us: None,
         })
     }
 
@@ -155,6 +165,12 @@ impl<R: BufRead> Y4mReader<R> {
     /// Index of the frame the next call reads.
     pub fn next_index(&self) -> usize {
         self.next_index
+    }
+
+    /// The capture time the last frame read carried ([`CAPTURE_PARAM`]), monotonic
+    /// microseconds; `None` when it carried none.
+    pub fn capture_us(&self) -> Option<i64> {
+        self.capture_us
     }
 
     /// Reads the next frame's luma into `dst`. Returns `Ok(false)` at a clean end of stream.
@@ -187,6 +203,16 @@ impl<R: BufRead> Y4mReader<R> {
                 "missing FRAME marker (corrupt or truncated stream)".to_string()
             ));
         }
+        self.capture_us = match line
+            .split_ascii_whitespace()
+            .find_map(|w| w.strip_prefix(CAPTURE_PARAM))
+        {
+            None => None,
+            Some(v) => Some(
+                v.parse()
+                    .map_err(|_| err(format!("bad {CAPTURE_PARAM} value {v:?}")))?,
+            ),
+        };
         self.input
             .read_exact(dst.as_mut())
             .map_err(|_| err("truncated frame (luma plane incomplete)".to_string()))?;
@@ -228,6 +254,18 @@ impl<W: Write> Y4mWriter<W> {
     /// # Errors
     /// [`ImageError::SizeMismatch`] for a frame of another size, [`ImageError::Write`] on I/O failure.
     pub fn write_frame(&mut self, frame: &GrayImage) -> Result<(), ImageError> {
+        self.write_frame_captured(frame, None)
+    }
+
+    /// Appends one frame with its capture time, monotonic microseconds ([`CAPTURE_PARAM`]).
+    ///
+    /// # Errors
+    /// As [`Self::write_frame`].
+    pub fn write_frame_captured(
+        &mut self,
+        frame: &GrayImage,
+        capture_us: Option<i64>,
+    ) -> Result<(), ImageError> {
         if frame.dimensions() != (self.width, self.height) {
             return Err(ImageError::SizeMismatch {
                 what: "Y4M frame",
@@ -241,7 +279,10 @@ impl<W: Write> Y4mWriter<W> {
             path: "Y4M stream".to_string(),
             reason: e.to_string(),
         };
-        self.out.write_all(b"FRAME\n").map_err(werr)?;
+        match capture_us {
+            None => self.out.write_all(b"FRAME\n").map_err(werr)?,
+            Some(t) => writeln!(self.out, "FRAME {CAPTURE_PARAM}{t}").map_err(werr)?,
+        }
         self.out.write_all(frame.as_raw()).map_err(werr)
     }
 
@@ -284,6 +325,37 @@ mod tests {
             assert_eq!(buf, frame(i));
         }
         assert!(!r.read_frame(&mut buf).unwrap());
+    }
+
+    #[test]
+    fn capture_times_ride_on_the_frame_line_and_other_parameters_are_ignored() {
+        let mut w = Y4mWriter::new(Vec::new(), 7, 5, (25, 1)).unwrap();
+        w.write_frame_captured(&frame(0), Some(-42)).unwrap();
+        w.write_frame(&frame(1)).unwrap();
+        w.write_frame_captured(&frame(2), Some(1_234_567_890_123))
+            .unwrap();
+        let mut bytes = w.finish().unwrap();
+        // a foreign parameter before ours, as another writer may put it
+        let extra = format!("FRAME Ixyz {CAPTURE_PARAM}77\n");
+        bytes.extend_from_slice(extra.as_bytes());
+        bytes.extend_from_slice(frame(3).as_raw());
+        let mut r = Y4mReader::new(Cursor::new(bytes), "-").unwrap();
+        let mut buf = GrayImage::new(7, 5);
+        for (i, want) in [Some(-42), None, Some(1_234_567_890_123), Some(77)]
+            .into_iter()
+            .enumerate()
+        {
+            assert!(r.read_frame(&mut buf).unwrap());
+            assert_eq!(buf, frame(i as u8));
+            assert_eq!(r.capture_us(), want, "frame {i}");
+        }
+        let bad = format!("YUV4MPEG2 W2 H2 Cmono\nFRAME {CAPTURE_PARAM}soon\n1234");
+        let mut r = Y4mReader::new(Cursor::new(bad.into_bytes()), "cam").unwrap();
+        let e = r
+            .read_frame(&mut GrayImage::new(2, 2))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("cam: frame 0") && e.contains("soon"), "{e}");
     }
 
     #[test]

@@ -32,6 +32,20 @@ pub fn open(address: &str) -> io::Result<Connection<MavMessage>> {
     mavlink::connect::<MavMessage>(address)
 }
 
+/// A `udpin` on a free loopback port, and the port: the socket is bound before the port is
+/// known, so that two callers at once never race for one port.
+///
+/// # Errors
+/// The operating system's, when no loopback UDP socket can be bound.
+pub fn udpin_loopback() -> io::Result<(Connection<MavMessage>, u16)> {
+    let socket = UdpSocket::bind("127.0.0.1:0")?;
+    let port = socket.local_addr()?.port();
+    Ok((
+        UdpConfig::from_socket(socket, UdpMode::Udpin)?.connect::<MavMessage>()?,
+        port,
+    ))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -54,6 +68,17 @@ mod tests {
         server.send(&header(1, 0), &heartbeat()).unwrap();
         let (h, _) = client.recv().unwrap();
         assert_eq!(h.system_id, 1);
+    }
+
+    #[test]
+    fn a_free_loopback_udpin_hears_a_udpout_to_its_port() {
+        let (server, port) = udpin_loopback().unwrap();
+        let (_other, other_port) = udpin_loopback().unwrap();
+        assert_ne!(port, other_port);
+        let client = open(&format!("udpout:127.0.0.1:{port}")).unwrap();
+        client.send(&header(9, 0), &heartbeat()).unwrap();
+        let (h, _) = server.recv().unwrap();
+        assert_eq!(h.system_id, 9);
     }
 
     #[test]

@@ -131,6 +131,29 @@ pub fn landing_target(
     })
 }
 
+/// The vehicle's position relative to the landing point, NED, metres, as an autopilot's receiver
+/// reads a LANDING_TARGET with `position_valid = 1`: in MAV_FRAME_LOCAL_NED the vehicle's local
+/// position less the target's, in MAV_FRAME_BODY_FRD (and LOCAL_FRD, which ArduPilot reads as
+/// the same line of sight) the line of sight turned into NED by the vehicle's attitude. `vehicle`
+/// is the autopilot's own attitude and position at the message's `time_usec`. `None` for another
+/// frame, no valid position, or a non-finite one.
+pub fn vehicle_from_target(
+    m: &LANDING_TARGET_DATA,
+    vehicle: &VehicleAtCapture,
+) -> Option<Vector3<f64>> {
+    let xyz = Vector3::new(m.x as f64, m.y as f64, m.z as f64);
+    if m.position_valid != MavBool::MAV_BOOL_TRUE || !xyz.iter().all(|v| v.is_finite()) {
+        return None;
+    }
+    match m.frame {
+        MavFrame::MAV_FRAME_LOCAL_NED => Some(vehicle.position_ned_m - xyz),
+        MavFrame::MAV_FRAME_BODY_FRD | MavFrame::MAV_FRAME_LOCAL_FRD => {
+            Some(-(vehicle.attitude.world_from_body() * xyz))
+        }
+        _ => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -192,6 +215,30 @@ mod tests {
             landing_target(Autopilot::Px4, &s, None, 9),
             Err(NotSent::NoVehicleState)
         );
+    }
+
+    #[test]
+    fn each_autopilots_reading_of_its_message_is_where_the_vehicle_is() {
+        // banked, pitched and yawed, at (5, -2, -8): the landing point seen 0.7 m right, 0.4 m
+        // toward the tail, 6 m down the optical axis
+        let v = VehicleAtCapture {
+            attitude: Euler::from_degrees(4.0, -3.0, 130.0),
+            position_ned_m: Vector3::new(5.0, -2.0, -8.0),
+        };
+        let p_cam = Vector3::new(0.7, 0.4, 6.0);
+        let truth = -(v.attitude.world_from_body() * Mount::Downward.body_from_cam() * p_cam);
+        for ap in [Autopilot::Px4, Autopilot::Ardupilot] {
+            let m = landing_target(ap, &sighting(p_cam), Some(&v), 0).unwrap();
+            let rel = vehicle_from_target(&m, &v).unwrap();
+            // f32 fields: a few micrometres at these ranges
+            assert!((rel - truth).norm() < 1e-5, "{ap:?}: {rel} {truth}");
+        }
+        let mut m = landing_target(Autopilot::Px4, &sighting(p_cam), Some(&v), 0).unwrap();
+        m.frame = MavFrame::MAV_FRAME_GLOBAL;
+        assert!(vehicle_from_target(&m, &v).is_none());
+        m.frame = MavFrame::MAV_FRAME_LOCAL_NED;
+        m.position_valid = MavBool::MAV_BOOL_FALSE;
+        assert!(vehicle_from_target(&m, &v).is_none());
     }
 
     #[test]

@@ -135,6 +135,12 @@ impl VideoSource {
         n as f64 / d.max(1) as f64
     }
 
+    /// The capture time the stream gave the last frame read, monotonic microseconds (a Y4M
+    /// frame's `XCAPTURE_US`); `None` when it gave none.
+    pub fn capture_us(&self) -> Option<i64> {
+        self.reader.capture_us()
+    }
+
     /// The next frame into `dst`, which must be [`Self::size`]; `false` at the stream's end.
     ///
     /// # Errors

@@ -9,6 +9,7 @@
 
 use crate::fixed_wing::{air_data, rk4_step, trim, Actuators, Airframe, State};
 use crate::wind::{Dryden, Turbulence, Wind, WindModel};
+use crate::SimError;
 use alight_control::cascade::{Autopilot, Command, Estimate, Gains, Guidance};
 use alight_control::Controls;
 use nalgebra::Vector3;
@@ -177,25 +178,106 @@ pub fn start(a: &Airframe, ap: &Approach) -> Option<(State, Controls)> {
     Some((s, t.controls))
 }
 
+/// What flies the aircraft at each control tick: the cascade on an estimate in this process
+/// ([`fly`]), or an autopilot's own inner loops on the attitude a flight runtime sends it.
+pub trait Pilot {
+    /// The actuator commands for the next `dt` seconds at time `t` (seconds), for an aircraft
+    /// truly in `state` at airspeed `va` (m/s; a pilot reads what its sensors would), and the
+    /// estimate they were made on, for the log.
+    ///
+    /// # Errors
+    /// [`SimError`] when the pilot cannot go on (a link or a process gone).
+    fn control(
+        &mut self,
+        t: f64,
+        state: &State,
+        va: f64,
+        dt: f64,
+    ) -> Result<(Controls, Option<Estimate>), SimError>;
+
+    /// It has abandoned the approach (the flight ends once it has climbed back to the start's
+    /// height).
+    fn going_around(&self) -> bool;
+}
+
+/// The cascade on an estimator's estimates; the trim is held until the first.
+struct CascadePilot<E> {
+    pilot: Autopilot,
+    command: Command,
+    estimator: E,
+    est: Option<Estimate>,
+    trim: Controls,
+}
+
+impl<E: FnMut(f64, &State, f64) -> Option<Estimate>> Pilot for CascadePilot<E> {
+    fn control(
+        &mut self,
+        t: f64,
+        state: &State,
+        va: f64,
+        dt: f64,
+    ) -> Result<(Controls, Option<Estimate>), SimError> {
+        if let Some(e) = (self.estimator)(t, state, va) {
+            self.est = Some(e);
+        }
+        let cmd = match &self.est {
+            Some(e) => self.pilot.update(e, &self.command, dt),
+            None => self.trim,
+        };
+        Ok((cmd, self.est))
+    }
+
+    fn going_around(&self) -> bool {
+        self.pilot.going_around()
+    }
+}
+
+/// The approach's command to the cascade: its glide path, airspeed and aiming point, and the
+/// touchdown's sink, m/s.
+pub fn command_of(ap: &Approach) -> Command {
+    Command {
+        elevation: ap.glide,
+        airspeed: ap.airspeed,
+        aim_m: ap.aim_m,
+        touchdown_sink_mps: 0.15,
+    }
+}
+
 /// Flies `ap` with `guidance`, the autopilot told whatever `estimator(time, state)` returns.
 /// `None` from the estimator holds the last estimate, propagated by nothing (the caller's
-/// estimator owns propagation).
+/// estimator owns propagation). `None` when the airframe cannot trim for the approach.
 pub fn fly(
     a: &Airframe,
     ap: &Approach,
     guidance: Guidance,
     gains: Gains,
-    mut estimator: impl FnMut(f64, &State, f64) -> Option<Estimate>,
+    estimator: impl FnMut(f64, &State, f64) -> Option<Estimate>,
 ) -> Option<Flight> {
-    let (mut s, trim_controls) = start(a, ap)?;
+    let (s, trim_controls) = start(a, ap)?;
     let trim_pitch = s.attitude.euler_angles().1;
-    let mut pilot = Autopilot::new(guidance, gains, trim_controls, trim_pitch);
-    let command = Command {
-        elevation: ap.glide,
-        airspeed: ap.airspeed,
-        aim_m: ap.aim_m,
-        touchdown_sink_mps: 0.15,
+    let mut pilot = CascadePilot {
+        pilot: Autopilot::new(guidance, gains, trim_controls, trim_pitch),
+        command: command_of(ap),
+        estimator,
+        est: None,
+        trim: trim_controls,
     };
+    fly_with(a, ap, &mut pilot).ok()
+}
+
+/// Flies `ap` with `pilot` at the approach's control rate: the flight model, actuators and wind
+/// as [`fly`] has them, whatever flies.
+///
+/// # Errors
+/// [`SimError::Invalid`] when the airframe cannot trim for the approach; the pilot's errors.
+pub fn fly_with(a: &Airframe, ap: &Approach, pilot: &mut dyn Pilot) -> Result<Flight, SimError> {
+    let (mut s, trim_controls) = start(a, ap).ok_or_else(|| SimError::Invalid {
+        reason: format!(
+            "the airframe cannot trim at {} m/s on a {:.1} deg path",
+            ap.airspeed,
+            ap.glide.to_degrees()
+        ),
+    })?;
     let mut wind = WindModel {
         steady_ned: ap.wind_ned,
         turbulence: Turbulence::new(ap.turbulence, ChaCha8Rng::seed_from_u64(ap.seed)),
@@ -203,8 +285,6 @@ pub fn fly(
     let act = Actuators::default();
     let dt = 1.0 / ap.control_hz;
     let mut surfaces = trim_controls;
-    // no estimate until the estimator has one: the trim is held meanwhile
-    let mut est: Option<Estimate> = None;
     let mut log = Vec::new();
     let mut gust = Wind {
         steady_ned: ap.wind_ned,
@@ -213,13 +293,7 @@ pub fn fly(
     let mut t = 0.0;
     while t < ap.max_time_s {
         let va = air_data(&s, &gust).airspeed;
-        if let Some(e) = estimator(t, &s, va) {
-            est = Some(e);
-        }
-        let cmd = match &est {
-            Some(e) => pilot.update(e, &command, dt),
-            None => trim_controls,
-        };
+        let (cmd, est) = pilot.control(t, &s, va, dt)?;
         surfaces = act.step(&surfaces, &cmd, dt);
         gust = wind.step(va, dt);
         s = rk4_step(a, &s, &surfaces, &gust, dt);
@@ -245,7 +319,7 @@ pub fn fly(
                 Outcome::Crash
             };
             let last = max_bank_before(&log, s.position.x, 100.0);
-            return Some(Flight {
+            return Ok(Flight {
                 outcome,
                 touchdown: Some(td),
                 max_abs_bank_last_100m_deg: last,
@@ -261,7 +335,7 @@ pub fn fly(
             break;
         }
     }
-    Some(Flight {
+    Ok(Flight {
         outcome: Outcome::GoAround,
         touchdown: None,
         max_abs_bank_last_100m_deg: f64::NAN,

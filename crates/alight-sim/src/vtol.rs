@@ -21,11 +21,13 @@ use alight_control::hover::{
     HoverController, HoverEstimate, HoverGains, LandingGuidance, LandingParams, LandingPhase,
     Vehicle,
 };
-use alight_detect::target::{Expected, TargetDetector, TargetParams};
+use alight_detect::target::bands::HeightBands;
+use alight_detect::target::{Expected, TargetParams};
 use alight_estimate::vtol::{TargetFix, TargetRelativeFilter};
 use alight_geometry::frames::Mount;
 use alight_geometry::target::Marker;
 use alight_geometry::Camera;
+use alight_image::GrayImage;
 use nalgebra::{Point2, UnitQuaternion, Vector3, Vector4};
 use rand_chacha::ChaCha8Rng;
 use std::collections::VecDeque;
@@ -153,54 +155,125 @@ fn micros(t_s: f64) -> i64 {
     (t_s * 1e6).round() as i64
 }
 
-/// Target detectors for bands of height, each expecting the T at heights within a factor of
-/// three: the detector's area filter and hover gates are tuned to an altitude range, and one
-/// range from the start height down to the last metre would be too wide for them.
-struct Bands {
-    bands: Vec<((f64, f64), TargetDetector)>,
+/// What the autopilot knows of the vehicle at a control tick, as a flight runtime beside it is
+/// told: its own attitude estimate and local position, not the truth's.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct AutopilotView {
+    /// Simulated time, seconds.
+    pub time_s: f64,
+    /// The autopilot's attitude estimate, world NED from body.
+    pub attitude: UnitQuaternion<f64>,
+    /// Body rates, rad/s.
+    pub rates: Vector3<f64>,
+    /// Local position, world NED, metres.
+    pub position_ned_m: Vector3<f64>,
+    /// Local velocity, world NED, m/s.
+    pub velocity_ned_mps: Vector3<f64>,
+    /// The relative filter's height above the landing point, metres.
+    pub height_m: f64,
 }
 
-impl Bands {
-    fn new(cam: &Camera, marker: &Marker, start_height_m: f64) -> Result<Self, SimError> {
-        let mut bands = Vec::new();
-        let mut lo = 0.4;
-        loop {
-            let hi = lo * 3.0;
-            let expected = Expected {
-                marker: marker.clone(),
-                altitude_m: (lo, hi),
+/// Where the VTOL loop's fixes of the T come from: the detector in this process
+/// ([`DetectorVision`]), or a flight runtime on the other side of a MAVLink link.
+pub trait TargetVision {
+    /// Every control tick, before that tick's frame if it has one.
+    ///
+    /// # Errors
+    /// [`SimError`] when the vision cannot go on (a link or a process gone).
+    fn tick(&mut self, view: &AutopilotView) -> Result<(), SimError>;
+    /// A frame of the downward camera ([`vtol_camera`]) exposed at `view.time_s`.
+    ///
+    /// # Errors
+    /// As [`Self::tick`].
+    fn frame(&mut self, img: &GrayImage, view: &AutopilotView) -> Result<(), SimError>;
+    /// Fixes that have reached the vehicle by `t_s`, appended to `out` in order of arrival; their
+    /// `capture_us` in simulated microseconds.
+    fn fixes(&mut self, t_s: f64, out: &mut Vec<TargetFix>);
+}
+
+/// The target detector in process: bands of height chosen by the filter's height, the landing
+/// point put in NED by the autopilot's attitude, each fix delivered after the scenario's latency.
+pub struct DetectorVision {
+    bands: HeightBands,
+    landing_point: Vector3<f64>,
+    latency_s: f64,
+    pending: VecDeque<(f64, TargetFix)>,
+}
+
+impl DetectorVision {
+    /// Detectors of the default T for `sc`'s heights (from 0.4 m up to its start) and latency.
+    ///
+    /// # Errors
+    /// [`SimError::Invalid`] when a detector cannot be set up.
+    pub fn new(sc: &VtolScenario) -> Result<Self, SimError> {
+        let marker = Marker::default_t();
+        let c = alight_geometry::polygon::centroid(&marker.outline).unwrap_or(Point2::origin());
+        let params = TargetParams {
+            expected: Expected {
+                marker,
+                altitude_m: (0.4, sc.start_height_m.max(0.4)),
                 max_tilt_deg: 25.0,
-            };
-            let p = TargetParams {
-                expected,
-                ..TargetParams::default()
-            };
-            let det = TargetDetector::new(cam, p).map_err(|e| SimError::Invalid {
-                reason: format!("vtol target detector: {e}"),
-            })?;
-            bands.push(((lo, hi), det));
-            if hi >= 1.2 * start_height_m {
-                break;
-            }
-            lo = hi / 1.5;
-        }
-        Ok(Bands { bands })
+            },
+            ..TargetParams::default()
+        };
+        let bands = HeightBands::new(&vtol_camera(), &params).map_err(|e| SimError::Invalid {
+            reason: format!("vtol target detector: {e}"),
+        })?;
+        Ok(DetectorVision {
+            bands,
+            landing_point: Vector3::new(c.x, c.y, 0.0),
+            latency_s: sc.latency_s,
+            pending: VecDeque::new(),
+        })
+    }
+}
+
+impl TargetVision for DetectorVision {
+    fn tick(&mut self, _view: &AutopilotView) -> Result<(), SimError> {
+        Ok(())
     }
 
-    /// The detector whose band is centred nearest `height_m` (geometrically).
-    fn for_height(&mut self, height_m: f64) -> &mut TargetDetector {
-        let h = height_m.max(0.1).ln();
-        let k = (0..self.bands.len())
-            .min_by(|&a, &b| {
-                let d = |i: usize| {
-                    let (lo, hi): (f64, f64) = self.bands[i].0;
-                    (h - 0.5 * (lo.ln() + hi.ln())).abs()
-                };
-                d(a).total_cmp(&d(b))
-            })
-            .unwrap_or(0);
-        &mut self.bands[k].1
+    fn frame(&mut self, img: &GrayImage, view: &AutopilotView) -> Result<(), SimError> {
+        let found = self
+            .bands
+            .for_height(view.height_m)
+            .detect(img)
+            .ok()
+            .and_then(|f| f.target);
+        // the fit's pose also when withheld for its mirror ambiguity: the two planar solutions
+        // differ in tilt, hardly in where the T is, and the attitude comes from the autopilot,
+        // not from vision
+        if let Some(pose) = found.as_ref().map(|tg| tg.fit.pose) {
+            let c_cam = pose.to_cam(&self.landing_point);
+            let world_from_cam =
+                view.attitude.to_rotation_matrix() * Mount::Downward.body_from_cam();
+            let fix = TargetFix {
+                capture_us: micros(view.time_s),
+                relative_ned_m: -(world_from_cam * c_cam),
+                sigma_m: fix_sigma_m(c_cam.norm()),
+            };
+            self.pending.push_back((view.time_s + self.latency_s, fix));
+        }
+        Ok(())
     }
+
+    fn fixes(&mut self, t_s: f64, out: &mut Vec<TargetFix>) {
+        while self
+            .pending
+            .front()
+            .is_some_and(|(at, _)| *at <= t_s + 1e-9)
+        {
+            if let Some((_, fix)) = self.pending.pop_front() {
+                out.push(fix);
+            }
+        }
+    }
+}
+
+/// A fix's standard deviation at `range_m` from the camera, metres: a centimetre, and 0.6% of the
+/// range (the detector's pose error grows with distance).
+pub fn fix_sigma_m(range_m: f64) -> f64 {
+    0.01 + 0.006 * range_m
 }
 
 /// The landing point (the T's area centroid) and the T in the scene.
@@ -228,8 +301,14 @@ fn small_rotation(rng: &mut ChaCha8Rng, sigma_rad: f64) -> UnitQuaternion<f64> {
 pub fn fly_vtol(
     sc: &VtolScenario,
     seed: u64,
-    mut on_time: impl FnMut(f64),
+    on_time: impl FnMut(f64),
 ) -> Result<VtolFlight, SimError> {
+    check(sc)?;
+    let mut vision = DetectorVision::new(sc)?;
+    fly_vtol_with(sc, seed, &mut vision, on_time)
+}
+
+fn check(sc: &VtolScenario) -> Result<(), SimError> {
     let ok = |v: f64| v.is_finite() && v > 0.0;
     if !(ok(sc.start_height_m)
         && ok(sc.camera_hz)
@@ -244,6 +323,21 @@ pub fn fly_vtol(
                 .to_string(),
         });
     }
+    Ok(())
+}
+
+/// Flies one VTOL landing from seed `seed` as [`fly_vtol`] does, its fixes from `vision`: the
+/// same scene, vehicle, air and estimator whatever makes the fixes.
+///
+/// # Errors
+/// [`SimError::Invalid`] when the scenario's numbers cannot be flown; `vision`'s errors.
+pub fn fly_vtol_with(
+    sc: &VtolScenario,
+    seed: u64,
+    vision: &mut dyn TargetVision,
+    mut on_time: impl FnMut(f64),
+) -> Result<VtolFlight, SimError> {
+    check(sc)?;
     let cam = vtol_camera();
     let marker = Marker::default_t();
     let options = TargetOptions {
@@ -274,8 +368,6 @@ pub fn fly_vtol(
     };
     let mut ctrl = HoverController::new(vehicle, sc.gains);
     let mut guide = LandingGuidance::new(sc.landing, sc.start_height_m, start_yaw);
-    let mut bands = Bands::new(&cam, &marker, sc.start_height_m)?;
-    let centroid = alight_geometry::polygon::centroid(&marker.outline).unwrap_or(Point2::origin());
     let mut sim_rng = frame_rng(seed, 1);
     let attitude_bias = small_rotation(&mut sim_rng, sc.attitude_error_deg.to_radians());
     let accel_bias = Vector3::new(gaussian(&mut sim_rng), gaussian(&mut sim_rng), 0.0) * 0.03;
@@ -286,7 +378,7 @@ pub fn fly_vtol(
     let mut filter = TargetRelativeFilter::new(Vector3::new(0.0, 0.0, -sc.start_height_m));
     let hold = filter.position();
     let mut have_fix = false;
-    let mut pending: VecDeque<(f64, TargetFix)> = VecDeque::new();
+    let mut arrived = Vec::new();
     let mut last_fix_time: Option<f64> = None;
     let dt = 1.0 / sc.control_hz;
     let frame_every = (sc.control_hz / sc.camera_hz).round().max(1.0) as usize;
@@ -309,7 +401,16 @@ pub fn fly_vtol(
             on_time(t);
         }
         let est_att = state.attitude * attitude_bias;
-        // the camera: a frame from the true state, a fix delivered after the latency
+        let view = AutopilotView {
+            time_s: t,
+            attitude: est_att,
+            rates: state.rates,
+            position_ned_m: state.position,
+            velocity_ned_mps: state.velocity,
+            height_m: -filter.position().z,
+        };
+        vision.tick(&view)?;
+        // the camera: a frame from the true state
         if step % frame_every == 0 {
             scene.pose = CameraPose {
                 position_m: state.position,
@@ -323,37 +424,23 @@ pub fn fly_vtol(
                 &mut render_rng,
             )?;
             stats.frames += 1;
-            let det = bands.for_height(-filter.position().z);
-            let found = det.detect(&img).ok().and_then(|f| f.target);
-            // the fit's pose also when withheld for its mirror ambiguity: the two planar
-            // solutions differ in tilt, hardly in where the T is, and the attitude comes from
-            // the autopilot, not from vision
-            if let Some(pose) = found.as_ref().map(|tg| tg.fit.pose) {
-                let c_cam = pose.to_cam(&Vector3::new(centroid.x, centroid.y, 0.0));
-                let world_from_cam_est =
-                    est_att.to_rotation_matrix() * Mount::Downward.body_from_cam();
-                let rel = -(world_from_cam_est * c_cam);
-                let range = c_cam.norm();
-                let truth_rel = state.position - landing;
-                fix_errors.push((rel - truth_rel).norm());
-                stats.fixes += 1;
-                pending.push_back((
-                    t + sc.latency_s,
-                    TargetFix {
-                        capture_us: micros(t),
-                        relative_ned_m: rel,
-                        sigma_m: 0.01 + 0.006 * range,
-                    },
-                ));
-            }
+            vision.frame(&img, &view)?;
         }
-        while pending.front().is_some_and(|(at, _)| *at <= t + 1e-9) {
-            let (_, fix) = pending.pop_front().expect("a pending fix");
+        arrived.clear();
+        vision.fixes(t, &mut arrived);
+        for fix in &arrived {
+            // scored against the truth at its capture time (ticks are logged one a step)
+            let k = (fix.capture_us as f64 * 1e-6 / dt).round() as usize;
+            let truth_rel = log
+                .get(k)
+                .map_or(state.position - landing, |tick: &VtolTick| tick.truth_rel);
+            fix_errors.push((fix.relative_ned_m - truth_rel).norm());
+            stats.fixes += 1;
             if !have_fix {
                 filter = TargetRelativeFilter::new(fix.relative_ned_m);
                 have_fix = true;
             } else {
-                filter.correct(&fix);
+                filter.correct(fix);
             }
             last_fix_time = Some(fix.capture_us as f64 * 1e-6);
         }

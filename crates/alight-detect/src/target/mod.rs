@@ -19,6 +19,7 @@
 //!      clearly better than any other; the pose is withheld when its mirror-image planar solution
 //!      fits about as well, since the data cannot tell them apart.
 
+pub mod bands;
 pub mod edges;
 pub mod outline;
 pub mod paper;
