@@ -217,6 +217,8 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
             "start_height_offset_m",
             "crosswind_mps",
             "camera_misalignment_deg",
+            "link_max_lag_ms",
+            "link_stale_ticks",
         ],
     )?;
     let count = |o: Outcome| count(&rows, o);

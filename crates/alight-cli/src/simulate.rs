@@ -314,6 +314,8 @@ impl Vision {
             Vision::Link(link) => {
                 let mut s = summary_of(f, &VisionStats::default(), seed, wall_s);
                 s["vision"] = serde_json::Value::Null;
+                s["link_max_lag_ms"] = json!(link.max_lag_ms);
+                s["link_stale_ticks"] = json!(link.stale_ticks);
                 s["link"] = json!(link);
                 s
             }
@@ -458,6 +460,14 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             .map_err(named);
     }
     let through = a.through_mavlink.then_some(Autopilot::from(a.autopilot));
+    // over the link the outer loops are alight fly's, with its own (default) gains
+    if through.is_some()
+        && (sc.autopilot.guidance != Guidance::Scheduled || sc.autopilot.gains != Gains::default())
+    {
+        return Err(named(anyhow::anyhow!(
+            "--through-mavlink: the outer loops are alight fly's, with its default gains and scheduled guidance; the scenario's [autopilot] would apply to the inner loops only"
+        )));
+    }
     check_finite("autopilot.gains", &sc.autopilot.gains).map_err(named)?;
     let ap = approach_of(&sc.approach, seed).map_err(named)?;
     let v = &sc.vision;

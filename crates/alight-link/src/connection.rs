@@ -82,6 +82,41 @@ mod tests {
     }
 
     #[test]
+    fn a_serial_port_carries_messages_both_ways() {
+        use mavlink::{write_v2_msg, MavlinkReader, MavlinkVersion};
+        use std::io::Write;
+        // a pseudo-terminal pair stands for the cable: the autopilot's end is the master
+        let master =
+            rustix::pty::openpt(rustix::pty::OpenptFlags::RDWR | rustix::pty::OpenptFlags::NOCTTY)
+                .unwrap();
+        rustix::pty::grantpt(&master).unwrap();
+        rustix::pty::unlockpt(&master).unwrap();
+        let name = rustix::pty::ptsname(&master, Vec::new()).unwrap();
+        let name = name.to_str().unwrap().to_string();
+        // raw bytes on the master side, as a serial line carries them
+        let mut t = rustix::termios::tcgetattr(&master).unwrap();
+        t.make_raw();
+        rustix::termios::tcsetattr(&master, rustix::termios::OptionalActions::Now, &t).unwrap();
+        let mut autopilot = std::fs::File::from(master);
+        let conn = open(&format!("serial:{name}:921600")).unwrap();
+        let mut bytes = Vec::new();
+        write_v2_msg(&mut bytes, header(1, 5), &heartbeat()).unwrap();
+        autopilot.write_all(&bytes).unwrap();
+        let (h, m) = conn.recv().unwrap();
+        assert_eq!((h.system_id, h.sequence), (1, 5));
+        assert!(matches!(m, MavMessage::HEARTBEAT(_)));
+        conn.send(&header(1, 9), &heartbeat()).unwrap();
+        let mut reader = MavlinkReader::new(autopilot);
+        let (h, m): (_, MavMessage) = reader.read_message(MavlinkVersion::V2).unwrap();
+        // the connection numbers its own messages; the ids are ours
+        assert_eq!(
+            (h.system_id, h.component_id),
+            (1, crate::heartbeat::COMPONENT_ID)
+        );
+        assert!(matches!(m, MavMessage::HEARTBEAT(_)));
+    }
+
+    #[test]
     fn a_malformed_address_is_an_error() {
         for bad in [
             "udpout:nowhere",
