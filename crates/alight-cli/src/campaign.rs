@@ -4,6 +4,7 @@
 //! parallel (rayon).
 
 use crate::simulate::{fly_once, fly_once_through, summary_of, Setup, Vision};
+use crate::through_mavlink::FlyLogs;
 use alight_link::landing_target::Autopilot;
 use alight_sim::landing::{Approach, Outcome};
 use anyhow::{Context, Result};
@@ -181,7 +182,15 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
             }
             Some(autopilot) => {
                 let dir = out.join("link").join(format!("run-{i}"));
-                match fly_once_through(&setup, &ap, run_seed, autopilot, &dir, false, |_| {}) {
+                match fly_once_through(
+                    &setup,
+                    &ap,
+                    run_seed,
+                    autopilot,
+                    &dir,
+                    FlyLogs::Skip,
+                    |_| {},
+                ) {
                     Ok((f, link, _, wall_s)) => Vision::Link(link).summary(&f, run_seed, wall_s),
                     Err(e) => link_error_row(i, run_seed, &e),
                 }

@@ -4,7 +4,7 @@
 //! Writes the log (CSV and JSON Lines), `summary.json`, annotated frames and `report.html`.
 
 use crate::report;
-use crate::through_mavlink::{LinkCamera, LinkPilot, LinkStats};
+use crate::through_mavlink::{FlyLogs, LinkCamera, LinkPilot, LinkStats};
 use alight_control::cascade::{Gains, Guidance};
 use alight_detect::runway::RunwayParams;
 use alight_estimate::runway_nav::RunwayNavParams;
@@ -354,14 +354,14 @@ impl<P: Pilot, F: FnMut(f64)> Pilot for Progress<'_, P, F> {
 
 /// One flight closed over MAVLink: `alight fly --mode fixed-wing --control` beside the simulated
 /// aircraft playing `autopilot` (see [`crate::through_mavlink`]); the same scene, camera
-/// misalignment and sensor noise as [`fly_once`]. Its files go to `dir`, its logs too with `log`.
+/// misalignment and sensor noise as [`fly_once`]. Its files go to `dir` (with [`FlyLogs::Keep`] its logs too).
 pub fn fly_once_through(
     s: &Setup,
     ap: &Approach,
     seed: u64,
     autopilot: Autopilot,
     dir: &Path,
-    log: bool,
+    logs: FlyLogs,
     on_time: impl FnMut(f64),
 ) -> Result<(Flight, LinkStats, Scene, f64)> {
     let (trimmed, scene) = trim_and_scene(s, ap, seed)?;
@@ -389,7 +389,7 @@ pub fn fly_once_through(
         cam,
         frame_rng(seed, 1),
         dir,
-        log,
+        logs,
     )?;
     let wall = std::time::Instant::now();
     let flight = fly_with(
@@ -530,7 +530,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         Some(autopilot) => {
             let dir = a.out.join("link");
             let (flight, link, scene, wall_s) =
-                fly_once_through(&setup, &ap, seed, autopilot, &dir, true, on_time)?;
+                fly_once_through(&setup, &ap, seed, autopilot, &dir, FlyLogs::Keep, on_time)?;
             (flight, Vision::Link(link), scene, wall_s)
         }
     };

@@ -3,7 +3,7 @@
 
 use crate::report::{chart, page, Series};
 use crate::target::{draw, Outcome as TargetOutcome, TargetDetectors};
-use crate::through_mavlink::{LinkStats, LinkVision};
+use crate::through_mavlink::{FlyLogs, LinkStats, LinkVision};
 use alight_control::hover::{HoverGains, LandingParams};
 use alight_geometry::frames::Mount;
 use alight_geometry::target::Marker;
@@ -63,19 +63,19 @@ pub enum Vision {
 }
 
 /// One flight, its fixes from `vision`; a link flight's files (camera, `alight fly`'s stderr and,
-/// with `log`, its logs) go to `dir`.
+/// with [`FlyLogs::Keep`] its logs) go to `dir`.
 fn fly_one(
     sc: &VtolScenario,
     seed: u64,
     vision: Vision,
     dir: &Path,
-    log: bool,
+    logs: FlyLogs,
     on_time: impl FnMut(f64),
 ) -> Result<(VtolFlight, Option<LinkStats>)> {
     match vision {
         Vision::InProcess => Ok((fly_vtol(sc, seed, on_time)?, None)),
         Vision::Link(autopilot) => {
-            let mut link = LinkVision::start(autopilot, sc, dir, log)?;
+            let mut link = LinkVision::start(autopilot, sc, dir, logs)?;
             let flight = fly_vtol_with(sc, seed, &mut link, on_time);
             // the runtime is finished whatever the flight did, so that none is left behind
             let stats = link.finish();
@@ -167,7 +167,7 @@ pub fn run(
     );
     bar.set_message("simulate vtol");
     let wall = std::time::Instant::now();
-    let (flight, link) = fly_one(&sc, seed, vision, &out.join("link"), true, |t| {
+    let (flight, link) = fly_one(&sc, seed, vision, &out.join("link"), FlyLogs::Keep, |t| {
         bar.set_position(t as u64)
     })?;
     let wall_s = wall.elapsed().as_secs_f64();
@@ -452,7 +452,7 @@ fn campaign(
         };
         let t0 = std::time::Instant::now();
         let dir = out.join("link").join(format!("run-{i}"));
-        let (f, link) = match fly_one(&sc, run_seed, vision, &dir, false, |_| {}) {
+        let (f, link) = match fly_one(&sc, run_seed, vision, &dir, FlyLogs::Skip, |_| {}) {
             Ok(flown) => flown,
             Err(e) if vision != Vision::InProcess => {
                 bar.inc(1);

@@ -49,6 +49,16 @@ use std::sync::mpsc;
 use std::sync::Arc;
 use std::time::Duration;
 
+/// Whether `alight fly`'s own logs (`--log`: every frame and message) are kept beside its
+/// stderr: for one flight, not for each of a campaign's.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FlyLogs {
+    /// Kept, in `DIR/fly/`.
+    Keep,
+    /// Not written.
+    Skip,
+}
+
 /// What the link carried in one flight.
 #[derive(Clone, Copy, Debug, Default, serde::Serialize)]
 pub struct LinkStats {
@@ -129,7 +139,7 @@ struct Link {
 
 impl Link {
     /// Starts `alight fly` with `args` (its video standard input, its MAVLink a loopback UDP
-    /// port of ours, its stderr and, with `log`, its logs in `dir`) and waits for its first
+    /// port of ours, its stderr and, with [`FlyLogs::Keep`], its logs in `dir`) and waits for its first
     /// HEARTBEAT (at most 10 s).
     fn start(
         autopilot: Autopilot,
@@ -138,7 +148,7 @@ impl Link {
         cam: &Camera,
         fps: u32,
         dir: &Path,
-        log: bool,
+        logs: FlyLogs,
     ) -> Result<Link> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create", dir.display()))?;
@@ -158,7 +168,7 @@ impl Link {
             .arg(&camera_file)
             .args(["--mavlink", &format!("udpout:127.0.0.1:{port}")])
             .args(["--autopilot", autopilot_arg(autopilot)]);
-        if log {
+        if logs == FlyLogs::Keep {
             cmd.arg("--log").arg(dir.join("fly"));
         }
         let mut child = cmd
@@ -414,7 +424,7 @@ pub struct LinkVision {
 
 impl LinkVision {
     /// Starts `alight fly --mode vtol` for `autopilot` beside the scenario's vehicle; its files go
-    /// to `dir` (its logs too with `log`).
+    /// to `dir` (its logs too with [`FlyLogs::Keep`]).
     ///
     /// # Errors
     /// When the socket, the camera file or the process cannot be made, or `alight fly` does not
@@ -423,7 +433,7 @@ impl LinkVision {
         autopilot: Autopilot,
         sc: &VtolScenario,
         dir: &Path,
-        log: bool,
+        logs: FlyLogs,
     ) -> Result<LinkVision> {
         let args: Vec<String> = [
             "--mode",
@@ -444,7 +454,7 @@ impl LinkVision {
             &vtol_camera(),
             fps,
             dir,
-            log,
+            logs,
         )?;
         Ok(LinkVision {
             link,
@@ -611,7 +621,7 @@ impl LinkPilot {
         cam: LinkCamera,
         rng: ChaCha8Rng,
         dir: &Path,
-        log: bool,
+        logs: FlyLogs,
     ) -> Result<LinkPilot> {
         RunwayThreshold::parse(THRESHOLD).map_err(|e| anyhow::anyhow!(e))?;
         let args: Vec<String> = [
@@ -644,7 +654,7 @@ impl LinkPilot {
             &cam.camera,
             fps,
             dir,
-            log,
+            logs,
         )?;
         Ok(LinkPilot {
             link,
