@@ -601,6 +601,8 @@ pub struct LinkPilot {
     next_hud_s: f64,
     next_position_s: f64,
     next_origin_s: f64,
+    /// Where the runway frame's origin is on the earth (the local frame's origin).
+    threshold: RunwayThreshold,
 }
 
 impl LinkPilot {
@@ -623,7 +625,7 @@ impl LinkPilot {
         dir: &Path,
         logs: FlyLogs,
     ) -> Result<LinkPilot> {
-        RunwayThreshold::parse(THRESHOLD).map_err(|e| anyhow::anyhow!(e))?;
+        let threshold = RunwayThreshold::parse(THRESHOLD).map_err(|e| anyhow::anyhow!(e))?;
         let args: Vec<String> = [
             "--mode".to_string(),
             "fixed-wing".to_string(),
@@ -672,6 +674,7 @@ impl LinkPilot {
             next_hud_s: 0.0,
             next_position_s: 0.0,
             next_origin_s: 0.0,
+            threshold,
         })
     }
 
@@ -721,16 +724,14 @@ impl LinkPilot {
             self.next_position_s += 0.2;
         }
         if t >= self.next_origin_s {
-            let th = RunwayThreshold::parse(THRESHOLD).ok();
-            if let Some(th) = th {
-                self.link
-                    .send(&MavMessage::GPS_GLOBAL_ORIGIN(GPS_GLOBAL_ORIGIN_DATA {
-                        latitude: (th.at.lat_deg * 1e7).round() as i32,
-                        longitude: (th.at.lon_deg * 1e7).round() as i32,
-                        altitude: (th.at.alt_m * 1e3).round() as i32,
-                        time_usec: micros(t) as u64,
-                    }));
-            }
+            let at = self.threshold.at;
+            self.link
+                .send(&MavMessage::GPS_GLOBAL_ORIGIN(GPS_GLOBAL_ORIGIN_DATA {
+                    latitude: (at.lat_deg * 1e7).round() as i32,
+                    longitude: (at.lon_deg * 1e7).round() as i32,
+                    altitude: (at.alt_m * 1e3).round() as i32,
+                    time_usec: micros(t) as u64,
+                }));
             self.next_origin_s += 1.0;
         }
     }
