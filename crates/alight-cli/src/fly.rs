@@ -147,7 +147,7 @@ pub struct FlyArgs {
 
 /// Our monotonic clock, microseconds: CLOCK_MONOTONIC, the clock other processes on this
 /// machine (pymavlink's `time.monotonic`) read too.
-fn now_us() -> i64 {
+pub fn now_us() -> i64 {
     let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
     t.tv_sec * 1_000_000 + t.tv_nsec / 1_000
 }

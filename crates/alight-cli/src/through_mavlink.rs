@@ -15,6 +15,7 @@
 //! first says HEARTBEAT); a frame exposed at simulated time `t` is stamped with the monotonic time
 //! the run started plus `t`.
 
+use crate::fly::now_us;
 use alight_control::cascade::{AttitudeTarget, Autopilot as Cascade, Estimate, Gains, Guidance};
 use alight_control::Controls;
 use alight_estimate::vtol::TargetFix;
@@ -38,7 +39,7 @@ use alight_sim::scenario::{shoot_rays, Scene};
 use alight_sim::sensor::gaussian;
 use alight_sim::vision_nav::camera_pose_misaligned;
 use alight_sim::vtol::{fix_sigma_m, vtol_camera, AutopilotView, TargetVision, VtolScenario};
-use alight_sim::SimError;
+use alight_sim::{micros, SimError};
 use anyhow::{bail, Context, Result};
 use nalgebra::{UnitQuaternion, Vector3};
 use rand_chacha::ChaCha8Rng;
@@ -94,15 +95,6 @@ pub const MAX_LAG_S: f64 = 1.0;
 
 /// An attitude target older than this is not flown, seconds.
 pub const TARGET_TIMEOUT_S: f64 = 0.5;
-
-fn now_us() -> i64 {
-    let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
-    t.tv_sec * 1_000_000 + t.tv_nsec / 1_000
-}
-
-fn micros(t_s: f64) -> i64 {
-    (t_s * 1e6).round() as i64
-}
 
 fn link_error(reason: String) -> SimError {
     SimError::Invalid { reason }

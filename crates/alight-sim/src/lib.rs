@@ -27,6 +27,11 @@ pub mod vtol;
 pub mod wind;
 pub mod world;
 
+/// A simulated time, seconds, in the estimators' microseconds (their fixes' `capture_us`).
+pub fn micros(t_s: f64) -> i64 {
+    (t_s * 1e6).round() as i64
+}
+
 /// What went wrong while making a scene.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {

@@ -8,6 +8,7 @@
 //! (`alight_estimate::runway_nav`) is fed those readings and fixes alone, as on an aircraft.
 
 use crate::fixed_wing::State;
+use crate::micros;
 use crate::render::{CameraPose, Rays};
 use crate::scenario::{shoot_rays, shoot_rays_rows, Scene};
 use crate::sensor::gaussian;
@@ -78,11 +79,6 @@ impl Pending {
             Pending::Runway(t, _) | Pending::Horizon(t, _) => *t,
         }
     }
-}
-
-/// A time of the loop, seconds, in the estimator's microseconds.
-fn micros(t_s: f64) -> i64 {
-    (t_s * 1e6).round() as i64
 }
 
 /// The forward camera's pose for an aircraft state (camera at the centre of gravity).

@@ -16,7 +16,7 @@ use crate::scenario::{frame_rng, shoot, target_scene, Scene, TargetOptions};
 use crate::sensor::gaussian;
 use crate::surface::Ground;
 use crate::wind::{Dryden, Turbulence};
-use crate::SimError;
+use crate::{micros, SimError};
 use alight_control::hover::{
     HoverController, HoverEstimate, HoverGains, LandingGuidance, LandingParams, LandingPhase,
     Vehicle,
@@ -149,11 +149,6 @@ pub struct VtolFlight {
 
 /// Noise of the autopilot's velocity, m/s.
 const VELOCITY_SIGMA: f64 = 0.1;
-
-/// A time of the loop, seconds, in the estimator's microseconds.
-fn micros(t_s: f64) -> i64 {
-    (t_s * 1e6).round() as i64
-}
 
 /// What the autopilot knows of the vehicle at a control tick, as a flight runtime beside it is
 /// told: its own attitude estimate and local position, not the truth's.
