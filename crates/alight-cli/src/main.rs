@@ -15,6 +15,7 @@ mod marker_file;
 mod need;
 mod overlay;
 mod render;
+mod render_flightgear;
 mod report;
 mod runway;
 mod simulate;

@@ -48,6 +48,14 @@ pub enum SurfaceArg {
     Mixed,
 }
 
+#[derive(Clone, Copy, Debug, ValueEnum)]
+pub enum WorldArg {
+    /// alight's own renderer.
+    Builtin,
+    /// FlightGear's rendered view.
+    Flightgear,
+}
+
 #[derive(Args, Debug)]
 pub struct RenderArgs {
     /// What to render.
@@ -123,6 +131,12 @@ pub struct RenderArgs {
     /// Target: camera altitude range, metres, as MIN,MAX.
     #[arg(long, default_value = "2,5")]
     altitude_range_m: String,
+    /// Whose world draws the frames: alight's own renderer, or FlightGear's view of its scenery
+    /// (runway approaches only; FlightGear, Xvfb and dbus installed).
+    #[arg(long, value_enum, default_value = "builtin")]
+    world: WorldArg,
+    #[command(flatten)]
+    flightgear: crate::render_flightgear::FlightGearArgs,
     /// Target: the marker painted, a marker file or `t` (default) or `h` (written to
     /// `marker.toml` beside the frames).
     #[arg(long, default_value = "t")]
@@ -163,6 +177,23 @@ fn check_fraction(v: f64, what: &str) -> Result<()> {
 }
 
 pub fn run(a: &RenderArgs) -> Result<()> {
+    if matches!(a.world, WorldArg::Flightgear) {
+        if !matches!(a.kind, Kind::Runway) {
+            bail!("--world flightgear renders runway approaches only");
+        }
+        let camera = match &a.camera {
+            Some(p) => camera_file::read(p)?,
+            None => Camera::from_hfov(640, 480, 50.0)?,
+        };
+        return crate::render_flightgear::render_runways(
+            &a.flightgear,
+            &camera,
+            a.count,
+            a.seed,
+            &a.out,
+            a.overlay,
+        );
+    }
     let camera = match &a.camera {
         Some(p) => camera_file::read(p)?,
         None => default_camera(a.kind)?,
@@ -338,7 +369,7 @@ fn pair(v: &serde_json::Value) -> Option<[f64; 2]> {
 }
 
 /// Draws whatever a truth record holds: horizon line, runway corners and edges, T outline.
-fn draw_truth(img: &mut image::RgbImage, t: &serde_json::Value) {
+pub(crate) fn draw_truth(img: &mut image::RgbImage, t: &serde_json::Value) {
     if let (Some(a), Some(b)) = (pair(&t["line"]["p0"]), pair(&t["line"]["p1"])) {
         overlay::segment(img, a, b, overlay::GREEN);
     }

@@ -8,6 +8,7 @@ pub mod camera;
 pub mod error;
 pub mod fit;
 pub mod frames;
+pub mod geodesy;
 pub mod horizon;
 pub mod lens;
 pub mod line;

@@ -11,6 +11,7 @@
 #![deny(missing_docs)]
 
 pub mod fixed_wing;
+pub mod flightgear;
 pub mod landing;
 pub mod marker;
 pub mod multirotor;

@@ -724,6 +724,33 @@ pub fn runway_sequence_scene(
     runway_scene_in(camera, o, &mut world_rng, Some((rng, step)), frame)
 }
 
+/// An approach's start drawn from `o`'s ranges: distance (metres), glide angle (radians),
+/// lateral offset (metres) and the attitude the sensor reports.
+fn draw_approach(o: &RunwayOptions, rng: &mut ChaCha8Rng) -> (f64, f64, f64, Euler) {
+    let dist0 = uni(rng, o.distance_m.0, o.distance_m.1);
+    let glide = uni(rng, o.glide_deg.0, o.glide_deg.1).to_radians();
+    let lateral0 = uni(rng, -o.lateral_fraction, o.lateral_fraction) * dist0;
+    let prior = Euler {
+        roll: uni(rng, -o.max_roll_deg, o.max_roll_deg).to_radians(),
+        pitch: uni(rng, o.pitch_deg.0, o.pitch_deg.1).to_radians(),
+        yaw: uni(rng, -o.max_heading_deg, o.max_heading_deg).to_radians(),
+    };
+    (dist0, glide, lateral0, prior)
+}
+
+/// A forward camera's pose on an approach drawn from `o`'s ranges (the runway frame), with the
+/// attitude it was drawn at and the attitude sensor's report (vibrated from it unless the
+/// sensor is clean): the frames of another renderer's approach set.
+pub fn approach_pose(o: &RunwayOptions, rng: &mut ChaCha8Rng) -> (CameraPose, ApproachAttitude) {
+    let (dist, glide, lateral, prior) = draw_approach(o, rng);
+    let att = vibrate(rng, &prior, o.sensor.clean);
+    let pose = CameraPose {
+        position_m: Vector3::new(-dist, lateral, -dist * glide.tan()),
+        world_from_cam: world_from_cam(&att, &Mount::Forward),
+    };
+    (pose, ApproachAttitude { att, prior })
+}
+
 fn runway_scene_in(
     camera: &Camera,
     o: &RunwayOptions,
@@ -732,14 +759,7 @@ fn runway_scene_in(
     frame: &str,
 ) -> (Scene, RunwayTruth) {
     let mut sensor = sample_sensor(rng, &o.sensor);
-    let dist0 = uni(rng, o.distance_m.0, o.distance_m.1);
-    let glide = uni(rng, o.glide_deg.0, o.glide_deg.1).to_radians();
-    let lateral0 = uni(rng, -o.lateral_fraction, o.lateral_fraction) * dist0;
-    let mut prior = Euler {
-        roll: uni(rng, -o.max_roll_deg, o.max_roll_deg).to_radians(),
-        pitch: uni(rng, o.pitch_deg.0, o.pitch_deg.1).to_radians(),
-        yaw: uni(rng, -o.max_heading_deg, o.max_heading_deg).to_radians(),
-    };
+    let (dist0, glide, lateral0, mut prior) = draw_approach(o, rng);
     let paved = rng.random::<f64>() >= o.no_runway_fraction;
     let (dist, att) = match sequence {
         None => (dist0, vibrate(rng, &prior, o.sensor.clean)),
@@ -804,12 +824,53 @@ fn runway_scene_in(
         seed: rng.random(),
     };
     let (w2, l) = (o.width_m / 2.0, o.length_m);
-    let corners_ne = [(0.0, -w2), (0.0, w2), (l, w2), (l, -w2)];
+    let corners = [(0.0, -w2), (0.0, w2), (l, w2), (l, -w2)].map(|(n, e)| surface_point(n, e));
+    let truth = runway_truth(
+        camera,
+        &pose,
+        &ApproachAttitude { att, prior },
+        &corners,
+        (o.width_m, o.length_m),
+        paved,
+        frame,
+    );
+    let scene = Scene {
+        world,
+        pose,
+        sensor,
+    };
+    (scene, truth)
+}
+
+/// The attitude of an approach frame: the vehicle's, and what its attitude sensor reports
+/// (before vibration).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ApproachAttitude {
+    /// The vehicle's attitude.
+    pub att: Euler,
+    /// The attitude sensor's report.
+    pub prior: Euler,
+}
+
+/// The truth of a runway frame seen from `pose` (world frame = runway frame) through `camera`:
+/// the corners (threshold_left, threshold_right, far_right, far_left, metres in the runway
+/// frame, on the ground as the world has it) projected, the edges, the vanishing point and the
+/// pose's angles. `size_m` is the runway's (width, length).
+pub fn runway_truth(
+    camera: &Camera,
+    pose: &CameraPose,
+    attitude: &ApproachAttitude,
+    corners: &[Vector3<f64>; 4],
+    size_m: (f64, f64),
+    paved: bool,
+    frame: &str,
+) -> RunwayTruth {
+    let (att, prior) = (attitude.att, attitude.prior);
     let mut corners_px = [[f64::NAN; 2]; 4];
     let mut in_view = [false; 4];
     let mut pts = [None; 4];
-    for (k, (n, e)) in corners_ne.iter().enumerate() {
-        if let Some(p) = pose.project(camera, &surface_point(*n, *e)) {
+    for (k, c) in corners.iter().enumerate() {
+        if let Some(p) = pose.project(camera, c) {
             corners_px[k] = px(&p);
             in_view[k] = camera.contains(&p);
             pts[k] = Some(p);
@@ -820,13 +881,15 @@ fn runway_scene_in(
             .and_then(|(a, b)| Line2::through(a, b))
             .and_then(|l| LineJson::clipped(&l, camera.width, camera.height))
     };
-    let cam_from_world = wfc.inverse();
+    let cam_from_world = pose.world_from_cam.inverse();
     let axis = cam_from_world * Vector3::x();
     let vanishing_point_px = (axis.z > 1e-9)
         .then(|| camera.project(&axis))
         .flatten()
         .map(|p| px(&p));
-    let truth = RunwayTruth {
+    let position = pose.position_m;
+    let (dist, lateral, height) = (-position.x, position.y, -position.z);
+    RunwayTruth {
         frame: frame.to_string(),
         present: paved && in_view[0] && in_view[1],
         paved,
@@ -847,17 +910,9 @@ fn runway_scene_in(
         prior_pitch_deg: prior.pitch.to_degrees(),
         r_cam_from_runway: rows(cam_from_world.matrix()),
         t_cam_m: vec3(&(cam_from_world * -position)),
-        runway_width_m: o.width_m,
-        runway_length_m: o.length_m,
-    };
-    (
-        Scene {
-            world,
-            pose,
-            sensor,
-        },
-        truth,
-    )
+        runway_width_m: size_m.0,
+        runway_length_m: size_m.1,
+    }
 }
 
 /// Options of a landing-target set; defaults follow the target issue's ranges.

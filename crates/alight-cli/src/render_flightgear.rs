@@ -1,0 +1,185 @@
+//! `alight render runway --world flightgear`: approach frames rendered by FlightGear from
+//! poses alight draws, with the same `truth.jsonl` fields as the built-in renderer (the runway's
+//! corners from FlightGear's airport data on its scenery's heights), so that `alight eval
+//! runway` scores the detectors on imagery this project did not draw.
+
+use crate::camera_file;
+use alight_geometry::Camera;
+use alight_sim::flightgear::session::{FlightGear, ViewParams};
+use alight_sim::flightgear::{airport, elevation, placement, Runway};
+use alight_sim::scenario::{approach_pose, frame_rng, runway_truth, RunwayOptions, SensorChoice};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// What a FlightGear world needs beside the render's own options.
+#[derive(Args, Debug, Clone)]
+pub struct FlightGearArgs {
+    /// FlightGear: a runway as AIRPORT:RUNWAY (repeat for several; frames go to each in turn).
+    #[arg(long = "runway", default_value = "PHNL:26R")]
+    pub runways: Vec<String>,
+    /// FlightGear: its data folder (default $FG_ROOT, else Debian's /usr/share/games/flightgear).
+    #[arg(long)]
+    pub fg_root: Option<PathBuf>,
+    /// FlightGear: visibility, metres.
+    #[arg(long, default_value_t = 20_000.0)]
+    pub visibility_m: f64,
+    /// FlightGear: date and time UTC as yyyy:mm:dd:hh:mm:ss (the sun's place).
+    #[arg(long, default_value = "2025:06:21:22:00:00")]
+    pub date_gmt: String,
+}
+
+impl FlightGearArgs {
+    /// FlightGear's data folder.
+    pub fn fg_root(&self) -> PathBuf {
+        self.fg_root
+            .clone()
+            .or_else(|| std::env::var_os("FG_ROOT").map(PathBuf::from))
+            .unwrap_or_else(|| PathBuf::from("/usr/share/games/flightgear"))
+    }
+
+    /// The runways named, placed on FlightGear's scenery.
+    pub fn runways(&self) -> Result<Vec<Runway>> {
+        let root = self.fg_root();
+        let apt = root.join("Airports/apt.dat.gz");
+        let mut out = Vec::new();
+        for spec in &self.runways {
+            let Some((icao, ident)) = spec.split_once(':') else {
+                bail!("--runway {spec:?}: expected AIRPORT:RUNWAY, e.g. PHNL:26R");
+            };
+            let end =
+                airport::runway(&apt, icao, ident).with_context(|| format!("--runway {spec}"))?;
+            let h = elevation::scenery_heights(&root, &[end.threshold, end.far_end])
+                .with_context(|| format!("--runway {spec}: the scenery's heights"))?;
+            out.push(Runway::new(end, h[0], h[1]));
+        }
+        Ok(out)
+    }
+}
+
+/// A camera FlightGear can render: square pixels, centred, no distortion (its view is a
+/// symmetric frustum).
+fn check_camera(c: &Camera) -> Result<f64> {
+    let centred = (c.cx - (c.width as f64 - 1.0) / 2.0).abs() < 1e-6
+        && (c.cy - (c.height as f64 - 1.0) / 2.0).abs() < 1e-6;
+    if (c.fx - c.fy).abs() > 1e-9 * c.fx || !centred || !c.dist.is_zero() {
+        bail!("FlightGear renders square-pixel, centred pinhole views: give hfov_deg in the camera file");
+    }
+    Ok((2.0 * ((c.width as f64 / 2.0) / c.fx).atan()).to_degrees())
+}
+
+/// Renders `count` frames of approaches to `fg`'s runways into `out`, as `alight render runway`
+/// does for its own world.
+pub fn render_runways(
+    fg: &FlightGearArgs,
+    camera: &Camera,
+    count: u64,
+    seed: u64,
+    out: &Path,
+    overlay: bool,
+) -> Result<()> {
+    let hfov_deg = check_camera(camera)?;
+    if !(fg.visibility_m.is_finite() && fg.visibility_m > 0.0) {
+        bail!(
+            "--visibility-m {}: must be a positive distance",
+            fg.visibility_m
+        );
+    }
+    let runways = fg.runways()?;
+    std::fs::create_dir_all(out)
+        .with_context(|| format!("{}: cannot create output folder", out.display()))?;
+    camera_file::write(camera, &out.join("camera.toml"))?;
+    if overlay {
+        std::fs::create_dir_all(out.join("overlay"))
+            .with_context(|| format!("{}: cannot create overlay folder", out.display()))?;
+    }
+    let truth_path = out.join("truth.jsonl");
+    let mut truth_file = std::io::BufWriter::new(
+        std::fs::File::create(&truth_path)
+            .with_context(|| format!("{}: cannot create", truth_path.display()))?,
+    );
+    let mut view = ViewParams::new(fg.fg_root(), camera.width, camera.height, hfov_deg);
+    view.visibility_m = fg.visibility_m;
+    view.date_gmt = fg.date_gmt.clone();
+    let work = out.join("flightgear");
+    // every frame's pose first: a runway's frames are rendered together, FlightGear moved there
+    // once
+    let mut plan: Vec<(usize, u64)> = (0..count)
+        .map(|i| ((i as usize) % runways.len(), i))
+        .collect();
+    plan.sort_by_key(|&(r, i)| (r, i));
+    let bar = ProgressBar::new(count);
+    bar.set_style(
+        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar.set_message("render runway (FlightGear)");
+    let mut session: Option<FlightGear> = None;
+    let mut current = usize::MAX;
+    for (r, i) in plan {
+        let rw = &runways[r];
+        let o = RunwayOptions {
+            width_m: rw.end.width_m,
+            length_m: rw.length_m(),
+            sensor: SensorChoice {
+                clean: true,
+                ..SensorChoice::default()
+            },
+            ..RunwayOptions::default()
+        };
+        let name = format!("{i:04}.png");
+        let mut rng = frame_rng(seed, i);
+        let (pose, attitude) = approach_pose(&o, &mut rng);
+        let at = placement(&rw.frame, &pose);
+        let fresh = current != r;
+        current = r;
+        let frame = match session.as_mut() {
+            Some(s) if !fresh => s.shoot(&at)?,
+            Some(s) => {
+                s.settle(&at)?;
+                s.shoot(&at)?
+            }
+            None => {
+                bar.set_message("starting FlightGear");
+                let mut s = FlightGear::start(&view, &work, &at)?;
+                bar.set_message("render runway (FlightGear)");
+                let f = s.shoot(&at)?;
+                session = Some(s);
+                f
+            }
+        };
+        let truth = runway_truth(
+            camera,
+            &pose,
+            &attitude,
+            &rw.corners_m(),
+            (o.width_m, o.length_m),
+            true,
+            &name,
+        );
+        let mut v = serde_json::to_value(truth)?;
+        v["world"] = "flightgear".into();
+        v["airport"] = rw.end.airport.clone().into();
+        v["runway"] = rw.end.ident.clone().into();
+        if overlay {
+            let mut drawn = frame.clone();
+            crate::render::draw_truth(&mut drawn, &v);
+            crate::overlay::save(&drawn, &out.join("overlay"), &name)?;
+        }
+        alight_image::io::write_png(frame, &out.join(&name))?;
+        // written as each frame comes (grouped by runway): a long set stopped part-way keeps
+        // what it has
+        writeln!(truth_file, "{}", serde_json::to_string(&v)?).context("truth.jsonl")?;
+        truth_file.flush().context("truth.jsonl")?;
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    drop(session);
+    eprintln!(
+        "alight: wrote {count} FlightGear frames, camera.toml and truth.jsonl to {}",
+        out.display()
+    );
+    Ok(())
+}
