@@ -185,14 +185,22 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             Some(p) => camera_file::read(p)?,
             None => Camera::from_hfov(640, 480, 50.0)?,
         };
+        let camera_name = a
+            .camera
+            .as_ref()
+            .map_or("the default camera".into(), |p| p.display().to_string());
         return crate::render_flightgear::render_runways(
             &a.flightgear,
             &camera,
+            &camera_name,
             a.count,
             a.seed,
             &a.out,
             a.overlay,
         );
+    }
+    if a.flightgear.any_given() {
+        bail!("--runway, --fg-root, --visibility-m and --date-gmt are FlightGear's: add --world flightgear");
     }
     let camera = match &a.camera {
         Some(p) => camera_file::read(p)?,

@@ -17,21 +17,31 @@ use std::path::{Path, PathBuf};
 /// What a FlightGear world needs beside the render's own options.
 #[derive(Args, Debug, Clone)]
 pub struct FlightGearArgs {
-    /// FlightGear: a runway as AIRPORT:RUNWAY (repeat for several; frames go to each in turn).
-    #[arg(long = "runway", default_value = "PHNL:26R")]
+    /// FlightGear: a runway as AIRPORT:RUNWAY (repeat for several; frames go to each in turn;
+    /// default PHNL:26R).
+    #[arg(long = "runway")]
     pub runways: Vec<String>,
     /// FlightGear: its data folder (default $FG_ROOT, else Debian's /usr/share/games/flightgear).
     #[arg(long)]
     pub fg_root: Option<PathBuf>,
-    /// FlightGear: visibility, metres.
-    #[arg(long, default_value_t = 20_000.0)]
-    pub visibility_m: f64,
-    /// FlightGear: date and time UTC as yyyy:mm:dd:hh:mm:ss (the sun's place).
-    #[arg(long, default_value = "2025:06:21:22:00:00")]
-    pub date_gmt: String,
+    /// FlightGear: visibility, metres (default 20000).
+    #[arg(long)]
+    pub visibility_m: Option<f64>,
+    /// FlightGear: date and time UTC as yyyy:mm:dd:hh:mm:ss, the sun's place (default
+    /// 2025:06:21:22:00:00, noon in Hawaii).
+    #[arg(long)]
+    pub date_gmt: Option<String>,
 }
 
 impl FlightGearArgs {
+    /// Whether any FlightGear option was given (they mean nothing to the built-in world).
+    pub fn any_given(&self) -> bool {
+        !self.runways.is_empty()
+            || self.fg_root.is_some()
+            || self.visibility_m.is_some()
+            || self.date_gmt.is_some()
+    }
+
     /// FlightGear's data folder.
     pub fn fg_root(&self) -> PathBuf {
         self.fg_root
@@ -45,7 +55,13 @@ impl FlightGearArgs {
         let root = self.fg_root();
         let apt = root.join("Airports/apt.dat.gz");
         let mut out = Vec::new();
-        for spec in &self.runways {
+        let default = ["PHNL:26R".to_string()];
+        let specs = if self.runways.is_empty() {
+            &default[..]
+        } else {
+            &self.runways[..]
+        };
+        for spec in specs {
             let Some((icao, ident)) = spec.split_once(':') else {
                 bail!("--runway {spec:?}: expected AIRPORT:RUNWAY, e.g. PHNL:26R");
             };
@@ -61,11 +77,11 @@ impl FlightGearArgs {
 
 /// A camera FlightGear can render: square pixels, centred, no distortion (its view is a
 /// symmetric frustum).
-fn check_camera(c: &Camera) -> Result<f64> {
+fn check_camera(c: &Camera, name: &str) -> Result<f64> {
     let centred = (c.cx - (c.width as f64 - 1.0) / 2.0).abs() < 1e-6
         && (c.cy - (c.height as f64 - 1.0) / 2.0).abs() < 1e-6;
     if (c.fx - c.fy).abs() > 1e-9 * c.fx || !centred || !c.dist.is_zero() {
-        bail!("FlightGear renders square-pixel, centred pinhole views: give hfov_deg in the camera file");
+        bail!("{name}: FlightGear renders square-pixel, centred pinhole views without distortion (give hfov_deg)");
     }
     Ok((2.0 * ((c.width as f64 / 2.0) / c.fx).atan()).to_degrees())
 }
@@ -75,17 +91,16 @@ fn check_camera(c: &Camera) -> Result<f64> {
 pub fn render_runways(
     fg: &FlightGearArgs,
     camera: &Camera,
+    camera_name: &str,
     count: u64,
     seed: u64,
     out: &Path,
     overlay: bool,
 ) -> Result<()> {
-    let hfov_deg = check_camera(camera)?;
-    if !(fg.visibility_m.is_finite() && fg.visibility_m > 0.0) {
-        bail!(
-            "--visibility-m {}: must be a positive distance",
-            fg.visibility_m
-        );
+    let hfov_deg = check_camera(camera, camera_name)?;
+    let visibility_m = fg.visibility_m.unwrap_or(20_000.0);
+    if !(visibility_m.is_finite() && visibility_m > 0.0) {
+        bail!("--visibility-m {visibility_m}: must be a positive distance");
     }
     let runways = fg.runways()?;
     std::fs::create_dir_all(out)
@@ -101,8 +116,10 @@ pub fn render_runways(
             .with_context(|| format!("{}: cannot create", truth_path.display()))?,
     );
     let mut view = ViewParams::new(fg.fg_root(), camera.width, camera.height, hfov_deg);
-    view.visibility_m = fg.visibility_m;
-    view.date_gmt = fg.date_gmt.clone();
+    view.visibility_m = visibility_m;
+    if let Some(d) = &fg.date_gmt {
+        view.date_gmt = d.clone();
+    }
     let work = out.join("flightgear");
     // every frame's pose first: a runway's frames are rendered together, FlightGear moved there
     // once

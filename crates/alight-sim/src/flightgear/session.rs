@@ -12,7 +12,7 @@
 //! here listens on a socket; the namespace keeps FlightGear's own servers (and Xvfb's) off
 //! every interface of the machine.
 
-use super::native_fdm::{self, Echo, Placement};
+use super::native_fdm::{self, Placement};
 use super::xwd;
 use image::RgbImage;
 use std::io::{Read, Write};
@@ -128,8 +128,6 @@ pub struct FlightGear {
     size: (u32, u32),
     square: Square,
     warmup_frames: u32,
-    /// The last echo: FlightGear's height above its own scenery under the camera, among others.
-    pub last_echo: Option<Echo>,
 }
 
 /// `program` on the `PATH` or in `/usr/games` (where Debian puts FlightGear).
@@ -242,7 +240,6 @@ impl FlightGear {
             size: (p.width, p.height),
             square,
             warmup_frames: p.warmup_frames,
-            last_echo: None,
         };
         fg.settle(first)?;
         Ok(fg)
@@ -326,7 +323,6 @@ impl FlightGear {
             let Some(echo) = native_fdm::decode(&packet) else {
                 return Err(self.stopped("wrote a packet that is not native FDM version 24"));
             };
-            self.last_echo = Some(echo);
             if echo.tag == self.tag {
                 return Ok(());
             }
@@ -440,8 +436,8 @@ fn fg_args(
         format!("--lon={}", first.lon.to_degrees()),
         format!("--altitude={}", first.altitude_m / 0.3048),
         format!("--heading={}", first.psi.to_degrees()),
-        // without an initial pitch and roll FlightGear's loop stops reading its input once the
-        // scenery is in (measured: from the 18th packet on)
+        // FlightGear started without an initial pitch and roll stops reading its input once
+        // the scenery is in
         format!("--pitch={}", first.theta.to_degrees()),
         "--roll=0".to_string(),
         format!("--native-fdm=file,out,1000,{}", state.display()),
