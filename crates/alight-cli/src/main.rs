@@ -10,6 +10,7 @@ mod eval_runway_real;
 mod eval_target;
 mod fly;
 mod frames;
+mod gcs;
 mod horizon;
 mod marker_file;
 mod need;
@@ -55,6 +56,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Estimate an unknown lens's radial distortion from the horizon's bow across frames.
     Calibrate(calibrate::CalibrateArgs),
+    /// The ground station: replay a recorded flight in the browser (live runs serve it with `--gcs`).
+    Gcs(gcs::GcsArgs),
 }
 
 fn main() -> ExitCode {
@@ -68,6 +71,7 @@ fn main() -> ExitCode {
         Command::Fly(args) => fly::run(&args),
         Command::Render(args) => render::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
+        Command::Gcs(args) => gcs::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

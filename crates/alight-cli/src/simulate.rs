@@ -3,6 +3,7 @@
 //! the autopilot acts on their estimates; the flight model, wind and turbulence do the rest.
 //! Writes the log (CSV and JSON Lines), `summary.json`, annotated frames and `report.html`.
 
+use crate::gcs::{CameraLog, Live, LiveArgs, Pace, Watched};
 use crate::report;
 use crate::through_mavlink::{FlyLogs, LinkCamera, LinkPilot, LinkStats};
 use alight_control::cascade::{Gains, Guidance};
@@ -11,7 +12,7 @@ use alight_estimate::runway_nav::RunwayNavParams;
 use alight_geometry::Camera;
 use alight_link::landing_target::Autopilot;
 use alight_sim::fixed_wing::{trim, Airframe, Trim};
-use alight_sim::landing::{fly, fly_with, Approach, Flight, Pilot, Tick};
+use alight_sim::landing::{fly, fly_with, Approach, Cascade, Flight, Phase, Pilot, Tick};
 use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions, Scene};
 use alight_sim::vision_nav::{VisionNav, VisionParams, VisionStats};
 use alight_sim::wind::Dryden;
@@ -63,6 +64,8 @@ pub struct SimulateArgs {
     /// With `--through-mavlink`: the autopilot the simulated vehicle plays.
     #[arg(long, value_enum, default_value_t = crate::fly::AutopilotArg::Px4)]
     autopilot: crate::fly::AutopilotArg,
+    #[command(flatten)]
+    live: crate::gcs::LiveArgs,
 }
 
 /// The kind of landing.
@@ -271,13 +274,8 @@ fn trim_and_scene(s: &Setup, ap: &Approach, seed: u64) -> Result<(Trim, Scene)> 
     Ok((trimmed, scene))
 }
 
-/// One vision-guided flight: the flight, what vision did, the scene it looked at, wall seconds.
-pub fn fly_once(
-    s: &Setup,
-    ap: &Approach,
-    seed: u64,
-    mut on_time: impl FnMut(f64),
-) -> Result<(Flight, VisionStats, Scene, f64)> {
+/// The loop's vision for a flight of `seed`, and the scene it looks at.
+fn vision_of(s: &Setup, ap: &Approach, seed: u64) -> Result<(VisionNav, Scene)> {
     let (trimmed, scene) = trim_and_scene(s, ap, seed)?;
     let params = VisionParams {
         nav: RunwayNavParams {
@@ -286,7 +284,18 @@ pub fn fly_once(
         },
         ..s.vision
     };
-    let mut nav = VisionNav::new(params, s.cam, scene.clone(), frame_rng(seed, 1));
+    let nav = VisionNav::new(params, s.cam, scene.clone(), frame_rng(seed, 1));
+    Ok((nav, scene))
+}
+
+/// One vision-guided flight: the flight, what vision did, the scene it looked at, wall seconds.
+pub fn fly_once(
+    s: &Setup,
+    ap: &Approach,
+    seed: u64,
+    mut on_time: impl FnMut(f64),
+) -> Result<(Flight, VisionStats, Scene, f64)> {
+    let (mut nav, scene) = vision_of(s, ap, seed)?;
     let wall = std::time::Instant::now();
     let flight = fly(&s.airframe, ap, s.guidance, s.gains, |t, st, va| {
         on_time(t);
@@ -294,6 +303,57 @@ pub fn fly_once(
     })
     .context("the approach does not trim")?;
     Ok((flight, nav.stats, scene, wall.elapsed().as_secs_f64()))
+}
+
+/// [`fly_once`] watched: its camera recorded under `out/camera/`, and with `live.gcs` served
+/// to the ground station (paced, waiting for Engage, taking the operator's controls). The
+/// station is returned to be dropped once the flight's files are written.
+pub fn fly_watched(
+    s: &Setup,
+    ap: &Approach,
+    seed: u64,
+    live: &LiveArgs,
+    out: &Path,
+    on_time: impl FnMut(f64),
+) -> Result<(Flight, VisionStats, Scene, f64, Option<Live>)> {
+    let (nav, scene) = vision_of(s, ap, seed)?;
+    let hello = crate::gcs::hello_fixed_wing(s.cam.width, s.cam.height, ap);
+    write_json(out, "station.json", &hello)?;
+    let station = match live.gcs {
+        Some(addr) => Some(Live::start(addr, live.token.clone(), hello)?),
+        None => None,
+    };
+    let cascade = Cascade::new(&s.airframe, ap, s.guidance, s.gains, nav)
+        .context("the approach does not trim")?;
+    let pace = Pace {
+        speed: if station.is_some() { live.speed } else { 0.0 },
+        wait_engage: station.is_some() && !live.engaged,
+    };
+    let camera = CameraLog::create(out)?;
+    let mut pilot = Watched::new(
+        cascade,
+        station.as_ref().map(|l| &l.station),
+        Some(camera),
+        pace,
+    );
+    let (start, trim_controls) =
+        alight_sim::landing::start(&s.airframe, ap).context("the approach does not trim")?;
+    pilot.wait_engage(&Tick {
+        time_s: 0.0,
+        state: start,
+        airspeed_mps: ap.airspeed,
+        estimate: None,
+        command: trim_controls,
+        phase: Phase::Standby,
+    });
+    let wall = std::time::Instant::now();
+    let flight = fly_telling(s, ap, &mut pilot, on_time)?;
+    pilot.finish(flight.outcome, flight.log.last().map_or(0.0, |k| k.time_s));
+    if let Some(e) = pilot.camera_error.take() {
+        eprintln!("alight: {}: the camera log stopped: {e:#}", out.display());
+    }
+    let stats = *pilot.stats();
+    Ok((flight, stats, scene, wall.elapsed().as_secs_f64(), station))
 }
 
 /// What made a fixed-wing flight's estimates: the vision loop in process, or `alight fly` over
@@ -324,12 +384,22 @@ impl Vision {
 }
 
 /// Tells `on_time` the simulated time at each tick of the pilot it wraps (the progress bar).
-struct Progress<'a, P, F> {
+struct Progress<'a, P: ?Sized, F> {
     pilot: &'a mut P,
     on_time: F,
 }
 
-impl<P: Pilot, F: FnMut(f64)> Pilot for Progress<'_, P, F> {
+/// Flies `ap` with `pilot`, telling `on_time` the simulated time at each tick.
+fn fly_telling(
+    s: &Setup,
+    ap: &Approach,
+    pilot: &mut dyn Pilot,
+    on_time: impl FnMut(f64),
+) -> Result<Flight, SimError> {
+    fly_with(&s.airframe, ap, &mut Progress { pilot, on_time })
+}
+
+impl<P: Pilot + ?Sized, F: FnMut(f64)> Pilot for Progress<'_, P, F> {
     fn control(
         &mut self,
         t: f64,
@@ -392,14 +462,7 @@ pub fn fly_once_through(
         logs,
     )?;
     let wall = std::time::Instant::now();
-    let flight = fly_with(
-        &s.airframe,
-        ap,
-        &mut Progress {
-            pilot: &mut pilot,
-            on_time,
-        },
-    );
+    let flight = fly_telling(s, ap, &mut pilot, on_time);
     // the runtime is finished whatever the flight did, so that none is left behind
     let link = pilot.finish();
     let flight = flight?;
@@ -448,6 +511,16 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         Some(p) => e.context(p.display().to_string()),
         None => e,
     };
+    let watched = a.live.gcs.is_some() || a.live.record_camera;
+    if watched && (a.scenario == Kind::Vtol || a.runs.is_some() || a.through_mavlink) {
+        bail!("--gcs and --record-camera: for one fixed-wing flight in process (not yet --scenario vtol, --runs or --through-mavlink)");
+    }
+    if !(a.live.speed.is_finite() && a.live.speed >= 0.0) {
+        bail!(
+            "--speed {}: must be 0 (as fast as it goes) or more",
+            a.live.speed
+        );
+    }
     if a.scenario == Kind::Vtol {
         if a.run.is_some() {
             bail!("--run: re-flying one campaign run is for the fixed-wing scenario");
@@ -522,7 +595,14 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     );
     bar.set_message("simulate");
     let on_time = |t: f64| bar.set_position(t as u64);
+    let mut station = None;
     let (flight, vision, scene, wall_s) = match through {
+        None if watched => {
+            let (flight, stats, scene, wall_s, live) =
+                fly_watched(&setup, &ap, seed, &a.live, &a.out, on_time)?;
+            station = live;
+            (flight, Vision::InProcess(stats), scene, wall_s)
+        }
         None => {
             let (flight, stats, scene, wall_s) = fly_once(&setup, &ap, seed, on_time)?;
             (flight, Vision::InProcess(stats), scene, wall_s)
@@ -542,6 +622,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     write_json(&a.out, "summary.json", &summary)?;
     let frames = report::annotated_frames(&a.out, &flight, &scene, &setup.cam)?;
     report::write_html(&a.out, &flight, &ap, &summary, &frames)?;
+    drop(station);
     print_summary(&flight, duration_s, wall_s, &a.out)
 }
 
@@ -622,20 +703,7 @@ fn write_logs(out: &Path, log: &[Tick]) -> Result<()> {
             c.rudder.to_degrees(),
             c.throttle
         )?;
-        let rec = json!({
-            "time_s": k.time_s,
-            "truth": {
-                "position_m": [pos.x, pos.y, pos.z],
-                "roll_deg": r.to_degrees(), "pitch_deg": p.to_degrees(), "yaw_deg": y.to_degrees(),
-                "airspeed_mps": k.airspeed_mps,
-            },
-            "estimate": e.map(|e| json!({
-                "distance_m": e.distance_m, "lateral_m": e.lateral_m, "height_m": e.height_m,
-                "roll_deg": e.bank.to_degrees(), "pitch_deg": e.pitch.to_degrees(),
-                "heading_deg": e.heading.to_degrees(), "airspeed_mps": e.airspeed,
-            })),
-            "command": c,
-        });
+        let rec = crate::gcs::tick_json(k);
         writeln!(jl, "{}", serde_json::to_string(&rec)?)?;
     }
     csv.flush()?;

@@ -248,6 +248,12 @@ impl Autopilot {
         self.going_around
     }
 
+    /// Abandons the approach now (an operator's command): the climb-out is flown from the next
+    /// update on, whatever the height, and the approach is not taken up again.
+    pub fn go_around(&mut self) {
+        self.going_around = true;
+    }
+
     /// True once the flare has begun (scheduled guidance).
     pub fn flaring(&self) -> bool {
         self.flaring
@@ -482,6 +488,18 @@ mod tests {
         // and it stays around once a fix comes back
         ap.targets(&e, &c, 0.02);
         assert!(ap.going_around());
+    }
+
+    #[test]
+    fn a_commanded_go_around_climbs_out_on_the_glide_path_with_a_fresh_fix() {
+        let (e, c) = on_path();
+        let mut ap = autopilot();
+        assert_eq!(ap.targets(&e, &c, 0.02).throttle, 0.4);
+        ap.go_around();
+        let t = ap.targets(&e, &c, 0.02);
+        assert!(ap.going_around());
+        assert_eq!(t.throttle, 1.0);
+        assert!((t.pitch - (0.02 + Gains::default().go_around_pitch)).abs() < 1e-12);
     }
 
     #[test]

@@ -16,7 +16,7 @@
 use crate::horizon::region::RegionParams;
 use crate::horizon::tracker::HorizonTracker;
 use crate::horizon::Horizon;
-use crate::runway::{RunwayDetector, RunwayParams};
+use crate::runway::{Runway, RunwayDetector, RunwayParams};
 use alight_geometry::attitude::attitude_from_horizon;
 use alight_geometry::frames::{attitude_from_world_from_cam, Mount};
 use alight_geometry::measurement::{HorizonFix, RunwayFix};
@@ -76,6 +76,7 @@ pub struct ApproachVision {
     runway: RunwayDetector,
     horizon: HorizonTracker,
     tracking: bool,
+    last_runway: Option<Runway>,
 }
 
 impl ApproachVision {
@@ -92,12 +93,19 @@ impl ApproachVision {
             runway: RunwayDetector::new(runway, camera),
             horizon,
             tracking: false,
+            last_runway: None,
         }
     }
 
     /// The horizon tracker (a caller that renders only the rows it reads needs it).
     pub fn horizon_mut(&mut self) -> &mut HorizonTracker {
         &mut self.horizon
+    }
+
+    /// The runway the last runway frame found (`None` when it found none, or went to the
+    /// horizon).
+    pub fn last_runway(&self) -> Option<&Runway> {
+        self.last_runway.as_ref()
     }
 
     /// The estimator refused the last horizon: the tracker follows something else, and
@@ -148,6 +156,7 @@ impl ApproachVision {
     ) -> RunwayFrame {
         if !hint.threshold_in_view {
             self.tracking = false;
+            self.last_runway = None;
             return RunwayFrame {
                 runway: None,
                 horizon: self.horizon_frame(frame, capture_us, hint),
@@ -164,8 +173,9 @@ impl ApproachVision {
                 _ => self.runway.detect(frame),
             }
         };
-        let runway = match found {
-            Ok(Some(r)) => {
+        self.last_runway = found.ok().flatten();
+        let runway = match &self.last_runway {
+            Some(r) => {
                 self.tracking = true;
                 let (_, lin) = r.sigmas;
                 Some(RunwayFix {
@@ -179,7 +189,7 @@ impl ApproachVision {
                     fresh,
                 })
             }
-            _ => {
+            None => {
                 self.tracking = false;
                 None
             }

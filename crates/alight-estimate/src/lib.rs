@@ -42,4 +42,7 @@ pub struct Estimate {
     /// Ground-track angle from north (the runway's direction), radians, when the velocity over
     /// the ground is known.
     pub course: Option<f64>,
+    /// Standard deviations of the position (along x, y, z of the runway frame: distance,
+    /// lateral offset, height), metres; zero for a source that knows it exactly.
+    pub sigma_m: [f64; 3],
 }

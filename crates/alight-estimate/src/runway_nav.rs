@@ -291,6 +291,7 @@ impl RunwayNav {
                 .velocity
                 .is_some()
                 .then(|| n.velocity_ned.y.atan2(n.velocity_ned.x)),
+            sigma_m: n.variance.map(|v| v.max(0.0).sqrt()).into(),
         })
     }
 

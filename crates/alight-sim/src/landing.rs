@@ -76,6 +76,24 @@ pub enum Outcome {
     GoAround,
     /// Touched down too hard, wing or nose first, or hit the ground before the runway.
     Crash,
+    /// Stopped in the air by its operator (the flight was not finished).
+    Aborted,
+}
+
+/// What the autopilot was doing at a tick: the phases of an approach.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Phase {
+    /// Not engaged yet: the operator has not handed the approach over.
+    Standby,
+    /// No estimate yet: the runway is being searched for, the trim held.
+    Search,
+    /// On the approach, on the estimates.
+    Track,
+    /// The flare.
+    Flare,
+    /// The approach abandoned: the climb-out.
+    GoAround,
 }
 
 /// The touchdown, from the truth.
@@ -110,6 +128,8 @@ pub struct Tick {
     pub estimate: Option<Estimate>,
     /// What it commanded.
     pub command: Controls,
+    /// What the autopilot was doing.
+    pub phase: Phase,
 }
 
 /// The flight's result.
@@ -163,6 +183,7 @@ pub fn true_estimate(s: &State, airspeed: f64) -> Estimate {
         rates: [s.rates.x, s.rates.y, s.rates.z],
         fix_age_s: 0.0,
         course: Some(v_ned.y.atan2(v_ned.x)),
+        sigma_m: [0.0; 3],
     }
 }
 
@@ -198,18 +219,82 @@ pub trait Pilot {
     /// It has abandoned the approach (the flight ends once it has climbed back to the start's
     /// height).
     fn going_around(&self) -> bool;
+
+    /// It is flaring.
+    fn flaring(&self) -> bool {
+        false
+    }
+
+    /// It has been told to stop: the flight ends now, [`Outcome::Aborted`].
+    fn stopped(&self) -> bool {
+        false
+    }
 }
 
-/// The cascade on an estimator's estimates; the trim is held until the first.
-struct CascadePilot<E> {
+/// The phase of a pilot that flew a tick on `estimate`.
+pub fn phase_of(pilot: &dyn Pilot, estimate: &Option<Estimate>) -> Phase {
+    if pilot.going_around() {
+        Phase::GoAround
+    } else if pilot.flaring() {
+        Phase::Flare
+    } else if estimate.is_none() {
+        Phase::Search
+    } else {
+        Phase::Track
+    }
+}
+
+/// Where a [`Cascade`] pilot's estimates come from: the estimate at time `t` (seconds) for an
+/// aircraft truly in `state` at airspeed `va` (m/s); `None` holds the last one.
+pub trait Estimator {
+    /// The estimate now, if there is a new one.
+    fn estimate(&mut self, t: f64, state: &State, va: f64) -> Option<Estimate>;
+}
+
+impl<F: FnMut(f64, &State, f64) -> Option<Estimate>> Estimator for F {
+    fn estimate(&mut self, t: f64, state: &State, va: f64) -> Option<Estimate> {
+        self(t, state, va)
+    }
+}
+
+/// The cascade in this process on an estimator's estimates; the trim is held until the first.
+pub struct Cascade<E> {
     pilot: Autopilot,
     command: Command,
-    estimator: E,
+    /// Where the estimates come from.
+    pub estimator: E,
     est: Option<Estimate>,
     trim: Controls,
 }
 
-impl<E: FnMut(f64, &State, f64) -> Option<Estimate>> Pilot for CascadePilot<E> {
+impl<E: Estimator> Cascade<E> {
+    /// The cascade with `guidance` and `gains` flying `ap` on `estimator`, bumpless from the
+    /// approach's trim; `None` when the airframe cannot trim for it.
+    pub fn new(
+        a: &Airframe,
+        ap: &Approach,
+        guidance: Guidance,
+        gains: Gains,
+        estimator: E,
+    ) -> Option<Self> {
+        let (s, trim_controls) = start(a, ap)?;
+        let trim_pitch = s.attitude.euler_angles().1;
+        Some(Cascade {
+            pilot: Autopilot::new(guidance, gains, trim_controls, trim_pitch),
+            command: command_of(ap),
+            estimator,
+            est: None,
+            trim: trim_controls,
+        })
+    }
+
+    /// Abandons the approach now (an operator's go-around).
+    pub fn go_around(&mut self) {
+        self.pilot.go_around();
+    }
+}
+
+impl<E: Estimator> Pilot for Cascade<E> {
     fn control(
         &mut self,
         t: f64,
@@ -217,7 +302,7 @@ impl<E: FnMut(f64, &State, f64) -> Option<Estimate>> Pilot for CascadePilot<E> {
         va: f64,
         dt: f64,
     ) -> Result<(Controls, Option<Estimate>), SimError> {
-        if let Some(e) = (self.estimator)(t, state, va) {
+        if let Some(e) = self.estimator.estimate(t, state, va) {
             self.est = Some(e);
         }
         let cmd = match &self.est {
@@ -229,6 +314,10 @@ impl<E: FnMut(f64, &State, f64) -> Option<Estimate>> Pilot for CascadePilot<E> {
 
     fn going_around(&self) -> bool {
         self.pilot.going_around()
+    }
+
+    fn flaring(&self) -> bool {
+        self.pilot.flaring()
     }
 }
 
@@ -253,15 +342,7 @@ pub fn fly(
     gains: Gains,
     estimator: impl FnMut(f64, &State, f64) -> Option<Estimate>,
 ) -> Option<Flight> {
-    let (s, trim_controls) = start(a, ap)?;
-    let trim_pitch = s.attitude.euler_angles().1;
-    let mut pilot = CascadePilot {
-        pilot: Autopilot::new(guidance, gains, trim_controls, trim_pitch),
-        command: command_of(ap),
-        estimator,
-        est: None,
-        trim: trim_controls,
-    };
+    let mut pilot = Cascade::new(a, ap, guidance, gains, estimator)?;
     fly_with(a, ap, &mut pilot).ok()
 }
 
@@ -304,6 +385,7 @@ pub fn fly_with(a: &Airframe, ap: &Approach, pilot: &mut dyn Pilot) -> Result<Fl
             airspeed_mps: va,
             estimate: est,
             command: cmd,
+            phase: phase_of(pilot, &est),
         });
         if -s.position.z <= ap.gear_height_m {
             let td = touchdown(&s, t);
@@ -333,6 +415,14 @@ pub fn fly_with(a: &Airframe, ap: &Approach, pilot: &mut dyn Pilot) -> Result<Fl
         }
         if s.position.x > 2000.0 {
             break;
+        }
+        if pilot.stopped() {
+            return Ok(Flight {
+                outcome: Outcome::Aborted,
+                touchdown: None,
+                max_abs_bank_last_100m_deg: f64::NAN,
+                log,
+            });
         }
     }
     Ok(Flight {

@@ -20,6 +20,7 @@ use alight_estimate::runway_nav::{
 };
 use alight_geometry::frames::Mount;
 use alight_geometry::Camera;
+use alight_image::GrayImage;
 use nalgebra::Vector3;
 use rand_chacha::ChaCha8Rng;
 
@@ -128,6 +129,26 @@ pub struct VisionStats {
     pub horizon_restarts: usize,
 }
 
+/// One frame the loop's vision looked at, and what its detectors found on it: what a ground
+/// station shows.
+#[derive(Clone, Debug)]
+pub struct Look {
+    /// Capture time, seconds since the start.
+    pub time_s: f64,
+    /// The frame.
+    pub frame: GrayImage,
+    /// The horizon found on it (a horizon frame, or a runway frame that went to the horizon).
+    pub horizon: Option<alight_detect::horizon::Horizon>,
+    /// The runway found on it (a runway frame).
+    pub runway: Option<alight_detect::runway::Runway>,
+    /// It was a runway frame.
+    pub runway_frame: bool,
+    /// Rendering it took, seconds of wall time.
+    pub render_s: f64,
+    /// Its detectors took, seconds of wall time.
+    pub detect_s: f64,
+}
+
 /// The loop's vision: frames rendered from the truth, the detectors, the simulated sensors, and
 /// the estimator fed by their readings.
 pub struct VisionNav {
@@ -145,6 +166,10 @@ pub struct VisionNav {
     next_velocity: f64,
     /// What vision did so far.
     pub stats: VisionStats,
+    /// Frames are kept as [`Look`]s (whole frames only: no band frames).
+    keep_looks: bool,
+    look: Option<Look>,
+    last_detect_s: f64,
 }
 
 impl VisionNav {
@@ -164,7 +189,26 @@ impl VisionNav {
             last_t: 0.0,
             next_velocity: 0.0,
             stats: VisionStats::default(),
+            keep_looks: false,
+            look: None,
+            last_detect_s: 0.0,
         }
+    }
+
+    /// Keeps each frame and what was found on it, for [`VisionNav::take_look`]. Every frame is
+    /// then rendered whole (the flight is the same bit for bit: see `band_frames`).
+    pub fn keep_looks(&mut self) {
+        self.keep_looks = true;
+    }
+
+    /// The frame looked at since the last call, if any (with [`VisionNav::keep_looks`]).
+    pub fn take_look(&mut self) -> Option<Look> {
+        self.look.take()
+    }
+
+    /// The estimator's state, when there is an estimate.
+    pub fn state(&self) -> Option<alight_estimate::runway_nav::RunwayState> {
+        self.nav.state()
     }
 
     /// The estimate at time `t` (seconds) for an aircraft truly in `truth` at airspeed `va`;
@@ -223,22 +267,51 @@ impl VisionNav {
         self.scene.pose = camera_pose_misaligned(truth, &m);
         let ready = t + self.p.latency_s;
         let runway_due = t + 1e-9 >= self.next_runway;
-        if !runway_due && self.p.band_frames && self.look_at_band(ready, t) {
+        if !runway_due && self.p.band_frames && !self.keep_looks && self.look_at_band(ready, t) {
             return;
         }
         let clock = std::time::Instant::now();
         let shot = shoot_rays(&self.scene, &self.rays, &mut self.rng);
-        self.stats.render_s += clock.elapsed().as_secs_f64();
+        let render_s = clock.elapsed().as_secs_f64();
+        self.stats.render_s += render_s;
         let Ok(frame) = shot else {
             return;
         };
         self.stats.frames += 1;
+        let to_horizon = self.detect(t, ready, runway_due, &frame);
+        if self.keep_looks {
+            let runway = self
+                .vision
+                .last_runway()
+                .filter(|_| runway_due && !to_horizon)
+                .cloned();
+            // a runway frame's horizon is the one its detector found on it
+            let horizon = match runway_due && !to_horizon {
+                true => runway.as_ref().and_then(|r| r.horizon.clone()),
+                false => self.vision.horizon_mut().last().cloned(),
+            };
+            self.look = Some(Look {
+                time_s: t,
+                horizon,
+                runway,
+                runway_frame: runway_due,
+                render_s,
+                detect_s: self.last_detect_s,
+                frame,
+            });
+        }
+    }
+
+    /// Runs the detector due on a whole frame captured at `t`, its fixes ready at `ready`; true
+    /// when the horizon tracker read it.
+    fn detect(&mut self, t: f64, ready: f64, runway_due: bool, frame: &GrayImage) -> bool {
         let hint = self.hint();
         let clock = std::time::Instant::now();
         if runway_due {
             self.next_runway += 1.0 / self.p.runway_hz;
-            let out = self.vision.runway_frame(&frame, micros(t), &hint);
+            let out = self.vision.runway_frame(frame, micros(t), &hint);
             let spent = clock.elapsed().as_secs_f64();
+            self.last_detect_s = spent;
             if out.to_horizon {
                 self.stats.horizon_s += spent;
             } else {
@@ -253,14 +326,16 @@ impl VisionNav {
                 self.pending.push(Pending::Horizon(ready, fix));
                 self.stats.horizon_fixes += 1;
             }
-            return;
+            return out.to_horizon;
         }
-        let found = self.vision.horizon_frame(&frame, micros(t), &hint);
-        self.stats.horizon_s += clock.elapsed().as_secs_f64();
+        let found = self.vision.horizon_frame(frame, micros(t), &hint);
+        self.last_detect_s = clock.elapsed().as_secs_f64();
+        self.stats.horizon_s += self.last_detect_s;
         if let Some(fix) = found {
             self.pending.push(Pending::Horizon(ready, fix));
             self.stats.horizon_fixes += 1;
         }
+        true
     }
 
     /// A horizon-only frame rendered in the band of rows the tracker reads, and tracked: true
@@ -316,5 +391,11 @@ impl VisionNav {
                 }
             }
         }
+    }
+}
+
+impl crate::landing::Estimator for VisionNav {
+    fn estimate(&mut self, t: f64, state: &State, va: f64) -> Option<Estimate> {
+        self.step(t, state, va)
     }
 }

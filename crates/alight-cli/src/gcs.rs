@@ -1,0 +1,485 @@
+//! The ground station from the command line: `alight gcs --replay DIR` serves a recorded flight
+//! with a time slider; `alight simulate --gcs ADDR` serves the flight it is flying
+//! ([`Watched`]: the simulation paced on the wall clock, its ticks and frames published, the
+//! operator's controls taken at the next control tick). A flight's ticks are its `log.jsonl`
+//! records; its frames are recorded under `camera/` for the replay.
+
+use alight_control::cascade::Estimate;
+use alight_control::Controls;
+use alight_gcs::overlay::Overlay;
+use alight_gcs::{Control, FrameHeader, Recording, Server, Station};
+use alight_sim::fixed_wing::State;
+use alight_sim::landing::{phase_of, Approach, Cascade, Phase, Pilot, Tick};
+use alight_sim::vision_nav::{VisionNav, VisionStats};
+use alight_sim::SimError;
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use serde_json::json;
+use std::io::{BufRead, Write};
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+/// The station's address when none is given.
+pub const DEFAULT_LISTEN: &str = "127.0.0.1:8080";
+
+#[derive(Args, Debug)]
+pub struct GcsArgs {
+    /// A flight's output folder (`alight simulate --out`) to replay: its `log.jsonl`, and its
+    /// camera frames when it was flown with `--gcs` or `--record-camera`.
+    #[arg(long, value_name = "DIR")]
+    replay: PathBuf,
+    /// Address to serve on; anything but loopback needs `--token`.
+    #[arg(long, default_value = DEFAULT_LISTEN)]
+    listen: SocketAddr,
+    /// A token every request must carry (`http://ADDR/?token=T`).
+    #[arg(long)]
+    token: Option<String>,
+}
+
+/// The station's options on a live run.
+#[derive(Args, Debug, Clone)]
+pub struct LiveArgs {
+    /// Serve the ground station on this address while flying (the flight waits for the
+    /// operator's Engage unless `--engaged`).
+    #[arg(long, value_name = "ADDR:PORT")]
+    pub gcs: Option<SocketAddr>,
+    /// A token every request to the station must carry; needed for an address other than loopback.
+    #[arg(long, requires = "gcs")]
+    pub token: Option<String>,
+    /// With `--gcs`: fly at once, without waiting for Engage.
+    #[arg(long, requires = "gcs")]
+    pub engaged: bool,
+    /// With `--gcs`: simulated seconds per wall second (0: as fast as the machine can).
+    #[arg(long, requires = "gcs", default_value_t = 1.0)]
+    pub speed: f64,
+    /// Record the camera frames and their detections under `camera/` (always with `--gcs`).
+    #[arg(long)]
+    pub record_camera: bool,
+}
+
+/// A started station: the handle the flight publishes to, and its server.
+pub struct Live {
+    /// What the flight publishes to.
+    pub station: Station,
+    /// Serves until dropped.
+    _server: Server,
+}
+
+impl Live {
+    /// Serves a station described by `hello` on `addr`, printing where.
+    pub fn start(
+        addr: SocketAddr,
+        token: Option<String>,
+        hello: serde_json::Value,
+    ) -> Result<Live> {
+        if let Some(t) = &token {
+            alight_gcs::check_token(t)?;
+        }
+        let url = url(addr, &token);
+        let station = Station::live(hello, token, true);
+        let server = Server::start(station.clone(), addr)?;
+        eprintln!(
+            "alight: ground station at {}",
+            url.replace(&addr.to_string(), &server.addr().to_string())
+        );
+        Ok(Live {
+            station,
+            _server: server,
+        })
+    }
+}
+
+fn url(addr: SocketAddr, token: &Option<String>) -> String {
+    match token {
+        Some(t) => format!("http://{addr}/?token={t}"),
+        None => format!("http://{addr}/"),
+    }
+}
+
+/// What the page is told about a fixed-wing flight: its camera and glide path.
+pub fn hello_fixed_wing(width: u32, height: u32, ap: &Approach) -> serde_json::Value {
+    json!({
+        "what": "fixed-wing approach (simulation)",
+        "camera": [width, height],
+        "glide_deg": ap.glide.to_degrees(),
+        "aim_m": ap.aim_m,
+        "control_hz": ap.control_hz,
+    })
+}
+
+/// One tick as the log records it and the station sends it: the truth (a simulation's), the
+/// estimate with its sigmas, the command (radians, throttle 0-1) and the phase.
+pub fn tick_json(k: &Tick) -> serde_json::Value {
+    let (r, p, y) = k.state.attitude.euler_angles();
+    let pos = k.state.position;
+    let v_ned = k.state.attitude * k.state.velocity;
+    json!({
+        "time_s": k.time_s,
+        "phase": k.phase,
+        "truth": {
+            "position_m": [pos.x, pos.y, pos.z],
+            "distance_m": -pos.x, "lateral_m": pos.y, "height_m": -pos.z, "sink_mps": v_ned.z,
+            "roll_deg": r.to_degrees(), "pitch_deg": p.to_degrees(), "yaw_deg": y.to_degrees(),
+            "airspeed_mps": k.airspeed_mps,
+        },
+        "estimate": k.estimate.map(|e| estimate_json(&e)),
+        "command": k.command,
+    })
+}
+
+fn estimate_json(e: &Estimate) -> serde_json::Value {
+    json!({
+        "distance_m": e.distance_m, "lateral_m": e.lateral_m, "height_m": e.height_m,
+        "roll_deg": e.bank.to_degrees(), "pitch_deg": e.pitch.to_degrees(),
+        "heading_deg": e.heading.to_degrees(), "airspeed_mps": e.airspeed,
+        "climb_mps": e.climb_mps, "fix_age_s": finite(e.fix_age_s), "sigma_m": e.sigma_m,
+    })
+}
+
+/// `None` (JSON null) for a number that is not finite: JSON has no infinity.
+fn finite(v: f64) -> Option<f64> {
+    v.is_finite().then_some(v)
+}
+
+fn unix_ms() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64() * 1e3)
+}
+
+/// The camera log of a flight: `camera/NNNNNN.jpg` and one header a line in
+/// `camera/frames.jsonl`, written as the frames come.
+pub struct CameraLog {
+    dir: PathBuf,
+    index: std::io::BufWriter<std::fs::File>,
+}
+
+impl CameraLog {
+    /// Creates `out/camera/`.
+    pub fn create(out: &Path) -> Result<CameraLog> {
+        let dir = out.join("camera");
+        std::fs::create_dir_all(&dir).with_context(|| format!("{}", dir.display()))?;
+        let path = dir.join("frames.jsonl");
+        let f = std::fs::File::create(&path).with_context(|| format!("{}", path.display()))?;
+        Ok(CameraLog {
+            dir,
+            index: std::io::BufWriter::new(f),
+        })
+    }
+
+    fn write(&mut self, h: &FrameHeader, jpeg: &[u8]) -> Result<()> {
+        let name = format!("{:06}.jpg", h.seq);
+        let path = self.dir.join(&name);
+        std::fs::write(&path, jpeg).with_context(|| format!("{}", path.display()))?;
+        let mut rec = serde_json::to_value(h)?;
+        rec["file"] = json!(name);
+        writeln!(self.index, "{rec}")?;
+        self.index.flush()?;
+        Ok(())
+    }
+}
+
+/// How a watched flight starts and is paced.
+#[derive(Clone, Copy, Debug)]
+pub struct Pace {
+    /// Simulated seconds per wall second; 0 for as fast as it goes.
+    pub speed: f64,
+    /// Wait for the operator's Engage before the first tick.
+    pub wait_engage: bool,
+}
+
+/// The cascade on vision, watched: each tick published to the station (every other at 50 Hz),
+/// each frame with its detections, the operator's controls taken at the start of the next
+/// control tick.
+pub struct Watched<'a> {
+    /// The pilot.
+    pub cascade: Cascade<VisionNav>,
+    station: Option<&'a Station>,
+    camera: Option<CameraLog>,
+    pace: Pace,
+    started: Option<Instant>,
+    next_tick_s: f64,
+    seq: u64,
+    stopped: bool,
+    last_phase: Option<Phase>,
+    /// The first error writing the camera log (the flight goes on; it is reported at the end).
+    pub camera_error: Option<anyhow::Error>,
+}
+
+/// Seconds between ticks sent to the station.
+const TICK_PERIOD_S: f64 = 0.04;
+
+impl<'a> Watched<'a> {
+    /// `cascade` watched through `station` and recorded to `camera`.
+    pub fn new(
+        mut cascade: Cascade<VisionNav>,
+        station: Option<&'a Station>,
+        camera: Option<CameraLog>,
+        pace: Pace,
+    ) -> Self {
+        cascade.estimator.keep_looks();
+        Watched {
+            cascade,
+            station,
+            camera,
+            pace,
+            started: None,
+            next_tick_s: 0.0,
+            seq: 0,
+            stopped: false,
+            last_phase: None,
+            camera_error: None,
+        }
+    }
+
+    /// What vision did.
+    pub fn stats(&self) -> &VisionStats {
+        &self.cascade.estimator.stats
+    }
+
+    /// Waits for Engage (or Abort) when the pace says so.
+    pub fn wait_engage(&mut self, start: &Tick) {
+        let Some(station) = self.station.filter(|_| self.pace.wait_engage) else {
+            return;
+        };
+        station.publish_tick(0.0, &tick_json(start));
+        station.publish_event(&json!({"time_s": 0.0, "text": "waiting for Engage"}));
+        eprintln!("alight: waiting for Engage on the ground station");
+        loop {
+            for r in station.take_controls() {
+                match r.control {
+                    Control::Engage => {
+                        self.taken(0.0, r.control, r.id, "engaged: the approach begins");
+                        return;
+                    }
+                    Control::Abort => {
+                        self.taken(0.0, r.control, r.id, "aborted before the approach");
+                        self.stopped = true;
+                        return;
+                    }
+                    Control::GoAround => {
+                        self.taken(
+                            0.0,
+                            r.control,
+                            r.id,
+                            "not engaged: nothing to go around from",
+                        );
+                    }
+                }
+            }
+            // re-sent for browsers that join while it waits
+            station.publish_tick(0.0, &tick_json(start));
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
+    fn taken(&self, t: f64, c: Control, id: u64, text: &str) {
+        if let Some(s) = self.station {
+            s.publish_event(&json!({"time_s": t, "control": c, "id": id, "text": text}));
+        }
+    }
+
+    fn controls(&mut self, t: f64) {
+        let Some(station) = self.station else {
+            return;
+        };
+        for r in station.take_controls() {
+            match r.control {
+                Control::GoAround => {
+                    self.cascade.go_around();
+                    self.taken(t, r.control, r.id, "go-around commanded by the operator");
+                }
+                Control::Abort => {
+                    self.stopped = true;
+                    self.taken(t, r.control, r.id, "aborted by the operator");
+                }
+                Control::Engage => self.taken(t, r.control, r.id, "already engaged"),
+            }
+        }
+    }
+
+    /// Sleeps until simulated time `t` is due on the wall clock.
+    fn pace(&mut self, t: f64) {
+        if self.pace.speed <= 0.0 {
+            return;
+        }
+        let started = *self.started.get_or_insert_with(Instant::now);
+        let due = started + Duration::from_secs_f64(t / self.pace.speed);
+        let now = Instant::now();
+        if due > now {
+            std::thread::sleep(due - now);
+        }
+    }
+
+    fn publish(&mut self, k: &Tick, capture_unix_ms: f64) {
+        if self.last_phase != Some(k.phase) {
+            self.last_phase = Some(k.phase);
+            if let Some(s) = self.station {
+                s.publish_event(&json!({"time_s": k.time_s, "phase": k.phase,
+                    "text": format!("phase: {}", serde_json::to_value(k.phase).unwrap_or_default().as_str().unwrap_or(""))}));
+            }
+        }
+        if let Some(s) = self.station.filter(|_| k.time_s + 1e-9 >= self.next_tick_s) {
+            self.next_tick_s = k.time_s + TICK_PERIOD_S;
+            let mut rec = tick_json(k);
+            let st = self.stats();
+            rec["vision"] = json!({"frames": st.frames, "runway_fixes": st.runway_fixes,
+                "horizon_fixes": st.horizon_fixes});
+            s.publish_tick(k.time_s, &rec);
+        }
+        let Some(look) = self.cascade.estimator.take_look() else {
+            return;
+        };
+        let clock = Instant::now();
+        let jpeg = match alight_gcs::frame::jpeg(&look.frame) {
+            Ok(j) => j,
+            Err(e) => {
+                self.camera_error.get_or_insert(e.into());
+                return;
+            }
+        };
+        let mut stages = serde_json::Map::new();
+        stages.insert("render".into(), json!(look.render_s * 1e3));
+        stages.insert("detect".into(), json!(look.detect_s * 1e3));
+        stages.insert("encode".into(), json!(clock.elapsed().as_secs_f64() * 1e3));
+        let (w, h) = look.frame.dimensions();
+        let header = FrameHeader {
+            seq: self.seq,
+            time_s: look.time_s,
+            capture_unix_ms,
+            width: w,
+            height: h,
+            runway_frame: look.runway_frame,
+            stages_ms: stages,
+            overlay: Overlay::new(w, h, look.horizon.as_ref(), look.runway.as_ref()),
+        };
+        self.seq += 1;
+        if let Some(s) = self.station {
+            s.publish_frame(&header, &jpeg);
+        }
+        if let Some(c) = &mut self.camera {
+            if let Err(e) = c.write(&header, &jpeg) {
+                self.camera_error.get_or_insert(e);
+                self.camera = None;
+            }
+        }
+    }
+
+    /// Tells the station how the flight ended.
+    pub fn finish(&self, outcome: alight_sim::landing::Outcome, time_s: f64) {
+        if let Some(s) = self.station {
+            let o = serde_json::to_value(outcome).unwrap_or_default();
+            s.publish_event(&json!({"time_s": time_s, "outcome": o,
+                "text": format!("flight over: {}", o.as_str().unwrap_or(""))}));
+        }
+    }
+}
+
+impl Pilot for Watched<'_> {
+    fn control(
+        &mut self,
+        t: f64,
+        state: &State,
+        va: f64,
+        dt: f64,
+    ) -> Result<(Controls, Option<Estimate>), SimError> {
+        self.pace(t);
+        self.controls(t);
+        let capture_unix_ms = unix_ms();
+        let (cmd, est) = self.cascade.control(t, state, va, dt)?;
+        let k = Tick {
+            time_s: t,
+            state: *state,
+            airspeed_mps: va,
+            estimate: est,
+            command: cmd,
+            phase: phase_of(&self.cascade, &est),
+        };
+        self.publish(&k, capture_unix_ms);
+        Ok((cmd, est))
+    }
+
+    fn going_around(&self) -> bool {
+        self.cascade.going_around()
+    }
+
+    fn flaring(&self) -> bool {
+        self.cascade.flaring()
+    }
+
+    fn stopped(&self) -> bool {
+        self.stopped
+    }
+}
+
+/// Reads a flight's recording from `dir`: `log.jsonl`, and `camera/frames.jsonl` with its JPEGs
+/// when there.
+pub fn read_recording(dir: &Path) -> Result<Recording> {
+    let jsonl = |path: &Path| -> Result<Vec<serde_json::Value>> {
+        let f = std::fs::File::open(path).with_context(|| format!("{}", path.display()))?;
+        let mut out = Vec::new();
+        for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
+            let line = line.with_context(|| format!("{}:{}", path.display(), i + 1))?;
+            if line.trim().is_empty() {
+                continue;
+            }
+            let v: serde_json::Value = serde_json::from_str(&line)
+                .with_context(|| format!("{}:{}: not a JSON record", path.display(), i + 1))?;
+            out.push(v);
+        }
+        Ok(out)
+    };
+    let ticks = jsonl(&dir.join("log.jsonl"))?;
+    if let Some((i, _)) = ticks
+        .iter()
+        .enumerate()
+        .find(|(_, t)| !t["time_s"].is_number() || !t["command"].is_object())
+    {
+        bail!(
+            "{}:{}: not a tick of a flight (no time_s or command)",
+            dir.join("log.jsonl").display(),
+            i + 1
+        );
+    }
+    let index = dir.join("camera").join("frames.jsonl");
+    let mut frames = Vec::new();
+    if index.exists() {
+        for (i, h) in jsonl(&index)?.into_iter().enumerate() {
+            let Some(name) = h["file"].as_str().filter(|n| !n.contains('/')) else {
+                bail!("{}:{}: no file", index.display(), i + 1);
+            };
+            let path = dir.join("camera").join(name);
+            let jpeg = std::fs::read(&path).with_context(|| format!("{}", path.display()))?;
+            frames.push((h, jpeg));
+        }
+    }
+    Ok(Recording { ticks, frames })
+}
+
+pub fn run(a: &GcsArgs) -> Result<()> {
+    if let Some(t) = &a.token {
+        alight_gcs::check_token(t)?;
+    }
+    let recording = read_recording(&a.replay)?;
+    let mut hello: serde_json::Value = match std::fs::read_to_string(a.replay.join("station.json"))
+    {
+        Ok(text) => serde_json::from_str(&text)
+            .with_context(|| format!("{}", a.replay.join("station.json").display()))?,
+        Err(_) => json!({}),
+    };
+    hello["what"] = json!(format!("replay of {}", a.replay.display()));
+    let n = (recording.ticks.len(), recording.frames.len());
+    let station = Station::replay(hello, recording, a.token.clone());
+    let server = Server::start(station, a.listen)?;
+    eprintln!(
+        "alight: replaying {} ({} ticks, {} frames) at {}; Ctrl-C to stop",
+        a.replay.display(),
+        n.0,
+        n.1,
+        url(server.addr(), &a.token)
+    );
+    loop {
+        std::thread::park();
+    }
+}

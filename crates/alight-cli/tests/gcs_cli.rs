@@ -1,0 +1,211 @@
+//! The ground station from the command line: a watched flight is the flight (the station and
+//! the camera log change nothing in it), its recording is what `alight gcs --replay` serves, and
+//! bad input is named in one line.
+
+mod common;
+
+use common::{alight, assert_fails_naming, run_ok, tmp};
+use std::io::{Read, Write};
+
+const SHORT: &str = "seed = 3\n[approach]\nstart_distance_m = 500.0\nturbulence = \"calm\"\n";
+
+#[test]
+fn a_watched_flight_is_the_same_flight_and_records_every_frame() {
+    let d = tmp("gcs-same");
+    let sc = d.join("short.toml");
+    std::fs::write(&sc, SHORT).unwrap();
+    let plain = d.join("plain");
+    let watched = d.join("watched");
+    run_ok(alight().arg("simulate").arg(&sc).arg("--out").arg(&plain));
+    // served on loopback (nobody attached), unpaced, engaged at once, its camera recorded
+    run_ok(
+        alight()
+            .arg("simulate")
+            .arg(&sc)
+            .arg("--out")
+            .arg(&watched)
+            .args(["--gcs", "127.0.0.1:0", "--engaged", "--speed", "0"]),
+    );
+    let read = |p: &std::path::Path| std::fs::read_to_string(p).unwrap();
+    assert_eq!(read(&plain.join("log.csv")), read(&watched.join("log.csv")));
+    let s: serde_json::Value = serde_json::from_str(&read(&watched.join("summary.json"))).unwrap();
+    let index = read(&watched.join("camera/frames.jsonl"));
+    let headers: Vec<serde_json::Value> = index
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        headers.len() as u64,
+        s["vision"]["frames"].as_u64().unwrap()
+    );
+    // every frame's JPEG is there and is a frame of the camera's size
+    for h in headers.iter().step_by(37) {
+        let jpeg = std::fs::read(watched.join("camera").join(h["file"].as_str().unwrap())).unwrap();
+        let img = image::load_from_memory(&jpeg).unwrap();
+        assert_eq!((img.width(), img.height()), (360, 240));
+    }
+    // runway frames at 2 Hz carry the runway found on them, drawn inside the frame
+    let runways: Vec<&serde_json::Value> = headers
+        .iter()
+        .filter(|h| h["overlay"]["runway"].is_object())
+        .collect();
+    assert!(runways.len() > 10, "{} runway overlays", runways.len());
+    assert!(runways.iter().all(|h| h["runway_frame"] == true));
+    for h in &runways {
+        for e in h["overlay"]["runway"]["edges"].as_array().unwrap() {
+            for p in e.as_array().unwrap() {
+                let (u, v) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+                assert!(
+                    (-0.51..=359.51).contains(&u) && (-0.51..=239.51).contains(&v),
+                    "{p}"
+                );
+            }
+        }
+    }
+    let station: serde_json::Value =
+        serde_json::from_str(&read(&watched.join("station.json"))).unwrap();
+    assert_eq!(station["camera"], serde_json::json!([360, 240]));
+    let first: serde_json::Value =
+        serde_json::from_str(read(&watched.join("log.jsonl")).lines().next().unwrap()).unwrap();
+    assert!(first["phase"].is_string() && first["truth"]["height_m"].is_number());
+}
+
+/// GET `path` from `addr`, retrying while the server starts: the status and the body.
+fn get(addr: &str, path: &str) -> (u16, String) {
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
+    loop {
+        match std::net::TcpStream::connect(addr) {
+            Ok(mut s) => {
+                write!(
+                    s,
+                    "GET {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n\r\n"
+                )
+                .unwrap();
+                let mut raw = String::new();
+                s.read_to_string(&mut raw).unwrap();
+                let status = raw.split(' ').nth(1).unwrap().parse().unwrap();
+                let body = raw
+                    .split_once("\r\n\r\n")
+                    .map(|(_, b)| b.to_string())
+                    .unwrap();
+                return (status, body);
+            }
+            Err(e) if std::time::Instant::now() > deadline => panic!("{addr}: {e}"),
+            Err(_) => std::thread::sleep(std::time::Duration::from_millis(100)),
+        }
+    }
+}
+
+#[test]
+fn a_recorded_flight_is_replayed_and_bad_recordings_are_named() {
+    let d = tmp("gcs-replay");
+    let sc = d.join("short.toml");
+    std::fs::write(&sc, SHORT).unwrap();
+    let out = d.join("out");
+    run_ok(
+        alight()
+            .arg("simulate")
+            .arg(&sc)
+            .arg("--out")
+            .arg(&out)
+            .arg("--record-camera"),
+    );
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    let mut gcs = alight()
+        .args(["gcs", "--listen", &addr, "--replay"])
+        .arg(&out)
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let (status, hello) = get(&addr, "/api/hello");
+    let (rstatus, replay) = get(&addr, "/api/replay");
+    let _ = gcs.kill();
+    let _ = gcs.wait();
+    assert_eq!((status, rstatus), (200, 200));
+    assert!(
+        hello.contains("\"replay\"") && hello.contains("glide_deg"),
+        "{hello}"
+    );
+    let count = |p: &str| {
+        std::fs::read_to_string(out.join(p))
+            .unwrap()
+            .lines()
+            .count()
+    };
+    let r: serde_json::Value = serde_json::from_str(&replay).unwrap();
+    assert_eq!(r["ticks"].as_array().unwrap().len(), count("log.jsonl"));
+    assert_eq!(
+        r["frames"].as_array().unwrap().len(),
+        count("camera/frames.jsonl")
+    );
+    assert!(count("log.jsonl") > 100);
+
+    // no log, a broken log line, a frame file gone: one line naming it, exit 2
+    let empty = d.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let o = alight()
+        .args(["gcs", "--listen", "127.0.0.1:0", "--replay"])
+        .arg(&empty)
+        .output()
+        .unwrap();
+    assert_fails_naming(&o, "log.jsonl");
+    let broken = d.join("broken");
+    std::fs::create_dir_all(&broken).unwrap();
+    std::fs::write(
+        broken.join("log.jsonl"),
+        "{\"time_s\": 0.02, \"command\": {}}\n{\"time_s\": 0.0",
+    )
+    .unwrap();
+    let o = alight()
+        .args(["gcs", "--listen", "127.0.0.1:0", "--replay"])
+        .arg(&broken)
+        .output()
+        .unwrap();
+    assert_fails_naming(&o, "log.jsonl:2");
+    let first = std::fs::read_to_string(out.join("camera/frames.jsonl")).unwrap();
+    let name = serde_json::from_str::<serde_json::Value>(first.lines().next().unwrap()).unwrap()
+        ["file"]
+        .as_str()
+        .unwrap()
+        .to_string();
+    std::fs::remove_file(out.join("camera").join(&name)).unwrap();
+    let o = alight()
+        .args(["gcs", "--listen", "127.0.0.1:0", "--replay"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert_fails_naming(&o, &name);
+}
+
+#[test]
+fn a_station_beyond_loopback_needs_a_token_and_bad_options_are_named() {
+    let out = tmp("gcs-bad").join("out");
+    let simulate = |args: &[&str]| {
+        alight()
+            .arg("simulate")
+            .args(args)
+            .arg("--out")
+            .arg(&out)
+            .output()
+            .unwrap()
+    };
+    let o = simulate(&["--gcs", "0.0.0.0:0", "--engaged"]);
+    assert_fails_naming(&o, "--token");
+    assert_fails_naming(
+        &simulate(&["--gcs", "127.0.0.1:0", "--token", "a b"]),
+        "token",
+    );
+    assert_fails_naming(
+        &simulate(&["--gcs", "127.0.0.1:0", "--speed", "nan"]),
+        "--speed",
+    );
+    assert_fails_naming(
+        &simulate(&["--gcs", "127.0.0.1:0", "--runs", "2"]),
+        "--runs",
+    );
+}

@@ -1,0 +1,605 @@
+// alight ground station: the camera view with the detections, the instruments, the last
+// minute's plots and the operator's controls. Fed live over /ws or by a recording from
+// /api/replay. Angles arrive in radians inside `command`, in degrees elsewhere (field suffixes).
+"use strict";
+
+const query = location.search;
+const $ = (id) => document.getElementById(id);
+const PLOT_S = 60;
+// ILS full-scale deflections: glide path 0.7 deg, course 2.5 deg
+const GLIDE_FULL_DEG = 0.7;
+const COURSE_FULL_DEG = 2.5;
+const PHASE_COLOUR = {
+  standby: "#555b63", search: "#8a6fd1", track: "#2d9c5a", flare: "#2d6cdf",
+  go_around: "#c98a1b", landed: "#e0e0e0", crash: "#b3262e", aborted: "#b3262e",
+};
+
+// What the page has drawn, for a test driving it and for the operator's status line.
+const seen = {
+  framesDrawn: 0, lastSeq: -1, latenciesMs: [], rollDrawnDeg: null, rollDrawnAtS: null, lastTickS: null,
+  phase: null, events: [], acks: [], wsOpen: false, frameTimes: [],
+};
+window.alightGcs = seen;
+
+let hello = {};
+let ticks = [];
+let last = null;
+let lastFrame = null;
+let lastRunway = null;
+let phases = [];
+let dirty = true;
+
+const fmt = (v, digits, unit) =>
+  v === null || v === undefined || !Number.isFinite(v) ? "–" : `${v.toFixed(digits)}${unit ? " " + unit : ""}`;
+const deg = (rad) => (rad * 180) / Math.PI;
+
+function note(text) {
+  const log = $("control-log");
+  log.textContent = `${text}\n${log.textContent}`.slice(0, 4000);
+}
+
+// ---- the camera view ----
+function drawFrame(bitmap, h) {
+  const c = $("camera");
+  const g = c.getContext("2d");
+  if (c.width !== h.width * 2) {
+    c.width = h.width * 2;
+    c.height = h.height * 2;
+    $("timeline").width = c.width;
+  }
+  const s = c.width / h.width;
+  g.drawImage(bitmap, 0, 0, c.width, c.height);
+  const px = (p) => [p[0] * s + s / 2, p[1] * s + s / 2];
+  const line = (seg, colour, width) => {
+    const a = px(seg[0]);
+    const b = px(seg[1]);
+    g.strokeStyle = colour;
+    g.lineWidth = width;
+    g.beginPath();
+    g.moveTo(a[0], a[1]);
+    g.lineTo(b[0], b[1]);
+    g.stroke();
+  };
+  const o = h.overlay || {};
+  // a horizon frame keeps the last runway found, faded, with its age
+  if (o.runway) lastRunway = { overlay: o.runway, time_s: h.time_s };
+  else if (h.runway_frame || (lastRunway && (h.time_s < lastRunway.time_s || h.time_s - lastRunway.time_s > 1.0))) lastRunway = null;
+  const runway = o.runway || (lastRunway && lastRunway.overlay);
+  const faded = !o.runway;
+  if (o.horizon) {
+    g.fillStyle = "#ffd54a";
+    for (const p of o.horizon.inliers) {
+      const q = px(p);
+      g.fillRect(q[0] - 1, q[1] - 1, 2, 2);
+    }
+    line(o.horizon.line, "#3fd0ff", 2);
+  }
+  if (runway) {
+    g.globalAlpha = faded ? 0.45 : 1;
+    g.setLineDash(faded ? [6, 6] : []);
+    for (const e of runway.edges) line(e, "#ff4fd8", 2);
+    if (runway.threshold) line(runway.threshold, "#6dff6d", 3);
+    g.strokeStyle = "#6dff6d";
+    for (const [, p] of runway.corners) {
+      const q = px(p);
+      g.beginPath();
+      g.arc(q[0], q[1], 5, 0, 2 * Math.PI);
+      g.stroke();
+    }
+    const vp = runway.vanishing_point;
+    if (vp) {
+      const q = px(vp);
+      g.strokeStyle = "#ff4fd8";
+      g.beginPath();
+      g.moveTo(q[0] - 8, q[1]);
+      g.lineTo(q[0] + 8, q[1]);
+      g.moveTo(q[0], q[1] - 8);
+      g.lineTo(q[0], q[1] + 8);
+      g.stroke();
+    }
+    g.globalAlpha = 1;
+    g.setLineDash([]);
+  }
+  g.fillStyle = "rgba(0,0,0,0.55)";
+  g.fillRect(0, 0, 340, 22);
+  g.fillStyle = "#fff";
+  g.font = "13px system-ui";
+  const kind = h.runway_frame ? "runway frame" : "horizon frame";
+  const age = faded && runway ? `, runway from ${fmt(h.time_s - lastRunway.time_s, 1, "s")} ago` : "";
+  g.fillText(`t ${fmt(h.time_s, 2, "s")}  #${h.seq}  ${kind}${age}`, 6, 15);
+  const st = h.stages_ms || {};
+  $("stages").textContent =
+    Object.entries(st).map(([k, v]) => `${k} ${fmt(v, 1, "ms")}`).join(" · ") +
+    (o.runway ? ` · runway confidence ${fmt(o.runway.confidence, 2)}` : "") +
+    (o.horizon ? ` · horizon confidence ${fmt(o.horizon.confidence, 2)}` : "");
+  lastFrame = h;
+}
+
+function frameDrawn(h, live) {
+  seen.framesDrawn += 1;
+  seen.lastSeq = h.seq;
+  if (live) {
+    const now = performance.timeOrigin + performance.now();
+    seen.latenciesMs.push(now - h.capture_unix_ms);
+    if (seen.latenciesMs.length > 2000) seen.latenciesMs.shift();
+    seen.frameTimes.push(now);
+    while (seen.frameTimes.length && seen.frameTimes[0] < now - 2000) seen.frameTimes.shift();
+  }
+}
+
+// ---- the instruments ----
+function drawAdi() {
+  const c = $("adi");
+  const g = c.getContext("2d");
+  const w = c.width;
+  const r = w / 2 - 16;
+  const e = last && last.estimate;
+  g.clearRect(0, 0, w, w);
+  g.save();
+  g.translate(w / 2, w / 2);
+  g.beginPath();
+  g.arc(0, 0, r, 0, 2 * Math.PI);
+  g.clip();
+  const k = r / 30; // pixels per degree of pitch
+  const roll = e ? e.roll_deg : 0;
+  const pitch = e ? e.pitch_deg : 0;
+  g.save();
+  g.rotate((-roll * Math.PI) / 180);
+  g.translate(0, pitch * k);
+  g.fillStyle = e ? "#3b78b5" : "#333";
+  g.fillRect(-2 * w, -2 * w, 4 * w, 2 * w);
+  g.fillStyle = e ? "#7a5230" : "#222";
+  g.fillRect(-2 * w, 0, 4 * w, 2 * w);
+  g.strokeStyle = "#fff";
+  g.lineWidth = 1;
+  g.font = "10px system-ui";
+  g.fillStyle = "#fff";
+  for (let p = -20; p <= 20; p += 5) {
+    const y = -p * k;
+    const half = p === 0 ? 2 * w : p % 10 === 0 ? 34 : 18;
+    g.beginPath();
+    g.moveTo(-half, y);
+    g.lineTo(half, y);
+    g.stroke();
+    if (p !== 0 && p % 10 === 0) g.fillText(String(p), half + 4, y + 3);
+  }
+  g.restore();
+  // the truth (or the autopilot's own attitude) as a dashed horizon
+  const t = last && (last.truth || last.autopilot);
+  if (t) {
+    g.save();
+    g.rotate((-t.roll_deg * Math.PI) / 180);
+    g.translate(0, t.pitch_deg * k);
+    g.setLineDash([6, 5]);
+    g.strokeStyle = "#ffd54a";
+    g.lineWidth = 2;
+    g.beginPath();
+    g.moveTo(-w, 0);
+    g.lineTo(w, 0);
+    g.stroke();
+    g.restore();
+  }
+  g.restore();
+  // the aircraft symbol and the roll scale
+  g.save();
+  g.translate(w / 2, w / 2);
+  g.strokeStyle = "#ffe000";
+  g.lineWidth = 4;
+  g.beginPath();
+  g.moveTo(-70, 0);
+  g.lineTo(-22, 0);
+  g.lineTo(-12, 10);
+  g.moveTo(70, 0);
+  g.lineTo(22, 0);
+  g.lineTo(12, 10);
+  g.stroke();
+  g.strokeStyle = "#fff";
+  g.lineWidth = 2;
+  for (const a of [-60, -45, -30, -20, -10, 0, 10, 20, 30, 45, 60]) {
+    const q = ((a - 90) * Math.PI) / 180;
+    const len = a % 30 === 0 ? 12 : 7;
+    g.beginPath();
+    g.moveTo(Math.cos(q) * r, Math.sin(q) * r);
+    g.lineTo(Math.cos(q) * (r + len), Math.sin(q) * (r + len));
+    g.stroke();
+  }
+  const q = ((-roll - 90) * Math.PI) / 180;
+  g.fillStyle = "#ffe000";
+  g.beginPath();
+  g.moveTo(Math.cos(q) * (r - 2), Math.sin(q) * (r - 2));
+  g.lineTo(Math.cos(q + 0.06) * (r - 14), Math.sin(q + 0.06) * (r - 14));
+  g.lineTo(Math.cos(q - 0.06) * (r - 14), Math.sin(q - 0.06) * (r - 14));
+  g.fill();
+  g.restore();
+  // glide-path (right) and course (bottom) deviation, ILS style: two dots a side, full scale
+  const dev = deviations(e);
+  g.fillStyle = "#fff";
+  for (let i = -2; i <= 2; i++) {
+    if (i === 0) continue;
+    g.beginPath();
+    g.arc(w - 8, w / 2 + i * 30, 3, 0, 2 * Math.PI);
+    g.arc(w / 2 + i * 30, w - 8, 3, 0, 2 * Math.PI);
+    g.fill();
+  }
+  if (dev) {
+    const clamp = (v) => Math.max(-1, Math.min(1, v));
+    // the diamond shows where the path is: below the aircraft when it is high
+    const gy = w / 2 + clamp(dev.glide_deg / GLIDE_FULL_DEG) * 60;
+    const cx = w / 2 - clamp(dev.course_deg / COURSE_FULL_DEG) * 60;
+    g.fillStyle = "#e040fb";
+    diamond(g, w - 8, gy);
+    diamond(g, cx, w - 8);
+  }
+  seen.rollDrawnDeg = e ? roll : null;
+  seen.rollDrawnAtS = last ? last.time_s : null;
+}
+
+function diamond(g, x, y) {
+  g.beginPath();
+  g.moveTo(x, y - 7);
+  g.lineTo(x + 6, y);
+  g.lineTo(x, y + 7);
+  g.lineTo(x - 6, y);
+  g.fill();
+}
+
+// Above (+) the glide path and right (+) of the course, degrees, seen from the aiming point.
+function deviations(e) {
+  if (!e || hello.glide_deg === undefined) return null;
+  const d = e.distance_m + (hello.aim_m || 0);
+  return {
+    glide_deg: deg(Math.atan2(e.height_m, d)) - hello.glide_deg,
+    course_deg: deg(Math.atan2(e.lateral_m, d)),
+  };
+}
+
+function drawReadouts() {
+  const e = last && last.estimate;
+  const t = last && last.truth;
+  const sig = e && e.sigma_m ? e.sigma_m : [NaN, NaN, NaN];
+  const v = last && last.vision;
+  const dev = deviations(e);
+  const rows = [
+    ["phase", last ? last.phase : "–", ""],
+    ["time", last ? fmt(last.time_s, 1, "s") : "–", ""],
+    ["to threshold", e ? fmt(e.distance_m, 0, "m") : "–", `± ${fmt(sig[0], 1, "m")}`],
+    ["height", e ? fmt(e.height_m, 1, "m") : "–", `± ${fmt(sig[2], 1, "m")}`],
+    ["lateral", e ? fmt(e.lateral_m, 1, "m") : "–", `± ${fmt(sig[1], 1, "m")}`],
+    ["glide path", dev ? fmt(dev.glide_deg, 2, "°") : "–", "above +"],
+    ["airspeed", e ? fmt(e.airspeed_mps, 1, "m/s") : "–", ""],
+    ["sink", e ? fmt(-e.climb_mps, 2, "m/s") : "–", ""],
+    ["last runway fix", e ? fmt(e.fix_age_s, 1, "s ago") : "–", ""],
+    ["vision", v ? `${v.runway_fixes} runway · ${v.horizon_fixes} horizon` : "–", v ? `${v.frames} frames` : ""],
+  ];
+  if (t) rows.push(["truth", `${fmt(t.distance_m, 0, "m")} · ${fmt(t.height_m, 1, "m")}`, `${fmt(t.lateral_m, 1, "m")} lat`]);
+  $("readouts").innerHTML = rows
+    .map(([k, a, b]) => `<tr><td>${k}</td><td class="v">${a}</td><td class="v small">${b}</td></tr>`)
+    .join("");
+}
+
+// ---- plots of the last minute ----
+function plot(id, title, unit, series, now) {
+  const c = $(id);
+  const g = c.getContext("2d");
+  const W = c.width;
+  const H = c.height;
+  const L = 46;
+  const T = 30;
+  const B = 22;
+  g.clearRect(0, 0, W, H);
+  // the last minute, or the flight so far when it is shorter
+  const t0 = Math.max(0, now - PLOT_S);
+  const span = Math.max(now - t0, 5);
+  let lo = Infinity;
+  let hi = -Infinity;
+  for (const s of series)
+    for (const p of s.points) {
+      if (p[0] < t0 || !Number.isFinite(p[1])) continue;
+      const a = s.band ? p[1] - p[2] : p[1];
+      const b = s.band ? p[1] + p[2] : p[1];
+      if (Number.isFinite(a)) lo = Math.min(lo, a);
+      if (Number.isFinite(b)) hi = Math.max(hi, b);
+    }
+  if (!Number.isFinite(lo)) {
+    lo = -1;
+    hi = 1;
+  }
+  if (hi - lo < 1e-6) {
+    hi += 0.5;
+    lo -= 0.5;
+  }
+  const pad = 0.06 * (hi - lo);
+  lo -= pad;
+  hi += pad;
+  const x = (t) => L + ((t - t0) / span) * (W - L - 8);
+  const y = (v) => T + (1 - (v - lo) / (hi - lo)) * (H - T - B);
+  g.fillStyle = "#d8dde3";
+  g.font = "12px system-ui";
+  g.fillText(`${title} (${unit})`, 4, 13);
+  // the legend above the axes, never over the data
+  let lx = 4;
+  for (const s of series) {
+    g.fillStyle = s.colour;
+    g.fillRect(lx, 19, 12, 3);
+    g.fillStyle = "#9aa3ad";
+    g.fillText(s.name, lx + 15, 25);
+    lx += 22 + g.measureText(s.name).width;
+  }
+  g.strokeStyle = "#2a2f36";
+  g.fillStyle = "#9aa3ad";
+  g.font = "10px system-ui";
+  for (let i = 0; i <= 4; i++) {
+    const v = lo + ((hi - lo) * i) / 4;
+    g.beginPath();
+    g.moveTo(L, y(v));
+    g.lineTo(W - 8, y(v));
+    g.stroke();
+    g.fillText(v.toPrecision(3), 2, y(v) + 3);
+  }
+  g.fillText(`${fmt(t0, 0, "s")}`, L, H - 6);
+  g.fillText(`${fmt(t0 + span, 0, "s")}`, W - 40, H - 6);
+  g.save();
+  g.beginPath();
+  g.rect(L, T, W - L - 8, H - T - B);
+  g.clip();
+  for (const s of series) {
+    const pts = s.points.filter((p) => p[0] >= t0 && Number.isFinite(p[1]));
+    if (s.band) {
+      g.fillStyle = s.colour + "33";
+      g.beginPath();
+      pts.forEach((p, i) => (i ? g.lineTo(x(p[0]), y(p[1] + p[2])) : g.moveTo(x(p[0]), y(p[1] + p[2]))));
+      for (let i = pts.length - 1; i >= 0; i--) g.lineTo(x(pts[i][0]), y(pts[i][1] - pts[i][2]));
+      g.fill();
+    }
+    g.strokeStyle = s.colour;
+    g.lineWidth = 1.5;
+    g.setLineDash(s.dashed ? [5, 4] : []);
+    g.beginPath();
+    let up = false;
+    for (const p of pts) {
+      if (up) g.lineTo(x(p[0]), y(p[1]));
+      else g.moveTo(x(p[0]), y(p[1]));
+      up = true;
+    }
+    g.stroke();
+  }
+  g.restore();
+}
+
+function drawPlots(now) {
+  const est = (f) => ticks.map((k) => [k.time_s, k.estimate ? f(k.estimate) : NaN, k.estimate && k.estimate.sigma_m ? 2 * f.sigma(k.estimate) : NaN]);
+  const tru = (f) => ticks.filter((k) => k.truth).map((k) => [k.time_s, f(k.truth)]);
+  const withSigma = (f, s) => Object.assign(f, { sigma: s });
+  const h = withSigma((e) => e.height_m, (e) => e.sigma_m[2]);
+  const y = withSigma((e) => e.lateral_m, (e) => e.sigma_m[1]);
+  plot("plot-height", "height above the runway", "m", [
+    { name: "estimate ±2σ", colour: "#3fd0ff", points: est(h), band: true },
+    { name: "truth", colour: "#ffd54a", points: tru((t) => t.height_m), dashed: true },
+  ], now);
+  plot("plot-lateral", "right of the centreline", "m", [
+    { name: "estimate ±2σ", colour: "#3fd0ff", points: est(y), band: true },
+    { name: "truth", colour: "#ffd54a", points: tru((t) => t.lateral_m), dashed: true },
+  ], now);
+  plot("plot-roll", "bank", "deg", [
+    { name: "estimate", colour: "#3fd0ff", points: ticks.map((k) => [k.time_s, k.estimate ? k.estimate.roll_deg : NaN]) },
+    { name: "truth", colour: "#ffd54a", points: tru((t) => t.roll_deg), dashed: true },
+  ], now);
+  plot("plot-command", "commands", "deg, throttle %", [
+    { name: "elevator", colour: "#ff8a65", points: ticks.map((k) => [k.time_s, deg(k.command.elevator)]) },
+    { name: "aileron", colour: "#aed581", points: ticks.map((k) => [k.time_s, deg(k.command.aileron)]) },
+    { name: "throttle/10", colour: "#ce93d8", points: ticks.map((k) => [k.time_s, k.command.throttle * 10]) },
+  ], now);
+  plot("plot-sink", "sink rate", "m/s", [
+    { name: "estimate", colour: "#3fd0ff", points: ticks.map((k) => [k.time_s, k.estimate ? -k.estimate.climb_mps : NaN]) },
+    { name: "truth", colour: "#ffd54a", points: tru((t) => t.sink_mps), dashed: true },
+  ], now);
+}
+
+// The approach's phases along the flight: one coloured run each.
+function drawTimeline(until) {
+  const c = $("timeline");
+  const g = c.getContext("2d");
+  g.clearRect(0, 0, c.width, c.height);
+  const end = Math.max(until, hello.duration_s || 0, 1);
+  const x = (t) => (t / end) * c.width;
+  for (let i = 0; i < phases.length; i++) {
+    const [t, p] = phases[i];
+    const t1 = i + 1 < phases.length ? phases[i + 1][0] : until;
+    g.fillStyle = PHASE_COLOUR[p] || "#777";
+    g.fillRect(x(t), 4, Math.max(1, x(t1) - x(t)), 12);
+    g.fillStyle = "#d8dde3";
+    g.font = "11px system-ui";
+    if (x(t1) - x(t) > 40) g.fillText(p.replace("_", " "), x(t) + 3, 30);
+  }
+  g.fillStyle = "#fff";
+  g.fillRect(x(until) - 1, 0, 2, 18);
+}
+
+function takeTick(k) {
+  ticks.push(k);
+  while (ticks.length && ticks[0].time_s < k.time_s - PLOT_S) ticks.shift();
+  if (!phases.length || phases[phases.length - 1][1] !== k.phase) phases.push([k.time_s, k.phase]);
+  last = k;
+  seen.lastTickS = k.time_s;
+  seen.phase = k.phase;
+  dirty = true;
+}
+
+// the plots are redrawn four times a second, the instruments at every tick
+const PLOT_PERIOD_MS = 250;
+let plotted = 0;
+
+function render(now) {
+  if (dirty && last) {
+    drawAdi();
+    drawReadouts();
+    dirty = false;
+  }
+  if (last && now - plotted >= PLOT_PERIOD_MS) {
+    plotted = now;
+    drawPlots(last.time_s);
+    drawTimeline(last.time_s);
+  }
+  const fps = seen.frameTimes.length > 1 ? (1000 * (seen.frameTimes.length - 1)) / (seen.frameTimes[seen.frameTimes.length - 1] - seen.frameTimes[0]) : 0;
+  const lat = seen.latenciesMs.slice(-20);
+  const med = lat.length ? lat.slice().sort((a, b) => a - b)[lat.length >> 1] : NaN;
+  if (hello.mode === "live") $("rates").textContent = `${fmt(fps, 1, "frames/s")} · frame to screen ${fmt(med, 0, "ms")}`;
+  requestAnimationFrame(render);
+}
+
+// ---- live ----
+let nextId = 1;
+let socket = null;
+const pressed = new Map();
+
+function send(control) {
+  if (!socket || socket.readyState !== WebSocket.OPEN) {
+    note(`${control}: not connected`);
+    return;
+  }
+  const id = nextId++;
+  pressed.set(id, performance.now());
+  socket.send(JSON.stringify({ control, id }));
+  note(`sent ${control} #${id}`);
+}
+
+function onText(m) {
+  if (m.kind === "history") m.ticks.forEach(takeTick);
+  else if (m.kind === "tick") takeTick(m);
+  else if (m.kind === "ack") {
+    seen.acks.push(m);
+    note(`station queued ${m.control} #${m.id}`);
+  } else if (m.kind === "refused") note(`station refused: ${m.reason}`);
+  else if (m.kind === "event") {
+    if (m.id !== undefined && pressed.has(m.id)) m.round_trip_ms = performance.now() - pressed.get(m.id);
+    seen.events.push(m);
+    note(`t ${fmt(m.time_s, 2, "s")}: ${m.text}${m.round_trip_ms !== undefined ? ` (${fmt(m.round_trip_ms, 0, "ms")} from the press)` : ""}`);
+    if (m.outcome) {
+      phases.push([m.time_s, m.outcome]);
+      $("status").textContent = `flight over: ${m.outcome.replace("_", " ")}`;
+      $("status").className = "status over";
+      dirty = true;
+    }
+  }
+}
+
+function live() {
+  const scheme = location.protocol === "https:" ? "wss" : "ws";
+  socket = new WebSocket(`${scheme}://${location.host}/ws${query}`);
+  socket.binaryType = "arraybuffer";
+  socket.onopen = () => {
+    seen.wsOpen = true;
+    $("status").textContent = "live";
+    $("status").className = "status live";
+  };
+  socket.onclose = () => {
+    seen.wsOpen = false;
+    if ($("status").className !== "status over") {
+      $("status").textContent = "disconnected";
+      $("status").className = "status";
+    }
+  };
+  socket.onmessage = async (ev) => {
+    if (typeof ev.data === "string") {
+      onText(JSON.parse(ev.data));
+      return;
+    }
+    const buf = ev.data;
+    const n = new DataView(buf).getUint32(0, true);
+    const h = JSON.parse(new TextDecoder().decode(new Uint8Array(buf, 4, n)));
+    const bitmap = await createImageBitmap(new Blob([new Uint8Array(buf, 4 + n)], { type: "image/jpeg" }));
+    drawFrame(bitmap, h);
+    frameDrawn(h, true);
+  };
+  $("engage").onclick = () => send("engage");
+  $("go-around").onclick = () => send("go_around");
+  // abort asks twice: the second button stands for five seconds
+  $("abort").onclick = () => {
+    $("abort-confirm").hidden = false;
+    setTimeout(() => ($("abort-confirm").hidden = true), 5000);
+  };
+  $("abort-confirm").onclick = () => {
+    $("abort-confirm").hidden = true;
+    send("abort");
+  };
+}
+
+// ---- replay ----
+async function replay() {
+  const r = await (await fetch(`/api/replay${query}`)).json();
+  const all = r.ticks;
+  const frames = r.frames;
+  const duration = all.length ? all[all.length - 1].time_s : 0;
+  hello.duration_s = duration;
+  $("replay").hidden = false;
+  $("controls").hidden = true;
+  $("status").textContent = "replay";
+  const slider = $("slider");
+  slider.max = String(duration);
+  const cache = new Map();
+  let shownFrame = -1;
+  let playing = false;
+  let wallStart = 0;
+  let simStart = 0;
+  const allPhases = [];
+  for (const k of all) if (!allPhases.length || allPhases[allPhases.length - 1][1] !== k.phase) allPhases.push([k.time_s, k.phase]);
+  async function showAt(t) {
+    // the ticks of the minute before t, the last at or before t
+    let hi = all.findIndex((k) => k.time_s > t);
+    if (hi < 0) hi = all.length;
+    ticks = all.slice(0, hi).filter((k) => k.time_s >= t - PLOT_S);
+    last = hi > 0 ? all[hi - 1] : null;
+    phases = allPhases.filter((p) => p[0] <= t);
+    dirty = true;
+    $("clock").textContent = `${fmt(t, 1, "s")} of ${fmt(duration, 1, "s")}`;
+    let fi = -1;
+    for (let i = 0; i < frames.length && frames[i].time_s <= t; i++) fi = i;
+    if (fi >= 0 && fi !== shownFrame) {
+      shownFrame = fi;
+      if (!cache.has(fi)) {
+        const blob = await (await fetch(`/api/frame/${fi}${query}`)).blob();
+        cache.set(fi, await createImageBitmap(blob));
+      }
+      if (shownFrame === fi) {
+        drawFrame(cache.get(fi), frames[fi]);
+        frameDrawn(frames[fi], false);
+      }
+    }
+  }
+  slider.oninput = () => {
+    playing = false;
+    $("play").textContent = "play";
+    showAt(Number(slider.value));
+  };
+  $("play").onclick = () => {
+    playing = !playing;
+    $("play").textContent = playing ? "pause" : "play";
+    wallStart = performance.now();
+    simStart = Number(slider.value) >= duration ? 0 : Number(slider.value);
+  };
+  function tickPlay() {
+    if (playing) {
+      const t = Math.min(duration, simStart + (performance.now() - wallStart) / 1000);
+      slider.value = String(t);
+      showAt(t);
+      if (t >= duration) {
+        playing = false;
+        $("play").textContent = "play";
+      }
+    }
+    setTimeout(tickPlay, 50);
+  }
+  showAt(0);
+  tickPlay();
+}
+
+async function start() {
+  hello = await (await fetch(`/api/hello${query}`)).json();
+  $("what").textContent = [hello.what, hello.mode].filter(Boolean).join(" · ");
+  for (const b of ["engage", "go-around", "abort"]) $(b).disabled = !hello.controls;
+  requestAnimationFrame(render);
+  if (hello.mode === "replay") await replay();
+  else live();
+}
+
+start();

@@ -1,0 +1,271 @@
+#!/usr/bin/env python3
+"""The ground station in a real browser: Debian's Chromium, headless, driven by Playwright
+(the Chrome DevTools Protocol), against `alight simulate --gcs` on loopback.
+
+Checks, against the simulation's own log (log.jsonl, camera/frames.jsonl, summary.json):
+  - the page loads, connects, and Engage starts the approach;
+  - the camera image and its overlay update (the canvas's pixels change from frame to frame);
+  - the attitude indicator follows the roll: the bank it drew is the estimate's at that tick,
+    and the estimate follows the simulated (true) roll;
+  - Go around makes the simulated aircraft go around (the flight's phase and its outcome);
+  - frame-to-screen latency (from the frame's capture on the wall clock to its draw in the page)
+    at the camera's 10 frames a second: median and 95th percentile, against --max-latency-ms.
+
+With --browsers N, N pages stay attached for the whole flight, and the simulation's frames are
+counted against what it recorded (none lost) and its memory sampled (flat).
+
+Prints one JSON object; exits 1 when a check fails.
+"""
+import argparse
+import json
+import os
+import pathlib
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+
+from playwright.sync_api import sync_playwright
+
+CHROMIUM_ARGS = [
+    "--headless=new", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+]
+
+
+def free_port():
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def rss_kib(pid):
+    try:
+        for line in pathlib.Path(f"/proc/{pid}/status").read_text().splitlines():
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    except OSError:
+        pass
+    return None
+
+
+def canvas_digest(page, canvas_id):
+    return page.evaluate(
+        """(id) => { const c = document.getElementById(id);
+            const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
+            let h = 0; for (let i = 0; i < d.length; i += 7) h = (h * 31 + d[i]) >>> 0; return h; }""",
+        canvas_id,
+    )
+
+
+def check_replay(a, browser, out, failures):
+    """`alight gcs --replay OUT`: the slider moved to the middle of the flight shows that
+    moment's frame and attitude."""
+    port = free_port()
+    gcs = subprocess.Popen([a.alight, "gcs", "--replay", str(out), "--listen", f"127.0.0.1:{port}"],
+                           stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        page = browser.new_page(viewport={"width": 1100, "height": 1000})
+        deadline = time.time() + 20
+        while True:
+            try:
+                page.goto(f"http://127.0.0.1:{port}/", timeout=5000)
+                break
+            except Exception:
+                if time.time() > deadline or gcs.poll() is not None:
+                    raise
+                time.sleep(0.3)
+        page.wait_for_function("window.alightGcs && window.alightGcs.framesDrawn >= 1", timeout=10000)
+        duration = float(page.get_attribute("#slider", "max"))
+        frames = [json.loads(l) for l in (out / "camera" / "frames.jsonl").read_text().splitlines()]
+        # between two frames, not on one's capture time
+        t = round(frames[len(frames) // 2]["time_s"] + 0.03, 2)
+        page.evaluate("""(t) => { const s = document.getElementById('slider'); s.value = String(t);
+            s.dispatchEvent(new Event('input')); }""", t)
+        page.wait_for_function(
+            "(t) => window.alightGcs.rollDrawnAtS !== null && Math.abs(window.alightGcs.rollDrawnAtS - t) < 0.05",
+            arg=t, timeout=10000)
+        page.wait_for_timeout(500)
+        s = page.evaluate("() => window.alightGcs")
+        page.close()
+    finally:
+        gcs.kill()
+        gcs.wait()
+    log = [json.loads(l) for l in (out / "log.jsonl").read_text().splitlines() if l.strip()]
+    k = max((k for k in log if k["time_s"] <= s["rollDrawnAtS"] + 1e-9), key=lambda k: k["time_s"])
+    want_seq = max(f["seq"] for f in frames if f["time_s"] <= t + 1e-9)
+    r = {"duration_s": duration, "at_s": t, "frame_seq": s["lastSeq"], "frame_seq_expected": want_seq,
+         "roll_drawn_deg": s["rollDrawnDeg"],
+         "roll_logged_deg": k["estimate"]["roll_deg"] if k["estimate"] else None}
+    if s["lastSeq"] != want_seq or r["roll_logged_deg"] is None or abs(r["roll_drawn_deg"] - r["roll_logged_deg"]) > 1e-6:
+        failures.append("the replay does not show the flight at the slider's time")
+    return r
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--alight", default="target/release/alight")
+    ap.add_argument("--chromium", default="/usr/bin/chromium")
+    ap.add_argument("--go-around-at-s", type=float, default=20.0,
+                    help="simulated seconds into the approach at which Go around is pressed")
+    ap.add_argument("--browsers", type=int, default=1)
+    ap.add_argument("--no-go-around", action="store_true",
+                    help="let the approach land (with --browsers: a whole flight watched)")
+    ap.add_argument("--max-latency-ms", type=float, default=100.0)
+    ap.add_argument("--speed", type=float, default=1.0,
+                    help="simulated seconds per wall second (0: as fast as it goes, engaged at once)")
+    ap.add_argument("--screenshot", help="PNG of the page mid-approach")
+    ap.add_argument("--screenshot-at-s", type=float, default=30.0)
+    ap.add_argument("--out", help="the simulation's output folder (default: a temporary one)")
+    a = ap.parse_args()
+
+    out = pathlib.Path(a.out or tempfile.mkdtemp(prefix="alight-gcs-"))
+    port = free_port()
+    sim = subprocess.Popen(
+        [a.alight, "simulate", "--gcs", f"127.0.0.1:{port}", "--out", str(out), "--speed", str(a.speed)]
+        + (["--engaged"] if a.speed == 0 else []),
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    url = f"http://127.0.0.1:{port}/"
+    result = {"browsers": a.browsers}
+    failures = []
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=a.chromium, args=CHROMIUM_ARGS)
+            pages = []
+            deadline = time.time() + 30
+            while not pages:
+                try:
+                    p = browser.new_page(viewport={"width": 1100, "height": 1000})
+                    p.goto(url, timeout=5000)
+                    pages.append(p)
+                except Exception:
+                    if time.time() > deadline or sim.poll() is not None:
+                        raise
+                    time.sleep(0.3)
+            for _ in range(a.browsers - 1):
+                p = browser.new_page(viewport={"width": 1100, "height": 1000})
+                p.goto(url)
+                pages.append(p)
+            page = pages[0]
+            for p in pages:
+                p.wait_for_function("window.alightGcs && window.alightGcs.wsOpen", timeout=10000)
+            rss = [rss_kib(sim.pid)]
+            if a.speed != 0:
+                page.click("#engage")
+            page.wait_for_function("window.alightGcs.framesDrawn >= 5", timeout=20000)
+            digests = set()
+            samples = []
+            shot = False
+            pressed_at = None
+            while sim.poll() is None:
+                s = page.evaluate("""() => { const g = window.alightGcs;
+                    return {t: g.rollDrawnAtS, roll: g.rollDrawnDeg, phase: g.phase,
+                            frames: g.framesDrawn, open: g.wsOpen}; }""")
+                if s["t"] is not None and s["roll"] is not None:
+                    samples.append(s)
+                if len(digests) < 50:
+                    digests.add(canvas_digest(page, "camera"))
+                if a.screenshot and not shot and s["t"] and s["t"] > a.screenshot_at_s:
+                    page.screenshot(path=a.screenshot, full_page=True)
+                    shot = True
+                if (not a.no_go_around and pressed_at is None and s["t"]
+                        and s["t"] >= a.go_around_at_s):
+                    page.click("#go-around")
+                    pressed_at = s["t"]
+                if len(samples) % 20 == 0:
+                    rss.append(rss_kib(sim.pid))
+                if not s["open"]:
+                    break
+                time.sleep(0.1)
+            seen = page.evaluate("() => window.alightGcs")
+            others = [p.evaluate("() => window.alightGcs.framesDrawn") for p in pages[1:]]
+            for p in pages:
+                p.close()
+            sim.wait(timeout=120)
+            if sim.returncode == 0:
+                result["replay"] = check_replay(a, browser, out, failures)
+            browser.close()
+    finally:
+        try:
+            sim.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            sim.kill()
+    stderr = sim.stderr.read() if sim.stderr else ""
+    if sim.returncode != 0:
+        print(json.dumps({"error": f"alight simulate exited {sim.returncode}", "stderr": stderr[-2000:]}))
+        return 1
+
+    summary = json.loads((out / "summary.json").read_text())
+    log = [json.loads(l) for l in (out / "log.jsonl").read_text().splitlines() if l.strip()]
+    recorded = sum(1 for l in (out / "camera" / "frames.jsonl").read_text().splitlines() if l.strip())
+    by_time = {round(k["time_s"], 6): k for k in log}
+
+    # the page: frames drawn, their pixels changing
+    result["frames_drawn"] = seen["framesDrawn"]
+    result["frames_recorded"] = recorded
+    result["distinct_camera_images"] = len(digests)
+    if seen["framesDrawn"] < 50 or len(digests) < 10:
+        failures.append("the camera view did not update")
+
+    # the attitude indicator: the bank drawn is the estimate's at that tick, which follows the truth
+    drawn_err = []
+    truth_err = []
+    rolls = []
+    for s in samples:
+        # the log's record of a tick is stamped at its end, one control period (50 Hz) later
+        k = by_time.get(round(s["t"] + 1 / 50, 6))
+        if k is None or k["estimate"] is None:
+            continue
+        drawn_err.append(abs(s["roll"] - k["estimate"]["roll_deg"]))
+        truth_err.append(abs(s["roll"] - k["truth"]["roll_deg"]))
+        rolls.append(s["roll"])
+    result["attitude_samples"] = len(drawn_err)
+    if drawn_err:
+        result["attitude_drawn_minus_estimate_max_deg"] = max(drawn_err)
+        result["attitude_drawn_minus_truth_median_deg"] = sorted(truth_err)[len(truth_err) // 2]
+        result["attitude_roll_span_deg"] = max(rolls) - min(rolls)
+    if len(drawn_err) < 20:
+        failures.append("too few attitude samples")
+    elif max(drawn_err) > 0.6 or result["attitude_drawn_minus_truth_median_deg"] > 2.0:
+        failures.append("the attitude indicator does not follow the roll")
+
+    # latency from capture to draw
+    lat = sorted(seen["latenciesMs"])
+    if lat:
+        result["latency_ms_median"] = lat[len(lat) // 2]
+        result["latency_ms_p95"] = lat[int(0.95 * (len(lat) - 1))]
+        if a.browsers == 1 and result["latency_ms_median"] > a.max_latency_ms:
+            failures.append(f"frame to screen latency over {a.max_latency_ms} ms")
+    else:
+        failures.append("no latency measured")
+
+    # go-around
+    result["outcome"] = summary["outcome"]
+    result["real_time_factor"] = summary["real_time_factor"]
+    if not a.no_go_around:
+        result["go_around_pressed_at_s"] = pressed_at
+        taken = [e for e in seen["events"] if e.get("control") == "go_around"]
+        result["go_around_taken_at_s"] = taken[0]["time_s"] if taken else None
+        result["go_around_round_trip_ms"] = taken[0].get("round_trip_ms") if taken else None
+        first_ga = next((k["time_s"] for k in log if k.get("phase") == "go_around"), None)
+        result["go_around_phase_from_s"] = first_ga
+        if not taken or summary["outcome"] != "go_around" or first_ga is None:
+            failures.append("Go around did not make the aircraft go around")
+        elif first_ga > taken[0]["time_s"] + 1 / 50 + 1e-6:
+            failures.append("the go-around did not reach the controller within one control period")
+
+    if a.browsers > 1:
+        result["frames_drawn_by_other_browsers_min"] = min(others) if others else None
+        result["rss_kib_first_last_max"] = [rss[0], rss[-1], max(r for r in rss if r)]
+        if recorded != summary["vision"]["frames"]:
+            failures.append("the simulation lost frames")
+        if rss[0] and rss[-1] and rss[-1] > 1.5 * rss[1 if len(rss) > 1 else 0] + 20000:
+            failures.append("memory grew")
+    result["failures"] = failures
+    print(json.dumps(result))
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
