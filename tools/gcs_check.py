@@ -94,10 +94,11 @@ def check_replay(a, browser, out, failures):
         gcs.wait()
     log = [json.loads(l) for l in (out / "log.jsonl").read_text().splitlines() if l.strip()]
     k = max((k for k in log if k["time_s"] <= s["rollDrawnAtS"] + 1e-9), key=lambda k: k["time_s"])
+    shown = k["truth"] if "north_m" in (k["estimate"] or {}) else k["estimate"]
     want_seq = max(f["seq"] for f in frames if f["time_s"] <= t + 1e-9)
     r = {"duration_s": duration, "at_s": t, "frame_seq": s["lastSeq"], "frame_seq_expected": want_seq,
          "roll_drawn_deg": s["rollDrawnDeg"],
-         "roll_logged_deg": k["estimate"]["roll_deg"] if k["estimate"] else None}
+         "roll_logged_deg": shown["roll_deg"] if shown else None}
     if s["lastSeq"] != want_seq or r["roll_logged_deg"] is None or abs(r["roll_drawn_deg"] - r["roll_logged_deg"]) > 1e-6:
         failures.append("the replay does not show the flight at the slider's time")
     return r
@@ -107,8 +108,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--alight", default="target/release/alight")
     ap.add_argument("--chromium", default="/usr/bin/chromium")
-    ap.add_argument("--go-around-at-s", type=float, default=20.0,
-                    help="simulated seconds into the approach at which Go around is pressed")
+    ap.add_argument("--scenario", choices=["fixed-wing", "vtol"], default="fixed-wing")
+    ap.add_argument("--go-around-at-s", type=float,
+                    help="simulated seconds into the landing at which Go around is pressed "
+                         "(default 20 for the fixed wing, 8 for the VTOL)")
     ap.add_argument("--browsers", type=int, default=1)
     ap.add_argument("--no-go-around", action="store_true",
                     help="let the approach land (with --browsers: a whole flight watched)")
@@ -119,15 +122,19 @@ def main():
     ap.add_argument("--screenshot-at-s", type=float, default=30.0)
     ap.add_argument("--out", help="the simulation's output folder (default: a temporary one)")
     a = ap.parse_args()
+    vtol = a.scenario == "vtol"
+    if a.go_around_at_s is None:
+        a.go_around_at_s = 8.0 if vtol else 20.0
 
     out = pathlib.Path(a.out or tempfile.mkdtemp(prefix="alight-gcs-"))
     port = free_port()
     sim = subprocess.Popen(
-        [a.alight, "simulate", "--gcs", f"127.0.0.1:{port}", "--out", str(out), "--speed", str(a.speed)]
+        [a.alight, "simulate", "--scenario", a.scenario, "--gcs", f"127.0.0.1:{port}", "--out", str(out),
+         "--speed", str(a.speed)]
         + (["--engaged"] if a.speed == 0 else []),
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     url = f"http://127.0.0.1:{port}/"
-    result = {"browsers": a.browsers}
+    result = {"scenario": a.scenario, "browsers": a.browsers}
     failures = []
     try:
         with sync_playwright() as pw:
@@ -207,17 +214,23 @@ def main():
     result["distinct_camera_images"] = len(digests)
     if seen["framesDrawn"] < 50 or len(digests) < 10:
         failures.append("the camera view did not update")
+    # the view is the frame scaled alike both ways (the overlay is drawn in the frame's pixels)
+    (fw, fh), (cw, ch) = seen["frameSize"], seen["canvasSize"]
+    result["camera_scale"] = [cw / fw, ch / fh]
+    if abs(cw / fw - ch / fh) > 0.01:
+        failures.append("the camera view is not the frame's shape")
 
-    # the attitude indicator: the bank drawn is the estimate's at that tick, which follows the truth
+    # the attitude indicator: the bank drawn is the estimate's at that tick (the vehicle's own for
+    # the VTOL, whose estimator has no attitude), and the estimate follows the truth
     drawn_err = []
     truth_err = []
     rolls = []
     for s in samples:
-        # the log's record of a tick is stamped at its end, one control period (50 Hz) later
-        k = by_time.get(round(s["t"] + 1 / 50, 6))
+        # the fixed wing's log stamps a tick at its end, one control period (50 Hz) later
+        k = by_time.get(round(s["t"] + (0 if vtol else 1 / 50), 6))
         if k is None or k["estimate"] is None:
             continue
-        drawn_err.append(abs(s["roll"] - k["estimate"]["roll_deg"]))
+        drawn_err.append(abs(s["roll"] - (k["truth"] if vtol else k["estimate"])["roll_deg"]))
         truth_err.append(abs(s["roll"] - k["truth"]["roll_deg"]))
         rolls.append(s["roll"])
     result["attitude_samples"] = len(drawn_err)
@@ -227,7 +240,7 @@ def main():
         result["attitude_roll_span_deg"] = max(rolls) - min(rolls)
     if len(drawn_err) < 20:
         failures.append("too few attitude samples")
-    elif max(drawn_err) > 0.6 or result["attitude_drawn_minus_truth_median_deg"] > 2.0:
+    elif max(drawn_err) > 1e-6 or result["attitude_drawn_minus_truth_median_deg"] > 2.0:
         failures.append("the attitude indicator does not follow the roll")
 
     # latency from capture to draw
@@ -252,16 +265,20 @@ def main():
         result["go_around_phase_from_s"] = first_ga
         if not taken or summary["outcome"] != "go_around" or first_ga is None:
             failures.append("Go around did not make the aircraft go around")
-        elif first_ga > taken[0]["time_s"] + 1 / 50 + 1e-6:
+        elif first_ga > taken[0]["time_s"] + (0 if vtol else 1 / 50) + 1e-6:
             failures.append("the go-around did not reach the controller within one control period")
 
     if a.browsers > 1:
         result["frames_drawn_by_other_browsers_min"] = min(others) if others else None
-        result["rss_kib_first_last_max"] = [rss[0], rss[-1], max(r for r in rss if r)]
+        rss = [r for r in rss if r]
+        result["rss_kib_first_last_max"] = [rss[0], rss[-1], max(rss)]
+        # memory over the flight's second half: flat once the queues and the history are full
+        half = rss[len(rss) // 2:]
+        result["rss_kib_second_half_min_max"] = [min(half), max(half)]
         if recorded != summary["vision"]["frames"]:
             failures.append("the simulation lost frames")
-        if rss[0] and rss[-1] and rss[-1] > 1.5 * rss[1 if len(rss) > 1 else 0] + 20000:
-            failures.append("memory grew")
+        if max(half) > min(half) + 4096:
+            failures.append("memory grew over the flight's second half")
     result["failures"] = failures
     print(json.dumps(result))
     return 1 if failures else 0

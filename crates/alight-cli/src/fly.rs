@@ -14,6 +14,8 @@ use alight_control::Controls;
 use alight_detect::runway::RunwayParams;
 use alight_detect::target::{Expected, TargetParams};
 use alight_estimate::runway_nav::RunwayNavParams;
+use alight_gcs::overlay::{Overlay, TargetOverlay};
+use alight_gcs::Control;
 use alight_link::dialect::MavMessage;
 use alight_link::fixed_wing::{
     odometry, set_attitude_target, FixedWingPath, GeoPoint, RunwayThreshold,
@@ -143,6 +145,8 @@ pub struct FlyArgs {
     /// The vehicle's MAVLink system id, until its HEARTBEAT says.
     #[arg(long, default_value_t = 1)]
     system_id: u8,
+    #[command(flatten)]
+    station: crate::gcs::StationArgs,
 }
 
 /// Our monotonic clock, microseconds: CLOCK_MONOTONIC, the clock other processes on this
@@ -370,6 +374,14 @@ pub fn run(a: &FlyArgs) -> Result<()> {
             .with_context(|| format!("--mavlink {}: cannot open", a.mavlink))?,
     );
     let logs = Logs::open(&a.log)?;
+    let live = a.station.start(hello_of(a, &camera))?;
+    let watch = live.as_ref().map(|l| {
+        let pace = crate::gcs::Pace {
+            speed: 0.0,
+            wait_engage: false,
+        };
+        crate::gcs::Watch::new(Some(&l.station), None, pace)
+    });
 
     let link_rx = spawn_link_reader(Arc::clone(&conn));
     let drop_late = SourceKind::parse(&a.video) != SourceKind::Stdin;
@@ -396,11 +408,23 @@ pub fn run(a: &FlyArgs) -> Result<()> {
         origin: None,
         last_target_us: i64::MIN / 2,
         latency_us,
+        watch,
+        engaged: a.station.gcs.is_none() || a.station.engaged,
+        camera,
+        start_us: now_us(),
+        axis_m: match a.mode {
+            FlyMode::Vtol => 0.5 * marker_of(&a.marker)?.extent_m(),
+            FlyMode::FixedWing => 0.0,
+        },
     };
-    let start_us = now_us();
+    let start_us = rt.start_us;
     let (mut next_heartbeat, mut next_timesync, mut next_status) = (start_us, start_us, start_us);
     let video_error = loop {
         let now = now_us();
+        if rt.operator(now) {
+            eprintln!("\ralight fly: aborted from the ground station: nothing more is sent");
+            break None;
+        }
         if now >= next_heartbeat {
             rt.link.send(&heartbeat(), &mut rt.logs)?;
             next_heartbeat += 1_000_000;
@@ -544,9 +568,102 @@ struct Runtime<'a> {
     /// When the last SET_ATTITUDE_TARGET went, microseconds.
     last_target_us: i64,
     latency_us: i64,
+    /// The ground station, when served.
+    watch: Option<crate::gcs::Watch<'a>>,
+    /// Vision may steer: nothing is sent to the autopilot but HEARTBEAT and TIMESYNC before
+    /// the operator's Engage (with `--gcs`).
+    engaged: bool,
+    camera: alight_geometry::Camera,
+    /// When the runtime started, microseconds: the station's times count from it.
+    start_us: i64,
+    /// The marker's axes as the station draws them, metres.
+    axis_m: f64,
+}
+
+/// What the ground station is told about a live run.
+fn hello_of(a: &FlyArgs, camera: &alight_geometry::Camera) -> serde_json::Value {
+    match a.mode {
+        FlyMode::FixedWing => json!({
+            "what": "alight fly: fixed wing (live)",
+            "vehicle": "fixed_wing",
+            "camera": [camera.width, camera.height],
+            "glide_deg": a.glide_deg,
+            "aim_m": a.aim_m,
+        }),
+        FlyMode::Vtol => json!({
+            "what": "alight fly: VTOL (live)",
+            "vehicle": "vtol",
+            "camera": [camera.width, camera.height],
+        }),
+    }
 }
 
 impl Runtime<'_> {
+    /// The operator's controls at `now` (microseconds): true when asked to abort.
+    fn operator(&mut self, now: i64) -> bool {
+        let t = (now - self.start_us) as f64 * 1e-6;
+        let Some(asked) = self
+            .watch
+            .as_mut()
+            .and_then(|w| w.start_tick(t, self.engaged))
+        else {
+            return false;
+        };
+        match asked {
+            Control::Engage => self.engaged = true,
+            Control::GoAround => {
+                if let Path::FixedWing(p) = &mut self.path {
+                    p.go_around();
+                }
+            }
+            Control::Abort => return true,
+        }
+        false
+    }
+
+    /// A frame and what was found on it, and a tick, to the ground station.
+    fn watched(
+        &mut self,
+        capture_us: i64,
+        img: &image::GrayImage,
+        seen: (Overlay, bool),
+        work_s: f64,
+    ) {
+        let Some(w) = self.watch.as_mut() else {
+            return;
+        };
+        let t = (capture_us - self.start_us) as f64 * 1e-6;
+        let capture_unix_ms = crate::gcs::unix_ms() - (now_us() - capture_us) as f64 * 1e-3;
+        let (overlay, runway_frame) = seen;
+        let found = overlay.runway.is_some() || overlay.target.is_some();
+        let stages = crate::gcs::stages(&[("detect", work_s)]);
+        w.frame(t, capture_unix_ms, img, runway_frame, stages, overlay);
+        let (estimate, going_around) = match &self.path {
+            Path::FixedWing(p) => (p.estimate().copied(), p.going_around()),
+            Path::Vtol(_) => (None, false),
+        };
+        let phase = match (self.engaged, going_around, &self.path) {
+            (false, _, _) => "standby",
+            (_, true, _) => "go_around",
+            (_, _, Path::FixedWing(_)) if estimate.is_some() => "track",
+            (_, _, Path::Vtol(_)) if found => "track",
+            _ => "search",
+        };
+        let max_age = alight_link::vehicle::MaxAge::default();
+        let attitude = self.vehicle.attitude_at(capture_us, &self.clock, &max_age);
+        let c = &self.counts;
+        let record = json!({
+            "time_s": t,
+            "phase": phase,
+            "estimate": estimate.map(|e| crate::gcs::estimate_json(&e)),
+            "autopilot": attitude.map(|e| json!({"roll_deg": e.roll.to_degrees(),
+                "pitch_deg": e.pitch.to_degrees(), "yaw_deg": e.yaw.to_degrees()})),
+            "link": {"sent": c.sent, "received": c.received, "unreadable": c.garbage},
+            "vision": {"frames": c.frames, "found": c.found},
+        });
+        w.tick(t, phase, || record);
+    }
+
     /// Sends a TIMESYNC request; returns the time to the next, microseconds (ten round trips in
     /// the first second for a quick offset, then one a second).
     fn send_timesync(&mut self, now: i64) -> Result<i64> {
@@ -633,7 +750,7 @@ impl Runtime<'_> {
                 // the attitude to fly, up to 20 Hz, only on live data: frames coming and the
                 // autopilot's attitude just in
                 let since = rx_us - self.last_target_us;
-                if self.a.control && since >= 50_000 && !self.stalled {
+                if self.a.control && self.engaged && since >= 50_000 && !self.stalled {
                     if let Some(t) = path.control((since as f64 * 1e-6).min(0.5)) {
                         let target = set_attitude_target(
                             &t,
@@ -684,10 +801,12 @@ impl Runtime<'_> {
         let capture_us = stamp_us.unwrap_or(arrival_us - self.latency_us);
         let t0 = now_us();
         self.counts.frames += 1;
-        let mut record = match &mut self.path {
+        let (mut record, seen) = match &mut self.path {
             Path::Vtol(_) => self.vtol_frame(index, capture_us, img)?,
             Path::FixedWing(_) => self.fixed_wing_frame(capture_us, img)?,
         };
+        let work_s = (now_us() - t0) as f64 * 1e-6;
+        self.watched(capture_us, img, seen, work_s);
         record["frame"] = json!(index);
         record["capture_us"] = json!(capture_us);
         record["arrival_us"] = json!(arrival_us);
@@ -696,17 +815,18 @@ impl Runtime<'_> {
         } else {
             "arrival"
         });
-        record["work_ms"] = json!((now_us() - t0) as f64 / 1000.0);
+        record["work_ms"] = json!(work_s * 1e3);
         record["clock_offset_us"] = json!(self.clock.offset_ns().map(|o| o as f64 / 1000.0));
         self.logs.frame(&record)
     }
 
+    /// A VTOL frame: its log record and what the station draws.
     fn vtol_frame(
         &mut self,
         index: usize,
         capture_us: i64,
         img: &image::GrayImage,
-    ) -> Result<serde_json::Value> {
+    ) -> Result<(serde_json::Value, (Overlay, bool))> {
         let Path::Vtol(path) = &mut self.path else {
             bail!("a VTOL frame on a fixed wing's path");
         };
@@ -716,26 +836,41 @@ impl Runtime<'_> {
         if out.point_cam_m.is_some() {
             self.counts.found += 1;
         }
-        if let Some(m) = &out.message {
+        let sent = out.message.as_ref().filter(|_| self.engaged);
+        if let Some(m) = sent {
             self.link
                 .send(&MavMessage::LANDING_TARGET(m.clone()), &mut self.logs)?;
             self.counts.sent += 1;
         }
-        Ok(json!({
+        let mut overlay = Overlay::new(img.width(), img.height(), None, None);
+        if self.watch.is_some() {
+            let axis_m = self.axis_m;
+            overlay.target = out
+                .target
+                .as_ref()
+                .map(|t| TargetOverlay::new(&self.camera, t, axis_m));
+        }
+        let record = json!({
             "candidates": out.candidates,
             "found": out.point_cam_m.is_some(),
             "landing_point_cam_m": out.point_cam_m.map(|p| [p.x, p.y, p.z]),
-            "sent": out.message.is_some(),
-            "time_usec": out.message.as_ref().map(|m| m.time_usec),
-            "not_sent": out.not_sent.map(|e| e.to_string()),
-        }))
+            "sent": sent.is_some(),
+            "time_usec": sent.map(|m| m.time_usec),
+            "not_sent": match (&out.not_sent, &out.message) {
+                (Some(e), _) => Some(e.to_string()),
+                (None, Some(_)) if !self.engaged => Some("not engaged".to_string()),
+                _ => None,
+            },
+        });
+        Ok((record, (overlay, false)))
     }
 
+    /// A fixed wing's frame: its log record and what the station draws.
     fn fixed_wing_frame(
         &mut self,
         capture_us: i64,
         img: &image::GrayImage,
-    ) -> Result<serde_json::Value> {
+    ) -> Result<(serde_json::Value, (Overlay, bool))> {
         let Path::FixedWing(path) = &mut self.path else {
             bail!("a fixed wing's frame on a VTOL's path");
         };
@@ -746,8 +881,17 @@ impl Runtime<'_> {
         let stamp = self.autopilot.stamp(capture_us, &self.clock);
         let state = path.state();
         let odo = match (self.a.runway_threshold, self.origin, state, stamp) {
-            (Some(th), Some(o), Some(st), Some(t)) => Some(odometry(&st, &th, &o, t.max(0) as u64)),
+            (Some(th), Some(o), Some(st), Some(t)) if self.engaged => {
+                Some(odometry(&st, &th, &o, t.max(0) as u64))
+            }
             _ => None,
+        };
+        let overlay = match self.watch.is_some() {
+            true => {
+                let (horizon, runway) = path.seen();
+                Overlay::new(img.width(), img.height(), horizon, runway)
+            }
+            false => Overlay::default(),
         };
         let e = path.estimate().copied();
         if let Some(m) = &odo {
@@ -756,7 +900,7 @@ impl Runtime<'_> {
             self.counts.sent += 1;
         }
         let xyz = |v: &nalgebra::Vector3<f64>| [v.x, v.y, v.z];
-        Ok(json!({
+        let record = json!({
             "found": out.runway.is_some(),
             "runway_position_m": out.runway.map(|f| xyz(&f.position_m)),
             "horizon_roll_deg": out.horizon.map(|f| f.roll.to_degrees()),
@@ -769,7 +913,8 @@ impl Runtime<'_> {
             "position_m": state.map(|s| xyz(&s.position_m)),
             "sent": odo.is_some(),
             "time_usec": odo.as_ref().map(|m| m.time_usec),
-        }))
+        });
+        Ok((record, (overlay, out.runway_frame)))
     }
 
     /// No frame just now: a video silent for `--stall-s` is said once, and nothing is sent on

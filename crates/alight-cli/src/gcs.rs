@@ -9,7 +9,7 @@ use alight_control::Controls;
 use alight_gcs::overlay::Overlay;
 use alight_gcs::{Control, FrameHeader, Recording, Server, Station};
 use alight_sim::fixed_wing::State;
-use alight_sim::landing::{phase_of, Approach, Cascade, Phase, Pilot, Tick};
+use alight_sim::landing::{phase_of, Approach, Cascade, Pilot, Tick};
 use alight_sim::vision_nav::{VisionNav, VisionStats};
 use alight_sim::SimError;
 use anyhow::{bail, Context, Result};
@@ -37,19 +37,35 @@ pub struct GcsArgs {
     token: Option<String>,
 }
 
-/// The station's options on a live run.
+/// Where the ground station is served.
 #[derive(Args, Debug, Clone)]
-pub struct LiveArgs {
-    /// Serve the ground station on this address while flying (the flight waits for the
-    /// operator's Engage unless `--engaged`).
+pub struct StationArgs {
+    /// Serve the ground station on this address (vision steers nothing until the operator's
+    /// Engage, unless `--engaged`).
     #[arg(long, value_name = "ADDR:PORT")]
     pub gcs: Option<SocketAddr>,
     /// A token every request to the station must carry; needed for an address other than loopback.
     #[arg(long, requires = "gcs")]
     pub token: Option<String>,
-    /// With `--gcs`: fly at once, without waiting for Engage.
+    /// With `--gcs`: engaged from the start, without waiting for the operator.
     #[arg(long, requires = "gcs")]
     pub engaged: bool,
+}
+
+impl StationArgs {
+    /// The station started, when asked for, described by `hello`.
+    pub fn start(&self, hello: serde_json::Value) -> Result<Option<Live>> {
+        self.gcs
+            .map(|addr| Live::start(addr, self.token.clone(), hello))
+            .transpose()
+    }
+}
+
+/// The station's options on a simulated flight.
+#[derive(Args, Debug, Clone)]
+pub struct LiveArgs {
+    #[command(flatten)]
+    pub station: StationArgs,
     /// With `--gcs`: simulated seconds per wall second (0: as fast as the machine can).
     #[arg(long, requires = "gcs", default_value_t = 1.0)]
     pub speed: f64,
@@ -128,7 +144,8 @@ pub fn tick_json(k: &Tick) -> serde_json::Value {
     })
 }
 
-fn estimate_json(e: &Estimate) -> serde_json::Value {
+/// An estimate as a tick records it (angles in degrees, sigmas in metres).
+pub fn estimate_json(e: &Estimate) -> serde_json::Value {
     json!({
         "distance_m": e.distance_m, "lateral_m": e.lateral_m, "height_m": e.height_m,
         "roll_deg": e.bank.to_degrees(), "pitch_deg": e.pitch.to_degrees(),
@@ -140,12 +157,6 @@ fn estimate_json(e: &Estimate) -> serde_json::Value {
 /// `None` (JSON null) for a number that is not finite: JSON has no infinity.
 fn finite(v: f64) -> Option<f64> {
     v.is_finite().then_some(v)
-}
-
-fn unix_ms() -> f64 {
-    SystemTime::now()
-        .duration_since(UNIX_EPOCH)
-        .map_or(0.0, |d| d.as_secs_f64() * 1e3)
 }
 
 /// The camera log of a flight: `camera/NNNNNN.jpg` and one header a line in
@@ -189,74 +200,56 @@ pub struct Pace {
     pub wait_engage: bool,
 }
 
-/// The cascade on vision, watched: each tick published to the station (every other at 50 Hz),
-/// each frame with its detections, the operator's controls taken at the start of the next
-/// control tick.
-pub struct Watched<'a> {
-    /// The pilot.
-    pub cascade: Cascade<VisionNav>,
+/// Seconds between ticks sent to the station.
+const TICK_PERIOD_S: f64 = 0.04;
+
+/// A flight watched: paced on the wall clock, its ticks (every [`TICK_PERIOD_S`]), phases and
+/// frames published to the station and its frames recorded, the operator's controls taken.
+pub struct Watch<'a> {
     station: Option<&'a Station>,
     camera: Option<CameraLog>,
     pace: Pace,
     started: Option<Instant>,
     next_tick_s: f64,
     seq: u64,
-    stopped: bool,
-    last_phase: Option<Phase>,
+    last_phase: Option<serde_json::Value>,
     /// The first error writing the camera log (the flight goes on; it is reported at the end).
     pub camera_error: Option<anyhow::Error>,
 }
 
-/// Seconds between ticks sent to the station.
-const TICK_PERIOD_S: f64 = 0.04;
-
-impl<'a> Watched<'a> {
-    /// `cascade` watched through `station` and recorded to `camera`.
-    pub fn new(
-        mut cascade: Cascade<VisionNav>,
-        station: Option<&'a Station>,
-        camera: Option<CameraLog>,
-        pace: Pace,
-    ) -> Self {
-        cascade.estimator.keep_looks();
-        Watched {
-            cascade,
+impl<'a> Watch<'a> {
+    /// A flight watched through `station` and recorded to `camera`.
+    pub fn new(station: Option<&'a Station>, camera: Option<CameraLog>, pace: Pace) -> Self {
+        Watch {
             station,
             camera,
             pace,
             started: None,
             next_tick_s: 0.0,
             seq: 0,
-            stopped: false,
             last_phase: None,
             camera_error: None,
         }
     }
 
-    /// What vision did.
-    pub fn stats(&self) -> &VisionStats {
-        &self.cascade.estimator.stats
-    }
-
-    /// Waits for Engage (or Abort) when the pace says so.
-    pub fn wait_engage(&mut self, start: &Tick) {
+    /// Waits for Engage when the pace says so, showing `start` meanwhile; false when the
+    /// operator aborted instead.
+    pub fn wait_engage(&mut self, start: &serde_json::Value) -> bool {
         let Some(station) = self.station.filter(|_| self.pace.wait_engage) else {
-            return;
+            return true;
         };
-        station.publish_tick(0.0, &tick_json(start));
         station.publish_event(&json!({"time_s": 0.0, "text": "waiting for Engage"}));
         eprintln!("alight: waiting for Engage on the ground station");
         loop {
             for r in station.take_controls() {
                 match r.control {
                     Control::Engage => {
-                        self.taken(0.0, r.control, r.id, "engaged: the approach begins");
-                        return;
+                        self.taken(0.0, r.control, r.id, "engaged: the landing begins");
+                        return true;
                     }
                     Control::Abort => {
-                        self.taken(0.0, r.control, r.id, "aborted before the approach");
-                        self.stopped = true;
-                        return;
+                        self.taken(0.0, r.control, r.id, "aborted before the landing");
+                        return false;
                     }
                     Control::GoAround => {
                         self.taken(
@@ -268,8 +261,8 @@ impl<'a> Watched<'a> {
                     }
                 }
             }
-            // re-sent for browsers that join while it waits
-            station.publish_tick(0.0, &tick_json(start));
+            // sent again for browsers that join while it waits
+            station.publish_tick(0.0, start);
             std::thread::sleep(Duration::from_millis(50));
         }
     }
@@ -280,79 +273,95 @@ impl<'a> Watched<'a> {
         }
     }
 
-    fn controls(&mut self, t: f64) {
-        let Some(station) = self.station else {
-            return;
-        };
+    /// At the start of the control tick at `t` (seconds): waits until it is due on the wall
+    /// clock, then takes the operator's controls, each answered with an event; what was asked,
+    /// if anything (an abort before a go-around before an engage, which counts only when not
+    /// `engaged`).
+    pub fn start_tick(&mut self, t: f64, engaged: bool) -> Option<Control> {
+        if self.pace.speed > 0.0 {
+            let started = *self.started.get_or_insert_with(Instant::now);
+            let due = started + Duration::from_secs_f64(t / self.pace.speed);
+            let now = Instant::now();
+            if due > now {
+                std::thread::sleep(due - now);
+            }
+        }
+        let station = self.station?;
+        let mut asked = None;
         for r in station.take_controls() {
-            match r.control {
-                Control::GoAround => {
-                    self.cascade.go_around();
-                    self.taken(t, r.control, r.id, "go-around commanded by the operator");
-                }
-                Control::Abort => {
-                    self.stopped = true;
-                    self.taken(t, r.control, r.id, "aborted by the operator");
-                }
-                Control::Engage => self.taken(t, r.control, r.id, "already engaged"),
+            let text = match r.control {
+                Control::GoAround => "go-around commanded by the operator",
+                Control::Abort => "aborted by the operator",
+                Control::Engage if engaged => "already engaged",
+                Control::Engage => "engaged by the operator",
+            };
+            self.taken(t, r.control, r.id, text);
+            let rank = |c: Option<Control>| match c {
+                Some(Control::Abort) => 3,
+                Some(Control::GoAround) => 2,
+                Some(Control::Engage) if !engaged => 1,
+                _ => 0,
+            };
+            if rank(Some(r.control)) > rank(asked) {
+                asked = Some(r.control);
             }
         }
+        asked
     }
 
-    /// Sleeps until simulated time `t` is due on the wall clock.
-    fn pace(&mut self, t: f64) {
-        if self.pace.speed <= 0.0 {
-            return;
-        }
-        let started = *self.started.get_or_insert_with(Instant::now);
-        let due = started + Duration::from_secs_f64(t / self.pace.speed);
-        let now = Instant::now();
-        if due > now {
-            std::thread::sleep(due - now);
-        }
-    }
-
-    fn publish(&mut self, k: &Tick, capture_unix_ms: f64) {
-        if self.last_phase != Some(k.phase) {
-            self.last_phase = Some(k.phase);
-            if let Some(s) = self.station {
-                s.publish_event(&json!({"time_s": k.time_s, "phase": k.phase,
-                    "text": format!("phase: {}", serde_json::to_value(k.phase).unwrap_or_default().as_str().unwrap_or(""))}));
-            }
-        }
-        if let Some(s) = self.station.filter(|_| k.time_s + 1e-9 >= self.next_tick_s) {
-            self.next_tick_s = k.time_s + TICK_PERIOD_S;
-            let mut rec = tick_json(k);
-            let st = self.stats();
-            rec["vision"] = json!({"frames": st.frames, "runway_fixes": st.runway_fixes,
-                "horizon_fixes": st.horizon_fixes});
-            s.publish_tick(k.time_s, &rec);
-        }
-        let Some(look) = self.cascade.estimator.take_look() else {
+    /// A tick at `time_s` in `phase` (a phase change is an event); `record` makes its JSON
+    /// when one is due.
+    pub fn tick(
+        &mut self,
+        time_s: f64,
+        phase: impl serde::Serialize,
+        record: impl FnOnce() -> serde_json::Value,
+    ) {
+        let Some(s) = self.station else {
             return;
         };
+        let phase = serde_json::to_value(phase).unwrap_or_default();
+        if self.last_phase.as_ref() != Some(&phase) {
+            let text = format!("phase: {}", phase.as_str().unwrap_or(""));
+            s.publish_event(&json!({"time_s": time_s, "phase": phase, "text": text}));
+            self.last_phase = Some(phase);
+        }
+        if time_s + 1e-9 >= self.next_tick_s {
+            self.next_tick_s = time_s + TICK_PERIOD_S;
+            s.publish_tick(time_s, &record());
+        }
+    }
+
+    /// A camera frame captured at `time_s` (and `capture_unix_ms` on the wall clock), with what
+    /// was found on it and its stages' times (ms): published and recorded.
+    pub fn frame(
+        &mut self,
+        time_s: f64,
+        capture_unix_ms: f64,
+        frame: &alight_image::GrayImage,
+        runway_frame: bool,
+        mut stages_ms: serde_json::Map<String, serde_json::Value>,
+        overlay: Overlay,
+    ) {
         let clock = Instant::now();
-        let jpeg = match alight_gcs::frame::jpeg(&look.frame) {
+        let jpeg = match alight_gcs::frame::jpeg(frame) {
             Ok(j) => j,
             Err(e) => {
                 self.camera_error.get_or_insert(e.into());
                 return;
             }
         };
-        let mut stages = serde_json::Map::new();
-        stages.insert("render".into(), json!(look.render_s * 1e3));
-        stages.insert("detect".into(), json!(look.detect_s * 1e3));
-        stages.insert("encode".into(), json!(clock.elapsed().as_secs_f64() * 1e3));
-        let (w, h) = look.frame.dimensions();
+        stages_ms.insert("encode".into(), json!(clock.elapsed().as_secs_f64() * 1e3));
+        let (width, height) = frame.dimensions();
         let header = FrameHeader {
             seq: self.seq,
-            time_s: look.time_s,
+            time_s,
             capture_unix_ms,
-            width: w,
-            height: h,
-            runway_frame: look.runway_frame,
-            stages_ms: stages,
-            overlay: Overlay::new(w, h, look.horizon.as_ref(), look.runway.as_ref()),
+            width,
+            height,
+            runway_frame,
+            stages_ms,
+            overlay,
         };
         self.seq += 1;
         if let Some(s) = self.station {
@@ -366,13 +375,63 @@ impl<'a> Watched<'a> {
         }
     }
 
-    /// Tells the station how the flight ended.
-    pub fn finish(&self, outcome: alight_sim::landing::Outcome, time_s: f64) {
+    /// Tells the station how the flight ended, and says on standard error if the camera log
+    /// stopped.
+    pub fn finish(&mut self, outcome: alight_sim::landing::Outcome, time_s: f64, out: &Path) {
         if let Some(s) = self.station {
             let o = serde_json::to_value(outcome).unwrap_or_default();
-            s.publish_event(&json!({"time_s": time_s, "outcome": o,
-                "text": format!("flight over: {}", o.as_str().unwrap_or(""))}));
+            let text = format!("flight over: {}", o.as_str().unwrap_or(""));
+            s.publish_event(&json!({"time_s": time_s, "outcome": o, "text": text}));
         }
+        if let Some(e) = self.camera_error.take() {
+            eprintln!("alight: {}: the camera log stopped: {e:#}", out.display());
+        }
+    }
+}
+
+/// The wall clock, milliseconds since the Unix epoch.
+pub fn unix_ms() -> f64 {
+    SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0.0, |d| d.as_secs_f64() * 1e3)
+}
+
+/// Stage times in seconds as the frame header's milliseconds.
+pub fn stages(pairs: &[(&str, f64)]) -> serde_json::Map<String, serde_json::Value> {
+    pairs
+        .iter()
+        .map(|(k, s)| (k.to_string(), json!(s * 1e3)))
+        .collect()
+}
+
+/// The fixed wing's cascade on vision, watched.
+pub struct Watched<'a> {
+    /// The pilot.
+    pub cascade: Cascade<VisionNav>,
+    /// The watch.
+    pub watch: Watch<'a>,
+    stopped: bool,
+}
+
+impl<'a> Watched<'a> {
+    /// `cascade` watched by `watch`.
+    pub fn new(mut cascade: Cascade<VisionNav>, watch: Watch<'a>) -> Self {
+        cascade.estimator.keep_looks();
+        Watched {
+            cascade,
+            watch,
+            stopped: false,
+        }
+    }
+
+    /// What vision did.
+    pub fn stats(&self) -> &VisionStats {
+        &self.cascade.estimator.stats
+    }
+
+    /// Waits for Engage (or Abort) when the pace says so, showing the `start` tick.
+    pub fn wait_engage(&mut self, start: &Tick) {
+        self.stopped = !self.watch.wait_engage(&tick_json(start));
     }
 }
 
@@ -384,8 +443,11 @@ impl Pilot for Watched<'_> {
         va: f64,
         dt: f64,
     ) -> Result<(Controls, Option<Estimate>), SimError> {
-        self.pace(t);
-        self.controls(t);
+        match self.watch.start_tick(t, true) {
+            Some(Control::GoAround) => self.cascade.go_around(),
+            Some(Control::Abort) => self.stopped = true,
+            _ => {}
+        }
         let capture_unix_ms = unix_ms();
         let (cmd, est) = self.cascade.control(t, state, va, dt)?;
         let k = Tick {
@@ -396,7 +458,26 @@ impl Pilot for Watched<'_> {
             command: cmd,
             phase: phase_of(&self.cascade, &est),
         };
-        self.publish(&k, capture_unix_ms);
+        let st = *self.stats();
+        self.watch.tick(t, k.phase, || {
+            let mut rec = tick_json(&k);
+            rec["vision"] = json!({"frames": st.frames, "runway_fixes": st.runway_fixes,
+                "horizon_fixes": st.horizon_fixes});
+            rec
+        });
+        if let Some(look) = self.cascade.estimator.take_look() {
+            let (w, h) = look.frame.dimensions();
+            let overlay = Overlay::new(w, h, look.horizon.as_ref(), look.runway.as_ref());
+            let st = stages(&[("render", look.render_s), ("detect", look.detect_s)]);
+            self.watch.frame(
+                look.time_s,
+                capture_unix_ms,
+                &look.frame,
+                look.runway_frame,
+                st,
+                overlay,
+            );
+        }
         Ok((cmd, est))
     }
 
@@ -411,6 +492,109 @@ impl Pilot for Watched<'_> {
     fn stopped(&self) -> bool {
         self.stopped
     }
+}
+
+/// A VTOL flight watched: the directive at each tick from the operator's controls, each frame
+/// with the marker found on it.
+pub struct VtolWatched<'a> {
+    /// The watch.
+    pub watch: Watch<'a>,
+    camera: alight_geometry::Camera,
+    axis_m: f64,
+    capture_unix_ms: f64,
+    stopped: bool,
+    fixes: usize,
+    frames: usize,
+}
+
+impl<'a> VtolWatched<'a> {
+    /// A flight through `camera` watched by `watch`; the marker's axes drawn `axis_m` long.
+    pub fn new(watch: Watch<'a>, camera: alight_geometry::Camera, axis_m: f64) -> Self {
+        VtolWatched {
+            watch,
+            camera,
+            axis_m,
+            capture_unix_ms: 0.0,
+            stopped: false,
+            fixes: 0,
+            frames: 0,
+        }
+    }
+
+    /// Waits for Engage (or Abort) when the pace says so; false when aborted.
+    pub fn wait_engage(&mut self) -> bool {
+        let start = json!({"time_s": 0.0, "phase": "standby", "estimate": null});
+        self.stopped = !self.watch.wait_engage(&start);
+        !self.stopped
+    }
+}
+
+impl alight_sim::vtol::VtolWatch for VtolWatched<'_> {
+    fn directive(&mut self, t_s: f64) -> alight_sim::vtol::Directive {
+        use alight_sim::vtol::Directive;
+        if self.stopped {
+            return Directive::Abort;
+        }
+        let asked = self.watch.start_tick(t_s, true);
+        self.capture_unix_ms = unix_ms();
+        match asked {
+            Some(Control::Abort) => Directive::Abort,
+            Some(Control::GoAround) => Directive::GoAround,
+            _ => Directive::Continue,
+        }
+    }
+
+    fn frame(
+        &mut self,
+        t_s: f64,
+        img: &alight_image::GrayImage,
+        found: Option<&alight_detect::target::Target>,
+    ) {
+        self.frames += 1;
+        self.fixes += found.is_some() as usize;
+        let (w, h) = img.dimensions();
+        let mut overlay = Overlay::new(w, h, None, None);
+        overlay.target =
+            found.map(|t| alight_gcs::overlay::TargetOverlay::new(&self.camera, t, self.axis_m));
+        let capture = self.capture_unix_ms;
+        self.watch
+            .frame(t_s, capture, img, false, serde_json::Map::new(), overlay);
+    }
+
+    fn tick(&mut self, k: &alight_sim::vtol::VtolTick) {
+        let (frames, fixes) = (self.frames, self.fixes);
+        self.watch.tick(k.time_s, k.phase, || {
+            let mut rec = vtol_tick_json(k);
+            rec["vision"] = json!({"frames": frames, "target_fixes": fixes});
+            rec
+        });
+    }
+}
+
+/// One VTOL tick as the log records it and the station sends it: truth and estimate relative
+/// to the landing point (NED, and as north, east and height), the autopilot's attitude as the
+/// estimate's, the rotor commands.
+pub fn vtol_tick_json(k: &alight_sim::vtol::VtolTick) -> serde_json::Value {
+    let (r, p, y) = k.state.attitude.euler_angles();
+    let (t, e, v) = (k.truth_rel, k.estimate_rel, k.estimate_vel);
+    let c = k.command;
+    json!({
+        "time_s": k.time_s,
+        "phase": k.phase,
+        "truth": {
+            "relative_ned_m": [t.x, t.y, t.z],
+            "velocity_ned_mps": [k.state.velocity.x, k.state.velocity.y, k.state.velocity.z],
+            "north_m": t.x, "east_m": t.y, "height_m": -t.z, "sink_mps": k.state.velocity.z,
+            "roll_deg": r.to_degrees(), "pitch_deg": p.to_degrees(), "yaw_deg": y.to_degrees(),
+        },
+        "estimate": {
+            "relative_ned_m": [e.x, e.y, e.z],
+            "velocity_ned_mps": [v.x, v.y, v.z],
+            "north_m": e.x, "east_m": e.y, "height_m": -e.z, "climb_mps": -v.z,
+            "fix_age_s": k.fix_age_s,
+        },
+        "rotor_speed_commands_radps": [c[0], c[1], c[2], c[3]],
+    })
 }
 
 /// Reads a flight's recording from `dir`: `log.jsonl`, and `camera/frames.jsonl` with its JPEGs
@@ -434,10 +618,10 @@ pub fn read_recording(dir: &Path) -> Result<Recording> {
     if let Some((i, _)) = ticks
         .iter()
         .enumerate()
-        .find(|(_, t)| !t["time_s"].is_number() || !t["command"].is_object())
+        .find(|(_, t)| !t["time_s"].is_number())
     {
         bail!(
-            "{}:{}: not a tick of a flight (no time_s or command)",
+            "{}:{}: not a tick of a flight (no time_s)",
             dir.join("log.jsonl").display(),
             i + 1
         );

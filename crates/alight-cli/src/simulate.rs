@@ -3,7 +3,7 @@
 //! the autopilot acts on their estimates; the flight model, wind and turbulence do the rest.
 //! Writes the log (CSV and JSON Lines), `summary.json`, annotated frames and `report.html`.
 
-use crate::gcs::{CameraLog, Live, LiveArgs, Pace, Watched};
+use crate::gcs::{CameraLog, Live, LiveArgs, Pace, Watch, Watched};
 use crate::report;
 use crate::through_mavlink::{FlyLogs, LinkCamera, LinkPilot, LinkStats};
 use alight_control::cascade::{Gains, Guidance};
@@ -319,23 +319,16 @@ pub fn fly_watched(
     let (nav, scene) = vision_of(s, ap, seed)?;
     let hello = crate::gcs::hello_fixed_wing(s.cam.width, s.cam.height, ap);
     write_json(out, "station.json", &hello)?;
-    let station = match live.gcs {
-        Some(addr) => Some(Live::start(addr, live.token.clone(), hello)?),
-        None => None,
-    };
+    let station = live.station.start(hello)?;
     let cascade = Cascade::new(&s.airframe, ap, s.guidance, s.gains, nav)
         .context("the approach does not trim")?;
     let pace = Pace {
         speed: if station.is_some() { live.speed } else { 0.0 },
-        wait_engage: station.is_some() && !live.engaged,
+        wait_engage: station.is_some() && !live.station.engaged,
     };
     let camera = CameraLog::create(out)?;
-    let mut pilot = Watched::new(
-        cascade,
-        station.as_ref().map(|l| &l.station),
-        Some(camera),
-        pace,
-    );
+    let watch = Watch::new(station.as_ref().map(|l| &l.station), Some(camera), pace);
+    let mut pilot = Watched::new(cascade, watch);
     let (start, trim_controls) =
         alight_sim::landing::start(&s.airframe, ap).context("the approach does not trim")?;
     pilot.wait_engage(&Tick {
@@ -348,10 +341,8 @@ pub fn fly_watched(
     });
     let wall = std::time::Instant::now();
     let flight = fly_telling(s, ap, &mut pilot, on_time)?;
-    pilot.finish(flight.outcome, flight.log.last().map_or(0.0, |k| k.time_s));
-    if let Some(e) = pilot.camera_error.take() {
-        eprintln!("alight: {}: the camera log stopped: {e:#}", out.display());
-    }
+    let end_s = flight.log.last().map_or(0.0, |k| k.time_s);
+    pilot.watch.finish(flight.outcome, end_s, out);
     let stats = *pilot.stats();
     Ok((flight, stats, scene, wall.elapsed().as_secs_f64(), station))
 }
@@ -511,9 +502,9 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         Some(p) => e.context(p.display().to_string()),
         None => e,
     };
-    let watched = a.live.gcs.is_some() || a.live.record_camera;
-    if watched && (a.scenario == Kind::Vtol || a.runs.is_some() || a.through_mavlink) {
-        bail!("--gcs and --record-camera: for one fixed-wing flight in process (not yet --scenario vtol, --runs or --through-mavlink)");
+    let watched = a.live.station.gcs.is_some() || a.live.record_camera;
+    if watched && (a.runs.is_some() || a.through_mavlink) {
+        bail!("--gcs and --record-camera: for one flight in process (not yet --runs or --through-mavlink)");
     }
     if !(a.live.speed.is_finite() && a.live.speed >= 0.0) {
         bail!(
@@ -529,8 +520,16 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             true => crate::simulate_vtol::Vision::Link(a.autopilot.into()),
             false => crate::simulate_vtol::Vision::InProcess,
         };
-        return crate::simulate_vtol::run(&sc.vtol, seed, a.runs, a.jobs, vision, &a.need, &a.out)
-            .map_err(named);
+        let plan = crate::simulate_vtol::Plan {
+            seed,
+            runs: a.runs,
+            jobs: a.jobs,
+            vision,
+            needs: &a.need,
+            live: &a.live,
+            out: &a.out,
+        };
+        return crate::simulate_vtol::run(&sc.vtol, &plan).map_err(named);
     }
     let through = a.through_mavlink.then_some(Autopilot::from(a.autopilot));
     // over the link the outer loops are alight fly's, with its own (default) gains

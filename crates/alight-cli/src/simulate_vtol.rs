@@ -1,6 +1,7 @@
 //! `alight simulate --scenario vtol`: the quadrotor's landing on the T in closed loop, one flight
 //! (log, summary, report) or a Monte Carlo campaign (`--runs N`).
 
+use crate::gcs::{CameraLog, Live, LiveArgs, Pace, VtolWatched, Watch};
 use crate::report::{chart, page, Series};
 use crate::target::{draw, Outcome as TargetOutcome, TargetDetectors};
 use crate::through_mavlink::{FlyLogs, LinkStats, LinkVision};
@@ -11,7 +12,9 @@ use alight_link::landing_target::Autopilot;
 use alight_sim::landing::Outcome;
 use alight_sim::render::{CameraPose, RenderParams};
 use alight_sim::scenario::{frame_rng, shoot};
-use alight_sim::vtol::{fly_vtol, fly_vtol_with, vtol_camera, VtolFlight, VtolScenario};
+use alight_sim::vtol::{
+    fly_vtol, fly_vtol_with, vtol_camera, DetectorVision, VtolFlight, VtolScenario,
+};
 use anyhow::{bail, Context, Result};
 use rand::Rng;
 use serde::Deserialize;
@@ -76,12 +79,52 @@ fn fly_one(
         Vision::InProcess => Ok((fly_vtol(sc, seed, on_time)?, None)),
         Vision::Link(autopilot) => {
             let mut link = LinkVision::start(autopilot, sc, dir, logs)?;
-            let flight = fly_vtol_with(sc, seed, &mut link, on_time);
+            let flight = fly_vtol_with(sc, seed, &mut link, None, on_time);
             // the runtime is finished whatever the flight did, so that none is left behind
             let stats = link.finish();
             Ok((flight?, Some(stats?)))
         }
     }
+}
+
+/// One flight in process, watched: its camera recorded under `out/camera/`, and with
+/// `live.gcs` served to the ground station. The station is returned to be dropped once the
+/// flight's files are written, with the wall seconds spent waiting for Engage.
+fn fly_watched(
+    sc: &VtolScenario,
+    seed: u64,
+    live: &LiveArgs,
+    out: &Path,
+    on_time: impl FnMut(f64),
+) -> Result<(VtolFlight, Option<Live>, f64)> {
+    let cam = vtol_camera();
+    let hello = json!({
+        "what": "VTOL landing on the T (simulation)",
+        "vehicle": "vtol",
+        "camera": [cam.width, cam.height],
+        "start_height_m": sc.start_height_m,
+        "control_hz": sc.control_hz,
+    });
+    crate::simulate::write_json(out, "station.json", &hello)?;
+    let station = live.station.start(hello)?;
+    let pace = Pace {
+        speed: if station.is_some() { live.speed } else { 0.0 },
+        wait_engage: station.is_some() && !live.station.engaged,
+    };
+    let watch = Watch::new(
+        station.as_ref().map(|l| &l.station),
+        Some(CameraLog::create(out)?),
+        pace,
+    );
+    let mut watched = VtolWatched::new(watch, cam, 0.5 * Marker::default_t().extent_m());
+    let waiting = std::time::Instant::now();
+    watched.wait_engage();
+    let waited_s = waiting.elapsed().as_secs_f64();
+    let mut vision = DetectorVision::new(sc)?;
+    let flight = fly_vtol_with(sc, seed, &mut vision, Some(&mut watched), on_time)?;
+    let end_s = flight.log.last().map_or(0.0, |k| k.time_s);
+    watched.watch.finish(flight.outcome, end_s, out);
+    Ok((flight, station, waited_s))
 }
 
 /// A landing within this of the T's centre counts as on target (the limit), metres.
@@ -143,16 +186,35 @@ fn summary_of(f: &VtolFlight, seed: u64, wall_s: f64) -> Value {
     })
 }
 
-/// One flight or a campaign, as `runs` says.
-pub fn run(
-    file: &VtolFile,
-    seed: u64,
-    runs: Option<usize>,
-    jobs: Option<usize>,
-    vision: Vision,
-    needs: &[crate::need::Need],
-    out: &Path,
-) -> Result<()> {
+/// What to fly: one flight or a campaign, and where its files go.
+pub struct Plan<'a> {
+    /// The seed.
+    pub seed: u64,
+    /// A campaign of this many runs, or one flight.
+    pub runs: Option<usize>,
+    /// A campaign's parallel jobs.
+    pub jobs: Option<usize>,
+    /// Where the fixes come from.
+    pub vision: Vision,
+    /// A campaign's bars.
+    pub needs: &'a [crate::need::Need],
+    /// One flight's ground station and camera log.
+    pub live: &'a LiveArgs,
+    /// The output folder.
+    pub out: &'a Path,
+}
+
+/// One flight or a campaign, as `plan.runs` says.
+pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
+    let Plan {
+        seed,
+        runs,
+        jobs,
+        vision,
+        needs,
+        live,
+        out,
+    } = *plan;
     let sc = scenario_of(file)?;
     crate::simulate::create_out(out)?;
     if let Some(n) = runs {
@@ -167,10 +229,18 @@ pub fn run(
     );
     bar.set_message("simulate vtol");
     let wall = std::time::Instant::now();
-    let (flight, link) = fly_one(&sc, seed, vision, &out.join("link"), FlyLogs::Keep, |t| {
-        bar.set_position(t as u64)
-    })?;
-    let wall_s = wall.elapsed().as_secs_f64();
+    let on_time = |t: f64| bar.set_position(t as u64);
+    let mut station = None;
+    // the wait for the operator's Engage is not flight time
+    let mut waited_s = 0.0;
+    let (flight, link) = if live.station.gcs.is_some() || live.record_camera {
+        let (flight, s, w) = fly_watched(&sc, seed, live, out, on_time)?;
+        (station, waited_s) = (s, w);
+        (flight, None)
+    } else {
+        fly_one(&sc, seed, vision, &out.join("link"), FlyLogs::Keep, on_time)?
+    };
+    let wall_s = wall.elapsed().as_secs_f64() - waited_s;
     bar.finish_and_clear();
     write_logs(out, &flight)?;
     let mut summary = summary_of(&flight, seed, wall_s);
@@ -180,6 +250,7 @@ pub fn run(
     crate::simulate::write_json(out, "summary.json", &summary)?;
     let frames = annotated_frames(out, &flight)?;
     write_html(out, &flight, &summary, &frames)?;
+    drop(station);
     let mut o = std::io::stdout().lock();
     match flight.touchdown {
         Some(td) => writeln!(
@@ -232,21 +303,7 @@ fn write_logs(out: &Path, f: &VtolFlight) -> Result<()> {
             c[2],
             c[3]
         )?;
-        let rec = json!({
-            "time_s": k.time_s,
-            "phase": phase,
-            "truth": {
-                "relative_ned_m": [t.x, t.y, t.z],
-                "velocity_ned_mps": [k.state.velocity.x, k.state.velocity.y, k.state.velocity.z],
-                "roll_deg": r.to_degrees(), "pitch_deg": p.to_degrees(), "yaw_deg": y.to_degrees(),
-            },
-            "estimate": {
-                "relative_ned_m": [e.x, e.y, e.z],
-                "velocity_ned_mps": [v.x, v.y, v.z],
-                "fix_age_s": k.fix_age_s,
-            },
-            "rotor_speed_commands_radps": [c[0], c[1], c[2], c[3]],
-        });
+        let rec = crate::gcs::vtol_tick_json(k);
         writeln!(jl, "{}", serde_json::to_string(&rec)?)?;
     }
     csv.flush()?;

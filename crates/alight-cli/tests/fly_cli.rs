@@ -54,6 +54,39 @@ fn y4m(dir: &std::path::Path, count: usize) -> Vec<u8> {
     w.finish().unwrap()
 }
 
+/// `alight fly --mode vtol` for ArduPilot on `dir`'s frames from standard input, its link to
+/// the autopilot at `port` on loopback.
+fn fly_vtol(dir: &std::path::Path, port: u16) -> std::process::Command {
+    let mut c = alight();
+    c.args([
+        "fly",
+        "--mode",
+        "vtol",
+        "--autopilot",
+        "ardupilot",
+        "--video",
+        "-",
+    ])
+    .args(["--mavlink", &format!("udpout:127.0.0.1:{port}"), "--camera"])
+    .arg(dir.join("set").join("camera.toml"))
+    .stdin(Stdio::piped())
+    .stderr(Stdio::piped());
+    c
+}
+
+/// The autopilot's answer to a TIMESYNC request, its clock 3 s ahead of ours.
+fn timesync_answer(ts: &TIMESYNC_DATA) -> Vec<u8> {
+    let answer = MavMessage::TIMESYNC(TIMESYNC_DATA {
+        tc1: ts.ts1 + 3_000_000_000,
+        ts1: ts.ts1,
+        target_system: 1,
+        target_component: 191,
+    });
+    let mut out = Vec::new();
+    mavlink::write_v2_msg(&mut out, header(1, 0), &answer).unwrap();
+    out
+}
+
 #[test]
 fn landing_targets_reach_the_autopilot_through_garbage_on_the_link() {
     let count = 6;
@@ -64,21 +97,8 @@ fn landing_targets_reach_the_autopilot_through_garbage_on_the_link() {
         .set_read_timeout(Some(Duration::from_millis(50)))
         .unwrap();
     let port = autopilot.local_addr().unwrap().port();
-    let mut fly = alight()
-        .args([
-            "fly",
-            "--mode",
-            "vtol",
-            "--autopilot",
-            "ardupilot",
-            "--video",
-            "-",
-        ])
-        .args(["--mavlink", &format!("udpout:127.0.0.1:{port}"), "--camera"])
-        .arg(dir.join("set").join("camera.toml"))
+    let mut fly = fly_vtol(&dir, port)
         .args(["--stall-s", "5"])
-        .stdin(Stdio::piped())
-        .stderr(Stdio::piped())
         .spawn()
         .unwrap();
     // the stream's header now (the runtime reads it before it opens the link), its frames once
@@ -107,15 +127,7 @@ fn landing_targets_reach_the_autopilot_through_garbage_on_the_link() {
                 autopilot
                     .send_to(b"\xfd\x09garbage\x00\xff\xfe not mavlink", from)
                     .unwrap();
-                let answer = MavMessage::TIMESYNC(TIMESYNC_DATA {
-                    tc1: ts.ts1 + 3_000_000_000,
-                    ts1: ts.ts1,
-                    target_system: 1,
-                    target_component: 191,
-                });
-                let mut out = Vec::new();
-                mavlink::write_v2_msg(&mut out, header(1, 0), &answer).unwrap();
-                autopilot.send_to(&out, from).unwrap();
+                autopilot.send_to(&timesync_answer(&ts), from).unwrap();
                 // at the second request the first answer has long been taken: the frames, then the
                 // end of the stream (dropping the pipe closes it)
                 if requests == 2 {
@@ -223,4 +235,165 @@ fn inputs_that_cannot_be_flown_are_one_line_errors() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("in.mp4: cannot run ffmpeg"), "{err}");
+}
+
+/// The station's next message within `limit`: text as JSON, a frame as its header.
+fn station_message(
+    ws: &mut tungstenite::WebSocket<std::net::TcpStream>,
+    limit: Duration,
+) -> Option<serde_json::Value> {
+    let start = Instant::now();
+    while start.elapsed() < limit {
+        match ws.read() {
+            Ok(tungstenite::Message::Text(t)) => return serde_json::from_str(&t).ok(),
+            Ok(tungstenite::Message::Binary(b)) => {
+                let n = u32::from_le_bytes(b[..4].try_into().unwrap()) as usize;
+                let mut h: serde_json::Value = serde_json::from_slice(&b[4..4 + n]).unwrap();
+                h["kind"] = "frame".into();
+                h["jpeg_bytes"] = (b.len() - 4 - n).into();
+                return Some(h);
+            }
+            Ok(_) => {}
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) => {}
+            Err(e) => panic!("station: {e}"),
+        }
+    }
+    None
+}
+
+#[test]
+fn the_ground_station_watches_a_live_run_engages_it_and_aborts_it() {
+    let count = 6;
+    let dir = rendered("fly-gcs", count);
+    let stream = y4m(&dir, count);
+    let split = stream.iter().position(|&b| b == b'\n').unwrap() + 1;
+    let frame_len = (stream.len() - split) / count;
+    let autopilot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    autopilot
+        .set_read_timeout(Some(Duration::from_millis(20)))
+        .unwrap();
+    let port = autopilot.local_addr().unwrap().port();
+    let gcs = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap();
+    let mut fly = fly_vtol(&dir, port)
+        .args(["--stall-s", "30", "--gcs", &gcs.to_string()])
+        .spawn()
+        .unwrap();
+    let mut stdin = fly.stdin.take().unwrap();
+    stdin.write_all(&stream[..split]).unwrap();
+    // the autopilot: answers TIMESYNC, counts LANDING_TARGET
+    let targets = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let done = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let ap = {
+        let (targets, done) = (targets.clone(), done.clone());
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 2048];
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                let Ok((n, from)) = autopilot.recv_from(&mut buf) else {
+                    continue;
+                };
+                match MavlinkReader::new(&buf[..n]).read_any_message::<MavMessage>() {
+                    Ok((_, MavMessage::TIMESYNC(ts))) if ts.tc1 == 0 => {
+                        autopilot.send_to(&timesync_answer(&ts), from).unwrap();
+                    }
+                    Ok((_, MavMessage::LANDING_TARGET(_))) => {
+                        targets.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                    }
+                    _ => {}
+                }
+            }
+        })
+    };
+    let start = Instant::now();
+    let tcp = loop {
+        match std::net::TcpStream::connect(gcs) {
+            Ok(s) => break s,
+            Err(e) if start.elapsed() > Duration::from_secs(20) => panic!("{gcs}: {e}"),
+            Err(_) => std::thread::sleep(Duration::from_millis(50)),
+        }
+    };
+    tcp.set_read_timeout(Some(Duration::from_millis(100)))
+        .unwrap();
+    let (mut ws, _) = tungstenite::client(format!("ws://{gcs}/ws"), tcp).unwrap();
+    let frames = |ws: &mut tungstenite::WebSocket<std::net::TcpStream>, want: usize| {
+        let mut got = Vec::new();
+        let start = Instant::now();
+        while got.len() < want && start.elapsed() < Duration::from_secs(20) {
+            if let Some(m) = station_message(ws, Duration::from_millis(200)) {
+                if m["kind"] == "frame" {
+                    got.push(m);
+                }
+            }
+        }
+        got
+    };
+    // not engaged: the frames and the T found on them reach the station, nothing the autopilot
+    std::thread::sleep(Duration::from_millis(1500));
+    stdin
+        .write_all(&stream[split..split + 3 * frame_len])
+        .unwrap();
+    let before = frames(&mut ws, 3);
+    assert_eq!(before.len(), 3);
+    for h in &before {
+        assert!(
+            h["overlay"]["target"]["outline"].as_array().unwrap().len() >= 4,
+            "{h}"
+        );
+        assert!(h["jpeg_bytes"].as_u64().unwrap() > 1000);
+    }
+    std::thread::sleep(Duration::from_millis(300));
+    assert_eq!(targets.load(std::sync::atomic::Ordering::Relaxed), 0);
+    // engaged: each frame's T goes to the autopilot
+    ws.send(tungstenite::Message::Text(
+        r#"{"control":"engage","id":1}"#.into(),
+    ))
+    .unwrap();
+    let start = Instant::now();
+    let mut engaged = false;
+    while !engaged && start.elapsed() < Duration::from_secs(10) {
+        if let Some(m) = station_message(&mut ws, Duration::from_millis(200)) {
+            engaged = m["kind"] == "event" && m["id"] == 1;
+        }
+    }
+    assert!(engaged, "the engage was taken");
+    stdin.write_all(&stream[split + 3 * frame_len..]).unwrap();
+    assert_eq!(frames(&mut ws, 3).len(), 3);
+    let start = Instant::now();
+    while targets.load(std::sync::atomic::Ordering::Relaxed) < 3
+        && start.elapsed() < Duration::from_secs(10)
+    {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    assert_eq!(targets.load(std::sync::atomic::Ordering::Relaxed), 3);
+    // abort: the runtime stops, its stream still open
+    ws.send(tungstenite::Message::Text(
+        r#"{"control":"abort","id":2}"#.into(),
+    ))
+    .unwrap();
+    let start = Instant::now();
+    let status = loop {
+        if let Some(s) = fly.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(10),
+            "the abort stopped the runtime"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    done.store(true, std::sync::atomic::Ordering::Relaxed);
+    ap.join().unwrap();
+    drop(stdin);
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut fly.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(
+        status.success() && err.contains("aborted from the ground station"),
+        "{err}"
+    );
 }

@@ -9,6 +9,26 @@ use std::io::{Read, Write};
 
 const SHORT: &str = "seed = 3\n[approach]\nstart_distance_m = 500.0\nturbulence = \"calm\"\n";
 
+/// A watched flight's summary and frame headers, after checking that it is the plain one's
+/// flight tick for tick and that it recorded every frame.
+fn same_flight_and_frames(
+    plain: &std::path::Path,
+    watched: &std::path::Path,
+) -> (serde_json::Value, Vec<serde_json::Value>) {
+    let read = |p: &std::path::Path| std::fs::read_to_string(p).unwrap();
+    assert_eq!(read(&plain.join("log.csv")), read(&watched.join("log.csv")));
+    let s: serde_json::Value = serde_json::from_str(&read(&watched.join("summary.json"))).unwrap();
+    let headers: Vec<serde_json::Value> = read(&watched.join("camera/frames.jsonl"))
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(
+        headers.len() as u64,
+        s["vision"]["frames"].as_u64().unwrap()
+    );
+    (s, headers)
+}
+
 #[test]
 fn a_watched_flight_is_the_same_flight_and_records_every_frame() {
     let d = tmp("gcs-same");
@@ -26,18 +46,7 @@ fn a_watched_flight_is_the_same_flight_and_records_every_frame() {
             .arg(&watched)
             .args(["--gcs", "127.0.0.1:0", "--engaged", "--speed", "0"]),
     );
-    let read = |p: &std::path::Path| std::fs::read_to_string(p).unwrap();
-    assert_eq!(read(&plain.join("log.csv")), read(&watched.join("log.csv")));
-    let s: serde_json::Value = serde_json::from_str(&read(&watched.join("summary.json"))).unwrap();
-    let index = read(&watched.join("camera/frames.jsonl"));
-    let headers: Vec<serde_json::Value> = index
-        .lines()
-        .map(|l| serde_json::from_str(l).unwrap())
-        .collect();
-    assert_eq!(
-        headers.len() as u64,
-        s["vision"]["frames"].as_u64().unwrap()
-    );
+    let (_, headers) = same_flight_and_frames(&plain, &watched);
     // every frame's JPEG is there and is a frame of the camera's size
     for h in headers.iter().step_by(37) {
         let jpeg = std::fs::read(watched.join("camera").join(h["file"].as_str().unwrap())).unwrap();
@@ -62,12 +71,46 @@ fn a_watched_flight_is_the_same_flight_and_records_every_frame() {
             }
         }
     }
+    let read = |p: &std::path::Path| std::fs::read_to_string(p).unwrap();
     let station: serde_json::Value =
         serde_json::from_str(&read(&watched.join("station.json"))).unwrap();
     assert_eq!(station["camera"], serde_json::json!([360, 240]));
     let first: serde_json::Value =
         serde_json::from_str(read(&watched.join("log.jsonl")).lines().next().unwrap()).unwrap();
     assert!(first["phase"].is_string() && first["truth"]["height_m"].is_number());
+}
+
+#[test]
+fn a_watched_vtol_landing_is_the_same_landing_and_its_frames_carry_the_t() {
+    let d = tmp("gcs-vtol");
+    let plain = d.join("plain");
+    let watched = d.join("watched");
+    let vtol = ["simulate", "--scenario", "vtol", "--seed", "4", "--out"];
+    run_ok(alight().args(vtol).arg(&plain));
+    run_ok(alight().args(vtol).arg(&watched).arg("--record-camera"));
+    let (s, headers) = same_flight_and_frames(&plain, &watched);
+    let with_t: Vec<&serde_json::Value> = headers
+        .iter()
+        .filter(|h| h["overlay"]["target"].is_object())
+        .collect();
+    // a frame carries the T exactly when the flight took a fix from it
+    assert_eq!(with_t.len() as u64, s["vision"]["fixes"].as_u64().unwrap());
+    assert!(
+        with_t.len() * 2 > headers.len(),
+        "{} of {}",
+        with_t.len(),
+        headers.len()
+    );
+    for h in with_t {
+        // the T's eight vertices, inside the frame
+        let outline = h["overlay"]["target"]["outline"].as_array().unwrap();
+        assert_eq!(outline.len(), 8);
+        let (w, ht) = (h["width"].as_f64().unwrap(), h["height"].as_f64().unwrap());
+        for p in outline {
+            let (u, v) = (p[0].as_f64().unwrap(), p[1].as_f64().unwrap());
+            assert!((-1.0..w).contains(&u) && (-1.0..ht).contains(&v), "{p}");
+        }
+    }
 }
 
 /// GET `path` from `addr`, retrying while the server starts: the status and the body.

@@ -197,6 +197,9 @@ pub enum LandingPhase {
     Descend,
     /// Climbing back to the start height after losing the marker, to see it again.
     Reacquire,
+    /// The landing abandoned (an operator's go-around): climbing back to the start height over
+    /// where the vehicle is, and holding there.
+    GoAround,
 }
 
 /// Tuning of the landing guidance.
@@ -255,6 +258,17 @@ impl LandingGuidance {
         }
     }
 
+    /// Abandons the landing now: the climb back to the start height is flown, and the descent
+    /// is not taken up again.
+    pub fn go_around(&mut self) {
+        self.phase = LandingPhase::GoAround;
+    }
+
+    /// The start height above the landing point, metres.
+    pub fn start_height_m(&self) -> f64 {
+        self.start_height_m
+    }
+
     /// The setpoint for estimate `e` when the marker was last seen `fix_age_s` ago (`None`:
     /// never), with `hold` the position to hold before the first fix.
     pub fn setpoint(
@@ -300,11 +314,49 @@ impl LandingGuidance {
                     yaw: self.yaw,
                 }
             }
-            LandingPhase::Reacquire => HoverSetpoint {
+            LandingPhase::Reacquire | LandingPhase::GoAround => HoverSetpoint {
                 position: Vector3::new(e.position.x, e.position.y, over.z),
                 climb_rate: None,
                 yaw: self.yaw,
             },
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn at(north: f64, east: f64, height: f64) -> HoverEstimate {
+        HoverEstimate {
+            position: Vector3::new(north, east, -height),
+            velocity: Vector3::zeros(),
+            attitude: nalgebra::UnitQuaternion::identity(),
+            rates: Vector3::zeros(),
+        }
+    }
+
+    #[test]
+    fn the_guidance_centres_descends_and_an_operators_go_around_climbs_back_for_good() {
+        let mut g = LandingGuidance::new(LandingParams::default(), 10.0, 0.3);
+        let hold = Vector3::new(1.0, 2.0, -10.0);
+        // no fix yet: hold where it started
+        let sp = g.setpoint(&at(1.0, 2.0, 10.0), None, &hold);
+        assert_eq!((g.phase, sp.position), (LandingPhase::Acquire, hold));
+        // seen, off centre: centre at this height; centred: descend over the point
+        g.setpoint(&at(1.0, 2.0, 10.0), Some(0.0), &hold);
+        assert_eq!(g.phase, LandingPhase::Centre);
+        let sp = g.setpoint(&at(0.05, 0.0, 10.0), Some(0.0), &hold);
+        assert_eq!(g.phase, LandingPhase::Descend);
+        assert_eq!(sp.climb_rate, Some(LandingParams::default().descent_mps));
+        // go around at 6 m: up to the start height over where it is, and it stays so with the
+        // marker in plain view
+        g.go_around();
+        for _ in 0..3 {
+            let sp = g.setpoint(&at(0.05, 0.0, 6.0), Some(0.0), &hold);
+            assert_eq!(g.phase, LandingPhase::GoAround);
+            assert_eq!(sp.position, Vector3::new(0.05, 0.0, -10.0));
+            assert_eq!((sp.climb_rate, sp.yaw), (None, 0.3));
         }
     }
 }

@@ -77,6 +77,7 @@ pub struct ApproachVision {
     horizon: HorizonTracker,
     tracking: bool,
     last_runway: Option<Runway>,
+    last_went_to_runway: bool,
 }
 
 impl ApproachVision {
@@ -94,6 +95,7 @@ impl ApproachVision {
             horizon,
             tracking: false,
             last_runway: None,
+            last_went_to_runway: false,
         }
     }
 
@@ -102,10 +104,15 @@ impl ApproachVision {
         &mut self.horizon
     }
 
-    /// The runway the last runway frame found (`None` when it found none, or went to the
-    /// horizon).
-    pub fn last_runway(&self) -> Option<&Runway> {
-        self.last_runway.as_ref()
+    /// What the detectors found on the last frame: the horizon (the runway detector's own on a
+    /// runway frame) and the runway.
+    pub fn seen(&self) -> (Option<&Horizon>, Option<&Runway>) {
+        if self.last_went_to_runway {
+            let runway = self.last_runway.as_ref();
+            (runway.and_then(|r| r.horizon.as_ref()), runway)
+        } else {
+            (self.horizon.last(), None)
+        }
     }
 
     /// The estimator refused the last horizon: the tracker follows something else, and
@@ -143,6 +150,7 @@ impl ApproachVision {
         capture_us: i64,
         hint: &NavHint,
     ) -> Option<HorizonFix> {
+        self.last_went_to_runway = false;
         let found = self.horizon.step(frame, true).ok().flatten()?;
         self.horizon_fix(&found, capture_us, hint.height_m)
     }
@@ -164,6 +172,7 @@ impl ApproachVision {
                 to_horizon: true,
             };
         }
+        self.last_went_to_runway = true;
         let fresh = !(self.tracking && hint.refusals < self.p.refusals_before_search);
         let found = if !fresh {
             self.runway.track(frame)

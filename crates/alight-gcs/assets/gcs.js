@@ -12,6 +12,7 @@ const COURSE_FULL_DEG = 2.5;
 const PHASE_COLOUR = {
   standby: "#555b63", search: "#8a6fd1", track: "#2d9c5a", flare: "#2d6cdf",
   go_around: "#c98a1b", landed: "#e0e0e0", crash: "#b3262e", aborted: "#b3262e",
+  acquire: "#8a6fd1", centre: "#2d9c5a", descend: "#2d6cdf", reacquire: "#c98a1b",
 };
 
 // What the page has drawn, for a test driving it and for the operator's status line.
@@ -32,6 +33,11 @@ let dirty = true;
 const fmt = (v, digits, unit) =>
   v === null || v === undefined || !Number.isFinite(v) ? "–" : `${v.toFixed(digits)}${unit ? " " + unit : ""}`;
 const deg = (rad) => (rad * 180) / Math.PI;
+const vtol = () => hello.vehicle === "vtol";
+// the attitude shown: the estimate's, or where the estimator has none (VTOL) the simulated
+// vehicle's or the autopilot's own
+const attitudeOf = (k) =>
+  k && k.estimate && k.estimate.roll_deg !== undefined ? k.estimate : k && (k.truth || k.autopilot);
 
 function note(text) {
   const log = $("control-log");
@@ -42,10 +48,14 @@ function note(text) {
 function drawFrame(bitmap, h) {
   const c = $("camera");
   const g = c.getContext("2d");
-  if (c.width !== h.width * 2) {
-    c.width = h.width * 2;
-    c.height = h.height * 2;
-    $("timeline").width = c.width;
+  // shown up to twice its size, at most 720 pixels wide
+  const scale = Math.min(2, 720 / h.width);
+  const W = Math.round(h.width * scale);
+  const H = Math.round(h.height * scale);
+  if (c.width !== W || c.height !== H) {
+    c.width = W;
+    c.height = H;
+    $("timeline").width = W;
   }
   const s = c.width / h.width;
   g.drawImage(bitmap, 0, 0, c.width, c.height);
@@ -100,23 +110,45 @@ function drawFrame(bitmap, h) {
     g.globalAlpha = 1;
     g.setLineDash([]);
   }
+  if (o.target) {
+    const t = o.target;
+    g.setLineDash(t.withheld ? [6, 5] : []);
+    g.strokeStyle = "#6dff6d";
+    g.lineWidth = 2;
+    g.beginPath();
+    t.outline.forEach((p, i) => {
+      const q = px(p);
+      if (i) g.lineTo(q[0], q[1]);
+      else g.moveTo(q[0], q[1]);
+    });
+    g.closePath();
+    g.stroke();
+    g.setLineDash([]);
+    if (t.axes) {
+      line([t.origin, t.axes[0]], "#ff5252", 3);
+      line([t.origin, t.axes[1]], "#3fd0ff", 3);
+    }
+  }
   g.fillStyle = "rgba(0,0,0,0.55)";
   g.fillRect(0, 0, 340, 22);
   g.fillStyle = "#fff";
   g.font = "13px system-ui";
-  const kind = h.runway_frame ? "runway frame" : "horizon frame";
+  const kind = vtol() ? (o.target ? "T found" : "no T") : h.runway_frame ? "runway frame" : "horizon frame";
   const age = faded && runway ? `, runway from ${fmt(h.time_s - lastRunway.time_s, 1, "s")} ago` : "";
   g.fillText(`t ${fmt(h.time_s, 2, "s")}  #${h.seq}  ${kind}${age}`, 6, 15);
   const st = h.stages_ms || {};
   $("stages").textContent =
     Object.entries(st).map(([k, v]) => `${k} ${fmt(v, 1, "ms")}`).join(" · ") +
     (o.runway ? ` · runway confidence ${fmt(o.runway.confidence, 2)}` : "") +
-    (o.horizon ? ` · horizon confidence ${fmt(o.horizon.confidence, 2)}` : "");
+    (o.horizon ? ` · horizon confidence ${fmt(o.horizon.confidence, 2)}` : "") +
+    (o.target && o.target.withheld ? " · T pose withheld" : "");
   lastFrame = h;
 }
 
 function frameDrawn(h, live) {
   seen.framesDrawn += 1;
+  seen.frameSize = [h.width, h.height];
+  seen.canvasSize = [$("camera").width, $("camera").height];
   seen.lastSeq = h.seq;
   if (live) {
     const now = performance.timeOrigin + performance.now();
@@ -133,7 +165,7 @@ function drawAdi() {
   const g = c.getContext("2d");
   const w = c.width;
   const r = w / 2 - 16;
-  const e = last && last.estimate;
+  const e = attitudeOf(last);
   g.clearRect(0, 0, w, w);
   g.save();
   g.translate(w / 2, w / 2);
@@ -165,7 +197,8 @@ function drawAdi() {
   }
   g.restore();
   // the truth (or the autopilot's own attitude) as a dashed horizon
-  const t = last && (last.truth || last.autopilot);
+  // dashed over it: the truth in a simulation, the autopilot's own attitude when linked
+  const t = last && last.estimate && last.estimate.roll_deg !== undefined && (last.truth || last.autopilot);
   if (t) {
     g.save();
     g.rotate((-t.roll_deg * Math.PI) / 180);
@@ -212,9 +245,9 @@ function drawAdi() {
   g.fill();
   g.restore();
   // glide-path (right) and course (bottom) deviation, ILS style: two dots a side, full scale
-  const dev = deviations(e);
+  const dev = deviations(last && last.estimate);
   g.fillStyle = "#fff";
-  for (let i = -2; i <= 2; i++) {
+  for (let i = -2; i <= 2 && !vtol(); i++) {
     if (i === 0) continue;
     g.beginPath();
     g.arc(w - 8, w / 2 + i * 30, 3, 0, 2 * Math.PI);
@@ -253,7 +286,35 @@ function deviations(e) {
   };
 }
 
+function linkRows() {
+  const l = last && last.link;
+  return l ? [["MAVLink", `${l.sent} sent · ${l.received} in`, `${l.unreadable} unreadable`]] : [];
+}
+
+function drawVtolReadouts() {
+  const e = last && last.estimate;
+  const t = last && last.truth;
+  const v = last && last.vision;
+  const off = (x) => (x ? Math.hypot(x.north_m, x.east_m) : NaN);
+  const rows = [
+    ["phase", last ? last.phase : "–", ""],
+    ["time", last ? fmt(last.time_s, 1, "s") : "–", ""],
+    ["height over the T", e ? fmt(e.height_m, 2, "m") : "–", t ? `truth ${fmt(t.height_m, 2, "m")}` : ""],
+    ["north of it", e ? fmt(e.north_m, 2, "m") : "–", t ? `truth ${fmt(t.north_m, 2, "m")}` : ""],
+    ["east of it", e ? fmt(e.east_m, 2, "m") : "–", t ? `truth ${fmt(t.east_m, 2, "m")}` : ""],
+    ["off centre", e ? fmt(off(e), 2, "m") : "–", t ? `truth ${fmt(off(t), 2, "m")}` : ""],
+    ["descent", e ? fmt(-e.climb_mps, 2, "m/s") : "–", ""],
+    ["last fix", e && e.fix_age_s !== null ? fmt(e.fix_age_s, 1, "s ago") : "none yet", ""],
+    ["vision", v ? `${v.target_fixes ?? v.found} of ${v.frames} frames` : "–", ""],
+    ...linkRows(),
+  ];
+  $("readouts").innerHTML = rows
+    .map(([k, a, b]) => `<tr><td>${k}</td><td class="v">${a}</td><td class="v small">${b}</td></tr>`)
+    .join("");
+}
+
 function drawReadouts() {
+  if (vtol()) return drawVtolReadouts();
   const e = last && last.estimate;
   const t = last && last.truth;
   const sig = e && e.sigma_m ? e.sigma_m : [NaN, NaN, NaN];
@@ -269,9 +330,10 @@ function drawReadouts() {
     ["airspeed", e ? fmt(e.airspeed_mps, 1, "m/s") : "–", ""],
     ["sink", e ? fmt(-e.climb_mps, 2, "m/s") : "–", ""],
     ["last runway fix", e ? fmt(e.fix_age_s, 1, "s ago") : "–", ""],
-    ["vision", v ? `${v.runway_fixes} runway · ${v.horizon_fixes} horizon` : "–", v ? `${v.frames} frames` : ""],
+    ["vision", v ? (v.runway_fixes !== undefined ? `${v.runway_fixes} runway · ${v.horizon_fixes} horizon` : `${v.found} found`) : "–", v ? `${v.frames} frames` : ""],
   ];
   if (t) rows.push(["truth", `${fmt(t.distance_m, 0, "m")} · ${fmt(t.height_m, 1, "m")}`, `${fmt(t.lateral_m, 1, "m")} lat`]);
+  rows.push(...linkRows());
   $("readouts").innerHTML = rows
     .map(([k, a, b]) => `<tr><td>${k}</td><td class="v">${a}</td><td class="v small">${b}</td></tr>`)
     .join("");
@@ -366,7 +428,35 @@ function plot(id, title, unit, series, now) {
   g.restore();
 }
 
+function drawVtolPlots(now) {
+  const est = (f) => ticks.map((k) => [k.time_s, k.estimate ? f(k.estimate) : NaN]);
+  const tru = (f) => ticks.filter((k) => k.truth).map((k) => [k.time_s, f(k.truth)]);
+  plot("plot-height", "height over the T", "m", [
+    { name: "estimate", colour: "#3fd0ff", points: est((e) => e.height_m) },
+    { name: "truth", colour: "#ffd54a", points: tru((t) => t.height_m), dashed: true },
+  ], now);
+  plot("plot-lateral", "north and east of the T", "m", [
+    { name: "north", colour: "#3fd0ff", points: est((e) => e.north_m) },
+    { name: "east", colour: "#aed581", points: est((e) => e.east_m) },
+    { name: "north truth", colour: "#ffd54a", points: tru((t) => t.north_m), dashed: true },
+    { name: "east truth", colour: "#ff8a65", points: tru((t) => t.east_m), dashed: true },
+  ], now);
+  plot("plot-roll", "bank and pitch", "deg", [
+    { name: "bank", colour: "#3fd0ff", points: tru((t) => t.roll_deg) },
+    { name: "pitch", colour: "#aed581", points: tru((t) => t.pitch_deg) },
+  ], now);
+  plot("plot-command", "rotor speed commands", "rad/s", [0, 1, 2, 3].map((i) => ({
+    name: `rotor ${i + 1}`, colour: ["#ff8a65", "#aed581", "#ce93d8", "#3fd0ff"][i],
+    points: ticks.map((k) => [k.time_s, k.rotor_speed_commands_radps ? k.rotor_speed_commands_radps[i] : NaN]),
+  })), now);
+  plot("plot-sink", "descent rate", "m/s", [
+    { name: "estimate", colour: "#3fd0ff", points: est((e) => -e.climb_mps) },
+    { name: "truth", colour: "#ffd54a", points: tru((t) => t.sink_mps), dashed: true },
+  ], now);
+}
+
 function drawPlots(now) {
+  if (vtol()) return drawVtolPlots(now);
   const est = (f) => ticks.map((k) => [k.time_s, k.estimate ? f(k.estimate) : NaN, k.estimate && k.estimate.sigma_m ? 2 * f.sigma(k.estimate) : NaN]);
   const tru = (f) => ticks.filter((k) => k.truth).map((k) => [k.time_s, f(k.truth)]);
   const withSigma = (f, s) => Object.assign(f, { sigma: s });
@@ -385,9 +475,9 @@ function drawPlots(now) {
     { name: "truth", colour: "#ffd54a", points: tru((t) => t.roll_deg), dashed: true },
   ], now);
   plot("plot-command", "commands", "deg, throttle %", [
-    { name: "elevator", colour: "#ff8a65", points: ticks.map((k) => [k.time_s, deg(k.command.elevator)]) },
-    { name: "aileron", colour: "#aed581", points: ticks.map((k) => [k.time_s, deg(k.command.aileron)]) },
-    { name: "throttle/10", colour: "#ce93d8", points: ticks.map((k) => [k.time_s, k.command.throttle * 10]) },
+    { name: "elevator", colour: "#ff8a65", points: ticks.map((k) => [k.time_s, k.command ? deg(k.command.elevator) : NaN]) },
+    { name: "aileron", colour: "#aed581", points: ticks.map((k) => [k.time_s, k.command ? deg(k.command.aileron) : NaN]) },
+    { name: "throttle/10", colour: "#ce93d8", points: ticks.map((k) => [k.time_s, k.command ? k.command.throttle * 10 : NaN]) },
   ], now);
   plot("plot-sink", "sink rate", "m/s", [
     { name: "estimate", colour: "#3fd0ff", points: ticks.map((k) => [k.time_s, k.estimate ? -k.estimate.climb_mps : NaN]) },
@@ -499,17 +589,30 @@ function live() {
       $("status").className = "status";
     }
   };
-  socket.onmessage = async (ev) => {
+  // frames are decoded one at a time, the newest first: a browser behind the stream skips
+  // the frames it could not show in time instead of queueing them
+  let newest = null;
+  let decoding = false;
+  const decode = async () => {
+    decoding = true;
+    while (newest) {
+      const buf = newest;
+      newest = null;
+      const n = new DataView(buf).getUint32(0, true);
+      const h = JSON.parse(new TextDecoder().decode(new Uint8Array(buf, 4, n)));
+      const bitmap = await createImageBitmap(new Blob([new Uint8Array(buf, 4 + n)], { type: "image/jpeg" }));
+      drawFrame(bitmap, h);
+      frameDrawn(h, true);
+    }
+    decoding = false;
+  };
+  socket.onmessage = (ev) => {
     if (typeof ev.data === "string") {
       onText(JSON.parse(ev.data));
       return;
     }
-    const buf = ev.data;
-    const n = new DataView(buf).getUint32(0, true);
-    const h = JSON.parse(new TextDecoder().decode(new Uint8Array(buf, 4, n)));
-    const bitmap = await createImageBitmap(new Blob([new Uint8Array(buf, 4 + n)], { type: "image/jpeg" }));
-    drawFrame(bitmap, h);
-    frameDrawn(h, true);
+    newest = ev.data;
+    if (!decoding) decode();
   };
   $("engage").onclick = () => send("engage");
   $("go-around").onclick = () => send("go_around");

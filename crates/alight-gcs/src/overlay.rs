@@ -1,11 +1,14 @@
 //! What the detectors found on a frame, as the page draws it over the camera view: segments
-//! clipped to the frame and points, in pixels (origin at the centre of the top-left pixel, u
+//! clipped to the frame, polygons and points, in pixels (origin at the centre of the top-left pixel, u
 //! right, v down, as CONVENTIONS.md has the image frame).
 
 use alight_detect::horizon::Horizon;
 use alight_detect::runway::Runway;
+use alight_detect::target::Target;
 use alight_geometry::line::Line2;
 use alight_geometry::runway::Corner;
+use alight_geometry::Camera;
+use nalgebra::Vector3;
 use serde::Serialize;
 
 /// A segment, pixels: `[[u0, v0], [u1, v1]]`.
@@ -38,6 +41,41 @@ pub struct RunwayOverlay {
     pub confidence: f64,
 }
 
+/// The landing marker as drawn.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct TargetOverlay {
+    /// Its outline's vertices at the fitted pose, pixels.
+    pub outline: Vec<[f64; 2]>,
+    /// Its origin's pixel.
+    pub origin: [f64; 2],
+    /// The ends of its x and y axes (a given length along each from the origin), pixels, when
+    /// both are in front of the camera.
+    pub axes: Option<[[f64; 2]; 2]>,
+    /// The pose was withheld from the estimator (its mirror ambiguity, a poor fit).
+    pub withheld: bool,
+}
+
+impl TargetOverlay {
+    /// The marker `t` found through `camera`, its axes drawn `axis_m` long.
+    pub fn new(camera: &Camera, t: &Target, axis_m: f64) -> TargetOverlay {
+        let px = |p: &nalgebra::Point2<f64>| [p.x, p.y];
+        let end = |v: Vector3<f64>| camera.project(&t.fit.pose.to_cam(&v)).map(|p| px(&p));
+        let axes = match (
+            end(Vector3::new(axis_m, 0.0, 0.0)),
+            end(Vector3::new(0.0, axis_m, 0.0)),
+        ) {
+            (Some(x), Some(y)) => Some([x, y]),
+            _ => None,
+        };
+        TargetOverlay {
+            outline: t.corners_px.iter().map(px).collect(),
+            origin: px(&t.origin_px),
+            axes,
+            withheld: t.withheld.is_some(),
+        }
+    }
+}
+
 /// Everything drawn over one frame.
 #[derive(Clone, Debug, Default, PartialEq, Serialize)]
 pub struct Overlay {
@@ -45,6 +83,8 @@ pub struct Overlay {
     pub horizon: Option<HorizonOverlay>,
     /// The runway, when one was found.
     pub runway: Option<RunwayOverlay>,
+    /// The landing marker, when one was found.
+    pub target: Option<TargetOverlay>,
 }
 
 /// Inlier points sent with a horizon at most: enough to show where the fit stood.
@@ -109,6 +149,10 @@ impl Overlay {
                 confidence: r.confidence,
             })
         });
-        Overlay { horizon, runway }
+        Overlay {
+            horizon,
+            runway,
+            target: None,
+        }
     }
 }

@@ -17,7 +17,8 @@ use crate::dialect::{
 };
 use alight_control::cascade::{AttitudeTarget, Autopilot, Command};
 use alight_detect::approach::{ApproachParams, ApproachVision, NavHint};
-use alight_detect::runway::RunwayParams;
+use alight_detect::horizon::Horizon;
+use alight_detect::runway::{Runway, RunwayParams};
 use alight_estimate::runway_nav::{HorizonOutcome, RunwayNav, RunwayNavParams, RunwayState};
 use alight_estimate::Estimate;
 use alight_geometry::frames::{Euler, EARTH_RADIUS_M};
@@ -301,6 +302,8 @@ pub struct FixedWingFrame {
     pub horizon: Option<HorizonFix>,
     /// The estimator refused the horizon.
     pub horizon_refused: bool,
+    /// The frame went to the runway detector.
+    pub runway_frame: bool,
 }
 
 impl FixedWingPath {
@@ -375,7 +378,10 @@ impl FixedWingPath {
         };
         let runway_due = self.frames.is_multiple_of(self.runway_every);
         self.frames += 1;
-        let mut out = FixedWingFrame::default();
+        let mut out = FixedWingFrame {
+            runway_frame: runway_due,
+            ..FixedWingFrame::default()
+        };
         if runway_due {
             let r = self.vision.runway_frame(frame, capture_us, &hint);
             out.runway = r.runway;
@@ -410,6 +416,18 @@ impl FixedWingPath {
         let e = self.estimate?;
         let (autopilot, command) = self.control.as_mut()?;
         Some(autopilot.targets(&e, command, dt_s))
+    }
+
+    /// What the detectors found on the last frame: the horizon and the runway.
+    pub fn seen(&self) -> (Option<&Horizon>, Option<&Runway>) {
+        self.vision.seen()
+    }
+
+    /// Abandons the approach now (an operator's go-around): the climb-out is flown.
+    pub fn go_around(&mut self) {
+        if let Some((a, _)) = self.control.as_mut() {
+            a.go_around();
+        }
     }
 
     /// The cascade has abandoned the approach.

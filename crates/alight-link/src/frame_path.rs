@@ -7,7 +7,7 @@ use crate::landing_target::{landing_target, Autopilot, NotSent, Sighting, Vehicl
 use crate::timesync::ClockOffset;
 use crate::vehicle::{MaxAge, VehicleState};
 use alight_detect::target::bands::HeightBands;
-use alight_detect::target::TargetParams;
+use alight_detect::target::{Target, TargetParams};
 use alight_detect::DetectError;
 use alight_geometry::polygon::centroid;
 use alight_geometry::target::Marker;
@@ -26,6 +26,8 @@ pub struct FrameOutcome {
     pub message: Option<LANDING_TARGET_DATA>,
     /// Why a found marker gives no message.
     pub not_sent: Option<NotSent>,
+    /// The marker found.
+    pub target: Option<Target>,
 }
 
 /// A sighting this recent chooses the next frame's detector band by its height, microseconds.
@@ -114,6 +116,7 @@ impl VtolFramePath {
                 candidates,
                 message: None,
                 not_sent: None,
+                target: None,
             });
         };
         let pose = target.fit.pose;
@@ -154,6 +157,7 @@ impl VtolFramePath {
             candidates,
             message,
             not_sent,
+            target: Some(target),
         })
     }
 }

@@ -278,18 +278,10 @@ impl VisionNav {
             return;
         };
         self.stats.frames += 1;
-        let to_horizon = self.detect(t, ready, runway_due, &frame);
+        self.detect(t, ready, runway_due, &frame);
         if self.keep_looks {
-            let runway = self
-                .vision
-                .last_runway()
-                .filter(|_| runway_due && !to_horizon)
-                .cloned();
-            // a runway frame's horizon is the one its detector found on it
-            let horizon = match runway_due && !to_horizon {
-                true => runway.as_ref().and_then(|r| r.horizon.clone()),
-                false => self.vision.horizon_mut().last().cloned(),
-            };
+            let (horizon, runway) = self.vision.seen();
+            let (horizon, runway) = (horizon.cloned(), runway.cloned());
             self.look = Some(Look {
                 time_s: t,
                 horizon,
@@ -302,9 +294,8 @@ impl VisionNav {
         }
     }
 
-    /// Runs the detector due on a whole frame captured at `t`, its fixes ready at `ready`; true
-    /// when the horizon tracker read it.
-    fn detect(&mut self, t: f64, ready: f64, runway_due: bool, frame: &GrayImage) -> bool {
+    /// Runs the detector due on a whole frame captured at `t`, its fixes ready at `ready`.
+    fn detect(&mut self, t: f64, ready: f64, runway_due: bool, frame: &GrayImage) {
         let hint = self.hint();
         let clock = std::time::Instant::now();
         if runway_due {
@@ -326,7 +317,7 @@ impl VisionNav {
                 self.pending.push(Pending::Horizon(ready, fix));
                 self.stats.horizon_fixes += 1;
             }
-            return out.to_horizon;
+            return;
         }
         let found = self.vision.horizon_frame(frame, micros(t), &hint);
         self.last_detect_s = clock.elapsed().as_secs_f64();
@@ -335,7 +326,6 @@ impl VisionNav {
             self.pending.push(Pending::Horizon(ready, fix));
             self.stats.horizon_fixes += 1;
         }
-        true
     }
 
     /// A horizon-only frame rendered in the band of rows the tracker reads, and tracked: true

@@ -22,7 +22,7 @@ use alight_control::hover::{
     Vehicle,
 };
 use alight_detect::target::bands::HeightBands;
-use alight_detect::target::{Expected, TargetParams};
+use alight_detect::target::{Expected, Target, TargetParams};
 use alight_estimate::vtol::{TargetFix, TargetRelativeFilter};
 use alight_geometry::frames::Mount;
 use alight_geometry::target::Marker;
@@ -184,6 +184,33 @@ pub trait TargetVision {
     /// Fixes that have reached the vehicle by `t_s`, appended to `out` in order of arrival; their
     /// `capture_us` in simulated microseconds.
     fn fixes(&mut self, t_s: f64, out: &mut Vec<TargetFix>);
+
+    /// The marker found on the last frame, when this vision sees it (not over a link).
+    fn last_target(&self) -> Option<&Target> {
+        None
+    }
+}
+
+/// What an operator asks of a flight at a control tick.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Directive {
+    /// Go on.
+    Continue,
+    /// Abandon the landing: climb back to the start height (the flight ends there,
+    /// [`Outcome::GoAround`]).
+    GoAround,
+    /// Stop now ([`Outcome::Aborted`]).
+    Abort,
+}
+
+/// What watches a VTOL flight as it flies: a ground station.
+pub trait VtolWatch {
+    /// At the start of the control tick at `t_s` (seconds): what the operator asks.
+    fn directive(&mut self, t_s: f64) -> Directive;
+    /// A camera frame exposed at `t_s` and the marker found on it.
+    fn frame(&mut self, t_s: f64, img: &GrayImage, found: Option<&Target>);
+    /// A tick as logged.
+    fn tick(&mut self, tick: &VtolTick);
 }
 
 /// The target detector in process: bands of height chosen by the filter's height, the landing
@@ -193,6 +220,7 @@ pub struct DetectorVision {
     landing_point: Vector3<f64>,
     latency_s: f64,
     pending: VecDeque<(f64, TargetFix)>,
+    last: Option<Target>,
 }
 
 impl DetectorVision {
@@ -219,6 +247,7 @@ impl DetectorVision {
             landing_point: Vector3::new(c.x, c.y, 0.0),
             latency_s: sc.latency_s,
             pending: VecDeque::new(),
+            last: None,
         })
     }
 }
@@ -249,7 +278,12 @@ impl TargetVision for DetectorVision {
             };
             self.pending.push_back((view.time_s + self.latency_s, fix));
         }
+        self.last = found;
         Ok(())
+    }
+
+    fn last_target(&self) -> Option<&Target> {
+        self.last.as_ref()
     }
 
     fn fixes(&mut self, t_s: f64, out: &mut Vec<TargetFix>) {
@@ -300,7 +334,7 @@ pub fn fly_vtol(
 ) -> Result<VtolFlight, SimError> {
     check(sc)?;
     let mut vision = DetectorVision::new(sc)?;
-    fly_vtol_with(sc, seed, &mut vision, on_time)
+    fly_vtol_with(sc, seed, &mut vision, None, on_time)
 }
 
 fn check(sc: &VtolScenario) -> Result<(), SimError> {
@@ -322,7 +356,8 @@ fn check(sc: &VtolScenario) -> Result<(), SimError> {
 }
 
 /// Flies one VTOL landing from seed `seed` as [`fly_vtol`] does, its fixes from `vision`: the
-/// same scene, vehicle, air and estimator whatever makes the fixes.
+/// same scene, vehicle, air and estimator whatever makes the fixes; `watch`, when given, sees
+/// every tick and frame and may abandon or stop the flight.
 ///
 /// # Errors
 /// [`SimError::Invalid`] when the scenario's numbers cannot be flown; `vision`'s errors.
@@ -330,6 +365,7 @@ pub fn fly_vtol_with(
     sc: &VtolScenario,
     seed: u64,
     vision: &mut dyn TargetVision,
+    mut watch: Option<&mut dyn VtolWatch>,
     mut on_time: impl FnMut(f64),
 ) -> Result<VtolFlight, SimError> {
     check(sc)?;
@@ -395,6 +431,23 @@ pub fn fly_vtol_with(
         if step % (sc.control_hz as usize).max(1) == 0 {
             on_time(t);
         }
+        match watch
+            .as_mut()
+            .map_or(Directive::Continue, |w| w.directive(t))
+        {
+            Directive::Continue => {}
+            Directive::GoAround => guide.go_around(),
+            Directive::Abort => {
+                outcome = Outcome::Aborted;
+                break;
+            }
+        }
+        // an abandoned landing ends back at the start height
+        if guide.phase == LandingPhase::GoAround
+            && -(state.position.z - landing.z) >= guide.start_height_m() - 0.2
+        {
+            break;
+        }
         let est_att = state.attitude * attitude_bias;
         let view = AutopilotView {
             time_s: t,
@@ -420,6 +473,9 @@ pub fn fly_vtol_with(
             )?;
             stats.frames += 1;
             vision.frame(&img, &view)?;
+            if let Some(w) = watch.as_mut() {
+                w.frame(t, &img, vision.last_target());
+            }
         }
         arrived.clear();
         vision.fixes(t, &mut arrived);
@@ -466,6 +522,9 @@ pub fn fly_vtol_with(
             fix_age_s: fix_age,
             command,
         });
+        if let (Some(w), Some(k)) = (watch.as_mut(), log.last()) {
+            w.tick(k);
+        }
         // the air: steady wind and frozen turbulence carried by it
         let gust = turbulence.step(gust_speed, dt);
         let wind = sc.wind_ned + gust;
