@@ -26,7 +26,7 @@ pub const DEFAULT_LISTEN: &str = "127.0.0.1:8080";
 #[derive(Args, Debug)]
 pub struct GcsArgs {
     /// A flight's output folder (`alight simulate --out`) to replay: its `log.jsonl`, and its
-    /// camera frames when it was flown with `--gcs` or `--record-camera`.
+    /// camera log (`camera/`: every fifth frame, or all of them with `--gcs` or `--record-camera`).
     #[arg(long, value_name = "DIR")]
     replay: PathBuf,
     /// Address to serve on; anything but loopback needs `--token`.
@@ -69,9 +69,25 @@ pub struct LiveArgs {
     /// With `--gcs`: simulated seconds per wall second (0: as fast as the machine can).
     #[arg(long, requires = "gcs", default_value_t = 1.0)]
     pub speed: f64,
-    /// Record the camera frames and their detections under `camera/` (always with `--gcs`).
+    /// Record every camera frame and its detections under `camera/` (always with `--gcs`; one
+    /// flight records every fifth without it, for its report and its replay).
     #[arg(long)]
     pub record_camera: bool,
+}
+
+/// Frames a flight records when nobody watches it live: one in this many (the fixed wing's
+/// runway frames, every half second at 10 frames a second).
+pub const RECORD_EVERY: usize = 5;
+
+impl LiveArgs {
+    /// One frame in this many is shown and recorded.
+    pub fn every(&self) -> usize {
+        if self.station.gcs.is_some() || self.record_camera {
+            1
+        } else {
+            RECORD_EVERY
+        }
+    }
 }
 
 /// A started station: the handle the flight publishes to, and its server.
@@ -414,9 +430,9 @@ pub struct Watched<'a> {
 }
 
 impl<'a> Watched<'a> {
-    /// `cascade` watched by `watch`.
-    pub fn new(mut cascade: Cascade<VisionNav>, watch: Watch<'a>) -> Self {
-        cascade.estimator.keep_looks();
+    /// `cascade` watched by `watch`, which is shown every `every`-th frame (1: all).
+    pub fn new(mut cascade: Cascade<VisionNav>, watch: Watch<'a>, every: usize) -> Self {
+        cascade.estimator.keep_looks(every);
         Watched {
             cascade,
             watch,
@@ -505,11 +521,18 @@ pub struct VtolWatched<'a> {
     stopped: bool,
     fixes: usize,
     frames: usize,
+    every: usize,
 }
 
 impl<'a> VtolWatched<'a> {
-    /// A flight through `camera` watched by `watch`; the marker's axes drawn `axis_m` long.
-    pub fn new(watch: Watch<'a>, camera: alight_geometry::Camera, axis_m: f64) -> Self {
+    /// A flight through `camera` watched by `watch`, which is shown every `every`-th frame (1:
+    /// all); the marker's axes drawn `axis_m` long.
+    pub fn new(
+        watch: Watch<'a>,
+        camera: alight_geometry::Camera,
+        axis_m: f64,
+        every: usize,
+    ) -> Self {
         VtolWatched {
             watch,
             camera,
@@ -518,6 +541,7 @@ impl<'a> VtolWatched<'a> {
             stopped: false,
             fixes: 0,
             frames: 0,
+            every: every.max(1),
         }
     }
 
@@ -552,6 +576,9 @@ impl alight_sim::vtol::VtolWatch for VtolWatched<'_> {
     ) {
         self.frames += 1;
         self.fixes += found.is_some() as usize;
+        if !(self.frames - 1).is_multiple_of(self.every) {
+            return;
+        }
         let (w, h) = img.dimensions();
         let mut overlay = Overlay::new(w, h, None, None);
         overlay.target =

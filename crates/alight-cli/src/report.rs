@@ -1,12 +1,6 @@
-//! The simulation's `report.html`: plots as inline SVG (no script, no network: it opens
-//! offline) and a few camera frames annotated with what the runway detector found.
+//! Reports: a flight's `report.html` (the ground station's page replaying it from inline data:
+//! it opens offline) and the evaluations' pages (plots as inline SVG).
 
-use crate::overlay;
-use alight_detect::runway::{RunwayDetector, RunwayParams};
-use alight_geometry::Camera;
-use alight_sim::landing::{Approach, Flight};
-use alight_sim::render::RenderParams;
-use alight_sim::scenario::{frame_rng, shoot, Scene};
 use anyhow::{Context, Result};
 use std::fmt::Write as _;
 use std::path::Path;
@@ -137,249 +131,123 @@ fn tick(v: f64) -> String {
     }
 }
 
-/// The ticks of a log at which the report shows a frame: early, half way and near the end, with
-/// their order.
-pub fn moments<T>(log: &[T]) -> Vec<(usize, &T)> {
-    let n = log.len();
-    [0.02, 0.5, 0.85]
+/// Frames a report carries at most (evenly taken from the camera log): about 1.5 MB of JPEG.
+const REPORT_FRAMES: usize = 160;
+
+/// Ticks a report carries a second of flight.
+const REPORT_TICK_HZ: f64 = 10.0;
+
+/// A summary field shown in the report: its label, its JSON pointer in `summary.json`, its
+/// unit and decimals.
+pub type Field = (&'static str, &'static str, &'static str, usize);
+
+/// The fixed wing's summary as the report shows it.
+pub const FIXED_WING_FIELDS: &[Field] = &[
+    ("outcome", "/outcome", "", 0),
+    ("touchdown past the threshold", "/touchdown_along_m", "m", 0),
+    (
+        "touchdown right of the centreline",
+        "/touchdown_lateral_m",
+        "m",
+        2,
+    ),
+    ("sink at touchdown", "/sink_rate_mps", "m/s", 2),
+    ("bank at touchdown", "/bank_at_touchdown_deg", "deg", 1),
+    (
+        "largest bank over the last 100 m",
+        "/max_abs_bank_last_100m_deg",
+        "deg",
+        1,
+    ),
+    ("flight", "/duration_s", "s", 1),
+    ("real-time factor", "/real_time_factor", "x", 1),
+    ("camera frames", "/vision/frames", "", 0),
+    ("runway fixes", "/vision/runway_fixes", "", 0),
+    ("horizon fixes", "/vision/horizon_fixes", "", 0),
+    ("fresh runway searches", "/vision/runway_searches", "", 0),
+    ("guidance", "/guidance", "", 0),
+    ("seed", "/seed", "", 0),
+];
+
+/// The VTOL's summary as the report shows it.
+pub const VTOL_FIELDS: &[Field] = &[
+    ("outcome", "/outcome", "", 0),
+    (
+        "touchdown from the T's centre",
+        "/touchdown_error_m",
+        "m",
+        3,
+    ),
+    ("north of it", "/touchdown_north_m", "m", 3),
+    ("east of it", "/touchdown_east_m", "m", 3),
+    ("descent at touchdown", "/descent_rate_mps", "m/s", 2),
+    (
+        "horizontal speed at touchdown",
+        "/horizontal_speed_mps",
+        "m/s",
+        2,
+    ),
+    ("tilt at touchdown", "/tilt_at_touchdown_deg", "deg", 1),
+    ("flight", "/duration_s", "s", 1),
+    ("real-time factor", "/real_time_factor", "x", 1),
+    ("camera frames", "/vision/frames", "", 0),
+    ("fixes of the T", "/vision/fixes", "", 0),
+    ("fixes' median error", "/vision/median_fix_error_m", "m", 3),
+    ("seed", "/seed", "", 0),
+];
+
+/// `summary`'s `fields` as rows of (label, value with its unit), rounded; absent ones left out.
+fn summary_rows(summary: &serde_json::Value, fields: &[Field]) -> Vec<(String, String)> {
+    fields
         .iter()
-        .filter_map(|share| log.get(((n as f64 * share) as usize).min(n.saturating_sub(1))))
-        .enumerate()
+        .filter_map(|&(label, pointer, unit, decimals)| {
+            let v = summary.pointer(pointer)?;
+            let text = match v {
+                serde_json::Value::Number(n) => {
+                    let x = n.as_f64()?;
+                    let sep = if unit.is_empty() || unit == "x" {
+                        ""
+                    } else {
+                        " "
+                    };
+                    format!("{x:.decimals$}{sep}{unit}")
+                }
+                serde_json::Value::String(t) => t.replace('_', " "),
+                _ => return None,
+            };
+            Some((label.to_string(), text))
+        })
         .collect()
 }
 
-/// Renders frames at a few moments of the flight, runs the runway detector on each and saves
-/// them with its result drawn (`frame_N.png`); returns their file names and captions.
-pub fn annotated_frames(
-    out: &Path,
-    f: &Flight,
-    scene: &Scene,
-    cam: &Camera,
-) -> Result<Vec<(String, String)>> {
-    let mut files = Vec::new();
-    for (k, tick) in moments(&f.log) {
-        let mut sc = scene.clone();
-        sc.pose = alight_sim::vision_nav::camera_pose(&tick.state);
-        let img = shoot(
-            &sc,
-            cam,
-            &RenderParams::default(),
-            &mut frame_rng(7, k as u64),
-        )
-        .context("render a report frame")?;
-        let mut det = RunwayDetector::new(RunwayParams::default(), *cam);
-        let found = det.detect(&img)?;
-        let rec = found.map(|r| crate::runway::Found::Model(Box::new(r)));
-        let rgb = crate::runway::draw(&img, None, rec.as_ref());
-        let name = format!("frame_{k}.png");
-        overlay::save(&rgb, out, &name)?;
-        let d = -tick.state.position.x;
-        files.push((
-            name,
-            format!(
-                "t = {:.1} s, {:.0} m before the threshold, {:.1} m up: {}",
-                tick.time_s,
-                d,
-                -tick.state.position.z,
-                if rec.is_some() {
-                    "runway found (green), its edge points (yellow), the horizon (cyan)"
-                } else {
-                    "no runway found"
-                }
-            ),
-        ));
-    }
-    Ok(files)
-}
-
-/// Writes `report.html`.
+/// Writes `report.html`: the station's page replaying the flight from inline data (`ticks` at
+/// [`REPORT_TICK_HZ`], at most [`REPORT_FRAMES`] frames of its camera log), its summary's
+/// `fields` on top.
 pub fn write_html(
     out: &Path,
-    f: &Flight,
-    ap: &Approach,
+    title: &str,
+    hello: &serde_json::Value,
     summary: &serde_json::Value,
-    frames: &[(String, String)],
+    fields: &[Field],
+    ticks: &[serde_json::Value],
 ) -> Result<()> {
-    let log = &f.log;
-    let step = (log.len() / 800).max(1);
-    let ticks: Vec<_> = log.iter().step_by(step).collect();
-    let t = |k: &alight_sim::landing::Tick| k.time_s;
-    let deg = |v: f64| v.to_degrees();
-    let ideal = |x: f64| ((ap.aim_m - x).max(0.0)) * ap.glide.tan();
-    let track = chart(
-        "Ground track: offset from the centreline against distance along it (the runway starts at 0)",
-        "x, m (past the threshold)",
-        "y, m (right)",
-        &[
-            Series { name: "truth", colour: "#1565c0", points: ticks.iter().map(|k| (k.state.position.x, k.state.position.y)).collect(), dashed: false },
-            Series { name: "estimate", colour: "#ef6c00", points: ticks.iter().filter_map(|k| k.estimate.map(|e| (-e.distance_m, e.lateral_m))).collect(), dashed: true },
-            Series { name: "centreline", colour: "#555", points: vec![(ticks[0].state.position.x, 0.0), (ticks[ticks.len() - 1].state.position.x, 0.0)], dashed: true },
-        ],
-    );
-    let glide = chart(
-        "Glide path: height against distance, against the ideal path to the aiming point",
-        "x, m (past the threshold)",
-        "height, m",
-        &[
-            Series {
-                name: "truth",
-                colour: "#1565c0",
-                points: ticks
-                    .iter()
-                    .map(|k| (k.state.position.x, -k.state.position.z))
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "estimate",
-                colour: "#ef6c00",
-                points: ticks
-                    .iter()
-                    .filter_map(|k| k.estimate.map(|e| (-e.distance_m, e.height_m)))
-                    .collect(),
-                dashed: true,
-            },
-            Series {
-                name: "ideal",
-                colour: "#555",
-                points: ticks
-                    .iter()
-                    .map(|k| (k.state.position.x, ideal(k.state.position.x)))
-                    .collect(),
-                dashed: true,
-            },
-        ],
-    );
-    let euler = |k: &alight_sim::landing::Tick| k.state.attitude.euler_angles();
-    let attitude = chart(
-        "Attitude: true (solid) and estimated (dashed)",
-        "time, s",
-        "deg",
-        &[
-            Series {
-                name: "roll",
-                colour: "#1565c0",
-                points: ticks.iter().map(|k| (t(k), deg(euler(k).0))).collect(),
-                dashed: false,
-            },
-            Series {
-                name: "pitch",
-                colour: "#2e7d32",
-                points: ticks.iter().map(|k| (t(k), deg(euler(k).1))).collect(),
-                dashed: false,
-            },
-            Series {
-                name: "heading",
-                colour: "#6a1b9a",
-                points: ticks.iter().map(|k| (t(k), deg(euler(k).2))).collect(),
-                dashed: false,
-            },
-            Series {
-                name: "est. roll",
-                colour: "#64b5f6",
-                points: ticks
-                    .iter()
-                    .filter_map(|k| k.estimate.map(|e| (t(k), deg(e.bank))))
-                    .collect(),
-                dashed: true,
-            },
-            Series {
-                name: "est. pitch",
-                colour: "#81c784",
-                points: ticks
-                    .iter()
-                    .filter_map(|k| k.estimate.map(|e| (t(k), deg(e.pitch))))
-                    .collect(),
-                dashed: true,
-            },
-        ],
-    );
-    let errors = chart(
-        "Estimate minus truth",
-        "time, s",
-        "m",
-        &[
-            Series {
-                name: "distance",
-                colour: "#1565c0",
-                points: ticks
-                    .iter()
-                    .filter_map(|k| {
-                        k.estimate
-                            .map(|e| (t(k), -e.distance_m - k.state.position.x))
-                    })
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "lateral",
-                colour: "#2e7d32",
-                points: ticks
-                    .iter()
-                    .filter_map(|k| k.estimate.map(|e| (t(k), e.lateral_m - k.state.position.y)))
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "height",
-                colour: "#c62828",
-                points: ticks
-                    .iter()
-                    .filter_map(|k| k.estimate.map(|e| (t(k), e.height_m + k.state.position.z)))
-                    .collect(),
-                dashed: false,
-            },
-        ],
-    );
-    let commands = chart(
-        "Commands",
-        "time, s",
-        "deg, or throttle x 10",
-        &[
-            Series {
-                name: "elevator",
-                colour: "#1565c0",
-                points: ticks
-                    .iter()
-                    .map(|k| (t(k), deg(k.command.elevator)))
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "aileron",
-                colour: "#2e7d32",
-                points: ticks
-                    .iter()
-                    .map(|k| (t(k), deg(k.command.aileron)))
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "rudder",
-                colour: "#6a1b9a",
-                points: ticks
-                    .iter()
-                    .map(|k| (t(k), deg(k.command.rudder)))
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "throttle",
-                colour: "#c62828",
-                points: ticks
-                    .iter()
-                    .map(|k| (t(k), 10.0 * k.command.throttle))
-                    .collect(),
-                dashed: false,
-            },
-        ],
-    );
-    let html = page(
-        "alight simulate: vision-guided landing",
-        summary,
-        &[&track, &glide, &attitude, &errors, &commands],
-        frames,
-    );
+    let rows = summary_rows(summary, fields);
+    let mut hello = hello.clone();
+    hello["outcome"] = summary["outcome"].clone();
+    let keep = |n: usize, most: usize| (n.div_ceil(most.max(1))).max(1);
+    let mut picked = Vec::new();
+    let mut next = f64::NEG_INFINITY;
+    for t in ticks {
+        let time = t["time_s"].as_f64().unwrap_or(0.0);
+        if time + 1e-9 >= next {
+            picked.push(t.clone());
+            next = time + 1.0 / REPORT_TICK_HZ;
+        }
+    }
+    let rec = crate::gcs::read_recording(out)?;
+    let step = keep(rec.frames.len(), REPORT_FRAMES);
+    let frames: Vec<_> = rec.frames.into_iter().step_by(step).collect();
+    let html = alight_gcs::report::report_html(title, &hello, &rows, &picked, &frames);
     std::fs::write(out.join("report.html"), html)
         .with_context(|| format!("{}: cannot write report.html", out.display()))
 }

@@ -305,9 +305,10 @@ pub fn fly_once(
     Ok((flight, nav.stats, scene, wall.elapsed().as_secs_f64()))
 }
 
-/// [`fly_once`] watched: its camera recorded under `out/camera/`, and with `live.gcs` served
-/// to the ground station (paced, waiting for Engage, taking the operator's controls). The
-/// station is returned to be dropped once the flight's files are written.
+/// [`fly_once`] watched: its camera recorded under `out/camera/` (every
+/// [`crate::gcs::RECORD_EVERY`]-th frame, or all with `--record-camera` or `--gcs`), and with
+/// `live.gcs` served to the ground station (paced, waiting for Engage, taking the operator's
+/// controls). The station is returned to be dropped once the flight's files are written.
 pub fn fly_watched(
     s: &Setup,
     ap: &Approach,
@@ -328,7 +329,7 @@ pub fn fly_watched(
     };
     let camera = CameraLog::create(out)?;
     let watch = Watch::new(station.as_ref().map(|l| &l.station), Some(camera), pace);
-    let mut pilot = Watched::new(cascade, watch);
+    let mut pilot = Watched::new(cascade, watch, live.every());
     let (start, trim_controls) =
         alight_sim::landing::start(&s.airframe, ap).context("the approach does not trim")?;
     pilot.wait_engage(&Tick {
@@ -595,15 +596,11 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     bar.set_message("simulate");
     let on_time = |t: f64| bar.set_position(t as u64);
     let mut station = None;
-    let (flight, vision, scene, wall_s) = match through {
-        None if watched => {
+    let (flight, vision, _, wall_s) = match through {
+        None => {
             let (flight, stats, scene, wall_s, live) =
                 fly_watched(&setup, &ap, seed, &a.live, &a.out, on_time)?;
             station = live;
-            (flight, Vision::InProcess(stats), scene, wall_s)
-        }
-        None => {
-            let (flight, stats, scene, wall_s) = fly_once(&setup, &ap, seed, on_time)?;
             (flight, Vision::InProcess(stats), scene, wall_s)
         }
         Some(autopilot) => {
@@ -619,8 +616,11 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let mut summary = vision.summary(&flight, seed, wall_s);
     summary["guidance"] = json!(setup.guidance);
     write_json(&a.out, "summary.json", &summary)?;
-    let frames = report::annotated_frames(&a.out, &flight, &scene, &setup.cam)?;
-    report::write_html(&a.out, &flight, &ap, &summary, &frames)?;
+    let hello = crate::gcs::hello_fixed_wing(setup.cam.width, setup.cam.height, &ap);
+    let ticks: Vec<_> = flight.log.iter().map(crate::gcs::tick_json).collect();
+    let title = "alight simulate: vision-guided landing";
+    let fields = report::FIXED_WING_FIELDS;
+    report::write_html(&a.out, title, &hello, &summary, fields, &ticks)?;
     drop(station);
     print_summary(&flight, duration_s, wall_s, &a.out)
 }

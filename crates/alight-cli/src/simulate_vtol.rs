@@ -2,20 +2,16 @@
 //! (log, summary, report) or a Monte Carlo campaign (`--runs N`).
 
 use crate::gcs::{CameraLog, Live, LiveArgs, Pace, VtolWatched, Watch};
-use crate::report::{chart, page, Series};
-use crate::target::{draw, Outcome as TargetOutcome, TargetDetectors};
 use crate::through_mavlink::{FlyLogs, LinkStats, LinkVision};
 use alight_control::hover::{HoverGains, LandingParams};
-use alight_geometry::frames::Mount;
 use alight_geometry::target::Marker;
 use alight_link::landing_target::Autopilot;
 use alight_sim::landing::Outcome;
-use alight_sim::render::{CameraPose, RenderParams};
-use alight_sim::scenario::{frame_rng, shoot};
+use alight_sim::scenario::frame_rng;
 use alight_sim::vtol::{
     fly_vtol, fly_vtol_with, vtol_camera, DetectorVision, VtolFlight, VtolScenario,
 };
-use anyhow::{bail, Context, Result};
+use anyhow::{bail, Result};
 use rand::Rng;
 use serde::Deserialize;
 use serde_json::{json, Value};
@@ -87,6 +83,16 @@ fn fly_one(
     }
 }
 
+/// What the page is told about a VTOL flight: its camera.
+fn hello_vtol() -> Value {
+    let cam = vtol_camera();
+    json!({
+        "what": "VTOL landing on the T (simulation)",
+        "vehicle": "vtol",
+        "camera": [cam.width, cam.height],
+    })
+}
+
 /// One flight in process, watched: its camera recorded under `out/camera/`, and with
 /// `live.gcs` served to the ground station. The station is returned to be dropped once the
 /// flight's files are written, with the wall seconds spent waiting for Engage.
@@ -98,13 +104,7 @@ fn fly_watched(
     on_time: impl FnMut(f64),
 ) -> Result<(VtolFlight, Option<Live>, f64)> {
     let cam = vtol_camera();
-    let hello = json!({
-        "what": "VTOL landing on the T (simulation)",
-        "vehicle": "vtol",
-        "camera": [cam.width, cam.height],
-        "start_height_m": sc.start_height_m,
-        "control_hz": sc.control_hz,
-    });
+    let hello = hello_vtol();
     crate::simulate::write_json(out, "station.json", &hello)?;
     let station = live.station.start(hello)?;
     let pace = Pace {
@@ -116,7 +116,8 @@ fn fly_watched(
         Some(CameraLog::create(out)?),
         pace,
     );
-    let mut watched = VtolWatched::new(watch, cam, 0.5 * Marker::default_t().extent_m());
+    let axis_m = 0.5 * Marker::default_t().extent_m();
+    let mut watched = VtolWatched::new(watch, cam, axis_m, live.every());
     let waiting = std::time::Instant::now();
     watched.wait_engage();
     let waited_s = waiting.elapsed().as_secs_f64();
@@ -233,7 +234,7 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
     let mut station = None;
     // the wait for the operator's Engage is not flight time
     let mut waited_s = 0.0;
-    let (flight, link) = if live.station.gcs.is_some() || live.record_camera {
+    let (flight, link) = if vision == Vision::InProcess {
         let (flight, s, w) = fly_watched(&sc, seed, live, out, on_time)?;
         (station, waited_s) = (s, w);
         (flight, None)
@@ -248,8 +249,10 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
         summary["link"] = json!(link);
     }
     crate::simulate::write_json(out, "summary.json", &summary)?;
-    let frames = annotated_frames(out, &flight)?;
-    write_html(out, &flight, &summary, &frames)?;
+    let ticks: Vec<_> = flight.log.iter().map(crate::gcs::vtol_tick_json).collect();
+    let title = "alight simulate: the VTOL's landing on the T";
+    let fields = crate::report::VTOL_FIELDS;
+    crate::report::write_html(out, title, &hello_vtol(), &summary, fields, &ticks)?;
     drop(station);
     let mut o = std::io::stdout().lock();
     match flight.touchdown {
@@ -309,180 +312,6 @@ fn write_logs(out: &Path, f: &VtolFlight) -> Result<()> {
     csv.flush()?;
     jl.flush()?;
     Ok(())
-}
-
-/// Frames at a few moments of the flight, with what the target detector found drawn.
-fn annotated_frames(out: &Path, f: &VtolFlight) -> Result<Vec<(String, String)>> {
-    let cam = vtol_camera();
-    let marker = Marker::default_t();
-    let mut files = Vec::new();
-    for (k, tick) in crate::report::moments(&f.log) {
-        let mut sc = f.scene.clone();
-        sc.pose = CameraPose {
-            position_m: tick.state.position,
-            world_from_cam: tick.state.attitude.to_rotation_matrix()
-                * Mount::Downward.body_from_cam(),
-        };
-        let img = shoot(
-            &sc,
-            &cam,
-            &RenderParams::default(),
-            &mut frame_rng(7, k as u64),
-        )
-        .context("render a report frame")?;
-        let h = -tick.truth_rel.z;
-        let mut det = TargetDetectors::new(
-            crate::target::TargetMethod::Default,
-            marker.clone(),
-            (h / 1.7, h * 1.7),
-        );
-        let found = det.run(&img, &cam)?;
-        let seen = matches!(&found, TargetOutcome::Model(m) if m.target.is_some());
-        let rgb = draw(&img, &found, &marker, &cam);
-        let name = format!("frame_{k}.png");
-        crate::overlay::save(&rgb, out, &name)?;
-        files.push((
-            name,
-            format!(
-                "t = {:.1} s, {:.1} m up, {:.2} m off the T's centre: {}",
-                tick.time_s,
-                h,
-                tick.truth_rel.xy().norm(),
-                if seen {
-                    "T found (green outline, red and cyan axes), its edge points (yellow)"
-                } else {
-                    "no T found"
-                }
-            ),
-        ));
-    }
-    Ok(files)
-}
-
-fn write_html(
-    out: &Path,
-    f: &VtolFlight,
-    summary: &Value,
-    frames: &[(String, String)],
-) -> Result<()> {
-    let step = (f.log.len() / 800).max(1);
-    let ticks: Vec<_> = f.log.iter().step_by(step).collect();
-    let track = chart(
-        "Ground track relative to the T's centre (east against north)",
-        "east, m",
-        "north, m",
-        &[
-            Series {
-                name: "truth",
-                colour: "#1565c0",
-                points: ticks
-                    .iter()
-                    .map(|k| (k.truth_rel.y, k.truth_rel.x))
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "estimate",
-                colour: "#ef6c00",
-                points: ticks
-                    .iter()
-                    .filter(|k| k.fix_age_s.is_some())
-                    .map(|k| (k.estimate_rel.y, k.estimate_rel.x))
-                    .collect(),
-                dashed: true,
-            },
-        ],
-    );
-    let height = chart(
-        "Height above the pad and distance off the T's centre",
-        "time, s",
-        "m",
-        &[
-            Series {
-                name: "height",
-                colour: "#1565c0",
-                points: ticks.iter().map(|k| (k.time_s, -k.truth_rel.z)).collect(),
-                dashed: false,
-            },
-            Series {
-                name: "est. height",
-                colour: "#64b5f6",
-                points: ticks
-                    .iter()
-                    .filter(|k| k.fix_age_s.is_some())
-                    .map(|k| (k.time_s, -k.estimate_rel.z))
-                    .collect(),
-                dashed: true,
-            },
-            Series {
-                name: "off centre",
-                colour: "#c62828",
-                points: ticks
-                    .iter()
-                    .map(|k| (k.time_s, k.truth_rel.xy().norm()))
-                    .collect(),
-                dashed: false,
-            },
-        ],
-    );
-    let errors = chart(
-        "Estimate minus truth (once the T was seen)",
-        "time, s",
-        "m",
-        &[
-            Series {
-                name: "north",
-                colour: "#1565c0",
-                points: ticks
-                    .iter()
-                    .filter(|k| k.fix_age_s.is_some())
-                    .map(|k| (k.time_s, k.estimate_rel.x - k.truth_rel.x))
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "east",
-                colour: "#2e7d32",
-                points: ticks
-                    .iter()
-                    .filter(|k| k.fix_age_s.is_some())
-                    .map(|k| (k.time_s, k.estimate_rel.y - k.truth_rel.y))
-                    .collect(),
-                dashed: false,
-            },
-            Series {
-                name: "down",
-                colour: "#c62828",
-                points: ticks
-                    .iter()
-                    .filter(|k| k.fix_age_s.is_some())
-                    .map(|k| (k.time_s, k.estimate_rel.z - k.truth_rel.z))
-                    .collect(),
-                dashed: false,
-            },
-        ],
-    );
-    let rotors = chart(
-        "Rotor speed commands",
-        "time, s",
-        "rad/s",
-        &(0..4)
-            .map(|i| Series {
-                name: ["rotor 1", "rotor 2", "rotor 3", "rotor 4"][i],
-                colour: ["#1565c0", "#2e7d32", "#6a1b9a", "#c62828"][i],
-                points: ticks.iter().map(|k| (k.time_s, k.command[i])).collect(),
-                dashed: false,
-            })
-            .collect::<Vec<_>>(),
-    );
-    let html = page(
-        "alight simulate: VTOL landing on the T",
-        summary,
-        &[&track, &height, &errors, &rotors],
-        frames,
-    );
-    std::fs::write(out.join("report.html"), html)
-        .with_context(|| format!("{}: cannot write report.html", out.display()))
 }
 
 fn campaign(

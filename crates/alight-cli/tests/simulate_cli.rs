@@ -46,9 +46,20 @@ fn simulate_writes_its_folder() {
     let first = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
     let rec: serde_json::Value = serde_json::from_str(first.lines().next().unwrap()).unwrap();
     assert!(rec["truth"]["position_m"].is_array() && rec["command"]["elevator"].is_number());
-    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("<svg") && html.contains("frame_0.png"));
-    assert!(out.join("frame_0.png").exists());
+    let report = common::report_data(&out);
+    // the runway frames (every fifth), the runway drawn on them
+    let frames = report["frames"].as_array().unwrap();
+    assert_eq!(
+        frames.len() as u64,
+        s["vision"]["frames"].as_u64().unwrap().div_ceil(5)
+    );
+    assert!(
+        frames
+            .iter()
+            .filter(|f| f["header"]["overlay"]["runway"].is_object())
+            .count()
+            > 10
+    );
 }
 
 #[test]
@@ -164,8 +175,14 @@ fn simulate_vtol_lands_on_the_t_and_writes_its_folder() {
     let first = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
     let rec: serde_json::Value = serde_json::from_str(first.lines().next().unwrap()).unwrap();
     assert!(rec["truth"]["relative_ned_m"].is_array() && rec["phase"].is_string());
-    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
-    assert!(html.contains("<svg") && html.contains("frame_2.png"));
+    let report = common::report_data(&out);
+    let with_t = report["frames"].as_array().unwrap().iter();
+    assert!(
+        with_t
+            .filter(|f| f["header"]["overlay"]["target"].is_object())
+            .count()
+            > 10
+    );
     // a bad [vtol] table is named in one line, and no output folder is made for it
     for (name, text, key) in [
         (

@@ -5,7 +5,8 @@
 
 const query = location.search;
 const $ = (id) => document.getElementById(id);
-const PLOT_S = 60;
+// the plots span the last minute; a report's, the whole flight
+let PLOT_S = 60;
 // ILS full-scale deflections: glide path 0.7 deg, course 2.5 deg
 const GLIDE_FULL_DEG = 0.7;
 const COURSE_FULL_DEG = 2.5;
@@ -45,17 +46,19 @@ function note(text) {
 }
 
 // ---- the camera view ----
-function drawFrame(bitmap, h) {
-  const c = $("camera");
+// A frame and what was found on it, on the camera view or on `canvas` (a report's strip) at most
+// `maxWidth` pixels wide.
+function drawFrame(bitmap, h, canvas, maxWidth) {
+  const c = canvas || $("camera");
   const g = c.getContext("2d");
   // shown up to twice its size, at most 720 pixels wide
-  const scale = Math.min(2, 720 / h.width);
+  const scale = Math.min(2, (maxWidth || 720) / h.width);
   const W = Math.round(h.width * scale);
   const H = Math.round(h.height * scale);
   if (c.width !== W || c.height !== H) {
     c.width = W;
     c.height = H;
-    $("timeline").width = W;
+    if (!canvas) $("timeline").width = W;
   }
   const s = c.width / h.width;
   g.drawImage(bitmap, 0, 0, c.width, c.height);
@@ -72,9 +75,11 @@ function drawFrame(bitmap, h) {
   };
   const o = h.overlay || {};
   // a horizon frame keeps the last runway found, faded, with its age
-  if (o.runway) lastRunway = { overlay: o.runway, time_s: h.time_s };
+  if (canvas) {
+    // a strip's frames stand alone
+  } else if (o.runway) lastRunway = { overlay: o.runway, time_s: h.time_s };
   else if (h.runway_frame || (lastRunway && (h.time_s < lastRunway.time_s || h.time_s - lastRunway.time_s > 1.0))) lastRunway = null;
-  const runway = o.runway || (lastRunway && lastRunway.overlay);
+  const runway = o.runway || (!canvas && lastRunway && lastRunway.overlay);
   const faded = !o.runway;
   if (o.horizon) {
     g.fillStyle = "#ffd54a";
@@ -130,11 +135,15 @@ function drawFrame(bitmap, h) {
     }
   }
   g.fillStyle = "rgba(0,0,0,0.55)";
-  g.fillRect(0, 0, 340, 22);
+  g.fillRect(0, 0, canvas ? 64 : 340, 22);
   g.fillStyle = "#fff";
   g.font = "13px system-ui";
   const kind = vtol() ? (o.target ? "T found" : "no T") : h.runway_frame ? "runway frame" : "horizon frame";
   const age = faded && runway ? `, runway from ${fmt(h.time_s - lastRunway.time_s, 1, "s")} ago` : "";
+  if (canvas) {
+    g.fillText(`t ${fmt(h.time_s, 1, "s")}`, 6, 15);
+    return;
+  }
   g.fillText(`t ${fmt(h.time_s, 2, "s")}  #${h.seq}  ${kind}${age}`, 6, 15);
   const st = h.stages_ms || {};
   $("stages").textContent =
@@ -278,7 +287,8 @@ function diamond(g, x, y) {
 
 // Above (+) the glide path and right (+) of the course, degrees, seen from the aiming point.
 function deviations(e) {
-  if (!e || hello.glide_deg === undefined) return null;
+  // before the threshold only: past it the angles from the aiming point mean nothing
+  if (!e || hello.glide_deg === undefined || !(e.distance_m > 0)) return null;
   const d = e.distance_m + (hello.aim_m || 0);
   return {
     glide_deg: deg(Math.atan2(e.height_m, d)) - hello.glide_deg,
@@ -627,16 +637,59 @@ function live() {
   };
 }
 
-// ---- replay ----
-async function replay() {
+// ---- replay and report ----
+// The recording from the station (`/api/replay`, frames from `/api/frame/N`), or carried in the
+// page (a report): its ticks, its frames' headers, and frame N's JPEG.
+async function recording() {
+  const R = window.ALIGHT_REPORT;
+  if (R) {
+    const bytes = (b64) => Uint8Array.from(atob(b64), (c) => c.charCodeAt(0));
+    return {
+      ticks: R.ticks,
+      frames: R.frames.map((f) => f.header),
+      jpeg: async (i) => new Blob([bytes(R.frames[i].jpeg)], { type: "image/jpeg" }),
+    };
+  }
   const r = await (await fetch(`/api/replay${query}`)).json();
-  const all = r.ticks;
-  const frames = r.frames;
+  return {
+    ticks: r.ticks,
+    frames: r.frames,
+    jpeg: async (i) => (await fetch(`/api/frame/${i}${query}`)).blob(),
+  };
+}
+
+// A report's summary table and its strip of frames, each a way into the flight.
+async function reportExtras(rec, seek) {
+  const R = window.ALIGHT_REPORT;
+  document.title = R.title;
+  $("summary").hidden = false;
+  $("summary").innerHTML =
+    `<h1>${R.title}</h1><table>` +
+    R.summary.map(([k, v]) => `<tr><td>${k}</td><td class="v">${v}</td></tr>`).join("") +
+    "</table>";
+  const strip = $("strip");
+  strip.hidden = false;
+  const n = rec.frames.length;
+  const picks = [...new Set(Array.from({ length: Math.min(12, n) }, (_, i) => Math.round((i * (n - 1)) / Math.max(1, Math.min(12, n) - 1))))];
+  for (const i of picks) {
+    const c = document.createElement("canvas");
+    c.title = `t ${fmt(rec.frames[i].time_s, 1, "s")}: show the flight here`;
+    c.onclick = () => seek(rec.frames[i].time_s + 1e-6);
+    strip.appendChild(c);
+    drawFrame(await createImageBitmap(await rec.jpeg(i)), rec.frames[i], c, 170);
+  }
+}
+
+async function replay() {
+  const rec = await recording();
+  const all = rec.ticks;
+  const frames = rec.frames;
   const duration = all.length ? all[all.length - 1].time_s : 0;
   hello.duration_s = duration;
+  if (hello.mode === "report") PLOT_S = Math.max(duration, 1);
   $("replay").hidden = false;
   $("controls").hidden = true;
-  $("status").textContent = "replay";
+  $("status").textContent = hello.outcome ? `${hello.mode}: ${hello.outcome.replace("_", " ")}` : hello.mode;
   const slider = $("slider");
   slider.max = String(duration);
   const cache = new Map();
@@ -646,6 +699,7 @@ async function replay() {
   let simStart = 0;
   const allPhases = [];
   for (const k of all) if (!allPhases.length || allPhases[allPhases.length - 1][1] !== k.phase) allPhases.push([k.time_s, k.phase]);
+  if (hello.outcome) allPhases.push([duration, hello.outcome]);
   async function showAt(t) {
     // the ticks of the minute before t, the last at or before t
     let hi = all.findIndex((k) => k.time_s > t);
@@ -659,10 +713,7 @@ async function replay() {
     for (let i = 0; i < frames.length && frames[i].time_s <= t; i++) fi = i;
     if (fi >= 0 && fi !== shownFrame) {
       shownFrame = fi;
-      if (!cache.has(fi)) {
-        const blob = await (await fetch(`/api/frame/${fi}${query}`)).blob();
-        cache.set(fi, await createImageBitmap(blob));
-      }
+      if (!cache.has(fi)) cache.set(fi, await createImageBitmap(await rec.jpeg(fi)));
       if (shownFrame === fi) {
         drawFrame(cache.get(fi), frames[fi]);
         frameDrawn(frames[fi], false);
@@ -692,16 +743,26 @@ async function replay() {
     }
     setTimeout(tickPlay, 50);
   }
-  showAt(0);
+  const seek = (t) => {
+    playing = false;
+    $("play").textContent = "play";
+    slider.value = String(t);
+    showAt(t);
+  };
+  if (hello.mode === "report") {
+    // a report opens on the whole flight
+    seek(duration);
+    await reportExtras(rec, seek);
+  } else showAt(0);
   tickPlay();
 }
 
 async function start() {
-  hello = await (await fetch(`/api/hello${query}`)).json();
+  hello = window.ALIGHT_REPORT ? window.ALIGHT_REPORT.hello : await (await fetch(`/api/hello${query}`)).json();
   $("what").textContent = [hello.what, hello.mode].filter(Boolean).join(" · ");
   for (const b of ["engage", "go-around", "abort"]) $(b).disabled = !hello.controls;
   requestAnimationFrame(render);
-  if (hello.mode === "replay") await replay();
+  if (hello.mode === "replay" || hello.mode === "report") await replay();
   else live();
 }
 

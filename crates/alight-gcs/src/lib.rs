@@ -8,12 +8,14 @@
 //! - [`station`]: what is published and what comes back;
 //! - [`server`]: HTTP and WebSocket, tokens, loopback by default;
 //! - [`overlay`]: detections as drawn over the camera view;
-//! - [`frame`]: a camera frame as the page receives it (JPEG).
+//! - [`frame`]: a camera frame as the page receives it (JPEG);
+//! - [`report`]: a flight's `report.html`, the same page replaying the flight from inline data.
 #![deny(missing_docs)]
 
 pub mod frame;
 pub mod overlay;
 mod page;
+pub mod report;
 pub mod server;
 pub mod station;
 

@@ -166,8 +166,10 @@ pub struct VisionNav {
     next_velocity: f64,
     /// What vision did so far.
     pub stats: VisionStats,
-    /// Frames are kept as [`Look`]s (whole frames only: no band frames).
-    keep_looks: bool,
+    /// Every this many frames is kept as a [`Look`] (rendered whole: no band frame); 0 keeps none.
+    keep_every: usize,
+    /// Frames looked at, kept or not.
+    looked: usize,
     look: Option<Look>,
     last_detect_s: f64,
 }
@@ -189,16 +191,18 @@ impl VisionNav {
             last_t: 0.0,
             next_velocity: 0.0,
             stats: VisionStats::default(),
-            keep_looks: false,
+            keep_every: 0,
+            looked: 0,
             look: None,
             last_detect_s: 0.0,
         }
     }
 
-    /// Keeps each frame and what was found on it, for [`VisionNav::take_look`]. Every frame is
-    /// then rendered whole (the flight is the same bit for bit: see `band_frames`).
-    pub fn keep_looks(&mut self) {
-        self.keep_looks = true;
+    /// Keeps every `every`-th frame (1: all) and what was found on it, for
+    /// [`VisionNav::take_look`]. A kept frame is rendered whole (the flight is the same bit for
+    /// bit: see `band_frames`).
+    pub fn keep_looks(&mut self, every: usize) {
+        self.keep_every = every;
     }
 
     /// The frame looked at since the last call, if any (with [`VisionNav::keep_looks`]).
@@ -267,7 +271,9 @@ impl VisionNav {
         self.scene.pose = camera_pose_misaligned(truth, &m);
         let ready = t + self.p.latency_s;
         let runway_due = t + 1e-9 >= self.next_runway;
-        if !runway_due && self.p.band_frames && !self.keep_looks && self.look_at_band(ready, t) {
+        let keep = self.keep_every > 0 && self.looked.is_multiple_of(self.keep_every);
+        self.looked += 1;
+        if !runway_due && self.p.band_frames && !keep && self.look_at_band(ready, t) {
             return;
         }
         let clock = std::time::Instant::now();
@@ -279,7 +285,7 @@ impl VisionNav {
         };
         self.stats.frames += 1;
         self.detect(t, ready, runway_due, &frame);
-        if self.keep_looks {
+        if keep {
             let (horizon, runway) = self.vision.seen();
             let (horizon, runway) = (horizon.cloned(), runway.cloned());
             self.look = Some(Look {

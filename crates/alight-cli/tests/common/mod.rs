@@ -70,3 +70,37 @@ pub fn assert_bad_file_reported(subcommand: &str, dir: &std::path::Path) {
         "the good frame's line"
     );
 }
+
+/// The contract of a flight's `report.html`: one self-contained page (no file or address it
+/// loads), its data inline: the summary rounded with units, ticks at 10 a second over the
+/// flight, frames with their overlays. Returns the data.
+pub fn report_data(out: &std::path::Path) -> serde_json::Value {
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    for outside in ["src=\"", "href=\"", "http://", "https://"] {
+        assert!(!html.contains(outside), "report.html loads {outside}");
+    }
+    let key = "window.ALIGHT_REPORT = ";
+    let start = html.find(key).unwrap() + key.len();
+    let end = start + html[start..].find(";</script>").unwrap();
+    let data: serde_json::Value = serde_json::from_str(&html[start..end]).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let rows = data["summary"].as_array().unwrap();
+    assert_eq!(rows[0][1], summary["outcome"]);
+    for r in rows {
+        // rounded: no value with more than three decimals
+        let v = r[1].as_str().unwrap();
+        let decimals = v.split_once('.').map_or(0, |(_, d)| {
+            d.chars().take_while(char::is_ascii_digit).count()
+        });
+        assert!(decimals <= 3, "{r}");
+    }
+    let duration = summary["duration_s"].as_f64().unwrap();
+    let ticks = data["ticks"].as_array().unwrap().len() as f64;
+    assert!(
+        (ticks - duration * 10.0).abs() <= 2.0,
+        "{ticks} ticks over {duration} s"
+    );
+    assert!(!data["frames"].as_array().unwrap().is_empty());
+    data
+}
