@@ -23,7 +23,7 @@ use alight_link::fixed_wing::{
 use alight_link::frame_path::VtolFramePath;
 use alight_link::heartbeat::{header, heartbeat};
 use alight_link::landing_target::Autopilot;
-use alight_link::mavlink::{self, MavConnection, MavHeader};
+use alight_link::mavlink::{self, MavConnection, MavHeader, Message as _};
 use alight_link::timesync::ClockOffset;
 use alight_link::vehicle::VehicleState;
 use alight_link::video::{SourceKind, VideoSource};
@@ -170,10 +170,12 @@ enum VideoEvent {
     Failed(String),
 }
 
-/// JSON Lines files of a run; nothing when no `--log` was given.
+/// JSON Lines files of a run (nothing when no `--log` was given), and the messages sent and
+/// received, counted by direction and name with the time of the last (for the ground station).
 struct Logs {
     frames: Option<BufWriter<File>>,
     mavlink: Option<BufWriter<File>>,
+    tally: std::collections::BTreeMap<String, (u64, i64)>,
 }
 
 impl Logs {
@@ -182,6 +184,7 @@ impl Logs {
             return Ok(Logs {
                 frames: None,
                 mavlink: None,
+                tally: Default::default(),
             });
         };
         std::fs::create_dir_all(dir)
@@ -195,10 +198,16 @@ impl Logs {
         Ok(Logs {
             frames: Some(open("frames.jsonl")?),
             mavlink: Some(open("mavlink.jsonl")?),
+            tally: Default::default(),
         })
     }
 
     fn message(&mut self, dir: &str, time_us: i64, h: &MavHeader, m: &MavMessage) -> Result<()> {
+        let n = self
+            .tally
+            .entry(format!("{dir} {}", m.message_name()))
+            .or_insert((0, time_us));
+        *n = (n.0 + 1, time_us);
         if let Some(f) = self.mavlink.as_mut() {
             let v = json!({"dir": dir, "time_us": time_us, "system_id": h.system_id,
                 "component_id": h.component_id, "message": m});
@@ -652,13 +661,21 @@ impl Runtime<'_> {
         let max_age = alight_link::vehicle::MaxAge::default();
         let attitude = self.vehicle.attitude_at(capture_us, &self.clock, &max_age);
         let c = &self.counts;
+        // by direction and name: how many, and how long since the last, seconds
+        let messages: serde_json::Map<String, serde_json::Value> = self
+            .logs
+            .tally
+            .iter()
+            .map(|(k, (n, at))| (k.clone(), json!([n, (now_us() - at) as f64 * 1e-6])))
+            .collect();
         let record = json!({
             "time_s": t,
             "phase": phase,
             "estimate": estimate.map(|e| crate::gcs::estimate_json(&e)),
             "autopilot": attitude.map(|e| json!({"roll_deg": e.roll.to_degrees(),
                 "pitch_deg": e.pitch.to_degrees(), "yaw_deg": e.yaw.to_degrees()})),
-            "link": {"sent": c.sent, "received": c.received, "unreadable": c.garbage},
+            "link": {"sent": c.sent, "received": c.received, "unreadable": c.garbage,
+                "messages": messages},
             "vision": {"frames": c.frames, "found": c.found},
         });
         w.tick(t, phase, || record);

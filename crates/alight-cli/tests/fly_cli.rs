@@ -321,25 +321,41 @@ fn the_ground_station_watches_a_live_run_engages_it_and_aborts_it() {
     tcp.set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
     let (mut ws, _) = tungstenite::client(format!("ws://{gcs}/ws"), tcp).unwrap();
+    // the next `want` frames' headers, and the last tick that came with them
     let frames = |ws: &mut tungstenite::WebSocket<std::net::TcpStream>, want: usize| {
-        let mut got = Vec::new();
+        let (mut got, mut tick) = (Vec::new(), serde_json::Value::Null);
         let start = Instant::now();
         while got.len() < want && start.elapsed() < Duration::from_secs(20) {
-            if let Some(m) = station_message(ws, Duration::from_millis(200)) {
-                if m["kind"] == "frame" {
-                    got.push(m);
-                }
+            match station_message(ws, Duration::from_millis(200)) {
+                Some(m) if m["kind"] == "frame" => got.push(m),
+                Some(m) if m["kind"] == "tick" => tick = m,
+                _ => {}
             }
         }
-        got
+        // a frame's tick follows it
+        if let Some(m) = station_message(ws, Duration::from_secs(2)) {
+            if m["kind"] == "tick" {
+                tick = m;
+            }
+        }
+        (got, tick)
     };
     // not engaged: the frames and the T found on them reach the station, nothing the autopilot
     std::thread::sleep(Duration::from_millis(1500));
     stdin
         .write_all(&stream[split..split + 3 * frame_len])
         .unwrap();
-    let before = frames(&mut ws, 3);
+    let (before, tick) = frames(&mut ws, 3);
     assert_eq!(before.len(), 3);
+    assert_eq!(tick["phase"], "standby", "{tick}");
+    assert!(
+        tick["link"]["messages"]["tx LANDING_TARGET"].is_null(),
+        "{tick}"
+    );
+    assert!(
+        tick["link"]["messages"]["rx TIMESYNC"][0].as_u64().unwrap() >= 1,
+        "{tick}"
+    );
     for h in &before {
         assert!(
             h["overlay"]["target"]["outline"].as_array().unwrap().len() >= 4,
@@ -362,8 +378,14 @@ fn the_ground_station_watches_a_live_run_engages_it_and_aborts_it() {
         }
     }
     assert!(engaged, "the engage was taken");
-    stdin.write_all(&stream[split + 3 * frame_len..]).unwrap();
-    assert_eq!(frames(&mut ws, 3).len(), 3);
+    // one by one, as a camera sends them (the station's ticks are at most 25 a second)
+    for k in 3..count {
+        let at = split + k * frame_len;
+        stdin.write_all(&stream[at..at + frame_len]).unwrap();
+        std::thread::sleep(Duration::from_millis(150));
+    }
+    let (after, tick) = frames(&mut ws, 3);
+    assert_eq!(after.len(), 3);
     let start = Instant::now();
     while targets.load(std::sync::atomic::Ordering::Relaxed) < 3
         && start.elapsed() < Duration::from_secs(10)
@@ -371,6 +393,12 @@ fn the_ground_station_watches_a_live_run_engages_it_and_aborts_it() {
         std::thread::sleep(Duration::from_millis(20));
     }
     assert_eq!(targets.load(std::sync::atomic::Ordering::Relaxed), 3);
+    // what was sent, as the station shows it: the three, each counted as it went
+    assert_eq!(
+        tick["link"]["messages"]["tx LANDING_TARGET"][0], 3,
+        "{tick}"
+    );
+    assert_eq!(tick["phase"], "track", "{tick}");
     // abort: the runtime stops, its stream still open
     ws.send(tungstenite::Message::Text(
         r#"{"control":"abort","id":2}"#.into(),

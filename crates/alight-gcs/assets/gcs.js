@@ -298,7 +298,10 @@ function deviations(e) {
 
 function linkRows() {
   const l = last && last.link;
-  return l ? [["MAVLink", `${l.sent} sent · ${l.received} in`, `${l.unreadable} unreadable`]] : [];
+  if (!l) return [];
+  // each message by direction and name: how many, and how long ago the last
+  const each = Object.entries(l.messages || {}).map(([k, [n, ago]]) => [k, String(n), `${fmt(ago, 1, "s")} ago`]);
+  return [["MAVLink", `${l.sent} sent · ${l.received} in`, `${l.unreadable} unreadable`], ...each];
 }
 
 function drawVtolReadouts() {
