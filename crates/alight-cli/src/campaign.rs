@@ -3,7 +3,7 @@
 //! campaign's seed and its index (reproducible, whatever the number of jobs); the runs go in
 //! parallel (rayon).
 
-use crate::simulate::{fly_once, fly_once_through, summary_of, Setup, Vision};
+use crate::simulate::{fly_once, fly_once_through, summary_of, Beside, Setup, Vision};
 use crate::through_mavlink::FlyLogs;
 use alight_link::landing_target::Autopilot;
 use alight_sim::landing::{Approach, Outcome};
@@ -182,15 +182,13 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
             }
             Some(autopilot) => {
                 let dir = out.join("link").join(format!("run-{i}"));
-                match fly_once_through(
-                    &setup,
-                    &ap,
-                    run_seed,
+                let beside = Beside {
                     autopilot,
-                    &dir,
-                    FlyLogs::Skip,
-                    |_| {},
-                ) {
+                    dir: &dir,
+                    logs: FlyLogs::Skip,
+                    station: None,
+                };
+                match fly_once_through(&setup, &ap, run_seed, &beside, |_| {}) {
                     Ok((f, link, _, wall_s)) => Vision::Link(link).summary(&f, run_seed, wall_s),
                     Err(e) => link_error_row(i, run_seed, &e),
                 }

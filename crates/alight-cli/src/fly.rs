@@ -425,6 +425,7 @@ pub fn run(a: &FlyArgs) -> Result<()> {
             FlyMode::Vtol => 0.5 * marker_of(&a.marker)?.extent_m(),
             FlyMode::FixedWing => 0.0,
         },
+        last_point_cam_m: None,
     };
     let start_us = rt.start_us;
     let (mut next_heartbeat, mut next_timesync, mut next_status) = (start_us, start_us, start_us);
@@ -587,6 +588,8 @@ struct Runtime<'a> {
     start_us: i64,
     /// The marker's axes as the station draws them, metres.
     axis_m: f64,
+    /// The landing point in the camera on the last VTOL frame, metres, when found.
+    last_point_cam_m: Option<nalgebra::Vector3<f64>>,
 }
 
 /// What the ground station is told about a live run.
@@ -677,6 +680,7 @@ impl Runtime<'_> {
             "link": {"sent": c.sent, "received": c.received, "unreadable": c.garbage,
                 "messages": messages},
             "vision": {"frames": c.frames, "found": c.found},
+            "landing_point_cam_m": self.last_point_cam_m.filter(|_| found).map(|p| [p.x, p.y, p.z]),
         });
         w.tick(t, phase, || record);
     }
@@ -853,6 +857,7 @@ impl Runtime<'_> {
         if out.point_cam_m.is_some() {
             self.counts.found += 1;
         }
+        self.last_point_cam_m = out.point_cam_m;
         let sent = out.message.as_ref().filter(|_| self.engaged);
         if let Some(m) = sent {
             self.link

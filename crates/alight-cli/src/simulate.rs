@@ -414,16 +414,27 @@ impl<P: Pilot + ?Sized, F: FnMut(f64)> Pilot for Progress<'_, P, F> {
     }
 }
 
+/// The `alight fly` beside a simulated autopilot: which autopilot, where its files go (with
+/// [`FlyLogs::Keep`] its logs too), and the ground station it serves, if any.
+pub struct Beside<'a> {
+    /// The autopilot the simulated aircraft plays.
+    pub autopilot: Autopilot,
+    /// `alight fly`'s folder.
+    pub dir: &'a Path,
+    /// Its logs kept or not.
+    pub logs: FlyLogs,
+    /// Its ground station.
+    pub station: Option<&'a crate::gcs::StationArgs>,
+}
+
 /// One flight closed over MAVLink: `alight fly --mode fixed-wing --control` beside the simulated
-/// aircraft playing `autopilot` (see [`crate::through_mavlink`]); the same scene, camera
-/// misalignment and sensor noise as [`fly_once`]. Its files go to `dir` (with [`FlyLogs::Keep`] its logs too).
+/// aircraft (see [`crate::through_mavlink`]); the same scene, camera misalignment and sensor
+/// noise as [`fly_once`].
 pub fn fly_once_through(
     s: &Setup,
     ap: &Approach,
     seed: u64,
-    autopilot: Autopilot,
-    dir: &Path,
-    logs: FlyLogs,
+    beside: &Beside,
     on_time: impl FnMut(f64),
 ) -> Result<(Flight, LinkStats, Scene, f64)> {
     let (trimmed, scene) = trim_and_scene(s, ap, seed)?;
@@ -442,7 +453,7 @@ pub fn fly_once_through(
         ),
     };
     let mut pilot = LinkPilot::start(
-        autopilot,
+        beside.autopilot,
         ap,
         trim_controls,
         start.attitude.euler_angles().1,
@@ -450,8 +461,9 @@ pub fn fly_once_through(
         s.gains,
         cam,
         frame_rng(seed, 1),
-        dir,
-        logs,
+        beside.dir,
+        beside.logs,
+        beside.station,
     )?;
     let wall = std::time::Instant::now();
     let flight = fly_telling(s, ap, &mut pilot, on_time);
@@ -504,14 +516,20 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         None => e,
     };
     let watched = a.live.station.gcs.is_some() || a.live.record_camera;
-    if watched && (a.runs.is_some() || a.through_mavlink) {
-        bail!("--gcs and --record-camera: for one flight in process (not yet --runs or --through-mavlink)");
+    if watched && a.runs.is_some() {
+        bail!("--gcs and --record-camera: for one flight (not a campaign, --runs)");
+    }
+    if a.live.record_camera && a.through_mavlink {
+        bail!("--record-camera: over the link the camera is alight fly's, which records its detections in its --log");
     }
     if !(a.live.speed.is_finite() && a.live.speed >= 0.0) {
         bail!(
             "--speed {}: must be 0 (as fast as it goes) or more",
             a.live.speed
         );
+    }
+    if let (true, Some(addr)) = (a.through_mavlink, a.live.station.gcs) {
+        eprintln!("alight: alight fly serves the ground station at http://{addr}/");
     }
     if a.scenario == Kind::Vtol {
         if a.run.is_some() {
@@ -605,8 +623,14 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         }
         Some(autopilot) => {
             let dir = a.out.join("link");
+            let beside = Beside {
+                autopilot,
+                dir: &dir,
+                logs: FlyLogs::Keep,
+                station: Some(&a.live.station),
+            };
             let (flight, link, scene, wall_s) =
-                fly_once_through(&setup, &ap, seed, autopilot, &dir, FlyLogs::Keep, on_time)?;
+                fly_once_through(&setup, &ap, seed, &beside, on_time)?;
             (flight, Vision::Link(link), scene, wall_s)
         }
     };

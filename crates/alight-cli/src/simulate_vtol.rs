@@ -69,12 +69,13 @@ fn fly_one(
     vision: Vision,
     dir: &Path,
     logs: FlyLogs,
+    station: Option<&crate::gcs::StationArgs>,
     on_time: impl FnMut(f64),
 ) -> Result<(VtolFlight, Option<LinkStats>)> {
     match vision {
         Vision::InProcess => Ok((fly_vtol(sc, seed, on_time)?, None)),
         Vision::Link(autopilot) => {
-            let mut link = LinkVision::start(autopilot, sc, dir, logs)?;
+            let mut link = LinkVision::start(autopilot, sc, dir, logs, station)?;
             let flight = fly_vtol_with(sc, seed, &mut link, None, on_time);
             // the runtime is finished whatever the flight did, so that none is left behind
             let stats = link.finish();
@@ -239,7 +240,9 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
         (station, waited_s) = (s, w);
         (flight, None)
     } else {
-        fly_one(&sc, seed, vision, &out.join("link"), FlyLogs::Keep, on_time)?
+        let dir = out.join("link");
+        let station = Some(&live.station);
+        fly_one(&sc, seed, vision, &dir, FlyLogs::Keep, station, on_time)?
     };
     let wall_s = wall.elapsed().as_secs_f64() - waited_s;
     bar.finish_and_clear();
@@ -338,7 +341,7 @@ fn campaign(
         };
         let t0 = std::time::Instant::now();
         let dir = out.join("link").join(format!("run-{i}"));
-        let (f, link) = match fly_one(&sc, run_seed, vision, &dir, FlyLogs::Skip, |_| {}) {
+        let (f, link) = match fly_one(&sc, run_seed, vision, &dir, FlyLogs::Skip, None, |_| {}) {
             Ok(flown) => flown,
             Err(e) if vision != Vision::InProcess => {
                 bar.inc(1);

@@ -16,6 +16,7 @@
 //! the run started plus `t`.
 
 use crate::fly::now_us;
+use crate::gcs::StationArgs;
 use alight_control::cascade::{AttitudeTarget, Autopilot as Cascade, Estimate, Gains, Guidance};
 use alight_control::Controls;
 use alight_estimate::vtol::TargetFix;
@@ -133,6 +134,7 @@ impl Link {
     /// Starts `alight fly` with `args` (its video standard input, its MAVLink a loopback UDP
     /// port of ours, its stderr and, with [`FlyLogs::Keep`], its logs in `dir`) and waits for its first
     /// HEARTBEAT (at most 10 s).
+    #[allow(clippy::too_many_arguments)]
     fn start(
         autopilot: Autopilot,
         vehicle: MavType,
@@ -141,6 +143,7 @@ impl Link {
         fps: u32,
         dir: &Path,
         logs: FlyLogs,
+        station: Option<&StationArgs>,
     ) -> Result<Link> {
         std::fs::create_dir_all(dir)
             .with_context(|| format!("{}: cannot create", dir.display()))?;
@@ -162,6 +165,16 @@ impl Link {
             .args(["--autopilot", autopilot_arg(autopilot)]);
         if logs == FlyLogs::Keep {
             cmd.arg("--log").arg(dir.join("fly"));
+        }
+        // the ground station is alight fly's own, as beside a real autopilot
+        if let Some((s, addr)) = station.and_then(|s| s.gcs.map(|a| (s, a))) {
+            cmd.args(["--gcs", &addr.to_string()]);
+            if let Some(t) = &s.token {
+                cmd.args(["--token", t]);
+            }
+            if s.engaged {
+                cmd.arg("--engaged");
+            }
         }
         let mut child = cmd
             .stdin(Stdio::piped())
@@ -416,7 +429,8 @@ pub struct LinkVision {
 
 impl LinkVision {
     /// Starts `alight fly --mode vtol` for `autopilot` beside the scenario's vehicle; its files go
-    /// to `dir` (its logs too with [`FlyLogs::Keep`]).
+    /// to `dir` (its logs too with [`FlyLogs::Keep`]); with `station`, it serves the ground
+    /// station.
     ///
     /// # Errors
     /// When the socket, the camera file or the process cannot be made, or `alight fly` does not
@@ -426,6 +440,7 @@ impl LinkVision {
         sc: &VtolScenario,
         dir: &Path,
         logs: FlyLogs,
+        station: Option<&StationArgs>,
     ) -> Result<LinkVision> {
         let args: Vec<String> = [
             "--mode",
@@ -447,6 +462,7 @@ impl LinkVision {
             fps,
             dir,
             logs,
+            station,
         )?;
         Ok(LinkVision {
             link,
@@ -600,7 +616,8 @@ pub struct LinkPilot {
 impl LinkPilot {
     /// Starts `alight fly --mode fixed-wing --control` for `ap` (its glide, airspeed and aiming
     /// point, the airframe's trim `trim` and `trim_pitch` (radians) and angle of attack `alpha`
-    /// (radians)), the autopilot's inner loops of `gains`; its files go to `dir`.
+    /// (radians)), the autopilot's inner loops of `gains`; its files go to `dir`; with
+    /// `station`, it serves the ground station.
     ///
     /// # Errors
     /// As [`LinkVision::start`].
@@ -616,6 +633,7 @@ impl LinkPilot {
         rng: ChaCha8Rng,
         dir: &Path,
         logs: FlyLogs,
+        station: Option<&StationArgs>,
     ) -> Result<LinkPilot> {
         let threshold = RunwayThreshold::parse(THRESHOLD).map_err(|e| anyhow::anyhow!(e))?;
         let args: Vec<String> = [
@@ -649,6 +667,7 @@ impl LinkPilot {
             fps,
             dir,
             logs,
+            station,
         )?;
         Ok(LinkPilot {
             link,

@@ -399,6 +399,8 @@ fn the_ground_station_watches_a_live_run_engages_it_and_aborts_it() {
         "{tick}"
     );
     assert_eq!(tick["phase"], "track", "{tick}");
+    let depth = tick["landing_point_cam_m"][2].as_f64().unwrap();
+    assert!(depth > 1.0 && depth < 8.0, "{tick}");
     // abort: the runtime stops, its stream still open
     ws.send(tungstenite::Message::Text(
         r#"{"control":"abort","id":2}"#.into(),

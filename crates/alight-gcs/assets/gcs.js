@@ -309,9 +309,17 @@ function drawVtolReadouts() {
   const t = last && last.truth;
   const v = last && last.vision;
   const off = (x) => (x ? Math.hypot(x.north_m, x.east_m) : NaN);
+  const p = last && last.landing_point_cam_m;
+  // beside an autopilot: where the T is in the camera (x right, y down, z along the axis)
+  const camRows = !e && p ? [
+    ["T along the camera axis", fmt(p[2], 2, "m"), ""],
+    ["T right of the axis", fmt(p[0], 2, "m"), ""],
+    ["T below the axis (image)", fmt(p[1], 2, "m"), ""],
+  ] : [];
   const rows = [
     ["phase", last ? last.phase : "–", ""],
     ["time", last ? fmt(last.time_s, 1, "s") : "–", ""],
+    ...camRows,
     ["height over the T", e ? fmt(e.height_m, 2, "m") : "–", t ? `truth ${fmt(t.height_m, 2, "m")}` : ""],
     ["north of it", e ? fmt(e.north_m, 2, "m") : "–", t ? `truth ${fmt(t.north_m, 2, "m")}` : ""],
     ["east of it", e ? fmt(e.east_m, 2, "m") : "–", t ? `truth ${fmt(t.east_m, 2, "m")}` : ""],
@@ -447,6 +455,8 @@ function drawVtolPlots(now) {
   plot("plot-height", "height over the T", "m", [
     { name: "estimate", colour: "#3fd0ff", points: est((e) => e.height_m) },
     { name: "truth", colour: "#ffd54a", points: tru((t) => t.height_m), dashed: true },
+    { name: "T along the camera axis", colour: "#aed581",
+      points: ticks.map((k) => [k.time_s, k.landing_point_cam_m ? k.landing_point_cam_m[2] : NaN]) },
   ], now);
   plot("plot-lateral", "north and east of the T", "m", [
     { name: "north", colour: "#3fd0ff", points: est((e) => e.north_m) },
@@ -454,9 +464,10 @@ function drawVtolPlots(now) {
     { name: "north truth", colour: "#ffd54a", points: tru((t) => t.north_m), dashed: true },
     { name: "east truth", colour: "#ff8a65", points: tru((t) => t.east_m), dashed: true },
   ], now);
+  const att = (f) => ticks.map((k) => [k.time_s, attitudeOf(k) ? f(attitudeOf(k)) : NaN]);
   plot("plot-roll", "bank and pitch", "deg", [
-    { name: "bank", colour: "#3fd0ff", points: tru((t) => t.roll_deg) },
-    { name: "pitch", colour: "#aed581", points: tru((t) => t.pitch_deg) },
+    { name: "bank", colour: "#3fd0ff", points: att((a) => a.roll_deg) },
+    { name: "pitch", colour: "#aed581", points: att((a) => a.pitch_deg) },
   ], now);
   plot("plot-command", "rotor speed commands", "rad/s", [0, 1, 2, 3].map((i) => ({
     name: `rotor ${i + 1}`, colour: ["#ff8a65", "#aed581", "#ce93d8", "#3fd0ff"][i],
