@@ -252,3 +252,42 @@ fn a_station_beyond_loopback_needs_a_token_and_bad_options_are_named() {
         "--runs",
     );
 }
+
+#[test]
+fn over_the_link_the_station_is_the_alight_fly_beside_the_autopilot() {
+    let out = tmp("gcs-through").join("out");
+    let port = std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port();
+    let addr = format!("127.0.0.1:{port}");
+    let vtol = [
+        "simulate",
+        "--scenario",
+        "vtol",
+        "--through-mavlink",
+        "--autopilot",
+        "px4",
+    ];
+    let sim = alight()
+        .args(vtol)
+        .args(["--gcs", &addr, "--engaged", "--out"])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (status, hello) = get(&addr, "/api/hello");
+    let done = sim.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&done.stderr);
+    assert!(done.status.success(), "{err}");
+    assert!(err.contains(&format!("http://{addr}/")), "{err}");
+    assert_eq!(status, 200);
+    let hello: serde_json::Value = serde_json::from_str(&hello).unwrap();
+    assert_eq!(hello["what"], "alight fly: VTOL (live)");
+    assert_eq!(hello["controls"], true);
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["outcome"], "landed", "{s}");
+}

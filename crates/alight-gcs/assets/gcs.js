@@ -326,7 +326,7 @@ function drawVtolReadouts() {
     ["off centre", e ? fmt(off(e), 2, "m") : "–", t ? `truth ${fmt(off(t), 2, "m")}` : ""],
     ["descent", e ? fmt(-e.climb_mps, 2, "m/s") : "–", ""],
     ["last fix", e && e.fix_age_s !== null ? fmt(e.fix_age_s, 1, "s ago") : "none yet", ""],
-    ["vision", v ? `${v.target_fixes ?? v.found} of ${v.frames} frames` : "–", ""],
+    ...(v ? [["vision", `${v.target_fixes ?? v.found} of ${v.frames} frames`, ""]] : []),
     ...linkRows(),
   ];
   $("readouts").innerHTML = rows
@@ -351,7 +351,7 @@ function drawReadouts() {
     ["airspeed", e ? fmt(e.airspeed_mps, 1, "m/s") : "–", ""],
     ["sink", e ? fmt(-e.climb_mps, 2, "m/s") : "–", ""],
     ["last runway fix", e ? fmt(e.fix_age_s, 1, "s ago") : "–", ""],
-    ["vision", v ? (v.runway_fixes !== undefined ? `${v.runway_fixes} runway · ${v.horizon_fixes} horizon` : `${v.found} found`) : "–", v ? `${v.frames} frames` : ""],
+    ...(v ? [["vision", v.runway_fixes !== undefined ? `${v.runway_fixes} runway · ${v.horizon_fixes} horizon` : `${v.found} found`, `${v.frames} frames`]] : []),
   ];
   if (t) rows.push(["truth", `${fmt(t.distance_m, 0, "m")} · ${fmt(t.height_m, 1, "m")}`, `${fmt(t.lateral_m, 1, "m")} lat`]);
   rows.push(...linkRows());
