@@ -113,6 +113,12 @@ fn a_watched_vtol_landing_is_the_same_landing_and_its_frames_carry_the_t() {
     }
 }
 
+/// A loopback address with a port free just now.
+fn free_loopback() -> String {
+    let l = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    l.local_addr().unwrap().to_string()
+}
+
 /// GET `path` from `addr`, retrying while the server starts: the status and the body.
 fn get(addr: &str, path: &str) -> (u16, String) {
     let deadline = std::time::Instant::now() + std::time::Duration::from_secs(20);
@@ -153,12 +159,7 @@ fn a_recorded_flight_is_replayed_and_bad_recordings_are_named() {
             .arg(&out)
             .arg("--record-camera"),
     );
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let addr = format!("127.0.0.1:{port}");
+    let addr = free_loopback();
     let mut gcs = alight()
         .args(["gcs", "--listen", &addr, "--replay"])
         .arg(&out)
@@ -256,12 +257,7 @@ fn a_station_beyond_loopback_needs_a_token_and_bad_options_are_named() {
 #[test]
 fn over_the_link_the_station_is_the_alight_fly_beside_the_autopilot() {
     let out = tmp("gcs-through").join("out");
-    let port = std::net::TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
-    let addr = format!("127.0.0.1:{port}");
+    let addr = free_loopback();
     let vtol = [
         "simulate",
         "--scenario",
