@@ -57,6 +57,55 @@ pub fn link_error_row(i: usize, seed: u64, e: &anyhow::Error) -> Value {
     json!({"run": i, "seed": seed, "outcome": "error", "error": format!("{e:#}")})
 }
 
+/// How many times a run over the link is flown again when the machine was too busy to keep
+/// real time ([`alight_sim::SimError::BehindRealTime`]): the run's draw is the same, and its
+/// flight is not to blame; a run that falls behind this many times more is a row of
+/// [`link_error_row`].
+pub const REFLIGHTS_FOR_LOAD: usize = 2;
+
+/// The campaign's runs in real time share the machine: each flies holding a share of the gate,
+/// and a run flown again for the load holds it alone, so that it waits for the runs in the air
+/// to end and no new one starts beside it (the machine it failed on, less the load).
+#[derive(Default)]
+pub struct LoadGate(std::sync::RwLock<()>);
+
+impl LoadGate {
+    /// Flies `flight` (with the others), and again alone, up to [`REFLIGHTS_FOR_LOAD`] times,
+    /// while it fails by falling behind real time; the result and how many times it was flown
+    /// again.
+    pub fn fly<T>(&self, mut flight: impl FnMut() -> Result<T>) -> (Result<T>, usize) {
+        let mut again = 0;
+        loop {
+            let r = if again == 0 {
+                let _shared = self.0.read().unwrap_or_else(|p| p.into_inner());
+                flight()
+            } else {
+                let _alone = self.0.write().unwrap_or_else(|p| p.into_inner());
+                flight()
+            };
+            let behind = r.as_ref().err().is_some_and(|e| {
+                e.chain().any(|c| {
+                    matches!(
+                        c.downcast_ref::<alight_sim::SimError>(),
+                        Some(alight_sim::SimError::BehindRealTime { .. })
+                    )
+                })
+            });
+            if !behind || again == REFLIGHTS_FOR_LOAD {
+                return (r, again);
+            }
+            again += 1;
+        }
+    }
+}
+
+/// How many times the runs of a campaign were flown again for the machine's load.
+pub fn reflown(rows: &[Value]) -> u64 {
+    rows.iter()
+        .filter_map(|r| r["reflown_for_load"].as_u64())
+        .sum()
+}
+
 /// How many runs could not be flown, and the first one's error.
 pub fn link_errors(rows: &[Value]) -> (usize, Option<String>) {
     let errors: Vec<&Value> = rows.iter().filter(|r| r["outcome"] == "error").collect();
@@ -70,6 +119,12 @@ pub fn link_errors(rows: &[Value]) -> (usize, Option<String>) {
 pub fn say_link_errors(o: &mut impl Write, rows: &[Value]) -> Result<()> {
     if let (n @ 1.., Some(first)) = link_errors(rows) {
         writeln!(o, "  not flown    {n:>4}  ({first})")?;
+    }
+    if let n @ 1.. = reflown(rows) {
+        writeln!(
+            o,
+            "  flown again  {n:>4}  (the machine fell behind real time; the same draw)"
+        )?;
     }
     Ok(())
 }
@@ -172,6 +227,7 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
     } = *plan;
     let bar = runs_bar(runs);
     let wall = std::time::Instant::now();
+    let gate = LoadGate::default();
     let results = map_runs(runs, jobs, through.is_some(), |i| {
         let (ap, setup, run_seed) = draw(setup, base, seed, i);
         let mis = setup.vision.camera_misalignment;
@@ -188,10 +244,14 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
                     logs: FlyLogs::Skip,
                     station: None,
                 };
-                match fly_once_through(&setup, &ap, run_seed, &beside, |_| {}) {
+                let (flown, again) =
+                    gate.fly(|| fly_once_through(&setup, &ap, run_seed, &beside, |_| {}));
+                let mut s = match flown {
                     Ok((f, link, _, wall_s)) => Vision::Link(link).summary(&f, run_seed, wall_s),
                     Err(e) => link_error_row(i, run_seed, &e),
-                }
+                };
+                s["reflown_for_load"] = json!(again);
+                s
             }
         };
         s["run"] = json!(i);
@@ -239,6 +299,7 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
         "runs": runs,
         "seed": seed,
         "outcomes": outcomes(&rows),
+        "reflown_for_load": reflown(&rows),
         "landed_within_limits": within,
         "landed_within_limits_rate": within as f64 / runs.max(1) as f64,
         "crashes": count(Outcome::Crash),
@@ -290,4 +351,79 @@ pub fn write_csv(out: &Path, rows: &[Value], keys: &[&str]) -> Result<()> {
     }
     f.flush()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+    fn behind() -> anyhow::Error {
+        anyhow::Error::new(alight_sim::SimError::BehindRealTime {
+            lag_s: 1.2,
+            at_s: 3.0,
+        })
+        .context("run 5")
+    }
+
+    #[test]
+    fn a_run_that_fell_behind_is_flown_again_and_other_failures_are_not() {
+        let gate = LoadGate::default();
+        let tries = AtomicUsize::new(0);
+        let (r, again) = gate.fly(|| match tries.fetch_add(1, Ordering::SeqCst) {
+            0 | 1 => Err(behind()),
+            _ => Ok(7),
+        });
+        assert_eq!((r.unwrap(), again), (7, 2));
+
+        let tries = AtomicUsize::new(0);
+        let (r, again) = gate.fly(|| -> Result<()> {
+            tries.fetch_add(1, Ordering::SeqCst);
+            Err(behind())
+        });
+        assert!(r.is_err());
+        assert_eq!(
+            (again, tries.into_inner()),
+            (REFLIGHTS_FOR_LOAD, 1 + REFLIGHTS_FOR_LOAD)
+        );
+
+        let tries = AtomicUsize::new(0);
+        let (r, again) = gate.fly(|| -> Result<()> {
+            tries.fetch_add(1, Ordering::SeqCst);
+            anyhow::bail!("alight fly exited")
+        });
+        assert!(r.is_err());
+        assert_eq!((again, tries.into_inner()), (0, 1));
+    }
+
+    #[test]
+    fn a_run_flown_again_flies_alone() {
+        let gate = LoadGate::default();
+        let in_air = AtomicUsize::new(0);
+        let overlapped = AtomicBool::new(false);
+        std::thread::scope(|s| {
+            for k in 0..4 {
+                let (gate, in_air, overlapped) = (&gate, &in_air, &overlapped);
+                s.spawn(move || {
+                    let mut attempt = 0;
+                    gate.fly(|| {
+                        attempt += 1;
+                        let others = in_air.fetch_add(1, Ordering::SeqCst);
+                        if k == 0 && attempt > 1 && others > 0 {
+                            overlapped.store(true, Ordering::SeqCst);
+                        }
+                        // the others are still in the air when the first attempt fails
+                        let ms = if k == 0 { 20 } else { 150 };
+                        std::thread::sleep(std::time::Duration::from_millis(ms));
+                        in_air.fetch_sub(1, Ordering::SeqCst);
+                        match (k, attempt) {
+                            (0, 1) => Err(behind()),
+                            _ => Ok(()),
+                        }
+                    })
+                });
+            }
+        });
+        assert!(!overlapped.into_inner());
+    }
 }

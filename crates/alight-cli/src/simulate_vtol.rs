@@ -328,6 +328,7 @@ fn campaign(
 ) -> Result<()> {
     let bar = crate::campaign::runs_bar(runs);
     let wall = std::time::Instant::now();
+    let gate = crate::campaign::LoadGate::default();
     let one = |i: usize| -> Result<Value> {
         let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
         let mut rng = frame_rng(run_seed, u64::MAX);
@@ -341,11 +342,15 @@ fn campaign(
         };
         let t0 = std::time::Instant::now();
         let dir = out.join("link").join(format!("run-{i}"));
-        let (f, link) = match fly_one(&sc, run_seed, vision, &dir, FlyLogs::Skip, None, |_| {}) {
+        let (flown, again) =
+            gate.fly(|| fly_one(&sc, run_seed, vision, &dir, FlyLogs::Skip, None, |_| {}));
+        let (f, link) = match flown {
             Ok(flown) => flown,
             Err(e) if vision != Vision::InProcess => {
                 bar.inc(1);
-                return Ok(crate::campaign::link_error_row(i, run_seed, &e));
+                let mut row = crate::campaign::link_error_row(i, run_seed, &e);
+                row["reflown_for_load"] = json!(again);
+                return Ok(row);
             }
             Err(e) => return Err(e),
         };
@@ -356,6 +361,7 @@ fn campaign(
             s["link"] = json!(link);
         }
         s["run"] = json!(i);
+        s["reflown_for_load"] = json!(again);
         s["wind_mps"] = json!(speed);
         bar.inc(1);
         Ok(s)
@@ -403,6 +409,7 @@ fn campaign(
         "runs": runs,
         "seed": seed,
         "outcomes": crate::campaign::outcomes(&rows),
+        "reflown_for_load": crate::campaign::reflown(&rows),
         "landed_within_0_3_m": on_target,
         "landed_within_0_3_m_rate": on_target as f64 / runs.max(1) as f64,
         "crashes": count(Outcome::Crash),

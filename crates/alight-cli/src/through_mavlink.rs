@@ -98,7 +98,7 @@ pub const MAX_LAG_S: f64 = 1.0;
 pub const TARGET_TIMEOUT_S: f64 = 0.5;
 
 fn link_error(reason: String) -> SimError {
-    SimError::Invalid { reason }
+    SimError::Link { reason }
 }
 
 /// The name `--autopilot` gives an autopilot.
@@ -301,9 +301,7 @@ impl Link {
             let lag_s = (now - due) as f64 * 1e-6;
             self.stats.max_lag_ms = self.stats.max_lag_ms.max(lag_s * 1000.0);
             if lag_s > MAX_LAG_S {
-                return Err(link_error(format!(
-                    "the simulation fell {lag_s:.1} s behind real time at {t_s:.1} s: the machine is too busy for the link's flights (fewer --jobs)"
-                )));
+                return Err(SimError::BehindRealTime { lag_s, at_s: t_s });
             }
         }
         if t_s >= self.next_heartbeat_s {

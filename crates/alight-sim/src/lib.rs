@@ -42,6 +42,21 @@ pub enum SimError {
         /// Why.
         reason: String,
     },
+    /// A flight in real time (over a link) fell behind the wall clock by more than it allows:
+    /// the machine was too busy, not the flight at fault, so the run can be flown again.
+    #[error("the simulation fell {lag_s:.1} s behind real time at {at_s:.1} s: the machine is too busy for the link's flights (fewer --jobs)")]
+    BehindRealTime {
+        /// How far behind, seconds.
+        lag_s: f64,
+        /// Simulated time when it was found, seconds.
+        at_s: f64,
+    },
+    /// The link to the process beside the simulation failed (it exited, or stopped reading).
+    #[error("the link: {reason}")]
+    Link {
+        /// What happened.
+        reason: String,
+    },
     /// The JPEG round trip of the sensor model failed.
     #[error("JPEG compression failed: {reason}")]
     Encode {
