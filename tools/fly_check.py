@@ -29,6 +29,11 @@ needle's full scale (medians: the lateral angle within 1.25 deg, the elevation w
 and the distance within 10% (the estimator's floor on a fix's range sigma: a short clip keeps
 most of the first fixes' range error).
 
+Both: the video is 10 frames a second, so the capture times alight gives its frames (from the
+stream's presentation times, put on its clock) must be 100 ms apart a frame, within 1 ms (median;
+the 95th percentile is reported beside the arrival times' spacing, which carries the pipes'
+jitter).
+
 Prints one JSON summary line and exits 1 when a bar is missed.
 """
 
@@ -102,6 +107,31 @@ def angle_between(a, b):
 def median(v):
     v = sorted(v)
     return v[len(v) // 2] if v else float("nan")
+
+
+FRAME_US = 100_000  # the videos' frame spacing, 10 frames a second
+
+
+def spacing(frames):
+    """How far consecutive frames' capture and arrival times are from the video's own spacing,
+    ms (median and 95th percentile of each), and whether every capture time came from the
+    stream's timestamps; frames dropped while the detector was busy leave a gap of whole
+    frames."""
+    cap, arr = [], []
+    for a, b in zip(frames, frames[1:]):
+        expected = (b["frame"] - a["frame"]) * FRAME_US
+        cap.append(abs(b["capture_us"] - a["capture_us"] - expected) / 1000.0)
+        arr.append(abs(b["arrival_us"] - a["arrival_us"] - expected) / 1000.0)
+    p95 = lambda v: sorted(v)[int(0.95 * (len(v) - 1))] if v else float("nan")
+    return {
+        "capture_from_timestamps": all(f["capture_from"] == "timestamps" for f in frames),
+        "capture_spacing_error_ms": [median(cap), p95(cap)],
+        "arrival_spacing_error_ms": [median(arr), p95(arr)],
+    }
+
+
+def spacing_ok(s):
+    return s["capture_from_timestamps"] and s["capture_spacing_error_ms"][0] <= 1.0
 
 
 def render(alight, work, count, seed):
@@ -242,9 +272,11 @@ def fixed_wing(a):
         "median_distance_error_pct": 100 * median(errs),
         "median_lateral_angle_error_deg": median(across),
         "median_elevation_error_deg": median(height),
+        **spacing(frames),
     }
     print(json.dumps(summary))
     ok = (fly_rc == 0 and len(frames) >= 0.9 * len(truth) and len(targets) > 10 and rate >= 10
+          and spacing_ok(summary)
           and bad_targets == 0 and len(odos) > 10 and wrong == 0
           and summary["median_distance_error_pct"] <= 10.0
           and summary["median_lateral_angle_error_deg"] <= 1.25
@@ -407,6 +439,7 @@ def main():
         "max_time_error_ms": max(time_err) if time_err else None,
         "median_rotation_error_deg": median(rot_err),
         "timesync_round_trips": len(trips),
+        **spacing(frames),
     }
     print(json.dumps(summary))
     # a frame that comes while the detector is busy is dropped, as from a live camera
@@ -415,7 +448,7 @@ def main():
           and wrong_fields == 0 and unmatched == 0
           and summary["median_position_error_pct"] <= 2.0
           and summary["max_time_error_ms"] is not None and summary["max_time_error_ms"] <= 1.0
-          and found_present >= 0.8 * len(present))
+          and found_present >= 0.8 * len(present) and spacing_ok(summary))
     if not ok:
         print(f"fly_check: bar not met; see {a.work}", file=sys.stderr)
     sys.exit(0 if ok else 1)

@@ -24,6 +24,7 @@ use alight_link::frame_path::VtolFramePath;
 use alight_link::heartbeat::{header, heartbeat};
 use alight_link::landing_target::Autopilot;
 use alight_link::mavlink::{self, MavConnection, MavHeader, Message as _};
+use alight_link::stream_clock::StreamClock;
 use alight_link::timesync::ClockOffset;
 use alight_link::vehicle::VehicleState;
 use alight_link::video::{SourceKind, VideoSource};
@@ -134,8 +135,9 @@ pub struct FlyArgs {
     /// Likely largest roll and pitch of the vehicle, degrees.
     #[arg(long, default_value_t = 10.0)]
     max_tilt_deg: f64,
-    /// From exposure to a frame's arrival, milliseconds: the capture time of a frame whose
-    /// stream does not stamp it (a Y4M frame's `XCAPTURE_US`) is its arrival time minus this.
+    /// From exposure to a frame's arrival (the least-delayed frame's), milliseconds: a frame
+    /// from ffmpeg is captured at its presentation time on our clock less this, one with no
+    /// time at its arrival less this; a Y4M frame's `XCAPTURE_US` needs none.
     #[arg(long, default_value_t = 0.0)]
     latency_ms: f64,
     /// No frame for this long, seconds: the video is stalled (nothing is sent until frames
@@ -156,6 +158,11 @@ pub fn now_us() -> i64 {
     t.tv_sec * 1_000_000 + t.tv_nsec / 1_000
 }
 
+/// How long the runtime waits for a frame before it looks at the link again: a TIMESYNC
+/// request waits at most this long for its answer while no frame is in work, and the
+/// autopilot's estimate of our clock is off by half the wait of its best round trip.
+const LINK_POLL: Duration = Duration::from_millis(1);
+
 enum LinkEvent {
     Message(MavHeader, Box<MavMessage>, i64),
     /// A frame that did not parse (garbage, a CRC error, an unknown message).
@@ -165,9 +172,54 @@ enum LinkEvent {
 }
 
 enum VideoEvent {
-    /// Index, arrival time and the stream's capture time (our clock, microseconds), pixels.
-    Frame(usize, i64, Option<i64>, image::GrayImage),
+    /// Index, arrival time and capture time (our clock, microseconds), pixels.
+    Frame(usize, i64, Capture, image::GrayImage),
     Failed(String),
+}
+
+/// A frame's capture time, our clock, microseconds, and where it came from.
+#[derive(Clone, Copy)]
+struct Capture {
+    us: i64,
+    from: CaptureFrom,
+}
+
+/// Where a frame's capture time came from, best first.
+#[derive(Clone, Copy, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+enum CaptureFrom {
+    /// The stream's own capture time on our clock (a Y4M frame's `XCAPTURE_US`).
+    Stream,
+    /// The stream's presentation times, put on our clock by [`StreamClock`], less
+    /// `--latency-ms`.
+    Timestamps,
+    /// The frame's arrival less `--latency-ms`.
+    Arrival,
+}
+
+/// The capture time of the frame `video` read last, which arrived at `arrival_us`.
+fn capture_of(
+    video: &mut VideoSource,
+    clock: &mut StreamClock,
+    arrival_us: i64,
+    latency_us: i64,
+) -> Capture {
+    if let Some(us) = video.capture_us() {
+        return Capture {
+            us,
+            from: CaptureFrom::Stream,
+        };
+    }
+    match video.stamp_us() {
+        Some(stamp) => Capture {
+            us: clock.capture_us(stamp, arrival_us, latency_us),
+            from: CaptureFrom::Timestamps,
+        },
+        None => Capture {
+            us: arrival_us - latency_us,
+            from: CaptureFrom::Arrival,
+        },
+    }
 }
 
 /// JSON Lines files of a run (nothing when no `--log` was given), and the messages sent and
@@ -394,8 +446,8 @@ pub fn run(a: &FlyArgs) -> Result<()> {
 
     let link_rx = spawn_link_reader(Arc::clone(&conn));
     let drop_late = SourceKind::parse(&a.video) != SourceKind::Stdin;
-    let (video_rx, recycle, dropped) = spawn_video_reader(video, drop_late);
     let latency_us = (a.latency_ms * 1000.0).round() as i64;
+    let (video_rx, recycle, dropped) = spawn_video_reader(video, drop_late, latency_us);
     let mut rt = Runtime {
         a,
         autopilot,
@@ -416,7 +468,6 @@ pub fn run(a: &FlyArgs) -> Result<()> {
         lost_said: false,
         origin: None,
         last_target_us: i64::MIN / 2,
-        latency_us,
         watch,
         engaged: a.station.gcs.is_none() || a.station.engaged,
         camera,
@@ -445,9 +496,9 @@ pub fn run(a: &FlyArgs) -> Result<()> {
         while let Ok(event) = link_rx.try_recv() {
             rt.on_link(event)?;
         }
-        match video_rx.recv_timeout(Duration::from_millis(10)) {
-            Ok(VideoEvent::Frame(index, arrival_us, stamp_us, img)) => {
-                rt.on_frame(index, arrival_us, stamp_us, &img)?;
+        match video_rx.recv_timeout(LINK_POLL) {
+            Ok(VideoEvent::Frame(index, arrival_us, capture, img)) => {
+                rt.on_frame(index, arrival_us, capture, &img)?;
                 // the reader may have ended; then the buffer is simply dropped
                 let _ = recycle.send(img);
             }
@@ -500,7 +551,8 @@ fn spawn_link_reader(
     rx
 }
 
-/// Reads the video on a thread of its own, each frame with its arrival time. With `drop_late`
+/// Reads the video on a thread of its own, each frame with its arrival and capture times (every
+/// frame read, dropped or not, keeps the stream's clock in step). With `drop_late`
 /// (a camera, a stream or a file played at its rate) one frame waits at most, and a frame that
 /// comes while one waits is dropped and counted, so that each arrival time is when the frame
 /// came, not when the detector was free (a backlog would age every capture time); without it
@@ -508,6 +560,7 @@ fn spawn_link_reader(
 fn spawn_video_reader(
     mut video: VideoSource,
     drop_late: bool,
+    latency_us: i64,
 ) -> (
     mpsc::Receiver<VideoEvent>,
     mpsc::Sender<image::GrayImage>,
@@ -520,6 +573,7 @@ fn spawn_video_reader(
     let counter = Arc::clone(&dropped);
     std::thread::spawn(move || {
         let (w, h) = video.size();
+        let mut clock = StreamClock::default();
         let mut spare = None;
         for index in 0.. {
             let mut img = spare
@@ -528,7 +582,9 @@ fn spawn_video_reader(
                 .unwrap_or_else(|| image::GrayImage::new(w, h));
             match video.next_frame(&mut img) {
                 Ok(true) => {
-                    let frame = VideoEvent::Frame(index, now_us(), video.capture_us(), img);
+                    let arrival = now_us();
+                    let capture = capture_of(&mut video, &mut clock, arrival, latency_us);
+                    let frame = VideoEvent::Frame(index, arrival, capture, img);
                     let gone = if drop_late {
                         match tx.try_send(frame) {
                             Ok(()) => false,
@@ -577,7 +633,6 @@ struct Runtime<'a> {
     origin: Option<GeoPoint>,
     /// When the last SET_ATTITUDE_TARGET went, microseconds.
     last_target_us: i64,
-    latency_us: i64,
     /// The ground station, when served.
     watch: Option<crate::gcs::Watch<'a>>,
     /// Vision may steer: nothing is sent to the autopilot but HEARTBEAT and TIMESYNC before
@@ -805,13 +860,13 @@ impl Runtime<'_> {
         Ok(())
     }
 
-    /// A frame: captured when the stream says (a Y4M frame's `XCAPTURE_US`, the same monotonic
-    /// clock as ours), else at its arrival less `--latency-ms`.
+    /// A frame that arrived at `arrival_us` and was captured at `capture` (see
+    /// [`CaptureFrom`]).
     fn on_frame(
         &mut self,
         index: usize,
         arrival_us: i64,
-        stamp_us: Option<i64>,
+        capture: Capture,
         img: &image::GrayImage,
     ) -> Result<()> {
         self.last_frame_us = arrival_us;
@@ -819,7 +874,7 @@ impl Runtime<'_> {
             eprintln!("alight fly: video {}: frames again", self.a.video);
             self.stalled = false;
         }
-        let capture_us = stamp_us.unwrap_or(arrival_us - self.latency_us);
+        let capture_us = capture.us;
         let t0 = now_us();
         self.counts.frames += 1;
         let (mut record, seen) = match &mut self.path {
@@ -831,11 +886,7 @@ impl Runtime<'_> {
         record["frame"] = json!(index);
         record["capture_us"] = json!(capture_us);
         record["arrival_us"] = json!(arrival_us);
-        record["capture_from"] = json!(if stamp_us.is_some() {
-            "stream"
-        } else {
-            "arrival"
-        });
+        record["capture_from"] = json!(capture.from);
         record["work_ms"] = json!(work_s * 1e3);
         record["clock_offset_us"] = json!(self.clock.offset_ns().map(|o| o as f64 / 1000.0));
         self.logs.frame(&record)

@@ -7,6 +7,7 @@
 //! - [`frame_path`]: one frame from pixels to the message, without I/O;
 //! - [`fixed_wing`]: SET_ATTITUDE_TARGET and ODOMETRY from the runway-relative estimate;
 //! - [`video`]: Y4M on standard input, or ffmpeg for files, devices and network streams;
+//! - [`stream_clock`]: a stream's frame timestamps on our clock;
 //! - [`heartbeat`]: our HEARTBEAT as an onboard computer.
 //!
 //! Times are microseconds of the caller's monotonic clock unless a name says otherwise; nothing
@@ -17,6 +18,7 @@ pub mod connection;
 pub mod fixed_wing;
 pub mod frame_path;
 pub mod landing_target;
+pub mod stream_clock;
 pub mod timesync;
 pub mod vehicle;
 pub mod video;

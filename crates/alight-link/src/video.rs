@@ -2,12 +2,27 @@
 //! file, `/dev/videoN`, an `rtsp://` URL) through an `ffmpeg` child that writes 8-bit gray Y4M.
 //!
 //! A file is played at its own frame rate (`ffmpeg -re`), as a camera delivers it, so that frame
-//! arrival times mean what they mean live. The child is killed when the source is dropped.
+//! arrival times mean what they mean live. Frames pass as they come (`-fps_mode passthrough`:
+//! ffmpeg would otherwise repeat frames to a constant rate, and a camera that skips a frame
+//! would be seen standing still), and each frame's presentation time is read from ffmpeg's
+//! `showinfo` filter on its log ([`VideoSource::stamp_us`]; [`crate::stream_clock`] puts it on
+//! our clock); its errors and warnings are passed on to ours. The child is killed when the source
+//! is dropped. ffmpeg 5.1 or later (Debian 12).
 
 use alight_image::y4m::Y4mReader;
 use alight_image::GrayImage;
 use std::io::{BufRead, BufReader};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, ChildStderr, Command, Stdio};
+use std::sync::mpsc;
+use std::time::Duration;
+
+/// How long the first frame's stamp is waited for on ffmpeg's log; one that has none by then
+/// means the stream gives none, and no frame waits again.
+const FIRST_STAMP_WAIT: Duration = Duration::from_secs(1);
+
+/// How long a later frame's stamp is waited for: `showinfo` logs a frame before it is written,
+/// so the line is there unless the log thread is behind.
+const STAMP_WAIT: Duration = Duration::from_millis(50);
 
 /// Why a source could not be opened or read.
 #[derive(Debug, thiserror::Error)]
@@ -68,9 +83,24 @@ impl SourceKind {
             SourceKind::Network(u) => vec!["-i", u],
             SourceKind::File(f) => vec!["-re", "-i", f],
         };
-        let mut args = vec!["-nostdin", "-loglevel", "error"];
+        // `level` tags each log line, so that showinfo's lines (info) are told from the errors
+        // (and no progress lines, no per-frame checksums: CPU a companion computer needs)
+        let mut args = vec![
+            "-nostdin",
+            "-hide_banner",
+            "-nostats",
+            "-loglevel",
+            "level+info",
+        ];
         args.extend(input);
-        args.extend(["-an", "-f", "yuv4mpegpipe", "-pix_fmt", "gray", "-"]);
+        args.extend([
+            "-an",
+            "-vf",
+            "showinfo=checksum=0",
+            "-fps_mode",
+            "passthrough",
+        ]);
+        args.extend(["-f", "yuv4mpegpipe", "-pix_fmt", "gray", "-"]);
         Some(args.into_iter().map(str::to_string).collect())
     }
 }
@@ -80,6 +110,54 @@ pub struct VideoSource {
     name: String,
     reader: Y4mReader<Box<dyn BufRead + Send>>,
     child: Option<Child>,
+    /// Frame numbers and presentation times (microseconds of the stream's clock) from ffmpeg's
+    /// log, in order; `None` for standard input or once a stream has shown it gives none.
+    stamps: Option<mpsc::Receiver<(usize, i64)>>,
+    /// The frame read last, counting from 0.
+    frame: Option<usize>,
+}
+
+/// One `showinfo` line's frame number and presentation time, microseconds: `n:   3 pts: 3072
+/// pts_time:0.3 ...`; `None` for any other line.
+pub fn showinfo_stamp(line: &str) -> Option<(usize, i64)> {
+    if !line.contains("Parsed_showinfo") {
+        return None;
+    }
+    let field = |key: &str| {
+        let at = line.find(key)? + key.len();
+        line[at..].split_whitespace().next()
+    };
+    let n = field(" n:")?.parse().ok()?;
+    let t: f64 = field(" pts_time:")?.parse().ok()?;
+    t.is_finite().then(|| (n, (t * 1e6).round() as i64))
+}
+
+/// Reads ffmpeg's log on a thread of its own: each frame's stamp to the channel, errors and
+/// warnings to our standard error (named by the source), the rest dropped.
+fn read_ffmpeg_log(src: &str, log: ChildStderr) -> mpsc::Receiver<(usize, i64)> {
+    // bounded: a reader that asks for no stamps costs no memory (the lines past it are dropped)
+    let (tx, rx) = mpsc::sync_channel(256);
+    let name = src.to_string();
+    std::thread::spawn(move || {
+        let mut log = BufReader::new(log);
+        let mut line = Vec::new();
+        // lines as bytes: a stream's metadata need not be UTF-8
+        while matches!(log.read_until(b'\n', &mut line), Ok(n) if n > 0) {
+            let text = String::from_utf8_lossy(&line);
+            if let Some(stamp) = showinfo_stamp(&text) {
+                // full or gone (the source dropped): the log is read to its end all the same,
+                // so that ffmpeg never blocks on it
+                let _ = tx.try_send(stamp);
+            } else if ["[error]", "[fatal]", "[panic]", "[warning]"]
+                .iter()
+                .any(|l| text.contains(l))
+            {
+                eprintln!("{name}: ffmpeg: {}", text.trim_end());
+            }
+            line.clear();
+        }
+    });
+    rx
 }
 
 impl VideoSource {
@@ -90,14 +168,15 @@ impl VideoSource {
     /// what comes out is not a Y4M stream.
     pub fn open(src: &str) -> Result<VideoSource, VideoError> {
         let kind = SourceKind::parse(src);
-        let (input, child): (Box<dyn BufRead + Send>, Option<Child>) = match kind.ffmpeg_args() {
+        type Opened = (Box<dyn BufRead + Send>, Option<Child>);
+        let (input, child): Opened = match kind.ffmpeg_args() {
             None => (Box::new(BufReader::new(std::io::stdin())), None),
             Some(args) => {
                 let mut child = Command::new("ffmpeg")
                     .args(&args)
                     .stdin(Stdio::null())
                     .stdout(Stdio::piped())
-                    .stderr(Stdio::inherit())
+                    .stderr(Stdio::piped())
                     .spawn()
                     .map_err(|e| VideoError::NoFfmpeg {
                         source_name: src.to_string(),
@@ -113,6 +192,11 @@ impl VideoSource {
                 )
             }
         };
+        let mut child = child;
+        let stamps = child
+            .as_mut()
+            .and_then(|c| c.stderr.take())
+            .map(|log| read_ffmpeg_log(src, log));
         let reader = Y4mReader::new(input, src).map_err(|e| VideoError::Stream {
             source_name: src.to_string(),
             reason: format!("not a video ffmpeg could read, or not Y4M: {e}"),
@@ -121,6 +205,8 @@ impl VideoSource {
             name: src.to_string(),
             reader,
             child,
+            stamps,
+            frame: None,
         })
     }
 
@@ -141,15 +227,48 @@ impl VideoSource {
         self.reader.capture_us()
     }
 
+    /// The presentation time the stream gave the last frame read, microseconds of the stream's
+    /// own clock (see [`crate::stream_clock`]); `None` for standard input, or when the stream
+    /// gave none. Waits for ffmpeg's log line if it is not in yet: read the frame's arrival time
+    /// first.
+    pub fn stamp_us(&mut self) -> Option<i64> {
+        let frame = self.frame?;
+        let wait = if frame == 0 {
+            FIRST_STAMP_WAIT
+        } else {
+            STAMP_WAIT
+        };
+        loop {
+            match self.stamps.as_ref()?.recv_timeout(wait) {
+                Ok((n, t)) if n == frame => return Some(t),
+                // an earlier frame's line (that frame's stamp was not asked for)
+                Ok((n, _)) if n < frame => continue,
+                Ok(_) => return None,
+                Err(mpsc::RecvTimeoutError::Timeout) if frame > 0 => return None,
+                Err(_) => {
+                    self.stamps = None;
+                    return None;
+                }
+            }
+        }
+    }
+
     /// The next frame into `dst`, which must be [`Self::size`]; `false` at the stream's end.
     ///
     /// # Errors
     /// [`VideoError::Stream`] when the stream is cut off mid-frame or malformed.
     pub fn next_frame(&mut self, dst: &mut GrayImage) -> Result<bool, VideoError> {
-        self.reader.read_frame(dst).map_err(|e| VideoError::Stream {
-            source_name: self.name.clone(),
-            reason: e.to_string(),
-        })
+        let more = self
+            .reader
+            .read_frame(dst)
+            .map_err(|e| VideoError::Stream {
+                source_name: self.name.clone(),
+                reason: e.to_string(),
+            })?;
+        if more {
+            self.frame = Some(self.frame.map_or(0, |f| f + 1));
+        }
+        Ok(more)
     }
 }
 
@@ -178,12 +297,29 @@ mod tests {
         assert!(rtsp.windows(2).any(|w| w == ["-rtsp_transport", "tcp"]));
         let file = SourceKind::parse("descent.mp4").ffmpeg_args().unwrap();
         assert!(file.iter().any(|a| a == "-re"));
-        // every ffmpeg source ends in gray Y4M on standard output
+        // every ffmpeg source passes frames as they come, stamped on the log, and ends in gray
+        // Y4M on standard output
         for args in [dev, rtsp, file] {
+            assert!(args.windows(2).any(|w| w == ["-fps_mode", "passthrough"]));
+            assert!(args.windows(2).any(|w| w == ["-vf", "showinfo=checksum=0"]));
             assert_eq!(
                 args[args.len() - 5..],
                 ["-f", "yuv4mpegpipe", "-pix_fmt", "gray", "-"]
             );
         }
+    }
+
+    #[test]
+    fn showinfo_lines_give_each_frames_number_and_time() {
+        let line = "[Parsed_showinfo_0 @ 0x5582ddc96a80] [info] n:  12 pts:  12288 pts_time:1.2     pos: 48 fmt:yuv444p";
+        assert_eq!(showinfo_stamp(line), Some((12, 1_200_000)));
+        let config = "[Parsed_showinfo_0 @ 0x5582ddc96a80] [info] config in time_base: 1/10240, frame_rate: 10/1";
+        assert_eq!(showinfo_stamp(config), None);
+        assert_eq!(
+            showinfo_stamp("[info] n: 3 pts_time:0.3 (not showinfo)"),
+            None
+        );
+        let nopts = "[Parsed_showinfo_0 @ 0x1] [info] n:   4 pts:NOPTS pts_time:NOPTS";
+        assert_eq!(showinfo_stamp(nopts), None);
     }
 }
