@@ -18,6 +18,9 @@
 //! 3. The best strips' sides are measured again on the surface smoothed less, at stations along
 //!    each over the run: the sub-pixel position of the outermost rise out of the pavement within
 //!    `reach_px`, then a total-least-squares line with outliers trimmed. The vanishing point is where they meet.
+//! 4. The far end: where the contrast across the strip has fallen to half its value just
+//!    inside the run, found in the strip's left and right parts apart (the end is slanted in
+//!    the image unless the runway is straight ahead); the line through both meets the sides.
 //!
 //! The near end is cut when the run reaches the frame's border (the aircraft over or short of
 //! the runway with the threshold below the frame); the far end is in view when the run stops
@@ -389,6 +392,7 @@ impl StripDetector {
             vp,
             depth_vp,
             run: (ya, yb),
+            step,
             // cut when the run goes on to where the flanks leave the frame, not to grass
             cut: contrast[last + 1..].iter().all(|c| c.is_nan()),
             contrast: mean,
@@ -430,6 +434,18 @@ impl StripDetector {
     /// Contrast across the strip at one depth: the lower flank's mean less the inside's mean,
     /// `None` where a flank leaves the frame.
     fn across(&self, hz: &HorizonFrame, a: &Point2<f64>, b: &Point2<f64>) -> Option<f32> {
+        self.across_part(hz, a, b, (0.2, 0.8))
+    }
+
+    /// [`Self::across`] with the inside's mean taken over the part `(from, to)` of the way from
+    /// the left side `a` to the right side `b`.
+    fn across_part(
+        &self,
+        hz: &HorizonFrame,
+        a: &Point2<f64>,
+        b: &Point2<f64>,
+        (from, to): (f64, f64),
+    ) -> Option<f32> {
         let width = (b - a).norm();
         if width < 1.0 {
             return None;
@@ -445,7 +461,7 @@ impl StripDetector {
             Some(sum / n as f32)
         };
         let flank = width.clamp(4.0, 12.0);
-        let inside = mean(a + (b - a) * 0.2, a + (b - a) * 0.8)?;
+        let inside = mean(a + (b - a) * from, a + (b - a) * to)?;
         let left = mean(a - u * (1.5 + flank), a - u * 1.5)?;
         let right = mean(b + u * 1.5, b + u * (1.5 + flank))?;
         Some(left.min(right) - inside)
@@ -525,20 +541,94 @@ impl StripDetector {
         };
         let (l, r) = (side(&lines[0]), side(&lines[1]));
         let on = |s: &Side, y: f64| vp + s.down * ((y - depth_vp) / s.down.dot(&hz.down));
+        let far = self.far_end(hz, [&l, &r], vp, depth_vp, c);
+        let far_depth = hz
+            .down
+            .dot(&(far[0] - hz.origin))
+            .min(hz.down.dot(&(far[1] - hz.origin)));
         Some(PavedStrip {
             left_edge: lines[0],
             right_edge: lines[1],
             vanishing_point: vp,
             near: [on(&l, c.run.1), on(&r, c.run.1)],
-            far: [on(&l, c.run.0), on(&r, c.run.0)],
+            far,
             near_end_cut: c.cut,
-            far_end_visible: c.run.0 - depth_vp.max(0.0) > self.p.far_gap_px,
+            far_end_visible: far_depth - depth_vp.max(0.0) > self.p.far_gap_px,
             contrast: c.contrast,
             support: c.support,
             score: c.score,
             edge_rms_px: rms,
             edge_points: points,
         })
+    }
+
+    /// The strip's far corners on the refitted sides `lr`. The run's first depth is a sample
+    /// inside the pavement, up to a sample step short of its end. Across the end the contrast
+    /// falls from the pavement's to none, spread by the smoothing alike on both sides; the end is
+    /// where it has fallen to half the contrast just inside (the mean over the run's first
+    /// step), found at half-pixel depths back toward the vanishing point and interpolated. The
+    /// end is across the runway on the ground, which the image shows slanted against the horizon
+    /// unless the runway is straight ahead: it is found so in the strip's left and right parts
+    /// ([`FAR_PARTS`]), and the line through both meets the sides at the corners. Where a part
+    /// shows no such fall within two steps, its end is the run's first depth.
+    fn far_end(
+        &self,
+        hz: &HorizonFrame,
+        lr: [&Side; 2],
+        vp: Point2<f64>,
+        depth_vp: f64,
+        c: &Candidate,
+    ) -> [Point2<f64>; 2] {
+        let on = |s: &Side, y: f64| vp + s.down * ((y - depth_vp) / s.down.dot(&hz.down));
+        let nearest = (depth_vp.max(0.0) + 3.0).max(c.run.0 - 2.0 * c.step);
+        let ends = FAR_PARTS.map(|part| {
+            let contrast = |y: f64| self.across_part(hz, &on(lr[0], y), &on(lr[1], y), part);
+            let y = self
+                .half_fall(contrast, c.run.0, c.step, nearest)
+                .unwrap_or(c.run.0);
+            let (a, b) = (on(lr[0], y), on(lr[1], y));
+            a + (b - a) * (0.5 * (part.0 + part.1))
+        });
+        let end = Line2::through(ends[0], ends[1]);
+        let corner = |s: &Side| {
+            end.as_ref()
+                .and_then(|e| e.intersect(&s.line))
+                .unwrap_or_else(|| on(s, c.run.0))
+        };
+        [corner(lr[0]), corner(lr[1])]
+    }
+
+    /// The depth, from `from` back toward the vanishing point (not nearer than `nearest`), where
+    /// `contrast` has fallen to half its mean over `from..from + step`; `None` when it is too
+    /// low there to judge or does not fall so.
+    fn half_fall(
+        &self,
+        contrast: impl Fn(f64) -> Option<f32>,
+        from: f64,
+        step: f64,
+        nearest: f64,
+    ) -> Option<f64> {
+        const DY: f64 = 0.5;
+        let inside: Vec<f32> = (0..=(step / DY) as usize)
+            .filter_map(|k| contrast(from + k as f64 * DY))
+            .collect();
+        let half = 0.5 * inside.iter().sum::<f32>() / inside.len().max(1) as f32;
+        if inside.is_empty() || half < 0.5 * self.p.min_contrast {
+            return None;
+        }
+        let mut prev = (from, contrast(from).unwrap_or(half).max(half));
+        let mut y = from - DY;
+        while y >= nearest {
+            let v = contrast(y)?;
+            if v < half {
+                // linear between the last sample at or above half and this one
+                let t = ((prev.1 - half) / (prev.1 - v).max(1e-6)) as f64;
+                return Some(prev.0 - t.clamp(0.0, 1.0) * DY);
+            }
+            prev = (y, v);
+            y -= DY;
+        }
+        None
     }
 
     /// The sub-pixel position, within `reach_px` of `p` along `out`, of the pavement's edge on
@@ -580,6 +670,10 @@ impl StripDetector {
     }
 }
 
+/// The strip's left and right parts in which its far end is found (shares of the way across
+/// from the left side): apart, so that the end's slant is measured, and clear of the sides.
+const FAR_PARTS: [(f64, f64); 2] = [(0.1, 0.45), (0.55, 0.9)];
+
 /// A scored pair of side lines.
 struct Candidate {
     left: Side,
@@ -588,6 +682,8 @@ struct Candidate {
     depth_vp: f64,
     /// Far and near depth of the run.
     run: (f64, f64),
+    /// Depth between the run's samples.
+    step: f64,
     cut: bool,
     contrast: f64,
     support: f64,
@@ -727,6 +823,11 @@ mod tests {
     }
 
     fn paved_between(far_v: f64, near_v: f64) -> impl Fn(f64, f64) -> bool {
+        paved_from_slanted_end(far_v, 0.0, near_v)
+    }
+
+    /// [`paved_between`] with the far end on the row `far_v + slope * (u - 170)`.
+    fn paved_from_slanted_end(far_v: f64, slope: f64, near_v: f64) -> impl Fn(f64, f64) -> bool {
         let (l, r) = strip_sides();
         let (sl, sr) = (
             l.signed_distance(&Point2::new(300.0, 239.0)).signum(),
@@ -734,7 +835,7 @@ mod tests {
         );
         move |x, y| {
             let p = Point2::new(x, y);
-            y >= far_v
+            y >= far_v + slope * (x - 170.0)
                 && y <= near_v
                 && l.signed_distance(&p) * sl > 0.0
                 && r.signed_distance(&p) * sr > 0.0
@@ -766,8 +867,26 @@ mod tests {
         );
         assert!(s.near_end_cut, "{s:?}");
         assert!(s.far_end_visible, "{s:?}");
-        // the far end: the run starts within a depth step of row 100
-        assert!((s.far[0].y - 100.0).abs() < 8.0, "{s:?}");
+        // the far end, on row 100 (the run's first sample is up to a step of 7 px inside it);
+        // where the strip is 16 px wide, the smoothing's spread across it moves the half-fall by
+        // about a pixel
+        for c in s.far {
+            assert!((c.y - 100.0).abs() < 1.5, "{s:?}");
+        }
+    }
+
+    #[test]
+    fn a_far_end_slanted_against_the_horizon_is_found_at_both_corners() {
+        // the end across a runway seen off its axis: 0.25 px lower a pixel to the right
+        let img = scene(paved_from_slanted_end(105.0, 0.25, 1e9), 5);
+        let mut det = StripDetector::new(StripParams::default(), W, H).unwrap();
+        let s = det.detect(&img, &level()).unwrap().expect("a strip");
+        let (l, r) = strip_sides();
+        for (c, side) in s.far.iter().zip([l, r]) {
+            assert!(side.signed_distance(c).abs() < 0.5, "{s:?}");
+            let on_end = 105.0 + 0.25 * (c.x - 170.0);
+            assert!((c.y - on_end).abs() < 1.0, "{c:?} {on_end} {s:?}");
+        }
     }
 
     #[test]
