@@ -304,6 +304,8 @@ fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
     let (mut pass, mut total, mut missed, mut false_alarm, mut absent, mut correct) =
         (0, 0, 0, 0, 0, 0);
     let mut faint_found = 0;
+    // frames the tracker coasted through (found, scored as any other)
+    let mut coasted = 0;
     let mut times = Vec::new();
     let mut rows = Vec::new();
     let mut frame_height = 0;
@@ -334,7 +336,11 @@ fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
         let t0 = std::time::Instant::now();
         let h = det.run(&img, prior, a.track)?;
         times.push(t0.elapsed().as_secs_f64() * 1e3);
-        let rec = record(&it.name, &cam, h.as_ref(), height);
+        let mut rec = record(&it.name, &cam, h.as_ref(), height);
+        if h.is_some() && det.coasted() > 0 {
+            rec["coasted"] = serde_json::json!(det.coasted());
+            coasted += 1;
+        }
         if let Some(f) = frames_out.as_mut() {
             writeln!(f, "{}", serde_json::to_string(&rec)?)?;
         }
@@ -441,6 +447,7 @@ fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
         "frames": items.len(),
         "with_horizon": total,
         "missed": missed,
+        "coasted": coasted,
         "without_horizon": absent,
         "false_alarms": false_alarm,
         "faint_found": faint_found,

@@ -98,6 +98,15 @@ impl Detectors {
         self.prior_band_px = PriorParams::band_for_error(camera, error_rad, PRIOR_MARGIN_PX);
     }
 
+    /// How many frames the tracker has coasted through without a line, the last one returned
+    /// included (0 when it was measured, or for a method that does not track).
+    pub fn coasted(&self) -> u32 {
+        match (self.method, &self.tracker) {
+            (MethodArg::Auto, Some(t)) => t.coasted(),
+            _ => 0,
+        }
+    }
+
     /// Runs the chosen method on a frame; `prior` is the predicted line for the prior method.
     pub fn run(
         &mut self,
@@ -193,7 +202,10 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             det.set_prior_error(&cam, e.to_radians());
         }
         let h = det.run(f.image, prior, a.track)?;
-        let record = record(&f.name, &cam, h.as_ref(), a.height_m);
+        let mut record = record(&f.name, &cam, h.as_ref(), a.height_m);
+        if h.is_some() && det.coasted() > 0 {
+            record["coasted"] = serde_json::json!(det.coasted());
+        }
         if a.json {
             writeln!(out, "{}", serde_json::to_string(&record)?)?;
         } else {

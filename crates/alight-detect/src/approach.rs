@@ -88,6 +88,9 @@ impl ApproachVision {
         horizon.reinit_every = p.horizon_search_every;
         // the estimator gates each horizon against the gyro-held attitude instead
         horizon.max_move_px = f64::INFINITY;
+        // and carries the attitude through a frame without a line on its own: a coasted line
+        // would only stand in for its prediction, as the runway search's horizon among others
+        horizon.max_coast = 0;
         ApproachVision {
             p,
             camera,
@@ -152,6 +155,10 @@ impl ApproachVision {
     ) -> Option<HorizonFix> {
         self.last_went_to_runway = false;
         let found = self.horizon.step(frame, true).ok().flatten()?;
+        // a coasted line is the track's prediction, not a measurement: no fix
+        if self.horizon.coasted() > 0 {
+            return None;
+        }
         self.horizon_fix(&found, capture_us, hint.height_m)
     }
 

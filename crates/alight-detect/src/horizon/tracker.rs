@@ -3,19 +3,28 @@
 //! the last line, searching the whole frame again every `reinit_every` frames and whenever the
 //! tracked fit degrades (a thermal sky's ramp end, when the whole search kept one, is followed on
 //! line-aligned profiles, and checked every `reinit_every` frames by the ramp-end search over the
-//! whole frame: [`super::knee`]). Abstains when there is no horizon.
+//! whole frame: [`super::knee`]). When a tracked frame yields no line at all (glare, a burst of
+//! noise, a frame crushed by the sensor's gain) the tracker coasts: the last line moved on by its
+//! last motion, with an uncertainty that grows a frame, for at most `max_coast` frames; it
+//! abstains when there is no track, or the horizon stays gone longer.
 
 use super::prior::{PriorDetector, PriorParams};
 use super::region::{RegionDetector, RegionParams};
 use super::Horizon;
 use crate::DetectError;
+use alight_geometry::Line2;
 use alight_image::GrayImage;
+use nalgebra::Matrix2;
 
 /// Auto-mode tracker.
 pub struct HorizonTracker {
     region: RegionDetector,
     prior: PriorDetector,
     last: Option<Horizon>,
+    /// The last measured line's motion a frame, `(rho px, theta rad)`.
+    motion: (f64, f64),
+    /// Frames coasted since the last measured line.
+    coasted: u32,
     since_search: u32,
     width: u32,
     height: u32,
@@ -28,6 +37,11 @@ pub struct HorizonTracker {
     /// Largest move of the line from one tracked frame to the next, where it meets the frame's
     /// border, pixels; a larger move is checked by a whole-frame search.
     pub max_move_px: f64,
+    /// Most frames in a row the track coasts through without a line before it abstains.
+    pub max_coast: u32,
+    /// Growth of the coasted line's standard deviation a frame: `(rho px, theta rad)` (the
+    /// line's motion is not known better than a tracked frame's largest move).
+    pub coast_sigma: (f64, f64),
 }
 
 impl HorizonTracker {
@@ -37,6 +51,8 @@ impl HorizonTracker {
             region: RegionDetector::new(p, width, height),
             prior: PriorDetector::new(PriorParams::default()),
             last: None,
+            motion: (0.0, 0.0),
+            coasted: 0,
             since_search: 0,
             width,
             height,
@@ -44,10 +60,13 @@ impl HorizonTracker {
             min_confidence: 0.4,
             reinit_every: 10,
             max_move_px: 5.0,
+            max_coast: 15,
+            coast_sigma: (2.5, 0.5f64.to_radians()),
         }
     }
 
-    /// The line the track holds (the last frame's), if any.
+    /// The line the track holds (the last frame's, coasted or measured: see
+    /// [`Self::coasted`]), if any.
     pub fn last(&self) -> Option<&Horizon> {
         self.last.as_ref()
     }
@@ -57,10 +76,77 @@ impl HorizonTracker {
         self.prior.set_band_px(band_px);
     }
 
+    /// Frames coasted since the last measured line: 0 when the last line returned was
+    /// measured, `k` when it is the `k`-th coasted one.
+    pub fn coasted(&self) -> u32 {
+        self.coasted
+    }
+
     /// Forgets the track.
     pub fn reset(&mut self) {
         self.last = None;
+        self.motion = (0.0, 0.0);
+        self.coasted = 0;
         self.prior.reset();
+    }
+
+    /// Keeps a measured line as the track's, with its motion from the last measured one.
+    fn measured(&mut self, h: &Horizon) {
+        let prev = if self.coasted == 0 {
+            self.last.as_ref().map(|l| l.line)
+        } else {
+            None
+        };
+        // smoothed over the measured frames in a row: one frame's difference carries both
+        // lines' noise, which coasting would add up frame after frame
+        const SMOOTHING: f64 = 0.3;
+        self.motion = match prev {
+            // both lines' normals near each other (not across theta's wrap at 0 and pi)
+            Some(p) if (h.line.theta - p.theta).abs() < 0.1 => (
+                (1.0 - SMOOTHING) * self.motion.0 + SMOOTHING * (h.line.rho - p.rho),
+                (1.0 - SMOOTHING) * self.motion.1 + SMOOTHING * (h.line.theta - p.theta),
+            ),
+            _ => (0.0, 0.0),
+        };
+        self.coasted = 0;
+        self.last = Some(h.clone());
+    }
+
+    /// The next coasted line: the last one moved on by the last measured motion, its
+    /// covariance grown by `coast_sigma` squared, its confidence falling toward 0 at
+    /// `max_coast`; `None` with no track or when the track has coasted `max_coast` frames.
+    fn coast(&mut self) -> Option<Horizon> {
+        if self.coasted >= self.max_coast {
+            return None;
+        }
+        let last = self.last.as_ref()?;
+        let line = Line2::new(
+            last.line.rho + self.motion.0,
+            last.line.theta + self.motion.1,
+        );
+        // the sky point keeps its side and distance from the line
+        let n_old = last.sky_normal();
+        let off = last.line.signed_distance(&last.sky_point).abs().max(2.0);
+        let foot = last.sky_point - n_old * off;
+        let on_new = foot - line.normal() * line.signed_distance(&foot);
+        let n_new = if line.normal().dot(&n_old) >= 0.0 {
+            line.normal()
+        } else {
+            -line.normal()
+        };
+        let (sr, st) = self.coast_sigma;
+        let left = 1.0 - (self.coasted + 1) as f64 / (self.max_coast + 1) as f64;
+        let h = Horizon {
+            line,
+            covariance: last.covariance + Matrix2::new(sr * sr, 0.0, 0.0, st * st),
+            sky_point: on_new + n_new * off,
+            confidence: last.confidence * left / (left + 1.0 / (self.max_coast + 1) as f64),
+            inliers: Vec::new(),
+            method: last.method,
+        };
+        self.coasted += 1;
+        self.last = Some(h.clone());
+        Some(h)
     }
 
     /// One frame with an optional prior: the horizon line the attitude sensor predicts and a pixel
@@ -77,6 +163,7 @@ impl HorizonTracker {
         match prior {
             Some(p) => {
                 let h = self.prior.detect(frame, Some(p), track)?;
+                self.coasted = 0;
                 self.last = h.clone();
                 Ok(h)
             }
@@ -108,8 +195,18 @@ impl HorizonTracker {
             Some(h) => Some(h),
             None => self.region.detect_near(frame, last)?,
         };
-        self.last = h.clone();
-        Ok(h)
+        Ok(match h {
+            Some(h) => {
+                self.measured(&h);
+                Some(h)
+            }
+            None if track => self.coast(),
+            None => {
+                self.last = None;
+                self.coasted = 0;
+                None
+            }
+        })
     }
 
     /// The rows a tracked step reads while the track holds: `track_half_px + margin_px` above
@@ -163,7 +260,94 @@ impl HorizonTracker {
             return None;
         }
         self.since_search += 1;
-        self.last = Some(h.clone());
+        self.measured(&h);
         Some(h)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    const W: u32 = 320;
+    const H: u32 = 240;
+
+    /// The horizon of frame `k`: rising 0.05 px a column, 0.4 px lower each frame.
+    fn truth_v(k: usize, x: f64) -> f64 {
+        100.0 + 0.4 * k as f64 + 0.05 * (x - 160.0)
+    }
+
+    /// A bright sky over a darker, textured sea on the line of frame `k`; `crushed`: the
+    /// frame as a sensor's gain leaves it in glare, one level with noise.
+    fn frame(k: usize, crushed: bool, rng: &mut ChaCha8Rng) -> GrayImage {
+        GrayImage::from_fn(W, H, |x, y| {
+            let noise: f64 = rng.random_range(-4.0..4.0);
+            let v = if crushed {
+                128.0
+            } else if (y as f64) < truth_v(k, x as f64) {
+                190.0
+            } else {
+                90.0 + 15.0 * ((x as f64 * 0.7).sin() * (y as f64 * 1.3).cos())
+            };
+            image::Luma([(v + noise).round().clamp(0.0, 255.0) as u8])
+        })
+    }
+
+    /// Largest vertical distance between the line and frame `k`'s horizon over the columns.
+    fn off(h: &Horizon, k: usize) -> f64 {
+        (0..W)
+            .step_by(8)
+            .map(|x| {
+                let x = x as f64;
+                let l = &h.line;
+                ((l.rho - x * l.theta.cos()) / l.theta.sin() - truth_v(k, x)).abs()
+            })
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_track_coasts_on_its_motion_through_frames_without_a_line_and_then_abstains() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let mut t = HorizonTracker::new(RegionParams::default(), W, H);
+        let mut sigma = 0.0;
+        for k in 0..40 {
+            let crushed = (15..18).contains(&k) || k >= 22;
+            let h = t.step(&frame(k, crushed, &mut rng), true).unwrap();
+            match k {
+                0..15 | 18..22 => {
+                    let h = h.expect("a measured line");
+                    assert_eq!(t.coasted(), 0, "frame {k}");
+                    assert!(off(&h, k) < 1.0, "frame {k}: {:.2} px", off(&h, k));
+                }
+                // coasted on the line's motion: the truth moves 0.4 px a frame
+                15..18 | 22..37 => {
+                    let h = h.expect("a coasted line");
+                    let n = t.coasted();
+                    assert_eq!(n, if k < 18 { k - 14 } else { k - 21 } as u32, "frame {k}");
+                    assert!(h.inliers.is_empty());
+                    assert!(h.covariance[(0, 0)] > sigma, "frame {k}: uncertainty grows");
+                    sigma = h.covariance[(0, 0)];
+                    if k < 18 {
+                        assert!(off(&h, k) < 0.8, "frame {k}: {:.2} px", off(&h, k));
+                    }
+                }
+                _ => assert!(h.is_none(), "frame {k}: coasted past max_coast"),
+            }
+            if t.coasted() == 0 {
+                sigma = 0.0;
+            }
+        }
+        // without tracking a frame without a line is simply none
+        let mut once = HorizonTracker::new(RegionParams::default(), W, H);
+        assert!(once
+            .step(&frame(0, false, &mut rng), false)
+            .unwrap()
+            .is_some());
+        assert!(once
+            .step(&frame(1, true, &mut rng), false)
+            .unwrap()
+            .is_none());
     }
 }
