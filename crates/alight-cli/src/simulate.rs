@@ -412,6 +412,14 @@ impl<P: Pilot + ?Sized, F: FnMut(f64)> Pilot for Progress<'_, P, F> {
     fn going_around(&self) -> bool {
         self.pilot.going_around()
     }
+
+    fn flaring(&self) -> bool {
+        self.pilot.flaring()
+    }
+
+    fn stopped(&self) -> bool {
+        self.pilot.stopped()
+    }
 }
 
 /// The `alight fly` beside a simulated autopilot: which autopilot, where its files go (with

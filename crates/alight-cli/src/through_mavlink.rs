@@ -128,6 +128,9 @@ struct Link {
     next_check_s: f64,
     timesyncs: usize,
     stats: LinkStats,
+    /// `alight fly` has stopped in good order mid-flight (the operator's abort at its ground
+    /// station): nothing more goes to it, and the flight ends.
+    stopped: bool,
 }
 
 impl Link {
@@ -223,6 +226,7 @@ impl Link {
             next_check_s: 0.0,
             timesyncs: 0,
             stats: LinkStats::default(),
+            stopped: false,
         };
         let deadline = now_us() + 10_000_000;
         loop {
@@ -265,6 +269,8 @@ impl Link {
             bail!("alight fly failed ({status})");
         }
         match written {
+            // a runtime stopped by its operator closed its video: the pipe broke, as it would
+            Some(Ok(Err(_))) if self.stopped => {}
             Some(Ok(Err(e))) => return Err(e.context("the video to alight fly")),
             Some(Err(_)) => bail!("the video writer panicked"),
             _ => {}
@@ -327,13 +333,24 @@ impl Link {
         }
         if t_s >= self.next_check_s {
             self.next_check_s += 0.5;
-            if let Ok(Some(status)) = self.child.try_wait() {
-                return Err(link_error(format!(
-                    "alight fly exited mid-flight ({status})"
-                )));
-            }
+            self.check_fly()?;
         }
         Ok(())
+    }
+
+    /// Whether `alight fly` is still running: an exit in good order mid-flight (its operator's
+    /// abort) stops the link, any other is an error.
+    fn check_fly(&mut self) -> Result<(), SimError> {
+        match self.child.try_wait() {
+            Ok(Some(status)) if status.success() => {
+                self.stopped = true;
+                Ok(())
+            }
+            Ok(Some(status)) => Err(link_error(format!(
+                "alight fly exited mid-flight ({status})"
+            ))),
+            _ => Ok(()),
+        }
     }
 
     /// The messages that came since the last call; TIMESYNC is answered or taken here.
@@ -361,7 +378,7 @@ impl Link {
     /// Pipes a frame exposed at simulated time `t_s`; dropped when `alight fly` has two waiting.
     fn frame(&mut self, img: &GrayImage, t_s: f64) -> Result<(), SimError> {
         let stamp = self.start_us + micros(t_s);
-        let Some(tx) = self.frames.as_ref() else {
+        let Some(tx) = self.frames.as_ref().filter(|_| !self.stopped) else {
             return Ok(());
         };
         match tx.try_send((img.clone(), stamp)) {
@@ -370,9 +387,17 @@ impl Link {
                 self.stats.frames_dropped += 1;
                 Ok(())
             }
-            Err(mpsc::TrySendError::Disconnected(_)) => Err(link_error(
-                "the video to alight fly is closed (did it exit?)".to_string(),
-            )),
+            Err(mpsc::TrySendError::Disconnected(_)) => {
+                // it may have stopped in good order since the last look
+                std::thread::sleep(Duration::from_millis(100));
+                self.check_fly()?;
+                if self.stopped {
+                    return Ok(());
+                }
+                Err(link_error(
+                    "the video to alight fly is closed (did it exit?)".to_string(),
+                ))
+            }
         }
     }
 
@@ -517,6 +542,10 @@ impl LinkVision {
 }
 
 impl TargetVision for LinkVision {
+    fn stopped(&self) -> bool {
+        self.link.stopped
+    }
+
     fn tick(&mut self, view: &AutopilotView) -> Result<(), SimError> {
         let t = view.time_s;
         self.link.tick(t)?;
@@ -819,5 +848,10 @@ impl Pilot for LinkPilot {
         self.target.is_some_and(|(_, t)| {
             t.throttle >= 0.999 && t.pitch >= self.trim_pitch + self.go_around_pitch - 1e-3
         })
+    }
+
+    /// `alight fly` was aborted from its ground station.
+    fn stopped(&self) -> bool {
+        self.link.stopped
     }
 }

@@ -254,6 +254,18 @@ fn a_station_beyond_loopback_needs_a_token_and_bad_options_are_named() {
     );
 }
 
+/// `alight ARGS --gcs ADDR --engaged --out OUT` started, its standard error piped.
+fn simulate_engaged(args: &[&str], addr: &str, out: &std::path::Path) -> std::process::Child {
+    alight()
+        .args(args)
+        .args(["--gcs", addr, "--engaged", "--out"])
+        .arg(out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap()
+}
+
 #[test]
 fn over_the_link_the_station_is_the_alight_fly_beside_the_autopilot() {
     let out = tmp("gcs-through").join("out");
@@ -266,14 +278,7 @@ fn over_the_link_the_station_is_the_alight_fly_beside_the_autopilot() {
         "--autopilot",
         "px4",
     ];
-    let sim = alight()
-        .args(vtol)
-        .args(["--gcs", &addr, "--engaged", "--out"])
-        .arg(&out)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
+    let sim = simulate_engaged(&vtol, &addr, &out);
     let (status, hello) = get(&addr, "/api/hello");
     let done = sim.wait_with_output().unwrap();
     let err = String::from_utf8_lossy(&done.stderr);
@@ -286,4 +291,46 @@ fn over_the_link_the_station_is_the_alight_fly_beside_the_autopilot() {
     let s: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert_eq!(s["outcome"], "landed", "{s}");
+}
+
+#[test]
+fn an_abort_at_the_station_ends_the_flight_aborted_with_its_files() {
+    let link = |autopilot| ["--through-mavlink", "--autopilot", autopilot];
+    for (name, scenario, beside) in [
+        (
+            "vtol-link",
+            &["--scenario", "vtol"][..],
+            &link("ardupilot")[..],
+        ),
+        ("fixed-wing-link", &[][..], &link("px4")[..]),
+        ("fixed-wing", &[][..], &[][..]),
+    ] {
+        let out = tmp(&format!("gcs-abort-{name}")).join("out");
+        let addr = free_loopback();
+        let sim = simulate_engaged(&[&["simulate"][..], scenario, beside].concat(), &addr, &out);
+        // over the link the station is alight fly's: wait for it, then abort two seconds into
+        // the flight
+        let (status, _) = get(&addr, "/api/hello");
+        assert_eq!(status, 200);
+        std::thread::sleep(std::time::Duration::from_secs(2));
+        let tcp = std::net::TcpStream::connect(&addr).unwrap();
+        let (mut ws, _) = tungstenite::client(format!("ws://{addr}/ws"), tcp).unwrap();
+        ws.send(tungstenite::Message::Text(
+            r#"{"control":"abort","id":1}"#.into(),
+        ))
+        .unwrap();
+        let done = sim.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&done.stderr);
+        assert!(done.status.success(), "{name}: {err}");
+        let s: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(s["outcome"], "aborted", "{name}: {s}");
+        // stopped well before the landing's end (12 s for the VTOL, 70 s for the fixed wing),
+        // its files written
+        assert!(s["duration_s"].as_f64().unwrap() < 8.0, "{name}: {s}");
+        for f in ["log.csv", "report.html"] {
+            assert!(out.join(f).is_file(), "{name}: {f}");
+        }
+    }
 }

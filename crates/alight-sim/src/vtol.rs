@@ -189,6 +189,12 @@ pub trait TargetVision {
     fn last_target(&self) -> Option<&Target> {
         None
     }
+
+    /// It has stopped for good (its operator aborted): the flight ends now,
+    /// [`Outcome::Aborted`].
+    fn stopped(&self) -> bool {
+        false
+    }
 }
 
 /// What an operator asks of a flight at a control tick.
@@ -458,6 +464,10 @@ pub fn fly_vtol_with(
             height_m: -filter.position().z,
         };
         vision.tick(&view)?;
+        if vision.stopped() {
+            outcome = Outcome::Aborted;
+            break;
+        }
         // the camera: a frame from the true state
         if step % frame_every == 0 {
             scene.pose = CameraPose {
