@@ -2,8 +2,14 @@
 //!
 //! Dilation is the maximum over the element, erosion the minimum; the anchor is the centre (odd
 //! sizes). Pixels outside the image are ignored, which is OpenCV's default border for `dilate` and
-//! `erode` (`BORDER_CONSTANT` with the neutral value); bit-exact with it. A rectangle is computed as
-//! a row pass then a column pass; a cross as the pointwise max (min) of its two bars.
+//! `erode` (`BORDER_CONSTANT` with the neutral value); bit-exact with it.
+//!
+//! One pass over the image, a row at a time: the vertical bar's extreme over the rows above and
+//! below into a row buffer, then the horizontal bar's over that buffer (a rectangle) or over the
+//! source row, met with the buffer (a cross). The buffer stays in the L1 cache, so the image is
+//! read once per row of the element and written once; each step is a loop over whole rows that
+//! the compiler vectorises (min/max of 16-64 bytes at a time). A separable two-pass version with
+//! a full-size intermediate image reads and writes about twice as much.
 
 use crate::{check_not_empty, check_same_size, error::invalid, GrayImage, ImageError};
 
@@ -34,16 +40,18 @@ enum Op {
 
 /// Morphology with owned scratch for one frame size.
 pub struct Morphology {
-    tmp: GrayImage,
-    tmp2: GrayImage,
+    /// The vertical bar's extreme of the row in work.
+    col: Vec<u8>,
+    /// The frame size it is for.
+    size: (u32, u32),
 }
 
 impl Morphology {
     /// Scratch for `width` x `height` frames.
     pub fn new(width: u32, height: u32) -> Self {
         Morphology {
-            tmp: GrayImage::new(width, height),
-            tmp2: GrayImage::new(width, height),
+            col: vec![0; width as usize],
+            size: (width, height),
         }
     }
 
@@ -81,7 +89,15 @@ impl Morphology {
         op: Op,
     ) -> Result<(), ImageError> {
         check_same_size(src, dst, "morphology output")?;
-        check_same_size(src, &self.tmp, "morphology scratch")?;
+        if src.dimensions() != self.size {
+            return Err(ImageError::SizeMismatch {
+                what: "morphology scratch",
+                expected_width: self.size.0,
+                expected_height: self.size.1,
+                width: src.width(),
+                height: src.height(),
+            });
+        }
         check_not_empty(src)?;
         let (ew, eh) = match e {
             Element::Rect { width, height } | Element::Cross { width, height } => (width, height),
@@ -90,50 +106,42 @@ impl Morphology {
             return Err(invalid("element", format!("{ew}x{eh}: sizes must be odd")));
         }
         let (rx, ry) = ((ew / 2) as usize, (eh / 2) as usize);
-        match e {
-            Element::Rect { .. } => {
-                rows(
-                    src.as_raw(),
-                    self.tmp.as_mut(),
-                    src.width() as usize,
-                    rx,
-                    op,
-                );
-                cols(
-                    self.tmp.as_raw(),
-                    dst.as_mut(),
-                    src.width() as usize,
-                    src.height() as usize,
-                    ry,
-                    op,
-                );
+        let (w, h) = (src.width() as usize, src.height() as usize);
+        let s = src.as_raw();
+        let row = |k: usize| &s[k * w..(k + 1) * w];
+        for (y, out) in dst.as_mut().chunks_exact_mut(w).enumerate() {
+            let (lo, hi) = (y.saturating_sub(ry), (y + ry).min(h - 1));
+            let col = &mut self.col;
+            // the rows two at a time after the first (or first three): fewer passes over `col`
+            let mut next = match hi - lo {
+                0 => {
+                    col.copy_from_slice(row(lo));
+                    lo + 1
+                }
+                1 => {
+                    extreme2(col, row(lo), row(lo + 1), op);
+                    lo + 2
+                }
+                _ => {
+                    extreme3(col, row(lo), row(lo + 1), row(lo + 2), op);
+                    lo + 3
+                }
+            };
+            while next < hi {
+                combine2(col, row(next), row(next + 1), op);
+                next += 2;
             }
-            Element::Cross { .. } => {
-                rows(
-                    src.as_raw(),
-                    self.tmp.as_mut(),
-                    src.width() as usize,
-                    rx,
-                    op,
-                );
-                cols(
-                    src.as_raw(),
-                    self.tmp2.as_mut(),
-                    src.width() as usize,
-                    src.height() as usize,
-                    ry,
-                    op,
-                );
-                for ((d, &a), &b) in dst
-                    .as_mut()
-                    .iter_mut()
-                    .zip(self.tmp.as_raw())
-                    .zip(self.tmp2.as_raw())
-                {
-                    *d = match op {
-                        Op::Max => a.max(b),
-                        Op::Min => a.min(b),
-                    };
+            if next == hi {
+                combine(col, row(hi), op);
+            }
+            match e {
+                Element::Rect { .. } => {
+                    out.copy_from_slice(col);
+                    bar(col, out, rx, op);
+                }
+                Element::Cross { .. } => {
+                    extreme2(out, row(y), col, op);
+                    bar(row(y), out, rx, op);
                 }
             }
         }
@@ -141,35 +149,116 @@ impl Morphology {
     }
 }
 
+fn pick(op: Op) -> fn(u8, u8) -> u8 {
+    match op {
+        Op::Max => u8::max,
+        Op::Min => u8::min,
+    }
+}
+
+/// `dst = op(dst, src)`, pointwise.
 fn combine(dst: &mut [u8], src: &[u8], op: Op) {
+    // each arm its own loop, so that each vectorises with its own instruction
     match op {
         Op::Max => dst.iter_mut().zip(src).for_each(|(d, &s)| *d = (*d).max(s)),
         Op::Min => dst.iter_mut().zip(src).for_each(|(d, &s)| *d = (*d).min(s)),
     }
 }
 
-fn rows(src: &[u8], dst: &mut [u8], w: usize, r: usize, op: Op) {
-    for (s, d) in src.chunks_exact(w).zip(dst.chunks_exact_mut(w)) {
-        d.copy_from_slice(s);
-        for k in 1..=r.min(w - 1) {
-            combine(&mut d[..w - k], &s[k..], op);
-            combine(&mut d[k..], &s[..w - k], op);
+/// `dst = op(a, b)`, pointwise.
+fn extreme2(dst: &mut [u8], a: &[u8], b: &[u8], op: Op) {
+    match op {
+        Op::Max => dst
+            .iter_mut()
+            .zip(a.iter().zip(b))
+            .for_each(|(d, (&a, &b))| *d = a.max(b)),
+        Op::Min => dst
+            .iter_mut()
+            .zip(a.iter().zip(b))
+            .for_each(|(d, (&a, &b))| *d = a.min(b)),
+    }
+}
+
+/// `dst = op(a, op(b, c))`, pointwise.
+fn extreme3(dst: &mut [u8], a: &[u8], b: &[u8], c: &[u8], op: Op) {
+    let abc = a.iter().zip(b).zip(c);
+    match op {
+        Op::Max => dst
+            .iter_mut()
+            .zip(abc)
+            .for_each(|(d, ((&a, &b), &c))| *d = a.max(b.max(c))),
+        Op::Min => dst
+            .iter_mut()
+            .zip(abc)
+            .for_each(|(d, ((&a, &b), &c))| *d = a.min(b.min(c))),
+    }
+}
+
+/// `dst = op(dst, op(a, b))`, pointwise.
+fn combine2(dst: &mut [u8], a: &[u8], b: &[u8], op: Op) {
+    match op {
+        Op::Max => dst
+            .iter_mut()
+            .zip(a.iter().zip(b))
+            .for_each(|(d, (&a, &b))| *d = (*d).max(a.max(b))),
+        Op::Min => dst
+            .iter_mut()
+            .zip(a.iter().zip(b))
+            .for_each(|(d, (&a, &b))| *d = (*d).min(a.min(b))),
+    }
+}
+
+/// `out` met with the extreme of `src` over `r` pixels either side of each (one row; `out`
+/// holds `src` or more already). Inside, every shift at once in one pass for the usual radii (1
+/// and 2), else a pass a shift meeting both neighbours (`src[x - k]` and `src[x + k]`); the `r`
+/// pixels at each end, where some neighbours are outside, one by one.
+fn bar(src: &[u8], out: &mut [u8], r: usize, op: Op) {
+    let w = src.len();
+    let r = r.min(w - 1);
+    if r == 0 {
+        return;
+    }
+    if w > 2 * r {
+        let inner = &mut out[r..w - r];
+        match r {
+            1 => combine2(inner, &src[..w - 2], &src[2..], op),
+            2 => combine4(
+                inner,
+                [&src[..w - 4], &src[1..w - 3], &src[3..w - 1], &src[4..]],
+                op,
+            ),
+            _ => {
+                for k in 1..=r {
+                    combine2(inner, &src[r - k..w - r - k], &src[r + k..w - r + k], op);
+                }
+            }
+        }
+    }
+    let f = pick(op);
+    for x in (0..r.min(w)).chain(r.max(w - r)..w) {
+        for k in 1..=r {
+            if x >= k {
+                out[x] = f(out[x], src[x - k]);
+            }
+            if x + k < w {
+                out[x] = f(out[x], src[x + k]);
+            }
         }
     }
 }
 
-fn cols(src: &[u8], dst: &mut [u8], w: usize, h: usize, r: usize, op: Op) {
-    dst.copy_from_slice(src);
-    for y in 0..h {
-        let d = &mut dst[y * w..(y + 1) * w];
-        for k in 1..=r {
-            if y >= k {
-                combine(d, &src[(y - k) * w..(y - k + 1) * w], op);
-            }
-            if y + k < h {
-                combine(d, &src[(y + k) * w..(y + k + 1) * w], op);
-            }
-        }
+/// `dst = op(dst, op(op(a, b), op(c, d)))`, pointwise, for `[a, b, c, d]`.
+fn combine4(dst: &mut [u8], [a, b, c, d]: [&[u8]; 4], op: Op) {
+    let abcd = a.iter().zip(b).zip(c.iter().zip(d));
+    match op {
+        Op::Max => dst
+            .iter_mut()
+            .zip(abcd)
+            .for_each(|(o, ((&a, &b), (&c, &d)))| *o = (*o).max(a.max(b).max(c.max(d)))),
+        Op::Min => dst
+            .iter_mut()
+            .zip(abcd)
+            .for_each(|(o, ((&a, &b), (&c, &d)))| *o = (*o).min(a.min(b).min(c.min(d)))),
     }
 }
 
@@ -235,6 +324,66 @@ mod tests {
         )
         .unwrap();
         assert_eq!(dst, imageproc::morphology::dilate(&bin, Norm::L1, 1));
+    }
+
+    /// The extreme over the element by brute force: the independent truth for any size.
+    fn brute(src: &GrayImage, e: Element, op: Op) -> GrayImage {
+        let (w, h) = (src.width() as i64, src.height() as i64);
+        let (rx, ry, cross) = match e {
+            Element::Rect { width, height } => (width as i64 / 2, height as i64 / 2, false),
+            Element::Cross { width, height } => (width as i64 / 2, height as i64 / 2, true),
+        };
+        GrayImage::from_fn(src.width(), src.height(), |x, y| {
+            let (x, y) = (x as i64, y as i64);
+            let mut v: Option<u8> = None;
+            for dy in -ry..=ry {
+                for dx in -rx..=rx {
+                    let (u, t) = (x + dx, y + dy);
+                    if (cross && dx != 0 && dy != 0) || u < 0 || t < 0 || u >= w || t >= h {
+                        continue;
+                    }
+                    let p = src.get_pixel(u as u32, t as u32)[0];
+                    v = Some(v.map_or(p, |v| pick(op)(v, p)));
+                }
+            }
+            image::Luma([v.unwrap()])
+        })
+    }
+
+    #[test]
+    fn every_size_and_element_is_the_brute_force_extreme() {
+        for (w, h) in [
+            (1, 1),
+            (1, 7),
+            (2, 5),
+            (3, 3),
+            (4, 2),
+            (5, 9),
+            (6, 6),
+            (17, 4),
+            (40, 11),
+        ] {
+            let src = sample(w, h);
+            let mut m = Morphology::new(w, h);
+            let mut dst = GrayImage::new(w, h);
+            for (ew, eh) in [(1, 1), (3, 3), (5, 5), (7, 3), (1, 5), (9, 9), (3, 11)] {
+                for e in [
+                    Element::Rect {
+                        width: ew,
+                        height: eh,
+                    },
+                    Element::Cross {
+                        width: ew,
+                        height: eh,
+                    },
+                ] {
+                    m.dilate(&src, &mut dst, e).unwrap();
+                    assert_eq!(dst, brute(&src, e, Op::Max), "dilate {w}x{h} {e:?}");
+                    m.erode(&src, &mut dst, e).unwrap();
+                    assert_eq!(dst, brute(&src, e, Op::Min), "erode {w}x{h} {e:?}");
+                }
+            }
+        }
     }
 
     #[test]
