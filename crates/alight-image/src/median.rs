@@ -9,7 +9,8 @@
 //! (for 5x5: 85 comparators where the plain network needs 150). The network is generated as
 //! straight-line code over 128 output pixels at once, element-wise `min`/`max` that the compiler
 //! vectorises; no per-pixel sort. For 3x3 the sorted columns give the median directly as
-//! `med3(max of lows, med3 of mids, min of highs)`.
+//! `med3(max of lows, med3 of mids, min of highs)`, the columns sorted straight from the three
+//! source rows in one pass.
 //! Border: `BORDER_REPLICATE`, as OpenCV's `medianBlur`, with which the output is bit-exact.
 //! Ties need no rule: the median of a multiset is unique.
 
@@ -90,6 +91,12 @@ impl MedianFilter {
         let d: &mut [u8] = dst.as_mut();
         let mut lanes = [[0u8; LANES]; N];
         for y in 0..h {
+            if k == 3 {
+                let row = |yy: usize| &s[yy * w..(yy + 1) * w];
+                let (a, b, c) = (row(y.saturating_sub(1)), row(y), row((y + 1).min(h - 1)));
+                median3_row(&mut self.cols, pw, [a, b, c], &mut d[y * w..(y + 1) * w]);
+                continue;
+            }
             for dy in 0..k {
                 let yy = (y as isize + dy as isize - r as isize).clamp(0, h as isize - 1) as usize;
                 let row = &s[yy * w..yy * w + w];
@@ -107,20 +114,6 @@ impl MedianFilter {
                     *p = m.min(n);
                     *q = m.max(n);
                 }
-            }
-            if k == 3 {
-                // 3x3 on sorted columns (lo, mid, hi): the median is
-                // med3(max of the lows, med3 of the mids, min of the highs), exactly
-                let (lo, rest) = self.cols.split_at(pw);
-                let (mid, hi) = rest.split_at(pw);
-                let out = &mut d[y * w..(y + 1) * w];
-                for (x, o) in out.iter_mut().enumerate() {
-                    let a = lo[x].max(lo[x + 1]).max(lo[x + 2]);
-                    let c = hi[x].min(hi[x + 1]).min(hi[x + 2]);
-                    let b = med3(mid[x], mid[x + 1], mid[x + 2]);
-                    *o = med3(a, b, c);
-                }
-                continue;
             }
             let mut x0 = 0;
             while x0 < w {
@@ -154,6 +147,49 @@ impl MedianFilter {
 /// As [`MedianFilter::new`] and [`MedianFilter::apply`].
 pub fn median_filter(src: &GrayImage, dst: &mut GrayImage, ksize: u32) -> Result<(), ImageError> {
     MedianFilter::new(ksize, src.width())?.apply(src, dst)
+}
+
+/// One output row of the 3x3 median from the window's rows `[a, b, c]` (replicated at the
+/// frame's top and bottom by the caller). Each column's three values sorted in one pass into
+/// `cols` (three rows of `pw = w + 2`, replicated one pixel at each side); the median of three
+/// sorted columns is `med3(max of the lows, med3 of the mids, min of the highs)`, exactly. Both
+/// passes are zipped slices, which the compiler vectorises whole.
+fn median3_row(cols: &mut [u8], pw: usize, [a, b, c]: [&[u8]; 3], out: &mut [u8]) {
+    let w = out.len();
+    let (lo, rest) = cols.split_at_mut(pw);
+    let (mid, hi) = rest.split_at_mut(pw);
+    for ((((l, m), h), (&p, &q)), &r) in lo[1..=w]
+        .iter_mut()
+        .zip(&mut mid[1..=w])
+        .zip(&mut hi[1..=w])
+        .zip(a.iter().zip(b))
+        .zip(c)
+    {
+        let (s, t) = (p.min(q), p.max(q));
+        *l = s.min(r);
+        *h = t.max(r);
+        *m = s.max(t.min(r));
+    }
+    for v in [&mut *lo, &mut *mid, &mut *hi] {
+        v[0] = v[1];
+        v[w + 1] = v[w];
+    }
+    for (((o, (l0, l1, l2)), (m0, m1, m2)), (h0, h1, h2)) in out
+        .iter_mut()
+        .zip(three(lo, w))
+        .zip(three(mid, w))
+        .zip(three(hi, w))
+    {
+        let a = l0.max(l1).max(l2);
+        let c = h0.min(h1).min(h2);
+        *o = med3(a, med3(m0, m1, m2), c);
+    }
+}
+
+/// Each pixel of `v[1..=w]` with its left and right neighbours.
+fn three(v: &[u8], w: usize) -> impl Iterator<Item = (u8, u8, u8)> + '_ {
+    let (x0, x1, x2) = (&v[..w], &v[1..=w], &v[2..w + 2]);
+    x0.iter().zip(x1).zip(x2).map(|((&p, &q), &r)| (p, q, r))
 }
 
 #[inline(always)]
