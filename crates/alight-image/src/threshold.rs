@@ -5,7 +5,11 @@
 //! equals. Binary output is `max_value` where `src > level`, else 0 (`THRESH_BINARY`).
 //! Adaptive mean: the local mean over a `block` x `block` window with `BORDER_REPLICATE`, rounded to
 //! an integer, and `dst = max_value` where `src > mean - c` (OpenCV's `ADAPTIVE_THRESH_MEAN_C` with
-//! `THRESH_BINARY`, `c` rounded up to an integer as OpenCV does).
+//! `THRESH_BINARY`, `c` rounded up to an integer as OpenCV does). Its sums: running column sums
+//! down the frame (a row added, a row dropped, per output row), then each row's window along it
+//! by doubling (a window of `2m` is two of `m`, one of `m + 1` a window of `m` and a column:
+//! five passes for 11), every pass a loop over whole rows that the compiler vectorises; no
+//! full-size intermediate.
 
 use crate::{check_not_empty, check_same_size, error::invalid, GrayImage, ImageError};
 
@@ -102,9 +106,14 @@ pub fn threshold_fraction_of_max(
 pub struct AdaptiveMean {
     width: usize,
     height: usize,
-    row_sums: Vec<u32>,
+    /// Column sums over the window's rows, replicated `r` columns at each side.
     col: Vec<u32>,
+    /// Window sums along the row, two buffers in turn.
+    sums: [Vec<u32>; 2],
 }
+
+/// Largest block: the sums and the comparison stay within 32 bits.
+pub const MAX_ADAPTIVE_BLOCK: u32 = 1023;
 
 impl AdaptiveMean {
     /// Scratch for `width` x `height` frames.
@@ -112,15 +121,17 @@ impl AdaptiveMean {
         AdaptiveMean {
             width: width as usize,
             height: height as usize,
-            row_sums: vec![0; width as usize * height as usize],
-            col: vec![0; width as usize],
+            col: Vec::new(),
+            sums: [Vec::new(), Vec::new()],
         }
     }
 
-    /// Thresholds `src` against its local mean over `block` x `block` (odd, >= 3) minus `c` levels.
+    /// Thresholds `src` against its local mean over `block` x `block` (odd, 3 to
+    /// [`MAX_ADAPTIVE_BLOCK`]) minus `c` levels.
     ///
     /// # Errors
-    /// [`ImageError::InvalidParameter`] for an even or small block or non-finite `c`; size errors.
+    /// [`ImageError::InvalidParameter`] for an even, small or large block or non-finite `c`;
+    /// size errors.
     pub fn apply(
         &mut self,
         src: &GrayImage,
@@ -134,61 +145,104 @@ impl AdaptiveMean {
         if (src.width() as usize, src.height() as usize) != (self.width, self.height) {
             return Err(invalid("size", "frame size differs from AdaptiveMean::new"));
         }
-        if block < 3 || block.is_multiple_of(2) {
-            return Err(invalid("block", format!("{block} must be odd and >= 3")));
+        if !(3..=MAX_ADAPTIVE_BLOCK).contains(&block) || block.is_multiple_of(2) {
+            return Err(invalid(
+                "block",
+                format!("{block} must be odd, 3 to {MAX_ADAPTIVE_BLOCK}"),
+            ));
         }
         if !c.is_finite() {
             return Err(invalid("c", "must be finite"));
         }
         let (w, h) = (self.width, self.height);
-        let r = (block / 2) as isize;
-        let s = src.as_raw();
-        // Horizontal box sums with replicated borders.
-        for y in 0..h {
-            let row = &s[y * w..(y + 1) * w];
-            let at = |x: isize| row[x.clamp(0, w as isize - 1) as usize] as u32;
-            let mut acc: u32 = (-r..=r).map(at).sum();
-            let out = &mut self.row_sums[y * w..(y + 1) * w];
-            for x in 0..w as isize {
-                out[x as usize] = acc;
-                acc += at(x + r + 1);
-                acc -= at(x - r);
-            }
+        let r = (block / 2) as usize;
+        let pw = w + 2 * r;
+        self.col.resize(pw, 0);
+        for b in &mut self.sums {
+            b.resize(pw, 0);
         }
-        // Vertical sums, running over rows.
-        let at_row = |y: isize| (y.clamp(0, h as isize - 1) as usize) * w;
-        self.col.fill(0);
-        for dy in -r..=r {
-            let o = at_row(dy);
-            for x in 0..w {
-                self.col[x] += self.row_sums[o + x];
-            }
+        let s = src.as_raw();
+        let row = |y: isize| {
+            let y = y.clamp(0, h as isize - 1) as usize;
+            &s[y * w..(y + 1) * w]
+        };
+        // the first output row's column sums, its rows replicated above the frame
+        let inner = &mut self.col[r..r + w];
+        inner.fill(0);
+        for dy in -(r as isize)..=r as isize {
+            add_row(inner, row(dy));
         }
         // round(sum / n) < src + c  <=>  2 sum < n (2 (src + c) - 1): n is odd, so the mean is
-        // never exactly halfway and integer arithmetic decides exactly as OpenCV's rounding does
-        let n = (block * block) as i64;
-        let idelta = c.ceil() as i64;
+        // never exactly halfway and integer arithmetic decides exactly as OpenCV's rounding
+        // does. Beyond +-256 levels `c` decides alone: clamped there, the terms stay in i32.
+        let n = (block * block) as i32;
+        let idelta = (c.ceil().clamp(-256.0, 256.0)) as i32;
+        let base = n * (2 * idelta - 1);
         let out: &mut [u8] = dst.as_mut();
-        for y in 0..h as isize {
-            let base = y as usize * w;
-            for ((o, &sv), &sum) in out[base..base + w]
+        for y in 0..h {
+            let (left, right) = (self.col[r], self.col[r + w - 1]);
+            self.col[..r].fill(left);
+            self.col[r + w..].fill(right);
+            let sums = window_sums(&self.col, &mut self.sums, block as usize);
+            for ((o, &sv), &sum) in out[y * w..(y + 1) * w]
                 .iter_mut()
-                .zip(&s[base..base + w])
-                .zip(&self.col)
+                .zip(row(y as isize))
+                .zip(&sums[..w])
             {
-                *o = if 2 * (sum as i64) < n * (2 * (sv as i64 + idelta) - 1) {
+                // 2 sum < n (2 src) + base, all within i32 for blocks up to MAX_ADAPTIVE_BLOCK
+                *o = if 2 * (sum as i32) < 2 * n * sv as i32 + base {
                     max_value
                 } else {
                     0
                 };
             }
-            let (add, sub) = (at_row(y + r + 1), at_row(y - r));
-            for x in 0..w {
-                self.col[x] = self.col[x] + self.row_sums[add + x] - self.row_sums[sub + x];
-            }
+            let y = y as isize;
+            let inner = &mut self.col[r..r + w];
+            add_row(inner, row(y + r as isize + 1));
+            sub_row(inner, row(y - r as isize));
         }
         Ok(())
     }
+}
+
+fn add_row(col: &mut [u32], row: &[u8]) {
+    col.iter_mut().zip(row).for_each(|(c, &v)| *c += v as u32);
+}
+
+fn sub_row(col: &mut [u32], row: &[u8]) {
+    col.iter_mut().zip(row).for_each(|(c, &v)| *c -= v as u32);
+}
+
+/// The sums of `len` consecutive values of `c` from each place (`c.len() - len + 1` of them, at
+/// the front of the returned buffer, one of `bufs`), by doubling: from the window of 1 (`c`),
+/// a window of `m` makes one of `2m` (itself and itself `m` on), and one of `m + 1` (itself and
+/// `c` `m` on), following the bits of `len` from its highest.
+fn window_sums<'a>(c: &'a [u32], bufs: &'a mut [Vec<u32>; 2], len: usize) -> &'a [u32] {
+    let n = c.len();
+    let [a, b] = bufs;
+    a[..n].copy_from_slice(c);
+    let (mut cur, mut other) = (a, b);
+    let mut m = 1usize;
+    for bit in (0..usize::BITS - 1 - len.leading_zeros()).rev() {
+        // 2m
+        let k = n - 2 * m + 1;
+        other[..k]
+            .iter_mut()
+            .zip(cur[..k].iter().zip(&cur[m..m + k]))
+            .for_each(|(o, (&p, &q))| *o = p + q);
+        std::mem::swap(&mut cur, &mut other);
+        m *= 2;
+        if len >> bit & 1 == 1 {
+            let k = n - m;
+            cur[..k]
+                .iter_mut()
+                .zip(&c[m..m + k])
+                .for_each(|(o, &q)| *o += q);
+            m += 1;
+        }
+    }
+    debug_assert_eq!(m, len);
+    &cur[..n - len + 1]
 }
 
 #[cfg(test)]
@@ -259,7 +313,16 @@ mod tests {
         });
         let mut dst = GrayImage::new(37, 23);
         let mut am = AdaptiveMean::new(37, 23);
-        for (block, c) in [(3u32, 0.0), (7, 5.0), (11, -2.5)] {
+        // wider than the frame, and far levels where `c` alone decides
+        for (block, c) in [
+            (3u32, 0.0),
+            (7, 5.0),
+            (11, -2.5),
+            (31, 1.0),
+            (61, -3.0),
+            (3, 300.0),
+            (5, -300.0),
+        ] {
             am.apply(&img, &mut dst, block, c, 255).unwrap();
             let r = (block / 2) as i64;
             for y in 0..23i64 {
@@ -286,5 +349,8 @@ mod tests {
             }
         }
         assert!(am.apply(&img, &mut dst, 4, 0.0, 255).is_err());
+        assert!(am
+            .apply(&img, &mut dst, MAX_ADAPTIVE_BLOCK + 2, 0.0, 255)
+            .is_err());
     }
 }
