@@ -86,12 +86,15 @@ pub fn gaussian_derivative_kernel(p: &GaussianParams) -> Result<Vec<f32>, ImageE
 /// Taps a kernel may have (radius up to 31 pixels).
 const MAX_TAPS: usize = 63;
 
-/// `out[x] = sum_j coeffs[j] * inputs[j][x]`, blocked so the 16 running sums stay in registers.
+/// `out[x] = sum_j coeffs[j] * inputs[j][x]`, in blocks of 64 running sums: they stay in
+/// registers (four AVX-512 or eight AVX2 vectors), and as many independent multiply-adds in
+/// flight hide their latency (a block of one vector waits on each). A row's last partial block is
+/// done as a whole block ending at the row's end (the outputs it repeats come out the same);
+/// only a row shorter than a block goes one pixel at a time.
 fn weighted_sum(inputs: &[&[f32]], coeffs: &[f32], out: &mut [f32]) {
-    const B: usize = 16;
+    const B: usize = 64;
     let n = out.len();
-    let mut x = 0;
-    while x + B <= n {
+    let block = |x: usize, out: &mut [f32]| {
         let mut acc = [0f32; B];
         for (inp, &c) in inputs.iter().zip(coeffs) {
             let s = &inp[x..x + B];
@@ -100,14 +103,20 @@ fn weighted_sum(inputs: &[&[f32]], coeffs: &[f32], out: &mut [f32]) {
             }
         }
         out[x..x + B].copy_from_slice(&acc);
+    };
+    if n < B {
+        for (xx, o) in out.iter_mut().enumerate() {
+            *o = inputs.iter().zip(coeffs).map(|(inp, &c)| c * inp[xx]).sum();
+        }
+        return;
+    }
+    let mut x = 0;
+    while x + B <= n {
+        block(x, out);
         x += B;
     }
-    for (xx, o) in out.iter_mut().enumerate().skip(x) {
-        let mut acc = 0f32;
-        for (inp, &c) in inputs.iter().zip(coeffs) {
-            acc += c * inp[xx];
-        }
-        *o = acc;
+    if x < n {
+        block(n - B, out);
     }
 }
 
@@ -121,6 +130,18 @@ pub struct Separable {
     fixed: Option<(Vec<u16>, Vec<u16>)>,
     tmp16: Vec<u16>,
     pad8: Vec<u8>,
+}
+
+/// `row` into `pad` (as `f32`, or as it is), `r` pixels reflected (`BORDER_REFLECT_101`) at each side: the
+/// middle in one converting copy, only the borders by [`reflect101`].
+fn pad_row<T: Copy + Into<U>, U: Copy>(row: &[T], pad: &mut [U], r: usize) {
+    let w = row.len();
+    for (p, &v) in pad[r..r + w].iter_mut().zip(row) {
+        *p = v.into();
+    }
+    for x in (0..r).chain(r + w..w + 2 * r) {
+        pad[x] = row[reflect101(x as isize - r as isize, w)].into();
+    }
 }
 
 /// A non-negative kernel as 8-bit fixed point summing to exactly 256 (the rounding residue goes
@@ -238,8 +259,7 @@ impl Separable {
         check_same_size(src, dst, "filter output")?;
         check_not_empty(src)?;
         let (w, h) = (src.width() as usize, src.height() as usize);
-        self.horizontal(src.as_raw(), w, h);
-        self.vertical_into(dst.as_mut(), w, h);
+        self.rows_into(src.as_raw(), dst.as_mut(), w, h);
         Ok(())
     }
 
@@ -251,24 +271,46 @@ impl Separable {
         check_same_size(src, dst, "filter output")?;
         check_not_empty(src)?;
         let (w, h) = (src.width() as usize, src.height() as usize);
-        self.horizontal(src.as_raw(), w, h);
-        self.vertical_into(dst.as_mut(), w, h);
+        self.rows_into(src.as_raw(), dst.as_mut(), w, h);
         Ok(())
     }
 
-    fn vertical_into(&self, out: &mut [f32], w: usize, h: usize) {
-        let ry = self.ky.len() / 2;
-        let mut rows: [&[f32]; MAX_TAPS] = [&[]; MAX_TAPS];
+    /// Both passes a row at a time: each source row filtered along itself once, into a ring of
+    /// `ky.len()` rows (row `i` in slot `i % len`: the rows an output row needs, reflected at
+    /// the frame's top and bottom, lie within `len` consecutive rows, so they never share a
+    /// slot), and each output row the column pass over the ring. The ring stays in the cache;
+    /// a full-size intermediate image would go out to memory and back.
+    fn rows_into<T: Copy + Into<f32>>(&mut self, src: &[T], out: &mut [f32], w: usize, h: usize) {
+        let (kx, ky) = (self.kx.len(), self.ky.len());
+        let (rx, ry) = (kx / 2, ky / 2);
+        self.tmp.resize(ky * w, 0.0);
+        self.pad.resize(w + 2 * rx, 0.0);
+        let mut held = [usize::MAX; MAX_TAPS];
         for y in 0..h {
-            for (j, r) in rows.iter_mut().enumerate().take(self.ky.len()) {
-                let yy = reflect101(y as isize + j as isize - ry as isize, h);
-                *r = &self.tmp[yy * w..(yy + 1) * w];
+            for j in 0..ky {
+                let i = reflect101(y as isize + j as isize - ry as isize, h);
+                if held[i % ky] == i {
+                    continue;
+                }
+                held[i % ky] = i;
+                pad_row(&src[i * w..(i + 1) * w], &mut self.pad, rx);
+                let mut shifted: [&[f32]; MAX_TAPS] = [&[]; MAX_TAPS];
+                for (t, sh) in shifted.iter_mut().enumerate().take(kx) {
+                    *sh = &self.pad[t..t + w];
+                }
+                let slot = i % ky;
+                weighted_sum(
+                    &shifted[..kx],
+                    &self.kx,
+                    &mut self.tmp[slot * w..(slot + 1) * w],
+                );
             }
-            weighted_sum(
-                &rows[..self.ky.len()],
-                &self.ky,
-                &mut out[y * w..(y + 1) * w],
-            );
+            let mut rows: [&[f32]; MAX_TAPS] = [&[]; MAX_TAPS];
+            for (j, r) in rows.iter_mut().enumerate().take(ky) {
+                let slot = reflect101(y as isize + j as isize - ry as isize, h) % ky;
+                *r = &self.tmp[slot * w..(slot + 1) * w];
+            }
+            weighted_sum(&rows[..ky], &self.ky, &mut out[y * w..(y + 1) * w]);
         }
     }
 
@@ -289,10 +331,7 @@ impl Separable {
             self.pad8.resize(w + 2 * rx, 0);
             let s = src.as_raw();
             for y in 0..h {
-                let row = &s[y * w..(y + 1) * w];
-                for (i, p) in self.pad8.iter_mut().enumerate() {
-                    *p = row[reflect101(i as isize - rx as isize, w)];
-                }
+                pad_row(&s[y * w..(y + 1) * w], &mut self.pad8, rx);
                 let mut shifted: [&[u8]; MAX_TAPS] = [&[]; MAX_TAPS];
                 for (j, sh) in shifted.iter_mut().enumerate().take(qx.len()) {
                     *sh = &self.pad8[j..j + w];
@@ -338,10 +377,7 @@ impl Separable {
         // one row padded by reflection, then tap-major accumulation: vectorisable, no branches
         self.pad.resize(w + 2 * rx, 0.0);
         for y in 0..h {
-            let s = &src[y * w..(y + 1) * w];
-            for (i, p) in self.pad.iter_mut().enumerate() {
-                *p = s[reflect101(i as isize - rx as isize, w)].into();
-            }
+            pad_row(&src[y * w..(y + 1) * w], &mut self.pad, rx);
             let t = &mut self.tmp[y * w..(y + 1) * w];
             let mut shifted: [&[f32]; MAX_TAPS] = [&[]; MAX_TAPS];
             for (j, sh) in shifted.iter_mut().enumerate().take(self.kx.len()) {
