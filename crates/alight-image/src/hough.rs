@@ -96,6 +96,8 @@ pub struct HoughAccumulator {
     /// `(num_theta + 2) x (num_rho + 2)`, a zero frame around the bins.
     acc: Vec<f32>,
     full_range: bool,
+    /// The rho bin of the point in hand at each theta.
+    bins: Vec<i32>,
 }
 
 impl HoughAccumulator {
@@ -160,6 +162,7 @@ impl HoughAccumulator {
             sin_tab,
             acc: vec![0.0; (num_theta + 2) * (num_rho + 2)],
             full_range,
+            bins: vec![0; num_theta],
         })
     }
 
@@ -182,12 +185,17 @@ impl HoughAccumulator {
         self.acc[(theta_bin + 1) * (self.num_rho + 2) + rho_bin + 1]
     }
 
+    /// A point's votes: its rho bin at every theta first (a loop the compiler vectorises), then
+    /// the adds into the accumulator (scattered, one by one).
     #[inline]
     fn vote(&mut self, u: f32, v: f32, weight: f32) {
         let stride = self.num_rho + 2;
-        let off = ((self.num_rho - 1) / 2) as i64;
-        for n in 0..self.num_theta {
-            let r = (u * self.cos_tab[n] + v * self.sin_tab[n]).round_ties_even() as i64 + off;
+        let off = ((self.num_rho - 1) / 2) as f32;
+        for ((r, &c), &s) in self.bins.iter_mut().zip(&self.cos_tab).zip(&self.sin_tab) {
+            // the cast saturates, so a point far outside the frame lands out of range
+            *r = ((u * c + v * s).round_ties_even() + off) as i32;
+        }
+        for (n, &r) in self.bins.iter().enumerate() {
             if r >= 0 && (r as usize) < self.num_rho {
                 self.acc[(n + 1) * stride + r as usize + 1] += weight;
             }
@@ -201,9 +209,11 @@ impl HoughAccumulator {
     pub fn accumulate(&mut self, edges: &GrayImage) -> Result<(), ImageError> {
         check_not_empty(edges)?;
         let w = edges.width() as usize;
-        for (i, &p) in edges.as_raw().iter().enumerate() {
-            if p != 0 {
-                self.vote((i % w) as f32, (i / w) as f32, 1.0);
+        for (y, row) in edges.as_raw().chunks_exact(w).enumerate() {
+            for (x, &p) in row.iter().enumerate() {
+                if p != 0 {
+                    self.vote(x as f32, y as f32, 1.0);
+                }
             }
         }
         Ok(())
@@ -284,6 +294,18 @@ impl HoughAccumulator {
                         rho_bins,
                     } => {
                         let (tb, rb) = (theta_bins as isize, rho_bins as isize);
+                        // the eight nearest first, straight from the framed accumulator: most
+                        // bins fail there, before the window's far bins and their wrap tests
+                        // (the same tests as the window's, so the same peaks)
+                        if tb >= 1 && rb >= 1 && n >= 1 && n + 1 < self.num_theta {
+                            let a = &self.acc;
+                            let (up, down) = (base - stride, base + stride);
+                            let earlier = [a[up - 1], a[up], a[up + 1], a[base - 1]];
+                            let later = [a[base + 1], a[down - 1], a[down], a[down + 1]];
+                            if earlier.iter().any(|&o| o >= v) || later.iter().any(|&o| o > v) {
+                                continue;
+                            }
+                        }
                         let mut ok = true;
                         'win: for dn in -tb..=tb {
                             for dr in -rb..=rb {
@@ -523,6 +545,105 @@ mod tests {
             (got[1].0 - 90.0).abs() <= 1.0 && (got[1].1 - 1.9).abs() <= 0.005,
             "{got:?}"
         );
+    }
+
+    /// Peaks by the window rule, bin by bin through `votes`: the independent truth for
+    /// [`HoughAccumulator::peaks`] (wrapping across theta = 0/pi with rho mirrored).
+    fn brute_peaks(
+        acc: &HoughAccumulator,
+        tb: isize,
+        rb: isize,
+        max: usize,
+    ) -> Vec<(usize, usize)> {
+        let (nt, nr) = (acc.num_theta() as isize, acc.num_rho() as isize);
+        let at = |n: isize, r: isize| -> f32 {
+            let (n, r) = if (0..nt).contains(&n) {
+                (n, r)
+            } else {
+                (n.rem_euclid(nt), nr - 1 - r)
+            };
+            if (0..nr).contains(&r) {
+                acc.votes(n as usize, r as usize)
+            } else {
+                0.0
+            }
+        };
+        let mut found = Vec::new();
+        for n in 0..nt {
+            for r in 0..nr {
+                let v = at(n, r);
+                if v <= 0.0 {
+                    continue;
+                }
+                let peak = (-tb..=tb).all(|dn| {
+                    (-rb..=rb).all(|dr| {
+                        let o = at(n + dn, r + dr);
+                        let earlier = dn < 0 || (dn == 0 && dr < 0);
+                        (dn == 0 && dr == 0) || if earlier { o < v } else { o <= v }
+                    })
+                });
+                if peak {
+                    found.push((v, n as usize, r as usize));
+                }
+            }
+        }
+        found.sort_by(|a, b| b.0.total_cmp(&a.0).then((a.1, a.2).cmp(&(b.1, b.2))));
+        found
+            .into_iter()
+            .take(max)
+            .map(|(_, n, r)| (n, r))
+            .collect()
+    }
+
+    #[test]
+    fn window_peaks_are_the_brute_force_window_peaks() {
+        let mut state = 7u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as f32 / (1u64 << 31) as f32
+        };
+        let mut acc = HoughAccumulator::new(
+            HoughParams {
+                theta_res_rad: 3f64.to_radians(),
+                ..HoughParams::default()
+            },
+            40,
+            30,
+        )
+        .unwrap();
+        // a few lines' worth of points and scattered ones, with weights: ties and plateaus too
+        let pts: Vec<(f32, f32, f32)> = (0..300)
+            .map(|_| (40.0 * next(), 30.0 * next(), (1.0 + 3.0 * next()).round()))
+            .collect();
+        acc.accumulate_points(&pts);
+        for (tb, rb) in [(1, 1), (2, 3), (3, 3), (0, 2), (4, 1)] {
+            let p = PeakParams {
+                min_votes: 0.0,
+                max_lines: 40,
+                suppression: Suppression::Window {
+                    theta_bins: tb,
+                    rho_bins: rb,
+                },
+            };
+            let got: Vec<(usize, usize)> = acc
+                .peaks(&p)
+                .iter()
+                .map(|l| {
+                    let n = ((l.theta_rad - acc.params.theta_min_rad) / acc.params.theta_res_rad)
+                        .round() as usize;
+                    let r = (l.rho_px / acc.params.rho_res_px + (acc.num_rho() - 1) as f64 * 0.5)
+                        .round() as usize;
+                    (n, r)
+                })
+                .collect();
+            assert_eq!(
+                got,
+                brute_peaks(&acc, tb as isize, rb as isize, 40),
+                "{tb} {rb}"
+            );
+        }
     }
 
     #[test]
