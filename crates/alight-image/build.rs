@@ -120,9 +120,16 @@ fn main() {
             src,
             "/// [`NET{n}`] unrolled: the median of each lane of {n} wires."
         );
-        let _ = writeln!(src, "#[inline(always)]\n#[allow(unused_mut)]\npub(crate) fn select{n}(v: &[[u8; LANES]; {n}]) -> [u8; LANES] {{");
-        for i in 0..n {
-            let _ = writeln!(src, "    let mut w{i} = v[{i}];");
+        // wire `c k + rank` is column `c`'s value of that rank, straight from the sorted rows
+        let _ = writeln!(src, "#[inline(always)]\n#[allow(unused_mut, clippy::identity_op, clippy::erasing_op)]\npub(crate) fn select{n}(cols: &[u8], pw: usize, x0: usize) -> [u8; LANES] {{");
+        for c in 0..k {
+            for rank in 0..k {
+                let i = c * k + rank;
+                let _ = writeln!(
+                    src,
+                    "    let mut w{i} = lanes_at(cols, {rank} * pw + x0 + {c});"
+                );
+            }
         }
         for &(a, b, op) in &ops {
             let f = ["ce", "ce_min", "ce_max"][op as usize];

@@ -8,7 +8,8 @@
 //! columns (by the 0-1 principle restricted to such inputs) and those that cannot reach the median
 //! (for 5x5: 85 comparators where the plain network needs 150). The network is generated as
 //! straight-line code over 128 output pixels at once, element-wise `min`/`max` that the compiler
-//! vectorises; no per-pixel sort. For 3x3 the sorted columns give the median directly as
+//! vectorises, its wires read straight from the sorted rows (the last block of a row ends at the
+//! row's end; a frame narrower than 128 goes through rows padded that wide); no per-pixel sort. For 3x3 the sorted columns give the median directly as
 //! `med3(max of lows, med3 of mids, min of highs)`, the columns sorted straight from the three
 //! source rows in one pass.
 //! Border: `BORDER_REPLICATE`, as OpenCV's `medianBlur`, with which the output is bit-exact.
@@ -70,18 +71,18 @@ impl MedianFilter {
             ));
         }
         match self.ksize {
-            3 => self.run::<9>(src, dst, select9, SORT3),
-            5 => self.run::<25>(src, dst, select25, SORT5),
-            _ => self.run::<49>(src, dst, select49, SORT7),
+            3 => self.run(src, dst, select9, SORT3),
+            5 => self.run(src, dst, select25, SORT5),
+            _ => self.run(src, dst, select49, SORT7),
         }
         Ok(())
     }
 
-    fn run<const N: usize>(
+    fn run(
         &mut self,
         src: &GrayImage,
         dst: &mut GrayImage,
-        select: fn(&[[u8; LANES]; N]) -> [u8; LANES],
+        select: fn(&[u8], usize, usize) -> [u8; LANES],
         sort: &[(u8, u8)],
     ) {
         let (w, h, k) = (self.width, src.height() as usize, self.ksize);
@@ -89,7 +90,13 @@ impl MedianFilter {
         let pw = w + 2 * r;
         let s = src.as_raw();
         let d: &mut [u8] = dst.as_mut();
-        let mut lanes = [[0u8; LANES]; N];
+        // a frame narrower than the lanes: its sorted rows copied into rows that are wide enough
+        let narrow_pw = LANES + k - 1;
+        let mut narrow = if w < LANES {
+            vec![0u8; k * narrow_pw]
+        } else {
+            Vec::new()
+        };
         for y in 0..h {
             if k == 3 {
                 let row = |yy: usize| &s[yy * w..(yy + 1) * w];
@@ -115,18 +122,25 @@ impl MedianFilter {
                     *q = m.max(n);
                 }
             }
-            let mut x0 = 0;
-            while x0 < w {
-                let len = LANES.min(w - x0);
-                for c in 0..k {
-                    for rank in 0..k {
-                        let from = rank * pw + x0 + c;
-                        lanes[c * k + rank][..len].copy_from_slice(&self.cols[from..from + len]);
-                    }
+            let out = &mut d[y * w..(y + 1) * w];
+            if w < LANES {
+                for rank in 0..k {
+                    narrow[rank * narrow_pw..rank * narrow_pw + pw]
+                        .copy_from_slice(&self.cols[rank * pw..(rank + 1) * pw]);
                 }
-                let med = select(&lanes);
-                d[y * w + x0..y * w + x0 + len].copy_from_slice(&med[..len]);
-                x0 += len;
+                out.copy_from_slice(&select(&narrow, narrow_pw, 0)[..w]);
+                continue;
+            }
+            // blocks of LANES outputs, read in place from the sorted rows; the last block ends
+            // at the row's end (the outputs it repeats come out the same)
+            let mut x0 = 0;
+            loop {
+                let x = x0.min(w - LANES);
+                out[x..x + LANES].copy_from_slice(&select(&self.cols, pw, x));
+                if x == w - LANES {
+                    break;
+                }
+                x0 += LANES;
             }
         }
     }
@@ -195,6 +209,14 @@ fn three(v: &[u8], w: usize) -> impl Iterator<Item = (u8, u8, u8)> + '_ {
 #[inline(always)]
 fn med3(a: u8, b: u8, c: u8) -> u8 {
     a.min(b).max(a.max(b).min(c))
+}
+
+/// The `LANES` bytes of `cols` from `at` (the caller keeps `at + LANES` within it).
+#[inline(always)]
+fn lanes_at(cols: &[u8], at: usize) -> [u8; LANES] {
+    let mut w = [0u8; LANES];
+    w.copy_from_slice(&cols[at..at + LANES]);
+    w
 }
 
 #[inline(always)]
@@ -313,7 +335,7 @@ mod tests {
 
     proptest! {
         #[test]
-        fn prop_matches_naive(w in 1u32..90, h in 1u32..12, seed in any::<u64>(), k in prop::sample::select(vec![3u32, 5, 7])) {
+        fn prop_matches_naive(w in 1u32..300, h in 1u32..12, seed in any::<u64>(), k in prop::sample::select(vec![3u32, 5, 7])) {
             let mut s = seed;
             let src = GrayImage::from_fn(w, h, |_, _| {
                 s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
