@@ -9,7 +9,7 @@
 
 use crate::camera_file::camera_for;
 use crate::eval_report::{Drawn, Report, Row};
-use crate::horizon::{record, Detectors, MethodArg};
+use crate::horizon::{Detectors, MethodArg};
 use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::Line2;
@@ -336,11 +336,8 @@ fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
         let t0 = std::time::Instant::now();
         let h = det.run(&img, prior, a.track)?;
         times.push(t0.elapsed().as_secs_f64() * 1e3);
-        let mut rec = record(&it.name, &cam, h.as_ref(), height);
-        if h.is_some() && det.coasted() > 0 {
-            rec["coasted"] = serde_json::json!(det.coasted());
-            coasted += 1;
-        }
+        let rec = det.record(&it.name, &cam, h.as_ref(), height);
+        coasted += usize::from(rec.get("coasted").is_some());
         if let Some(f) = frames_out.as_mut() {
             writeln!(f, "{}", serde_json::to_string(&rec)?)?;
         }

@@ -107,6 +107,22 @@ impl Detectors {
         }
     }
 
+    /// The JSON record of the frame just run ([`record`]), with `coasted` when the tracker
+    /// coasted through it.
+    pub fn record(
+        &self,
+        name: &str,
+        cam: &Camera,
+        h: Option<&Horizon>,
+        height_m: Option<f64>,
+    ) -> serde_json::Value {
+        let mut rec = record(name, cam, h, height_m);
+        if h.is_some() && self.coasted() > 0 {
+            rec["coasted"] = serde_json::json!(self.coasted());
+        }
+        rec
+    }
+
     /// Runs the chosen method on a frame; `prior` is the predicted line for the prior method.
     pub fn run(
         &mut self,
@@ -202,10 +218,7 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             det.set_prior_error(&cam, e.to_radians());
         }
         let h = det.run(f.image, prior, a.track)?;
-        let mut record = record(&f.name, &cam, h.as_ref(), a.height_m);
-        if h.is_some() && det.coasted() > 0 {
-            record["coasted"] = serde_json::json!(det.coasted());
-        }
+        let record = det.record(&f.name, &cam, h.as_ref(), a.height_m);
         if a.json {
             writeln!(out, "{}", serde_json::to_string(&record)?)?;
         } else {

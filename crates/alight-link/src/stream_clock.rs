@@ -107,9 +107,8 @@ mod tests {
     fn a_new_epoch_of_the_stamps_starts_the_map_again() {
         let mut clock = StreamClock::default();
         let frames = stream(0, 0.0, 2);
-        for &(exposure, stamp, arrival) in &frames[..300] {
+        for &(_, stamp, arrival) in &frames[..300] {
             clock.capture_us(stamp, arrival, 20_000);
-            let _ = exposure;
         }
         // the stream reconnects: its stamps count from zero again
         let restart = frames[300].1;

@@ -115,6 +115,8 @@ pub struct VideoSource {
     stamps: Option<mpsc::Receiver<(usize, i64)>>,
     /// The frame read last, counting from 0.
     frame: Option<usize>,
+    /// A stamp taken from the log for a frame not read yet.
+    ahead: Option<(usize, i64)>,
 }
 
 /// One `showinfo` line's frame number and presentation time, microseconds: `n:   3 pts: 3072
@@ -169,7 +171,7 @@ impl VideoSource {
     pub fn open(src: &str) -> Result<VideoSource, VideoError> {
         let kind = SourceKind::parse(src);
         type Opened = (Box<dyn BufRead + Send>, Option<Child>);
-        let (input, child): Opened = match kind.ffmpeg_args() {
+        let (input, mut child): Opened = match kind.ffmpeg_args() {
             None => (Box::new(BufReader::new(std::io::stdin())), None),
             Some(args) => {
                 let mut child = Command::new("ffmpeg")
@@ -192,7 +194,6 @@ impl VideoSource {
                 )
             }
         };
-        let mut child = child;
         let stamps = child
             .as_mut()
             .and_then(|c| c.stderr.take())
@@ -207,6 +208,7 @@ impl VideoSource {
             child,
             stamps,
             frame: None,
+            ahead: None,
         })
     }
 
@@ -239,11 +241,19 @@ impl VideoSource {
             STAMP_WAIT
         };
         loop {
-            match self.stamps.as_ref()?.recv_timeout(wait) {
+            let next = match self.ahead.take() {
+                Some(a) => Ok(a),
+                None => self.stamps.as_ref()?.recv_timeout(wait),
+            };
+            match next {
                 Ok((n, t)) if n == frame => return Some(t),
                 // an earlier frame's line (that frame's stamp was not asked for)
                 Ok((n, _)) if n < frame => continue,
-                Ok(_) => return None,
+                // a later frame's (this one's line was lost): kept for its frame
+                Ok(later) => {
+                    self.ahead = Some(later);
+                    return None;
+                }
                 Err(mpsc::RecvTimeoutError::Timeout) if frame > 0 => return None,
                 Err(_) => {
                     self.stamps = None;
