@@ -66,7 +66,7 @@ pub struct HorizonArgs {
 
 /// What the prior method's band adds to the horizon's largest move under the prior's error, pixels:
 /// the optics' blur, the earth's curvature against a straight line, the fit's own scatter.
-const PRIOR_MARGIN_PX: f64 = 3.0;
+pub(crate) const PRIOR_MARGIN_PX: f64 = 3.0;
 
 /// The detectors, made lazily for the first frame's size.
 pub struct Detectors {

@@ -1,5 +1,6 @@
 //! `alight`: vision-based landing for unmanned aircraft. One subcommand per job.
 
+mod bench;
 mod calibrate;
 mod camera_file;
 mod campaign;
@@ -56,6 +57,8 @@ enum Command {
     Render(render::RenderArgs),
     /// Estimate an unknown lens's radial distortion from the horizon's bow across frames.
     Calibrate(calibrate::CalibrateArgs),
+    /// Time every kernel and detector a frame, one thread (and a batch on N threads), on rendered or your own frames.
+    Bench(bench::BenchArgs),
     /// The ground station: replay a recorded flight in the browser (live runs serve it with `--gcs`).
     Gcs(gcs::GcsArgs),
 }
@@ -72,6 +75,7 @@ fn main() -> ExitCode {
         Command::Render(args) => render::run(&args),
         Command::Calibrate(args) => calibrate::run(&args),
         Command::Gcs(args) => gcs::run(&args),
+        Command::Bench(args) => bench::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -23,6 +23,7 @@ pub mod median;
 pub mod moments;
 pub mod morphology;
 pub mod sobel;
+pub mod suite;
 pub mod threshold;
 pub mod y4m;
 

@@ -196,8 +196,13 @@ pub struct Pattern {
     pub clear_m: f64,
 }
 
-/// Standard normal CDF (Abramowitz and Stegun 7.1.26 for erf, error below 1.5e-7).
+/// Standard normal CDF (Abramowitz and Stegun 7.1.26 for erf, error below 1.5e-7); 0 or 1
+/// beyond 8 standard deviations, where the tail (below 7e-16) is under a double's resolution
+/// of 1.
 fn phi(x: f64) -> f64 {
+    if x.abs() > 8.0 {
+        return if x > 0.0 { 1.0 } else { 0.0 };
+    }
     let z = x.abs() / std::f64::consts::SQRT_2;
     let t = 1.0 / (1.0 + 0.3275911 * z);
     let poly = t
@@ -357,17 +362,16 @@ pub fn measure_template(
         return None; // a search wider than the profile buffer holds (over 8 px)
     }
     // one table per transition, `glen` long, side by side
-    let mut tables = vec![0.0f64; nt * glen];
-    for (tab, t) in tables.chunks_exact_mut(glen).zip(trans) {
-        for (g, v) in tab.iter_mut().enumerate() {
-            *v = phi((lo + t + 0.1 * (g as i32 + g0) as f64) / sigma_px);
-        }
-    }
+    let tables: Vec<f64> = trans
+        .iter()
+        .flat_map(|t| {
+            (0..glen).map(move |g| phi((lo + t + 0.1 * (g as i32 + g0) as f64) / sigma_px))
+        })
+        .collect();
     // stretch j lies between transitions j-1 (outer) and j (inner); its blurred indicator is the
     // difference of their CDFs, the outside open-ended. A sample's row of the design matrix
     // depends on its table index g alone, so each g's row, and the products of its entries
-    // that the normal equations sum, are worked out once rather than at every shift (the same
-    // operations on the same numbers: the sums are what summing them afresh gives)
+    // that the normal equations sum, are worked out once rather than at every shift
     let mut rows = Vec::with_capacity(glen);
     let mut products = Vec::with_capacity(glen);
     for g in 0..glen {
@@ -394,47 +398,63 @@ pub fn measure_template(
         rows.push(row);
         products.push(pr);
     }
+    // a shift's normal matrix sums the products of rows g = 5 i + c over the samples i (c the
+    // shift's offset): rows of one residue mod 5, consecutive, so running sums along each
+    // residue give every shift's matrix as one difference instead of n sums
+    let per = glen.div_ceil(5) + 1;
+    let mut running = vec![[0.0f64; 10]; 5 * per];
+    for r in 0..5 {
+        let mut acc = [0.0f64; 10];
+        for (j, pr) in products.iter().skip(r).step_by(5).enumerate() {
+            for (a, p) in acc.iter_mut().zip(pr) {
+                *a += p;
+            }
+            running[r * per + j + 1] = acc;
+        }
+    }
     let ff: f64 = f[..n].iter().map(|v| v * v).sum();
     // indexed loops: as iterators over the rows this inner loop ran about 30% slower
     #[allow(clippy::needless_range_loop)]
-    let fit = |k: i32| -> (f64, [f64; 4]) {
-        let mut ata = [[0.0f64; 8]; 8];
-        let mut atb = [0.0f64; 8];
+    // a shift's normal equations, factored: the levels are L^-T y, and since L y = A^T f the
+    // residual sum of squares f.f - x.(A^T f) is f.f - y.y, so the levels are solved for at the
+    // best shift alone
+    let fit = |k: i32| -> (f64, Factored) {
+        let mut ata = [[0.0f64; 4]; 4];
+        let mut atb = [0.0f64; 4];
+        // s_i - delta + t_j = lo + t_j + 0.1 (5 i - k): table index 5 i + c
+        let c = (-k - g0) as usize;
         for (i, fi) in f.iter().enumerate().take(n) {
-            // s_i - delta + t_j = lo + t_j + 0.1 (5 i - k)
-            let g = (5 * i as i32 - k - g0) as usize;
-            let (row, pr) = (&rows[g], &products[g]);
-            let mut q = 0;
+            let row = &rows[5 * i + c];
             for a in 0..m {
                 atb[a] += row[a] * fi;
-                for b in a..m {
-                    ata[a][b] += pr[q];
-                    q += 1;
-                }
             }
         }
-        // the lower triangle mirrors the upper: a product is the same either way round
+        let (r, j0) = (c % 5, c / 5);
+        let (first, last) = (&running[r * per + j0], &running[r * per + j0 + n]);
+        let mut q = 0;
         for a in 0..m {
-            for b in 0..a {
-                ata[a][b] = ata[b][a];
+            for b in a..m {
+                ata[a][b] = last[q] - first[q];
+                q += 1;
             }
+            // a small ridge: a level no sample sees stays at 0 instead of making A singular
             ata[a][a] += 1e-6;
         }
-        let rhs = atb;
-        let x = solve(&mut ata, &mut atb, m);
-        // residual sum of squares from the normal equations: f.f - x.(A^T f)
-        let sse = (ff - (0..m).map(|a| x[a] * rhs[a]).sum::<f64>()).max(0.0);
-        (sse, [x[0], x[1], x[2], x[3]])
+        let factored = Factored::new(&ata, &atb, m);
+        let yy: f64 = factored.y[..m].iter().map(|v| v * v).sum();
+        ((ff - yy).max(0.0), factored)
     };
-    let mut best = (f64::INFINITY, [0.0; 4], 0i32);
+    let mut best = (f64::INFINITY, None, 0i32);
     let mut sse_at = vec![0.0; (2 * steps + 1) as usize];
     for i in -steps..=steps {
-        let (e, c) = fit(i);
+        let (e, factored) = fit(i);
         sse_at[(i + steps) as usize] = e;
         if e < best.0 {
-            best = (e, c, i);
+            best = (e, Some(factored), i);
         }
     }
+    let levels = best.1?.levels(m);
+    let best = (best.0, levels, best.2);
     // the boundary's own contrast: outside against the first stretch inside
     let inside = labels.get(1).copied().unwrap_or(0).min(3);
     if (best.1[0] - best.1[inside]).abs() < min_step as f64 {
@@ -460,38 +480,85 @@ pub fn measure_template(
     })
 }
 
-/// Solves the `m` x `m` system in place by Gaussian elimination with partial pivoting.
-fn solve(a: &mut [[f64; 8]; 8], b: &mut [f64; 8], m: usize) -> [f64; 8] {
-    for c in 0..m {
-        let p = (c..m)
-            .max_by(|&i, &j| a[i][c].abs().total_cmp(&a[j][c].abs()))
-            .unwrap_or(c);
-        a.swap(c, p);
-        b.swap(c, p);
-        let d = a[c][c];
-        if d.abs() < 1e-300 {
-            continue;
-        }
-        for r in c + 1..m {
-            let f = a[r][c] / d;
-            let (top, bottom) = a.split_at_mut(r);
-            for (x, p) in bottom[0][c..m].iter_mut().zip(&top[c][c..m]) {
-                *x -= f * p;
+/// The Cholesky factor `L` of a symmetric positive definite system of at most 4 unknowns and
+/// the forward solution `y` of `L y = b`.
+#[derive(Clone, Copy, Debug)]
+struct Factored {
+    l: [[f64; 4]; 4],
+    y: [f64; 4],
+}
+
+impl Factored {
+    /// Factors the leading `m` x `m` block of `a` (its upper triangle is read). A pivot that is
+    /// not positive (a level no sample sees, within rounding) leaves its unknown at 0.
+    fn new(a: &[[f64; 4]; 4], b: &[f64; 4], m: usize) -> Self {
+        let mut l = [[0.0f64; 4]; 4];
+        let mut y = [0.0f64; 4];
+        for i in 0..m {
+            let d = a[i][i] - (0..i).map(|k| l[i][k] * l[i][k]).sum::<f64>();
+            if d <= 1e-300 {
+                continue;
             }
-            b[r] -= f * b[c];
+            let lii = d.sqrt();
+            l[i][i] = lii;
+            for j in i + 1..m {
+                l[j][i] = (a[i][j] - (0..i).map(|k| l[j][k] * l[i][k]).sum::<f64>()) / lii;
+            }
+            y[i] = (b[i] - (0..i).map(|k| l[i][k] * y[k]).sum::<f64>()) / lii;
+        }
+        Factored { l, y }
+    }
+
+    /// The solution `x` of `L^T x = y`, the system's unknowns.
+    fn levels(&self, m: usize) -> [f64; 4] {
+        let mut x = [0.0f64; 4];
+        for i in (0..m).rev() {
+            if self.l[i][i] > 0.0 {
+                let v = self.y[i] - (i + 1..m).map(|k| self.l[k][i] * x[k]).sum::<f64>();
+                x[i] = v / self.l[i][i];
+            }
+        }
+        x
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix4, Vector4};
+    use rand::{Rng, SeedableRng};
+
+    /// The factored solve against nalgebra's Cholesky on random positive definite systems of
+    /// 1 to 4 unknowns: the same unknowns, and y.y = x.b (the residual's shortcut).
+    #[test]
+    fn the_factored_solve_is_nalgebra_s_cholesky() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        for _ in 0..500 {
+            let m = rng.random_range(1..=4);
+            let g = Matrix4::from_fn(|_, _| rng.random_range(-1.0..1.0));
+            let mut a = g * g.transpose() + Matrix4::identity() * 1e-3;
+            let mut b = Vector4::from_fn(|_, _| rng.random_range(-50.0..50.0));
+            for i in m..4 {
+                b[i] = 0.0;
+                for j in 0..4 {
+                    let v = if i == j { 1.0 } else { 0.0 };
+                    a[(i, j)] = v;
+                    a[(j, i)] = v;
+                }
+            }
+            let rows: [[f64; 4]; 4] = std::array::from_fn(|i| std::array::from_fn(|j| a[(i, j)]));
+            let f = Factored::new(&rows, &std::array::from_fn(|i| b[i]), m);
+            let x = f.levels(m);
+            let want = a.cholesky().unwrap().solve(&b);
+            for i in 0..m {
+                assert!(
+                    (x[i] - want[i]).abs() <= 1e-7 * want.amax().max(1.0),
+                    "{x:?} {want}"
+                );
+            }
+            let yy: f64 = f.y.iter().map(|v| v * v).sum();
+            let xb: f64 = (0..m).map(|i| want[i] * b[i]).sum();
+            assert!((yy - xb).abs() <= 1e-7 * xb.abs().max(1.0), "{yy} {xb}");
         }
     }
-    let mut x = [0.0; 8];
-    for c in (0..m).rev() {
-        let mut v = b[c];
-        for k in c + 1..m {
-            v -= a[c][k] * x[k];
-        }
-        x[c] = if a[c][c].abs() > 1e-300 {
-            v / a[c][c]
-        } else {
-            0.0
-        };
-    }
-    x
 }

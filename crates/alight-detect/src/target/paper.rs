@@ -139,6 +139,11 @@ impl PaperTargetDetector {
         self.area_px
     }
 
+    /// The marker's own Hu invariants, stage 5's reference.
+    pub fn reference_hu(&self) -> [f64; 7] {
+        self.reference_hu
+    }
+
     /// Runs stages 1-7 on `frame`.
     ///
     /// # Errors
