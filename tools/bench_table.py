@@ -24,8 +24,9 @@ END = "<!-- bench_table: end -->"
 KINDS = ("runway", "horizon", "target")
 
 
-def jsonl(cmd):
-    out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout
+def jsonl(cmd, env=None):
+    env = {**os.environ, **(env or {})}
+    out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True, env=env).stdout
     return [json.loads(line) for line in out.splitlines() if line.strip()]
 
 
@@ -55,7 +56,11 @@ def machine():
             f"commit {commit or 'unknown'}")
 
 
-def measure(alight, sizes, count, repeat, jobs, with_opencv, tmp):
+# OpenCV picks its SIMD paths at run time; this keeps it to SSE, as an x86-64-v2 build of alight
+OPENCV_WITHOUT_AVX = {"OPENCV_CPU_DISABLE": "AVX512-SKX,AVX512-CLX,AVX_VNNI,AVX2,AVX,FMA3,FP16"}
+
+
+def measure(alight, sizes, count, repeat, jobs, with_opencv, tmp, opencv_env=None):
     """alight's rows and (optionally) OpenCV's on the same frames, keyed by (name, size, threads)."""
     ours, theirs = {}, {}
     for size in sizes:
@@ -73,7 +78,7 @@ def measure(alight, sizes, count, repeat, jobs, with_opencv, tmp):
                 cmd = [sys.executable, str(pathlib.Path(__file__).with_name("opencv_bench.py")),
                        "--frames", str(frames / kind), "--kind", kind, "--json",
                        "--repeat", str(repeat)]
-                for r in jsonl(cmd):
+                for r in jsonl(cmd, opencv_env):
                     theirs[(r["name"], tuple(r["size"]), 1)] = r
     return ours, theirs
 
@@ -82,13 +87,13 @@ def ms(x):
     return f"{x:.3f}" if x < 1 else f"{x:.2f}" if x < 100 else f"{x:.0f}"
 
 
-def table(ours, theirs, v2):
+def table(ours, theirs, v2, v2_cv):
     lines = []
     head = "| row | size | alight median ms | p95 ms | found | OpenCV median ms | alight / OpenCV |"
     rule = "| --- | --- | ---: | ---: | ---: | ---: | ---: |"
     if v2 is not None:
-        head += " x86-64-v2 median ms | x86-64-v2 / OpenCV |"
-        rule += " ---: | ---: |"
+        head += " x86-64-v2 median ms | OpenCV without AVX | x86-64-v2 / OpenCV without AVX |"
+        rule += " ---: | ---: | ---: |"
     lines += [head, rule]
     single = sorted((k for k in ours if k[2] == 1), key=lambda k: (k[1][0] * k[1][1], k[0]))
     for key in single:
@@ -98,8 +103,9 @@ def table(ours, theirs, v2):
         row = (f"| `{key[0]}` | {key[1][0]}x{key[1][1]} | {ms(r['median_ms'])} | {ms(r['p95_ms'])} "
                f"| {r['found']}/{r['frames']} | {ms(cv['median_ms']) if cv else ''} | {ratio(r)} |")
         if v2 is not None:
-            o = v2.get(key)
-            row += f" {ms(o['median_ms']) if o else ''} | {ratio(o)} |"
+            o, c = v2.get(key), v2_cv.get(key)
+            both = f"{o['median_ms'] / c['median_ms']:.2f}" if o and c else ""
+            row += f" {ms(o['median_ms']) if o else ''} | {ms(c['median_ms']) if c else ''} | {both} |"
         lines.append(row)
     batch = sorted(k for k in ours if k[2] > 1)
     if batch:
@@ -124,9 +130,10 @@ def main():
     count, repeat = (2, 1) if args.quick else (8, 5)
     with tempfile.TemporaryDirectory() as tmp:
         ours, theirs = measure(args.alight, sizes, count, repeat, 2, True, tmp)
-        v2 = None
+        v2 = v2_cv = None
         if args.alight_v2:
-            v2, _ = measure(args.alight_v2, sizes, count, repeat, None, False, tmp + "/v2")
+            v2, v2_cv = measure(args.alight_v2, sizes, count, repeat, None, True, tmp + "/v2",
+                                OPENCV_WITHOUT_AVX)
     rerun = "tools/bench_table.py --alight target/release/alight"
     if args.alight_v2:
         rerun += " --alight-v2 ALIGHT_V2"
@@ -142,7 +149,7 @@ def main():
         f"`cv2.setNumThreads(1)`; its chains stop at their Hough peaks. Found: the frames where "
         f"the detector found what it looks for. Below 1 in the ratio, alight is faster.",
         "",
-        *table(ours, theirs, v2),
+        *table(ours, theirs, v2, v2_cv),
         END,
     ]
     out = pathlib.Path(args.out)

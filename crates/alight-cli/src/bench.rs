@@ -158,23 +158,30 @@ pub fn run(a: &BenchArgs) -> Result<()> {
     if let Some(dir) = &a.save_frames {
         save_frames(&sets, dir)?;
     }
+    let wanted = |name: &str| a.only.is_empty() || a.only.iter().any(|p| name.starts_with(p));
+    // the kernels on the user's frames, or on the one set rendered for them; their inputs
+    // (the Otsu mask, the Canny edges) made only when a kernel row is wanted
+    let kernels_on = |set: &FrameSet| match set.kind {
+        None | Some(Kind::Synthetic) => true,
+        Some(k) => a.render == Some(k) || (a.render.is_none() && k == Kind::Runway),
+    };
+    let any_kernel = suite::kernels()
+        .iter()
+        .any(|k| wanted(&format!("kernel.{}", k.name)));
     let inputs: Vec<Vec<Inputs>> = sets
         .iter()
-        .map(|s| s.frames.iter().map(|f| Inputs::of(f.clone())).collect())
+        .map(|s| match any_kernel && kernels_on(s) {
+            true => s.frames.iter().map(|f| Inputs::of(f.clone())).collect(),
+            false => Ok(Vec::new()),
+        })
         .collect::<Result<_, _>>()?;
     let mut rows = Vec::new();
     for (set, inputs) in sets.iter().zip(&inputs) {
-        // the kernels on the user's frames, or on the one set rendered for them
-        let kernels = match set.kind {
-            None | Some(Kind::Synthetic) => true,
-            Some(k) => a.render == Some(k) || (a.render.is_none() && k == Kind::Runway),
-        };
-        if kernels {
+        if !inputs.is_empty() {
             rows.extend(kernel_rows(set, inputs));
         }
         rows.extend(detector_rows(set));
     }
-    let wanted = |name: &str| a.only.is_empty() || a.only.iter().any(|p| name.starts_with(p));
     rows.retain(|r| wanted(&r.name));
     if a.frames.is_some() && wanted("horizon.prior") {
         eprintln!("alight: horizon.prior needs the attitude sensor's horizon, which image files do not carry: not timed");

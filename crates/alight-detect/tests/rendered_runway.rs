@@ -387,3 +387,34 @@ fn a_runway_whose_threshold_is_below_the_frame_gives_heading_height_and_lateral_
     assert!(m[1] <= 2.0, "height median {}%", m[1]);
     assert!(m[2] <= 1.0, "lateral median {} m", m[2]);
 }
+
+/// Scoring a vanishing point's line pairs roughly first and only the best six in full changes
+/// no detection: over approaches (and frames without a runway) the runway and its corners are
+/// those of scoring every pair in full.
+#[test]
+fn the_rough_pair_score_keeps_the_detections_of_the_full_one() {
+    let cam = camera();
+    let o = RunwayOptions {
+        no_runway_fraction: 0.2,
+        ..RunwayOptions::default()
+    };
+    let mut every = RunwayParams::default();
+    every.search.full_per_vp = usize::MAX;
+    let mut rough = RunwayDetector::new(RunwayParams::default(), cam);
+    let mut full = RunwayDetector::new(every, cam);
+    let mut found = 0;
+    for i in 0..16 {
+        let mut rng = frame_rng(4242, i);
+        let (scene, _) = runway_scene(&cam, &o, &mut rng, "f");
+        let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
+        let (a, b) = (rough.detect(&img).unwrap(), full.detect(&img).unwrap());
+        assert_eq!(a.is_some(), b.is_some(), "frame {i}");
+        if let (Some(a), Some(b)) = (a, b) {
+            found += 1;
+            for (p, q) in a.corners_px.iter().zip(&b.corners_px) {
+                assert!((p.1 - q.1).norm() < 1e-6, "frame {i}: {:?} {:?}", p.1, q.1);
+            }
+        }
+    }
+    assert!(found >= 10, "{found} of 16 found");
+}

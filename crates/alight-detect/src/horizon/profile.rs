@@ -15,15 +15,23 @@ where
     if !(u >= 0.0 && v >= 0.0 && u <= w - 1.0 && v <= h - 1.0) {
         return None;
     }
-    let (x0, y0) = (u.floor() as u32, v.floor() as u32);
-    let (x1, y1) = (
-        (x0 + 1).min(img.width() - 1),
-        (y0 + 1).min(img.height() - 1),
-    );
+    // u, v >= 0: truncation is the floor; the next column and row are the last ones again at
+    // the far border, where the weight on them is 0
+    let (x0, y0) = (u as u32 as usize, v as u32 as usize);
+    let width = img.width() as usize;
+    let dx = usize::from(x0 + 1 < width);
+    let dy = if y0 + 1 < img.height() as usize {
+        width
+    } else {
+        0
+    };
     let (fx, fy) = ((u - x0 as f64) as f32, (v - y0 as f64) as f32);
-    let p = |x, y| -> f32 { img.get_pixel(x, y)[0].into() };
-    let top = p(x0, y0) + (p(x1, y0) - p(x0, y0)) * fx;
-    let bottom = p(x0, y1) + (p(x1, y1) - p(x0, y1)) * fx;
+    let raw = img.as_raw();
+    let i = y0 * width + x0;
+    let (p00, p10): (f32, f32) = (raw[i].into(), raw[i + dx].into());
+    let (p01, p11): (f32, f32) = (raw[i + dy].into(), raw[i + dy + dx].into());
+    let top = p00 + (p10 - p00) * fx;
+    let bottom = p01 + (p11 - p01) * fx;
     Some(top + (bottom - top) * fy)
 }
 
@@ -413,6 +421,31 @@ mod tests {
                 (acc / wsum) as f32
             })
             .collect()
+    }
+
+    /// On a planar ramp the bilinear sample is the plane itself, up to the far border (whose
+    /// next column and row weigh nothing); outside the image there is none.
+    #[test]
+    fn bilinear_reproduces_a_plane_to_the_border_and_none_outside() {
+        let (w, h) = (7u32, 5u32);
+        let plane = |u: f64, v: f64| 3.0 * u + 11.0 * v + 2.0;
+        let img = GrayImage::from_fn(w, h, |x, y| image::Luma([plane(x as f64, y as f64) as u8]));
+        for k in 0..=60 {
+            for j in 0..=40 {
+                let (u, v) = (k as f64 * 0.1, j as f64 * 0.1);
+                let got = bilinear(&img, u, v).unwrap() as f64;
+                assert!((got - plane(u, v)).abs() < 1e-4, "({u}, {v}): {got}");
+            }
+        }
+        for (u, v) in [
+            (-0.01, 1.0),
+            (6.01, 1.0),
+            (1.0, -0.5),
+            (1.0, 4.2),
+            (f64::NAN, 1.0),
+        ] {
+            assert_eq!(bilinear(&img, u, v), None, "({u}, {v})");
+        }
     }
 
     #[test]

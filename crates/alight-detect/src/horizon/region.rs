@@ -174,6 +174,8 @@ pub struct RegionDetector {
     sw: usize,
     sh: usize,
     bins: Vec<[f64; 6]>,
+    /// `i cos(theta)` of each coarse column at the current angle.
+    column_offsets: Vec<f64>,
     profile: Vec<f32>,
     /// Lowest and highest `v` the last [`RegionDetector::refine`] sampled at, pixels.
     read: Option<(f64, f64)>,
@@ -200,6 +202,7 @@ impl RegionDetector {
             sw,
             sh,
             bins: Vec::new(),
+            column_offsets: Vec::new(),
             profile: Vec::new(),
             read: None,
             locator: Locator::Step,
@@ -571,7 +574,8 @@ impl RegionDetector {
                 self.grad[j * sw + i] = gx.abs() + gy.abs();
             }
         }
-        // 2. every angle, every split
+        // 2. every angle, every split: each pixel's moments (1, x, g, x^2, g^2, x g: x its
+        // level, g its gradient) into the bin of its distance along the angle's normal
         let diag = ((sw * sw + sh * sh) as f64).sqrt().ceil() as usize;
         let nb = 2 * diag + 2;
         let total = (sw * sh) as f64;
@@ -583,11 +587,15 @@ impl RegionDetector {
             let (c, s) = (theta.cos(), theta.sin());
             self.bins.clear();
             self.bins.resize(nb, [0.0; 6]);
-            for j in 0..sh {
-                for i in 0..sw {
-                    let d = i as f64 * c + j as f64 * s;
-                    let b = (d + diag as f64).floor() as usize;
-                    let (x, g) = (self.small[j * sw + i] as f64, self.grad[j * sw + i] as f64);
+            self.column_offsets.clear();
+            self.column_offsets.extend((0..sw).map(|i| i as f64 * c));
+            let rows = self.small.chunks_exact(sw).zip(self.grad.chunks_exact(sw));
+            for (j, (xs, gs)) in rows.enumerate() {
+                let sj = j as f64 * s;
+                for ((&x, &g), ci) in xs.iter().zip(gs).zip(&self.column_offsets) {
+                    // the distance plus `diag` is not negative: truncation is the floor
+                    let b = (ci + sj + diag as f64) as u32 as usize;
+                    let (x, g) = (x as f64, g as f64);
                     let e = &mut self.bins[b];
                     e[0] += 1.0;
                     e[1] += x;

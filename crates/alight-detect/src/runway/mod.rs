@@ -391,6 +391,11 @@ impl RunwayDetector {
             .first()
             .map_or(0.0, |s| s.score * self.p.min_strip_share);
         for (i, s) in strips.iter().take_while(|s| s.score >= floor).enumerate() {
+            // a confidence is at most 1, so a strip scoring no more than the best rank so far
+            // cannot outrank it, nor can any after it (they come best first)
+            if best.as_ref().is_some_and(|(b, _)| s.score <= *b) {
+                break;
+            }
             let untied = i < self.p.untied_strips;
             if let Some(r) = self.refine_strip(frame, s, hz, untied) {
                 if r.confidence < min_conf {
@@ -808,6 +813,7 @@ impl RunwayDetector {
         let dark = self.darkness(frame, &pose);
         let dark_term = ((dark - 3.0) / 10.0).clamp(0.0, 1.0) as f64;
         let inlier_term = fit.inliers as f64 / fit.points.max(1) as f64;
+        // each term is in [0, 1], so the confidence is too (detect_below's early end needs it)
         let confidence = (coverage.min(1.0) * rms_term * dark_term * inlier_term).sqrt();
         let edge_points = measured.iter().map(|(b, p, _)| (*b, p.clone())).collect();
         let document_state = match (&horizon, &vanishing_point) {

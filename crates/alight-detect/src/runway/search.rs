@@ -38,6 +38,9 @@ pub struct SearchParams {
     pub strips: usize,
     /// Least darkness of a strip's inside against its sides, gray levels.
     pub min_contrast: f32,
+    /// A vanishing point's line pairs scored in full, best first by a rough score (a few
+    /// samples a row); `usize::MAX` scores every pair in full.
+    pub full_per_vp: usize,
 }
 
 impl Default for SearchParams {
@@ -55,9 +58,17 @@ impl Default for SearchParams {
             pencil_tolerance_deg: 4.0,
             strips: 8,
             min_contrast: 5.0,
+            // at most two strips of one vanishing point go on, so six is margin enough
+            full_per_vp: 6,
         }
     }
 }
+
+/// Samples of a strip row's inside and sides in the full score, at most (about one a pixel).
+const FULL_SAMPLES: usize = 64;
+/// The same in the rough score that ranks a vanishing point's pairs first
+/// ([`SearchParams::full_per_vp`]).
+const ROUGH_SAMPLES: usize = 8;
 
 /// A runway hypothesis: a vanishing point, two lines through it and the threshold depth.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -283,22 +294,26 @@ impl StripSearch {
         let lp = peaks(&left, 8, 2);
         let rp = peaks(&right, 8, 2);
         let q_of = |i: usize| (i as f64 + 0.5) * QBIN - QMAX;
-        let mut out = Vec::new();
-        for &i in &lp {
-            for &j in &rp {
-                let (ql, qr) = (q_of(i), q_of(j));
-                if qr - ql < 1.0 {
-                    continue;
-                }
-                if let Some(s) = self.score_strip(frame, hz, vp, ql, qr) {
-                    out.push(s);
-                }
-            }
-        }
-        out
+        // every pair scored with a few samples a row first, the best of them again in full
+        let mut rough: Vec<(f64, f64, f64)> = lp
+            .iter()
+            .flat_map(|&i| rp.iter().map(move |&j| (q_of(i), q_of(j))))
+            .filter(|(ql, qr)| qr - ql >= 1.0)
+            .filter_map(|(ql, qr)| {
+                let s = self.score_strip(frame, hz, vp, ql, qr, ROUGH_SAMPLES)?;
+                Some((s.score, ql, qr))
+            })
+            .collect();
+        rough.sort_by(|a, b| b.0.total_cmp(&a.0));
+        rough
+            .iter()
+            .take(self.p.full_per_vp)
+            .filter_map(|&(_, ql, qr)| self.score_strip(frame, hz, vp, ql, qr, FULL_SAMPLES))
+            .collect()
     }
 
-    /// Darkness and edge support of the strip between slopes `ql < qr` below `vp`.
+    /// Darkness and edge support of the strip between slopes `ql < qr` below `vp`, each row's
+    /// inside and sides the means of up to `samples` samples.
     fn score_strip(
         &self,
         frame: &GrayImage,
@@ -306,6 +321,7 @@ impl StripSearch {
         vp: &Point2<f64>,
         ql: f64,
         qr: f64,
+        samples: usize,
     ) -> Option<Strip> {
         let (w, h) = frame.dimensions();
         let at = |y: f64, q: f64| vp + hz.down * y + hz.along * (q * y / 100.0);
@@ -314,7 +330,7 @@ impl StripSearch {
         };
         let mean = |y: f64, qa: f64, qb: f64| -> Option<f32> {
             let (a, b) = (at(y, qa), at(y, qb));
-            let n = ((b - a).norm().ceil() as usize).clamp(2, 64);
+            let n = ((b - a).norm().ceil() as usize).clamp(2, samples);
             let mut sum = 0.0;
             for k in 0..n {
                 let p = a + (b - a) * ((k as f64 + 0.5) / n as f64);
