@@ -201,6 +201,13 @@ pub fn run(a: &BenchArgs) -> Result<()> {
         );
     }
     for row in &rows {
+        if row.sequence && row.set.frames.len() < 2 {
+            eprintln!(
+                "alight: {} tracks a sequence: it needs two frames or more",
+                row.name
+            );
+            continue;
+        }
         let f = one.install(|| single(row, a.repeat))?;
         print_row(&f, a.json)?;
         if let (Some(pool), false) = (&many, row.sequence) {
@@ -243,16 +250,13 @@ fn median_p95(samples: &mut [Duration]) -> (f64, f64) {
 fn single(row: &Row<'_>, repeat: u32) -> Result<Figures> {
     let n = row.set.frames.len();
     let first = usize::from(row.sequence);
-    if n <= first {
-        bail!("{}: a sequence row needs at least two frames", row.name);
-    }
     let mut samples = Vec::with_capacity(repeat as usize * n);
     let mut found = 0;
     for pass in 0..=repeat {
         let mut work = (row.make)()?;
         for i in 0..n {
             let t = Instant::now();
-            let hit = work(i)?;
+            let hit = work(i).with_context(|| format!("{}: frame {i}", row.name))?;
             let dt = t.elapsed();
             if i >= first && pass > 0 {
                 samples.push(dt);
@@ -284,7 +288,7 @@ fn batch(row: &Row<'_>, pool: &rayon::ThreadPool, repeat: u32) -> Result<Figures
                 .map_init(
                     || (row.make)(),
                     |work, i| match work {
-                        Ok(w) => w(i),
+                        Ok(w) => w(i).with_context(|| format!("{}: frame {i}", row.name)),
                         Err(e) => Err(anyhow!("{e:#}")),
                     },
                 )
