@@ -10,7 +10,8 @@
 //!    points at it vote for their line's slope, again by polarity.
 //! 3. Each pair of a left-type and a right-type line is a strip; it is scored along its depth by
 //!    how much darker its inside is than the ground beside it and by the edge support along both
-//!    lines. The strip's near end (the threshold) is where both stop.
+//!    lines (every pair roughly first, a few samples a row, the best of each vanishing point in
+//!    full). The strip's near end (the threshold) is where both stop.
 //!
 //! The best few strips go on to the pose refinement, which decides.
 
