@@ -7,6 +7,7 @@
 //! first (which gives them their first fix). The clock is read here, at the program's edge.
 
 use crate::camera_file;
+use crate::runway::{RunwayDetectors, RunwayMethod};
 use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
 use alight_detect::horizon::prior::{PriorDetector, PriorParams};
 use alight_detect::horizon::region::{RegionDetector, RegionParams};
@@ -114,6 +115,8 @@ struct FrameSet {
     kind: Option<Kind>,
     camera: Camera,
     frames: Vec<GrayImage>,
+    /// The frames' colour pixels, when every one has them (image files in colour).
+    colour: Option<Vec<image::RgbImage>>,
     priors: Option<Priors>,
 }
 
@@ -414,6 +417,16 @@ fn detector_rows(set: &FrameSet) -> Vec<Row<'_>> {
         let p = PaperParams::default;
         let paper = move |c: &Camera| Ok(PaperDetector::new(p(), c.width, c.height));
         r.add("runway.paper", each, paper, |d, _, f| some(d.detect(f)));
+        if let Some(colour) = &set.colour {
+            // what `alight runway` runs on colour frames: the paved strip by its chroma, the
+            // full pose below it where its near end is in view
+            let model = RunwayParams::default().model;
+            let cli = move |_: &Camera| Ok(RunwayDetectors::new(RunwayMethod::Default, model));
+            let detect = move |d: &mut RunwayDetectors, i: usize, f: &GrayImage| {
+                Ok(d.run(f, Some(&colour[i]), &set.camera, false)?.is_some())
+            };
+            r.add("runway.colour", each, cli, detect);
+        }
     }
     if kinds(Kind::Target) {
         let default = |c: &Camera| Ok(TargetDetector::new(c, TargetParams::default())?);
@@ -504,6 +517,7 @@ fn render(kind: Kind, size: Option<(u32, u32)>, count: u32, seed: u64) -> Result
         kind: Some(kind),
         camera,
         frames,
+        colour: None,
         priors,
     })
 }
@@ -526,33 +540,33 @@ fn user_frames(dir: &Path, camera: &Option<PathBuf>) -> Result<FrameSet> {
             dir.display()
         );
     };
-    let read = |p: &Path| -> Result<GrayImage> {
-        Ok(alight_image::io::read_frame(p)
-            .with_context(|| format!("{}", p.display()))?
-            .0)
-    };
-    let (w, h) = read(first)?.dimensions();
-    let frames = paths
+    let read =
+        |p: &Path| alight_image::io::read_frame(p).with_context(|| format!("{}", p.display()));
+    let (w, h) = read(first)?.0.dimensions();
+    let (frames, colour): (Vec<GrayImage>, Vec<Option<image::RgbImage>>) = paths
         .iter()
         .map(|p| {
             let f = read(p)?;
-            if f.dimensions() != (w, h) {
+            if f.0.dimensions() != (w, h) {
                 bail!(
                     "{}: {}x{}, but the first frame is {w}x{h}",
                     p.display(),
-                    f.width(),
-                    f.height()
+                    f.0.width(),
+                    f.0.height()
                 );
             }
             Ok(f)
         })
-        .collect::<Result<_>>()?;
+        .collect::<Result<Vec<_>>>()?
+        .into_iter()
+        .unzip();
     let file = camera_file::read_opt(camera)?;
     let camera = camera_file::camera_for(&file, w, h, &mut false)?;
     Ok(FrameSet {
         kind: None,
         camera,
         frames,
+        colour: colour.into_iter().collect(),
         priors: None,
     })
 }

@@ -3,6 +3,16 @@
 mod common;
 
 use common::{alight, assert_fails_naming, broken_png, json_lines, run_ok, tmp};
+use std::ffi::OsStr;
+use std::path::Path;
+
+/// The rows of `alight bench --repeat 1 --json --only ROW --frames DIR ARGS...`.
+fn bench_on(dir: &Path, row: &str, args: &[&OsStr]) -> Vec<serde_json::Value> {
+    let only = [
+        "bench", "--repeat", "1", "--json", "--only", row, "--frames",
+    ];
+    json_lines(alight().args(only).arg(dir).args(args))
+}
 
 /// The rows of a rendered kind: every kernel and the kind's detectors, one thread and (with
 /// `--jobs`) a batch; the figures are ordered; and what the detector found on the rendered
@@ -84,22 +94,32 @@ fn bench_rows_run_the_detectors_the_subcommands_run() {
     );
     let by_cli = out.iter().filter(|r| r["found"] == true).count() as u64;
     assert_eq!(found(&rows), by_cli);
-    let again = json_lines(
-        alight()
-            .args([
-                "bench",
-                "--repeat",
-                "1",
-                "--json",
-                "--only",
-                "runway.acquire",
-                "--frames",
-            ])
-            .arg(&frames)
-            .arg("--camera")
-            .arg(&cam),
+    let again = bench_on(
+        &frames,
+        "runway.acquire",
+        &["--camera".as_ref(), cam.as_os_str()],
     );
     assert_eq!(found(&again), by_cli);
+}
+
+/// On colour image files the bench also times what `alight runway` runs on them (the paved strip
+/// by its chroma) and finds what it finds.
+#[test]
+fn on_colour_frames_the_runway_subcommand_s_own_path_is_timed() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../fixtures/real/horizon-uav-runways");
+    let rows = bench_on(&dir, "runway.colour", &[]);
+    assert_eq!(rows.len(), 1, "{rows:?}");
+    let mut jpgs: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|e| e == "jpg"))
+        .collect();
+    jpgs.sort();
+    assert_eq!(rows[0]["frames"], jpgs.len());
+    let out = json_lines(alight().args(["runway", "--json"]).args(&jpgs));
+    let by_cli = out.iter().filter(|r| r["found"] == true).count();
+    assert!(by_cli >= 4, "{by_cli} found by alight runway");
+    assert_eq!(rows[0]["found"], by_cli);
 }
 
 #[test]
