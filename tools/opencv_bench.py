@@ -66,12 +66,15 @@ def kernel_ops(src):
     c5 = cv2.getStructuringElement(cv2.MORPH_CROSS, (5, 5))
     line_k = np.array([[-1, 2, -1]] * 3, np.float32)
     g11 = cv2.getGaussianKernel(11, 1.5)
+    # the derivative of that Gaussian (radius ceil(3 sigma) = 5, as alight's), for the v pass
+    x = np.arange(-5, 6, dtype=np.float64).reshape(-1, 1)
+    dg11 = -x / 1.5**2 * g11
     return {
         "adaptive_mean11": lambda: cv2.adaptiveThreshold(src, 255, cv2.ADAPTIVE_THRESH_MEAN_C, cv2.THRESH_BINARY, 11, 5),
         "canny": lambda: cv2.Canny(src, 50, 150),
         "components8": lambda: cv2.connectedComponentsWithStats(binary, connectivity=8),
         "dilate_rect3": lambda: cv2.dilate(src, k3),
-        "dog_v_s1.5": lambda: cv2.sepFilter2D(src, cv2.CV_32F, g11, g11),
+        "dog_v_s1.5": lambda: cv2.sepFilter2D(src, cv2.CV_32F, g11, dg11),
         "erode_cross5": lambda: cv2.erode(src, c5),
         "gaussian_s1.5": lambda: cv2.GaussianBlur(src, (11, 11), 1.5),
         "hough_probabilistic": lambda: cv2.HoughLinesP(edges, 1, np.pi / 180, 50, minLineLength=30, maxLineGap=5),

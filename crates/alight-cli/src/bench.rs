@@ -66,7 +66,7 @@ pub struct BenchArgs {
     only: Vec<String>,
     /// Camera file for --frames (TOML, or OpenCV/ROS YAML); without one, a 60 deg horizontal
     /// field of view.
-    #[arg(long)]
+    #[arg(long, requires = "frames", conflicts_with = "render")]
     camera: Option<PathBuf>,
     /// Write the rendered frames as PNG under DIR/<kind>/ (so that `tools/opencv_bench.py
     /// --frames` times OpenCV on the same frames), each kind with its `camera.toml`, and the
@@ -148,6 +148,28 @@ struct Figures {
     frames: usize,
     threads: usize,
     found: usize,
+}
+
+impl Figures {
+    /// A row's figures from its samples (each the time of one frame).
+    fn of(
+        row: &Row<'_>,
+        samples: &mut [Duration],
+        frames: usize,
+        threads: usize,
+        found: usize,
+    ) -> Self {
+        let (median_ms, p95_ms) = median_p95(samples);
+        Figures {
+            name: row.name.clone(),
+            size: row.set.size().into(),
+            median_ms,
+            p95_ms,
+            frames,
+            threads,
+            found,
+        }
+    }
 }
 
 pub fn run(a: &BenchArgs) -> Result<()> {
@@ -267,16 +289,7 @@ fn single(row: &Row<'_>, repeat: u32) -> Result<Figures> {
             }
         }
     }
-    let (median_ms, p95_ms) = median_p95(&mut samples);
-    Ok(Figures {
-        name: row.name.clone(),
-        size: row.set.size().into(),
-        median_ms,
-        p95_ms,
-        frames: n - first,
-        threads: 1,
-        found,
-    })
+    Ok(Figures::of(row, &mut samples, n - first, 1, found))
 }
 
 /// The row as a batch over its frames on `pool`: each pass's wall time over its frames is one
@@ -307,16 +320,8 @@ fn batch(row: &Row<'_>, pool: &rayon::ThreadPool, repeat: u32) -> Result<Figures
         samples.push(dt);
         found = hits;
     }
-    let (median_ms, p95_ms) = median_p95(&mut samples);
-    Ok(Figures {
-        name: row.name.clone(),
-        size: row.set.size().into(),
-        median_ms,
-        p95_ms,
-        frames: n,
-        threads: pool.current_num_threads(),
-        found,
-    })
+    let threads = pool.current_num_threads();
+    Ok(Figures::of(row, &mut samples, n, threads, found))
 }
 
 fn kernel_rows<'a>(set: &'a FrameSet, inputs: &'a [Inputs]) -> Vec<Row<'a>> {
@@ -534,19 +539,20 @@ fn user_frames(dir: &Path, camera: &Option<PathBuf>) -> Result<FrameSet> {
         })
         .collect();
     paths.sort();
-    let Some(first) = paths.first() else {
+    if paths.is_empty() {
         bail!(
             "{}: no image files (png, jpg, pgm, bmp, tif)",
             dir.display()
         );
-    };
+    }
     let read =
         |p: &Path| alight_image::io::read_frame(p).with_context(|| format!("{}", p.display()));
-    let (w, h) = read(first)?.0.dimensions();
-    let (frames, colour): (Vec<GrayImage>, Vec<Option<image::RgbImage>>) = paths
-        .iter()
-        .map(|p| {
-            let f = read(p)?;
+    let read_all = paths.iter().map(|p| Ok((p, read(p)?)));
+    let read_all: Vec<_> = read_all.collect::<Result<_>>()?;
+    let (w, h) = read_all[0].1 .0.dimensions();
+    let (frames, colour): (Vec<GrayImage>, Vec<Option<image::RgbImage>>) = read_all
+        .into_iter()
+        .map(|(p, f)| {
             if f.0.dimensions() != (w, h) {
                 bail!(
                     "{}: {}x{}, but the first frame is {w}x{h}",

@@ -372,8 +372,13 @@ pub fn measure_template(
     // difference of their CDFs, the outside open-ended. A sample's row of the design matrix
     // depends on its table index g alone, so each g's row, and the products of its entries
     // that the normal equations sum, are worked out once rather than at every shift
+    // A shift's normal matrix sums those products over rows g = 5 i + c of the samples i (c the
+    // shift's offset): rows of one residue mod 5, consecutive, so running sums along each
+    // residue (`running[r * per + j]`: rows r, r + 5, ... before the j-th) give every shift's
+    // matrix as one difference instead of n sums.
+    let per = glen.div_ceil(5) + 1;
+    let mut running = vec![[0.0f64; 10]; 5 * per];
     let mut rows = Vec::with_capacity(glen);
-    let mut products = Vec::with_capacity(glen);
     for g in 0..glen {
         let cdf = |j: usize| tables[j * glen + g];
         let mut row = [0.0f64; 4];
@@ -387,30 +392,17 @@ pub fn measure_template(
             };
             row[l.min(3)] += ind;
         }
-        let mut pr = [0.0f64; 10];
+        let at = (g % 5) * per + g / 5;
+        let mut acc = running[at];
         let mut q = 0;
         for a in 0..m {
             for b in a..m {
-                pr[q] = row[a] * row[b];
+                acc[q] += row[a] * row[b];
                 q += 1;
             }
         }
+        running[at + 1] = acc;
         rows.push(row);
-        products.push(pr);
-    }
-    // a shift's normal matrix sums the products of rows g = 5 i + c over the samples i (c the
-    // shift's offset): rows of one residue mod 5, consecutive, so running sums along each
-    // residue give every shift's matrix as one difference instead of n sums
-    let per = glen.div_ceil(5) + 1;
-    let mut running = vec![[0.0f64; 10]; 5 * per];
-    for r in 0..5 {
-        let mut acc = [0.0f64; 10];
-        for (j, pr) in products.iter().skip(r).step_by(5).enumerate() {
-            for (a, p) in acc.iter_mut().zip(pr) {
-                *a += p;
-            }
-            running[r * per + j + 1] = acc;
-        }
     }
     let ff: f64 = f[..n].iter().map(|v| v * v).sum();
     // indexed loops: as iterators over the rows this inner loop ran about 30% slower
