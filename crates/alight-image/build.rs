@@ -8,6 +8,9 @@
 //! comparators that cannot reach the median wire are dropped, and those of which only the min or
 //! the max is needed are marked so. Wire `c * k + r` is rank `r` of window column `c`.
 
+#[path = "src/median_inputs.rs"]
+mod median_inputs;
+
 use std::fmt::Write;
 
 fn batcher(n: usize) -> Vec<(usize, usize)> {
@@ -40,18 +43,9 @@ fn batcher(n: usize) -> Vec<(usize, usize)> {
 fn prune_sorted_columns(net: &[(usize, usize)], k: usize) -> Vec<(usize, usize)> {
     let n = k * k;
     let mut swaps = vec![false; net.len()];
-    let combos = (k + 1).pow(k as u32);
     let mut wires = vec![0u8; n];
-    for code in 0..combos {
-        let mut c = code;
-        for col in 0..k {
-            let ones = c % (k + 1);
-            c /= k + 1;
-            for r in 0..k {
-                // sorted ascending down the column: zeros first
-                wires[col * k + r] = (r >= k - ones) as u8;
-            }
-        }
+    for code in 0..median_inputs::count(k) {
+        median_inputs::fill(k, code, &mut wires);
         for (i, &(a, b)) in net.iter().enumerate() {
             if wires[a] > wires[b] {
                 wires.swap(a, b);

@@ -7,7 +7,7 @@
 //! first (which gives them their first fix). The clock is read here, at the program's edge.
 
 use crate::camera_file;
-use crate::runway::{RunwayDetectors, RunwayMethod};
+use crate::detectors::runway::{RunwayDetectors, RunwayMethod};
 use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
 use alight_detect::horizon::prior::{PriorDetector, PriorParams};
 use alight_detect::horizon::region::{RegionDetector, RegionParams};
@@ -68,7 +68,7 @@ pub struct BenchArgs {
     /// field of view.
     #[arg(long, requires = "frames", conflicts_with = "render")]
     camera: Option<PathBuf>,
-    /// Write the rendered frames as PNG under DIR/<kind>/ (so that `tools/opencv_bench.py
+    /// Write the rendered frames as PNG under `DIR/<kind>/` (so that `tools/opencv_bench.py
     /// --frames` times OpenCV on the same frames), each kind with its `camera.toml`, and the
     /// target frames with a `settings.json` of the area range and the marker's Hu invariants.
     #[arg(long, value_name = "DIR")]
@@ -399,7 +399,7 @@ fn detector_rows(set: &FrameSet) -> Vec<Row<'_>> {
             let prior = |c: &Camera| {
                 let mut d = PriorDetector::new(PriorParams::default());
                 if let Some(e) = priors.error_rad {
-                    let margin = crate::horizon::PRIOR_MARGIN_PX;
+                    let margin = crate::detectors::horizon::PRIOR_MARGIN_PX;
                     d.set_band_px(PriorParams::band_for_error(c, e, margin));
                 }
                 Ok(d)

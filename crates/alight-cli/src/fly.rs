@@ -8,6 +8,8 @@
 //! Nothing is sent on stale data: a frame's message needs the autopilot's state at its capture
 //! time (PX4), and a stalled video sends nothing.
 
+use crate::autopilot_arg::AutopilotArg;
+use crate::clock::now_us;
 use crate::marker_file::{altitude_of, marker_of};
 use alight_control::cascade::{Autopilot as Cascade, Command, Gains, Guidance};
 use alight_control::Controls;
@@ -46,24 +48,6 @@ pub enum FlyMode {
     /// A fixed wing on a runway: the runway-relative estimate, and with `--control` the attitude
     /// to fly (SET_ATTITUDE_TARGET), with `--runway-threshold` the position (ODOMETRY).
     FixedWing,
-}
-
-/// The autopilot on the other end of the link.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum AutopilotArg {
-    /// PX4: LANDING_TARGET in MAV_FRAME_LOCAL_NED.
-    Px4,
-    /// ArduPilot: LANDING_TARGET in MAV_FRAME_BODY_FRD.
-    Ardupilot,
-}
-
-impl From<AutopilotArg> for Autopilot {
-    fn from(a: AutopilotArg) -> Autopilot {
-        match a {
-            AutopilotArg::Px4 => Autopilot::Px4,
-            AutopilotArg::Ardupilot => Autopilot::Ardupilot,
-        }
-    }
 }
 
 #[derive(Args, Debug)]
@@ -148,14 +132,7 @@ pub struct FlyArgs {
     #[arg(long, default_value_t = 1)]
     system_id: u8,
     #[command(flatten)]
-    station: crate::gcs::StationArgs,
-}
-
-/// Our monotonic clock, microseconds: CLOCK_MONOTONIC, the clock other processes on this
-/// machine (pymavlink's `time.monotonic`) read too.
-pub fn now_us() -> i64 {
-    let t = rustix::time::clock_gettime(rustix::time::ClockId::Monotonic);
-    t.tv_sec * 1_000_000 + t.tv_nsec / 1_000
+    station: crate::station::StationArgs,
 }
 
 /// How long the runtime waits for a frame before it looks at the link again: a TIMESYNC
@@ -437,11 +414,11 @@ pub fn run(a: &FlyArgs) -> Result<()> {
     let logs = Logs::open(&a.log)?;
     let live = a.station.start(hello_of(a, &camera))?;
     let watch = live.as_ref().map(|l| {
-        let pace = crate::gcs::Pace {
+        let pace = crate::station::Pace {
             speed: 0.0,
             wait_engage: false,
         };
-        crate::gcs::Watch::new(Some(&l.station), None, pace)
+        crate::station::Watch::new(Some(&l.station), None, pace)
     });
 
     let link_rx = spawn_link_reader(Arc::clone(&conn));
@@ -634,7 +611,7 @@ struct Runtime<'a> {
     /// When the last SET_ATTITUDE_TARGET went, microseconds.
     last_target_us: i64,
     /// The ground station, when served.
-    watch: Option<crate::gcs::Watch<'a>>,
+    watch: Option<crate::station::Watch<'a>>,
     /// Vision may steer: nothing is sent to the autopilot but HEARTBEAT and TIMESYNC before
     /// the operator's Engage (with `--gcs`).
     engaged: bool,
@@ -700,10 +677,10 @@ impl Runtime<'_> {
             return;
         };
         let t = (capture_us - self.start_us) as f64 * 1e-6;
-        let capture_unix_ms = crate::gcs::unix_ms() - (now_us() - capture_us) as f64 * 1e-3;
+        let capture_unix_ms = crate::clock::unix_ms() - (now_us() - capture_us) as f64 * 1e-3;
         let (overlay, runway_frame) = seen;
         let found = overlay.runway.is_some() || overlay.target.is_some();
-        let stages = crate::gcs::stages(&[("detect", work_s)]);
+        let stages = crate::station::stages(&[("detect", work_s)]);
         w.frame(t, capture_unix_ms, img, runway_frame, stages, overlay);
         let (estimate, going_around) = match &self.path {
             Path::FixedWing(p) => (p.estimate().copied(), p.going_around()),
@@ -729,7 +706,7 @@ impl Runtime<'_> {
         let record = json!({
             "time_s": t,
             "phase": phase,
-            "estimate": estimate.map(|e| crate::gcs::estimate_json(&e)),
+            "estimate": estimate.map(|e| crate::station::estimate_json(&e)),
             "autopilot": attitude.map(|e| json!({"roll_deg": e.roll.to_degrees(),
                 "pitch_deg": e.pitch.to_degrees(), "yaw_deg": e.yaw.to_degrees()})),
             "link": {"sent": c.sent, "received": c.received, "unreadable": c.garbage,

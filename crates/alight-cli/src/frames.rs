@@ -5,6 +5,19 @@ use alight_image::{GrayImage, ImageError};
 use image::RgbImage;
 use std::path::PathBuf;
 
+/// What the detection subcommands write for each frame besides their line on standard output.
+#[derive(clap::Args, Debug)]
+pub struct Output {
+    /// Write each frame with what was found drawn over it into this folder (the horizon and its
+    /// inliers; the runway, its edge points and the horizon; the marker's outline, edge points
+    /// and axes).
+    #[arg(long)]
+    pub overlay: Option<std::path::PathBuf>,
+    /// Print one JSON object per frame (JSON Lines).
+    #[arg(long)]
+    pub json: bool,
+}
+
 /// One frame or the error reading it.
 pub struct Frame<'a> {
     /// The file name, or the frame index of a stream.

@@ -1,33 +1,13 @@
 //! `alight horizon`: the horizon, and roll and pitch from it, in image files or a Y4M stream.
 
+use crate::detectors::horizon::{Detectors, MethodArg};
 use crate::{camera_file, frames, overlay};
-use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
-use alight_detect::horizon::prior::{PriorDetector, PriorParams};
-use alight_detect::horizon::region::{RegionDetector, RegionParams};
-use alight_detect::horizon::tracker::HorizonTracker;
-use alight_detect::horizon::Horizon;
-use alight_geometry::attitude::{attitude_from_horizon, predicted_horizon};
+use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
-use alight_geometry::Camera;
 use anyhow::{bail, Context, Result};
-use clap::{Args, ValueEnum};
+use clap::Args;
 use std::io::Write;
 use std::path::PathBuf;
-
-/// Horizon method.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum MethodArg {
-    /// With a prior, Kim et al.'s band with this project's horixels (first step from the sky,
-    /// occluders left out, sub-pixel onset); else region search then tracking (default).
-    Auto,
-    /// Document 000: Canny, edge-strength histogram, Hough.
-    Edge,
-    /// Kim et al. as published: prior band, strongest horixels, RANSAC, TLS (needs
-    /// --prior-*-deg and --height-m).
-    Prior,
-    /// Region statistics and sky-edge profiles, every frame from scratch.
-    Region,
-}
 
 #[derive(Args, Debug)]
 pub struct HorizonArgs {
@@ -56,114 +36,8 @@ pub struct HorizonArgs {
     /// Track from frame to frame (inputs are a sequence).
     #[arg(long)]
     track: bool,
-    /// Write each frame with the line and its inliers drawn into this folder.
-    #[arg(long)]
-    overlay: Option<PathBuf>,
-    /// Print one JSON object per frame (JSON Lines).
-    #[arg(long)]
-    json: bool,
-}
-
-/// What the prior method's band adds to the horizon's largest move under the prior's error, pixels:
-/// the optics' blur, the earth's curvature against a straight line, the fit's own scatter.
-pub(crate) const PRIOR_MARGIN_PX: f64 = 3.0;
-
-/// The detectors, made lazily for the first frame's size.
-pub struct Detectors {
-    method: MethodArg,
-    size: (u32, u32),
-    edge: Option<EdgeDetector>,
-    region: Option<RegionDetector>,
-    tracker: Option<HorizonTracker>,
-    prior: PriorDetector,
-    prior_band_px: f64,
-}
-
-impl Detectors {
-    pub fn new(method: MethodArg) -> Self {
-        Detectors {
-            method,
-            size: (0, 0),
-            edge: None,
-            region: None,
-            tracker: None,
-            prior: PriorDetector::new(PriorParams::paper()),
-            prior_band_px: PriorParams::default().band_px,
-        }
-    }
-
-    /// Derives the prior method's search band from the prior's error bound (radians) on
-    /// `camera`, for the frames from now on.
-    pub fn set_prior_error(&mut self, camera: &Camera, error_rad: f64) {
-        self.prior_band_px = PriorParams::band_for_error(camera, error_rad, PRIOR_MARGIN_PX);
-    }
-
-    /// How many frames the tracker has coasted through without a line, the last one returned
-    /// included (0 when it was measured, or for a method that does not track).
-    pub fn coasted(&self) -> u32 {
-        match (self.method, &self.tracker) {
-            (MethodArg::Auto, Some(t)) => t.coasted(),
-            _ => 0,
-        }
-    }
-
-    /// The JSON record of the frame just run ([`record`]), with `coasted` when the tracker
-    /// coasted through it.
-    pub fn record(
-        &self,
-        name: &str,
-        cam: &Camera,
-        h: Option<&Horizon>,
-        height_m: Option<f64>,
-    ) -> serde_json::Value {
-        let mut rec = record(name, cam, h, height_m);
-        if h.is_some() && self.coasted() > 0 {
-            rec["coasted"] = serde_json::json!(self.coasted());
-        }
-        rec
-    }
-
-    /// Runs the chosen method on a frame; `prior` is the predicted line for the prior method.
-    pub fn run(
-        &mut self,
-        img: &alight_image::GrayImage,
-        prior: Option<(alight_geometry::Line2, nalgebra::Point2<f64>)>,
-        track: bool,
-    ) -> Result<Option<Horizon>> {
-        if img.dimensions() != self.size {
-            self.size = img.dimensions();
-            let (w, h) = self.size;
-            self.edge = Some(EdgeDetector::new(EdgeParams::default(), w, h)?);
-            self.region = Some(RegionDetector::new(RegionParams::default(), w, h));
-            self.tracker = Some(HorizonTracker::new(RegionParams::default(), w, h));
-            self.prior.reset();
-        }
-        self.prior.set_band_px(self.prior_band_px);
-        if let Some(t) = self.tracker.as_mut() {
-            t.set_prior_band_px(self.prior_band_px);
-        }
-        Ok(match self.method {
-            MethodArg::Edge => self
-                .edge
-                .as_mut()
-                .map(|d| d.detect(img))
-                .transpose()?
-                .flatten(),
-            MethodArg::Region => self
-                .region
-                .as_mut()
-                .map(|d| d.detect(img))
-                .transpose()?
-                .flatten(),
-            MethodArg::Auto => self
-                .tracker
-                .as_mut()
-                .map(|d| d.step_with_prior(img, prior, track))
-                .transpose()?
-                .flatten(),
-            MethodArg::Prior => self.prior.detect(img, prior, track)?,
-        })
-    }
+    #[command(flatten)]
+    output: frames::Output,
 }
 
 pub fn run(a: &HorizonArgs) -> Result<()> {
@@ -199,7 +73,7 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             bail!("--prior-error-deg {e}: must be an error bound in degrees, above 0 and below 45");
         }
     }
-    overlay::create_dir(&a.overlay)?;
+    overlay::create_dir(&a.output.overlay)?;
     let mut det = Detectors::new(a.method);
     let mut said = false;
     let stdout = std::io::stdout();
@@ -219,7 +93,7 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
         }
         let h = det.run(f.image, prior, a.track)?;
         let record = det.record(&f.name, &cam, h.as_ref(), a.height_m);
-        if a.json {
+        if a.output.json {
             writeln!(out, "{}", serde_json::to_string(&record)?)?;
         } else {
             match &h {
@@ -235,7 +109,7 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             }
         }
         out.flush()?;
-        if let Some(dir) = &a.overlay {
+        if let Some(dir) = &a.output.overlay {
             let mut rgb = overlay::to_rgb(f.image);
             if let Some(h) = &h {
                 for p in &h.inliers {
@@ -250,45 +124,4 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
         Ok(())
     })?;
     frames::finish(&errors)
-}
-
-/// The JSON record of one frame (CONVENTIONS.md fields).
-pub fn record(
-    name: &str,
-    cam: &Camera,
-    h: Option<&Horizon>,
-    height_m: Option<f64>,
-) -> serde_json::Value {
-    let Some(h) = h else {
-        return serde_json::json!({"frame": name, "found": false});
-    };
-    let (p0, p1) = h
-        .line
-        .clip(cam.width, cam.height)
-        .map_or(([f64::NAN; 2], [f64::NAN; 2]), |(a, b)| {
-            ([a.x, a.y], [b.x, b.y])
-        });
-    let att = attitude_from_horizon(
-        cam,
-        &Mount::Forward,
-        &h.line,
-        &h.covariance,
-        &h.sky_point,
-        height_m,
-    );
-    let mut v = serde_json::json!({
-        "frame": name,
-        "found": true,
-        "line": {"rho": h.line.rho, "theta": h.line.theta, "p0": p0, "p1": p1},
-        "confidence": h.confidence,
-        "method": h.method.name(),
-        "inliers": h.inliers.len(),
-    });
-    if let Some(a) = att {
-        v["roll_deg"] = a.roll.to_degrees().into();
-        v["pitch_deg"] = a.pitch.to_degrees().into();
-        v["roll_sigma_deg"] = a.covariance[(0, 0)].sqrt().to_degrees().into();
-        v["pitch_sigma_deg"] = a.covariance[(1, 1)].sqrt().to_degrees().into();
-    }
-    v
 }

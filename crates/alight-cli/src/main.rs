@@ -1,29 +1,31 @@
 //! `alight`: vision-based landing for unmanned aircraft. One subcommand per job.
 
+// subcommands: none uses another; what two share is in the modules below them
 mod bench;
 mod calibrate;
-mod camera_file;
-mod campaign;
 mod eval;
-mod eval_report;
-mod eval_runway;
-mod eval_runway_real;
-mod eval_target;
 mod fly;
-mod frames;
 mod gcs;
 mod horizon;
-mod marker_file;
-mod need;
-mod overlay;
 mod render;
-mod render_flightgear;
-mod report;
 mod runway;
 mod simulate;
-mod simulate_vtol;
 mod target;
-mod through_mavlink;
+
+// shared by the subcommands
+mod autopilot_arg;
+mod camera_file;
+mod clock;
+mod detectors;
+mod frames;
+mod marker_file;
+mod need;
+mod output;
+mod overlay;
+mod progress;
+mod report;
+mod station;
+mod stats;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

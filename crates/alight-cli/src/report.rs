@@ -141,9 +141,21 @@ const REPORT_TICK_HZ: f64 = 10.0;
 /// unit and decimals.
 pub type Field = (&'static str, &'static str, &'static str, usize);
 
-/// The fixed wing's summary as the report shows it.
-pub const FIXED_WING_FIELDS: &[Field] = &[
-    ("outcome", "/outcome", "", 0),
+/// A flight's summary as the report shows it: the outcome, the vehicle's own `touchdown` fields,
+/// the flight's length and pace, its camera frames and the vehicle's own `vision` fields, the seed.
+pub fn summary_fields(touchdown: &[Field], vision: &[Field]) -> Vec<Field> {
+    let mut fields = vec![("outcome", "/outcome", "", 0)];
+    fields.extend_from_slice(touchdown);
+    fields.push(("flight", "/duration_s", "s", 1));
+    fields.push(("real-time factor", "/real_time_factor", "x", 1));
+    fields.push(("camera frames", "/vision/frames", "", 0));
+    fields.extend_from_slice(vision);
+    fields.push(("seed", "/seed", "", 0));
+    fields
+}
+
+/// The fixed wing's touchdown fields.
+pub const FIXED_WING_TOUCHDOWN: &[Field] = &[
     ("touchdown past the threshold", "/touchdown_along_m", "m", 0),
     (
         "touchdown right of the centreline",
@@ -159,19 +171,18 @@ pub const FIXED_WING_FIELDS: &[Field] = &[
         "deg",
         1,
     ),
-    ("flight", "/duration_s", "s", 1),
-    ("real-time factor", "/real_time_factor", "x", 1),
-    ("camera frames", "/vision/frames", "", 0),
+];
+
+/// The fixed wing's vision and guidance fields.
+pub const FIXED_WING_VISION: &[Field] = &[
     ("runway fixes", "/vision/runway_fixes", "", 0),
     ("horizon fixes", "/vision/horizon_fixes", "", 0),
     ("fresh runway searches", "/vision/runway_searches", "", 0),
     ("guidance", "/guidance", "", 0),
-    ("seed", "/seed", "", 0),
 ];
 
-/// The VTOL's summary as the report shows it.
-pub const VTOL_FIELDS: &[Field] = &[
-    ("outcome", "/outcome", "", 0),
+/// The VTOL's touchdown fields.
+pub const VTOL_TOUCHDOWN: &[Field] = &[
     (
         "touchdown from the T's centre",
         "/touchdown_error_m",
@@ -188,12 +199,12 @@ pub const VTOL_FIELDS: &[Field] = &[
         2,
     ),
     ("tilt at touchdown", "/tilt_at_touchdown_deg", "deg", 1),
-    ("flight", "/duration_s", "s", 1),
-    ("real-time factor", "/real_time_factor", "x", 1),
-    ("camera frames", "/vision/frames", "", 0),
+];
+
+/// The VTOL's vision fields.
+pub const VTOL_VISION: &[Field] = &[
     ("fixes of the T", "/vision/fixes", "", 0),
     ("fixes' median error", "/vision/median_fix_error_m", "m", 3),
-    ("seed", "/seed", "", 0),
 ];
 
 /// `summary`'s `fields` as rows of (label, value with its unit), rounded; absent ones left out.
@@ -244,7 +255,7 @@ pub fn write_html(
             next = time + 1.0 / REPORT_TICK_HZ;
         }
     }
-    let rec = crate::gcs::read_recording(out)?;
+    let rec = crate::station::read_recording(out)?;
     let step = keep(rec.frames.len(), REPORT_FRAMES);
     let frames: Vec<_> = rec.frames.into_iter().step_by(step).collect();
     let html = alight_gcs::report::report_html(title, &hello, &rows, &picked, &frames);

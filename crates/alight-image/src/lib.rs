@@ -20,6 +20,8 @@ pub mod hough;
 pub mod io;
 pub mod line_masks;
 pub mod median;
+#[cfg(test)]
+mod median_inputs;
 pub mod moments;
 pub mod morphology;
 pub mod sobel;

@@ -271,16 +271,9 @@ mod tests {
         // does for all 0/1 inputs of that form: (k+1)^k of them.
         for (k, net) in [(3usize, NET9), (5, NET25)] {
             let n = k * k;
-            for code in 0..(k + 1).pow(k as u32) {
+            for code in 0..crate::median_inputs::count(k) {
                 let mut wires = vec![0u8; n];
-                let mut c = code;
-                for col in 0..k {
-                    let ones = c % (k + 1);
-                    c /= k + 1;
-                    for r in 0..k {
-                        wires[col * k + r] = (r >= k - ones) as u8;
-                    }
-                }
+                crate::median_inputs::fill(k, code, &mut wires);
                 let mut sorted = wires.clone();
                 sorted.sort_unstable();
                 for &(a, b, _) in net {

@@ -281,34 +281,16 @@ mod tests {
         for r in [1u8, 2, 3] {
             let k = 2 * r as u32 + 1;
             let mask = imageproc::morphology::Mask::square(r);
-            m.dilate(
-                &src,
-                &mut dst,
-                Element::Rect {
-                    width: k,
-                    height: k,
-                },
-            )
-            .unwrap();
-            assert_eq!(
-                dst,
-                imageproc::morphology::grayscale_dilate(&src, &mask),
-                "dilate r={r}"
-            );
-            m.erode(
-                &src,
-                &mut dst,
-                Element::Rect {
-                    width: k,
-                    height: k,
-                },
-            )
-            .unwrap();
-            assert_eq!(
-                dst,
-                imageproc::morphology::grayscale_erode(&src, &mask),
-                "erode r={r}"
-            );
+            let rect = Element::Rect {
+                width: k,
+                height: k,
+            };
+            m.dilate(&src, &mut dst, rect).unwrap();
+            let oracle = imageproc::morphology::grayscale_dilate(&src, &mask);
+            assert_eq!(dst, oracle, "dilate r={r}");
+            m.erode(&src, &mut dst, rect).unwrap();
+            let oracle = imageproc::morphology::grayscale_erode(&src, &mask);
+            assert_eq!(dst, oracle, "erode r={r}");
         }
         // binary 3x3 cross = L1 ball of radius 1
         let bin = GrayImage::from_fn(41, 29, |x, y| {

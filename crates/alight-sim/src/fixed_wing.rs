@@ -9,6 +9,7 @@
 //! throttle (0-1). Wind is given in NED (steady part) and in the body frame (gusts), as in the
 //! book's chapter 4.
 
+use crate::rk4;
 pub use crate::wind::Wind;
 pub use alight_control::Controls;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
@@ -323,36 +324,34 @@ pub fn derivative(a: &Airframe, s: &State, f: &Vector3<f64>, m: &Vector3<f64>) -
     }
 }
 
-fn advanced(s: &State, d: &Derivative, h: f64) -> State {
-    let w = d.rates_now * h;
-    State {
-        position: s.position + d.position * h,
-        velocity: s.velocity + d.velocity * h,
-        attitude: s.attitude * UnitQuaternion::from_scaled_axis(w),
-        rates: s.rates + d.rates * h,
+impl rk4::Advance<Derivative> for State {
+    fn advanced(&self, d: &Derivative, h: f64) -> State {
+        State {
+            position: self.position + d.position * h,
+            velocity: self.velocity + d.velocity * h,
+            attitude: self.attitude * UnitQuaternion::from_scaled_axis(d.rates_now * h),
+            rates: self.rates + d.rates * h,
+        }
+    }
+}
+
+impl rk4::Average for Derivative {
+    fn average(k: [&Self; 4]) -> Self {
+        Derivative {
+            position: rk4::mean(k.map(|d| d.position)),
+            velocity: rk4::mean(k.map(|d| d.velocity)),
+            rates_now: rk4::mean(k.map(|d| d.rates_now)),
+            rates: rk4::mean(k.map(|d| d.rates)),
+        }
     }
 }
 
 /// One classical Runge-Kutta step of `dt` seconds with controls and wind held.
 pub fn rk4_step(a: &Airframe, s: &State, u: &Controls, wind: &Wind, dt: f64) -> State {
-    let f = |x: &State| {
+    let mut next = rk4::step(s, dt, |x: &State| {
         let (fo, mo) = forces_moments(a, x, u, wind);
         derivative(a, x, &fo, &mo)
-    };
-    let k1 = f(s);
-    let k2 = f(&advanced(s, &k1, dt / 2.0));
-    let k3 = f(&advanced(s, &k2, dt / 2.0));
-    let k4 = f(&advanced(s, &k3, dt));
-    let avg = |a: Vector3<f64>, b: Vector3<f64>, c: Vector3<f64>, d: Vector3<f64>| {
-        (a + b * 2.0 + c * 2.0 + d) / 6.0
-    };
-    let d = Derivative {
-        position: avg(k1.position, k2.position, k3.position, k4.position),
-        velocity: avg(k1.velocity, k2.velocity, k3.velocity, k4.velocity),
-        rates_now: avg(k1.rates_now, k2.rates_now, k3.rates_now, k4.rates_now),
-        rates: avg(k1.rates, k2.rates, k3.rates, k4.rates),
-    };
-    let mut next = advanced(s, &d, dt);
+    });
     next.attitude.renormalize();
     next
 }

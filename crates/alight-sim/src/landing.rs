@@ -199,22 +199,32 @@ pub fn start(a: &Airframe, ap: &Approach) -> Option<(State, Controls)> {
     Some((s, t.controls))
 }
 
+/// One control tick as a pilot is given it.
+#[derive(Clone, Copy, Debug)]
+pub struct ControlTick<'a> {
+    /// Time since the start, seconds.
+    pub t: f64,
+    /// The aircraft's true state (a pilot reads what its sensors would).
+    pub state: &'a State,
+    /// True airspeed, m/s.
+    pub va: f64,
+    /// The tick's length, seconds.
+    pub dt: f64,
+}
+
+/// A pilot's answer for a tick: the actuator commands and the estimate they were made on, or
+/// why it cannot go on.
+pub type PilotResult = Result<(Controls, Option<Estimate>), SimError>;
+
 /// What flies the aircraft at each control tick: the cascade on an estimate in this process
 /// ([`fly`]), or an autopilot's own inner loops on the attitude a flight runtime sends it.
 pub trait Pilot {
-    /// The actuator commands for the next `dt` seconds at time `t` (seconds), for an aircraft
-    /// truly in `state` at airspeed `va` (m/s; a pilot reads what its sensors would), and the
-    /// estimate they were made on, for the log.
+    /// The actuator commands for the next `tick.dt` seconds, and the estimate they were made on,
+    /// for the log.
     ///
     /// # Errors
     /// [`SimError`] when the pilot cannot go on (a link or a process gone).
-    fn control(
-        &mut self,
-        t: f64,
-        state: &State,
-        va: f64,
-        dt: f64,
-    ) -> Result<(Controls, Option<Estimate>), SimError>;
+    fn control(&mut self, tick: &ControlTick) -> PilotResult;
 
     /// It has abandoned the approach (the flight ends once it has climbed back to the start's
     /// height).
@@ -295,13 +305,8 @@ impl<E: Estimator> Cascade<E> {
 }
 
 impl<E: Estimator> Pilot for Cascade<E> {
-    fn control(
-        &mut self,
-        t: f64,
-        state: &State,
-        va: f64,
-        dt: f64,
-    ) -> Result<(Controls, Option<Estimate>), SimError> {
+    fn control(&mut self, tick: &ControlTick) -> PilotResult {
+        let ControlTick { t, state, va, dt } = *tick;
         if let Some(e) = self.estimator.estimate(t, state, va) {
             self.est = Some(e);
         }
@@ -374,7 +379,12 @@ pub fn fly_with(a: &Airframe, ap: &Approach, pilot: &mut dyn Pilot) -> Result<Fl
     let mut t = 0.0;
     while t < ap.max_time_s {
         let va = air_data(&s, &gust).airspeed;
-        let (cmd, est) = pilot.control(t, &s, va, dt)?;
+        let (cmd, est) = pilot.control(&ControlTick {
+            t,
+            state: &s,
+            va,
+            dt,
+        })?;
         surfaces = act.step(&surfaces, &cmd, dt);
         gust = wind.step(va, dt);
         s = rk4_step(a, &s, &surfaces, &gust, dt);

@@ -17,6 +17,7 @@ pub mod marker;
 pub mod multirotor;
 pub mod noise;
 pub mod render;
+pub mod rk4;
 pub mod scenario;
 pub mod sensor;
 pub mod silhouette;

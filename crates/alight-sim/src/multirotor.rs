@@ -11,6 +11,7 @@
 //! (rad/s). Input: commanded rotor speeds.
 
 use crate::fixed_wing::GRAVITY;
+use crate::rk4;
 use nalgebra::{Matrix3, Matrix4, UnitQuaternion, Vector3, Vector4};
 
 /// Mass, geometry and rotor data of a quadrotor (SI units).
@@ -149,14 +150,27 @@ fn rate_of(q: &Quadrotor, s: &QuadState, command: &Vector4<f64>, wind_ned: &Vect
     }
 }
 
-fn advanced(s: &QuadState, d: &Rate, dt: f64) -> QuadState {
-    let w = d.rates_now * dt;
-    QuadState {
-        position: s.position + d.position * dt,
-        velocity: s.velocity + d.velocity * dt,
-        attitude: s.attitude * UnitQuaternion::from_scaled_axis(w),
-        rates: s.rates + d.rates * dt,
-        rotor_speeds: s.rotor_speeds + d.rotor_speeds * dt,
+impl rk4::Advance<Rate> for QuadState {
+    fn advanced(&self, d: &Rate, h: f64) -> QuadState {
+        QuadState {
+            position: self.position + d.position * h,
+            velocity: self.velocity + d.velocity * h,
+            attitude: self.attitude * UnitQuaternion::from_scaled_axis(d.rates_now * h),
+            rates: self.rates + d.rates * h,
+            rotor_speeds: self.rotor_speeds + d.rotor_speeds * h,
+        }
+    }
+}
+
+impl rk4::Average for Rate {
+    fn average(k: [&Self; 4]) -> Self {
+        Rate {
+            position: rk4::mean(k.map(|d| d.position)),
+            velocity: rk4::mean(k.map(|d| d.velocity)),
+            rates_now: rk4::mean(k.map(|d| d.rates_now)),
+            rates: rk4::mean(k.map(|d| d.rates)),
+            rotor_speeds: rk4::mean(k.map(|d| d.rotor_speeds)),
+        }
     }
 }
 
@@ -169,26 +183,7 @@ pub fn quad_step(
     wind_ned: &Vector3<f64>,
     dt: f64,
 ) -> QuadState {
-    let f = |x: &QuadState| rate_of(q, x, command, wind_ned);
-    let k1 = f(s);
-    let k2 = f(&advanced(s, &k1, dt / 2.0));
-    let k3 = f(&advanced(s, &k2, dt / 2.0));
-    let k4 = f(&advanced(s, &k3, dt));
-    let avg3 = |a: Vector3<f64>, b: Vector3<f64>, c: Vector3<f64>, d: Vector3<f64>| {
-        (a + b * 2.0 + c * 2.0 + d) / 6.0
-    };
-    let d = Rate {
-        position: avg3(k1.position, k2.position, k3.position, k4.position),
-        velocity: avg3(k1.velocity, k2.velocity, k3.velocity, k4.velocity),
-        rates_now: avg3(k1.rates_now, k2.rates_now, k3.rates_now, k4.rates_now),
-        rates: avg3(k1.rates, k2.rates, k3.rates, k4.rates),
-        rotor_speeds: (k1.rotor_speeds
-            + k2.rotor_speeds * 2.0
-            + k3.rotor_speeds * 2.0
-            + k4.rotor_speeds)
-            / 6.0,
-    };
-    let mut next = advanced(s, &d, dt);
+    let mut next = rk4::step(s, dt, |x: &QuadState| rate_of(q, x, command, wind_ned));
     next.attitude.renormalize();
     next
 }

@@ -119,6 +119,27 @@ pub struct VtolTouchdown {
     pub tilt_deg: f64,
 }
 
+/// The fastest descent at contact that lands, m/s.
+pub const LANDING_MAX_DESCENT_MPS: f64 = 1.0;
+/// The fastest horizontal speed at contact that lands, m/s.
+pub const LANDING_MAX_HORIZONTAL_MPS: f64 = 1.0;
+/// The largest tilt at contact that lands, degrees.
+pub const LANDING_MAX_TILT_DEG: f64 = 15.0;
+
+impl VtolTouchdown {
+    /// Landed within the contact limits above, else a crash.
+    pub fn outcome(&self) -> Outcome {
+        if self.descent_mps <= LANDING_MAX_DESCENT_MPS
+            && self.tilt_deg <= LANDING_MAX_TILT_DEG
+            && self.horizontal_mps <= LANDING_MAX_HORIZONTAL_MPS
+        {
+            Outcome::Landed
+        } else {
+            Outcome::Crash
+        }
+    }
+}
+
 /// What the vision did in a flight.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
 pub struct VtolVisionStats {
@@ -322,6 +343,174 @@ fn landing_point(scene: &Scene, marker: &Marker) -> Option<(Vector3<f64>, Point2
     Some((crate::world::surface_point(ne[0], ne[1]), c))
 }
 
+/// The pad scene of a flight from `seed`: the T in view below the start, seen through `cam`;
+/// the landing point (NED, metres) and the heading the scene drew (radians; the T was placed in
+/// view for it).
+fn pad_scene(
+    sc: &VtolScenario,
+    cam: &Camera,
+    seed: u64,
+) -> Result<(Scene, Vector3<f64>, f64), SimError> {
+    let options = TargetOptions {
+        altitude_m: (sc.start_height_m, sc.start_height_m),
+        max_tilt_deg: 0.0,
+        no_target_fraction: 0.0,
+        glare_fraction: 0.0,
+        ..TargetOptions::default()
+    };
+    let mut rng = frame_rng(seed, 0);
+    let (scene, _) = target_scene(cam, &options, &mut rng, "");
+    let (landing, _) =
+        landing_point(&scene, &Marker::default_t()).ok_or_else(|| SimError::Invalid {
+            reason: "vtol scene without its T".to_string(),
+        })?;
+    let yaw = alight_geometry::frames::attitude_from_world_from_cam(
+        &scene.pose.world_from_cam,
+        &Mount::Downward,
+    )
+    .yaw;
+    Ok((scene, landing, yaw))
+}
+
+/// The vehicle in the air: the quadrotor and its true state, the air it flies in (a steady wind
+/// and frozen turbulence carried by it), and the autopilot's attitude and accelerometer errors.
+struct Airborne {
+    quad: Quadrotor,
+    /// Thrust and torques from the rotors' thrusts, inverted.
+    alloc_inv: nalgebra::Matrix4<f64>,
+    state: QuadState,
+    attitude_bias: UnitQuaternion<f64>,
+    accel_bias: Vector3<f64>,
+    wind_ned: Vector3<f64>,
+    gust_speed: f64,
+    turbulence: Turbulence,
+}
+
+impl Airborne {
+    /// Hovering at `position` (NED, m) heading `yaw` (rad), the autopilot's errors drawn from
+    /// `sim_rng`, the turbulence from the seed's own generator.
+    fn new(
+        sc: &VtolScenario,
+        seed: u64,
+        sim_rng: &mut ChaCha8Rng,
+        position: Vector3<f64>,
+        yaw: f64,
+    ) -> Result<Self, SimError> {
+        let quad = Quadrotor::iris();
+        let alloc_inv = quad
+            .allocation()
+            .try_inverse()
+            .ok_or_else(|| SimError::Invalid {
+                reason: "quadrotor allocation is singular".to_string(),
+            })?;
+        let attitude_bias = small_rotation(sim_rng, sc.attitude_error_deg.to_radians());
+        let accel_bias = Vector3::new(gaussian(sim_rng), gaussian(sim_rng), 0.0) * 0.03;
+        Ok(Airborne {
+            state: QuadState::hovering(&quad, position, yaw),
+            quad,
+            alloc_inv,
+            attitude_bias,
+            accel_bias,
+            wind_ned: sc.wind_ned,
+            gust_speed: sc.wind_ned.norm().max(1.0),
+            turbulence: Turbulence::new(sc.turbulence, frame_rng(seed, 2)),
+        })
+    }
+
+    /// The vehicle as its controller knows it.
+    fn vehicle(&self) -> Vehicle {
+        let q = &self.quad;
+        Vehicle {
+            mass: q.mass,
+            inertia: q.inertia,
+            max_thrust_n: 4.0 * q.k_thrust * q.rotor_speed.1.powi(2),
+            max_tilt: 25f64.to_radians(),
+        }
+    }
+
+    /// The autopilot's attitude estimate: the true one off by its bias.
+    fn estimated_attitude(&self) -> UnitQuaternion<f64> {
+        self.state.attitude * self.attitude_bias
+    }
+
+    /// The rotor speeds (rad/s) that make `wrench`.
+    fn rotor_command(&self, wrench: &alight_control::hover::Wrench) -> Vector4<f64> {
+        let thrusts = self.alloc_inv
+            * Vector4::new(
+                wrench.thrust_n,
+                wrench.torque.x,
+                wrench.torque.y,
+                wrench.torque.z,
+            );
+        thrusts.map(|f| self.quad.speed_for(f))
+    }
+
+    /// Flies `dt` seconds on rotor speeds `command`; the accelerometers' specific force over
+    /// the step as the autopilot's attitude puts it in NED, m/s^2.
+    fn step(&mut self, command: &Vector4<f64>, dt: f64) -> Vector3<f64> {
+        let est_att = self.estimated_attitude();
+        let gust = self.turbulence.step(self.gust_speed, dt);
+        let wind = self.wind_ned + gust;
+        let (force, _) = forces_torques(&self.quad, &self.state, &wind);
+        self.state = quad_step(&self.quad, &self.state, command, &wind, dt);
+        let specific_body = self.state.attitude.inverse() * (force / self.quad.mass - gravity());
+        est_att * specific_body + gravity() + self.accel_bias
+    }
+}
+
+/// The fixes of a flight as the estimator takes them, each scored against the truth.
+struct Fixes {
+    /// The target-relative filter: before the first fix it holds where it starts (its own dead
+    /// reckoning), the first fix starts it anew.
+    filter: TargetRelativeFilter,
+    have_fix: bool,
+    /// The last fix's capture time, seconds.
+    last_s: Option<f64>,
+    /// Each fix's error against the truth at its capture time, metres.
+    errors_m: Vec<f64>,
+}
+
+impl Fixes {
+    fn new(start_height_m: f64) -> Self {
+        Fixes {
+            filter: TargetRelativeFilter::new(Vector3::new(0.0, 0.0, -start_height_m)),
+            have_fix: false,
+            last_s: None,
+            errors_m: Vec::new(),
+        }
+    }
+
+    /// Takes `fix`, the truth at its capture time `truth_rel` (NED from the landing point, m).
+    fn take(&mut self, fix: &TargetFix, truth_rel: &Vector3<f64>) {
+        self.errors_m.push((fix.relative_ned_m - truth_rel).norm());
+        if self.have_fix {
+            self.filter.correct(fix);
+        } else {
+            self.filter = TargetRelativeFilter::new(fix.relative_ned_m);
+            self.have_fix = true;
+        }
+        self.last_s = Some(fix.capture_us as f64 * 1e-6);
+    }
+}
+
+/// The touchdown, once the gear's feet reach the pad's plane (`landing`, NED metres).
+fn contact(state: &QuadState, quad: &Quadrotor, landing: &Vector3<f64>) -> Option<VtolTouchdown> {
+    let foot = state.position.z + quad.gear_height_m - landing.z;
+    if foot < 0.0 {
+        return None;
+    }
+    let rel = state.position - landing;
+    let up = state.attitude * Vector3::z();
+    Some(VtolTouchdown {
+        error_m: rel.xy().norm(),
+        north_m: rel.x,
+        east_m: rel.y,
+        descent_mps: state.velocity.z,
+        horizontal_mps: state.velocity.xy().norm(),
+        tilt_deg: up.z.clamp(-1.0, 1.0).acos().to_degrees(),
+    })
+}
+
 fn small_rotation(rng: &mut ChaCha8Rng, sigma_rad: f64) -> UnitQuaternion<f64> {
     let v = Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)) * sigma_rad;
     UnitQuaternion::from_scaled_axis(v)
@@ -376,59 +565,20 @@ pub fn fly_vtol_with(
 ) -> Result<VtolFlight, SimError> {
     check(sc)?;
     let cam = vtol_camera();
-    let marker = Marker::default_t();
-    let options = TargetOptions {
-        altitude_m: (sc.start_height_m, sc.start_height_m),
-        max_tilt_deg: 0.0,
-        no_target_fraction: 0.0,
-        glare_fraction: 0.0,
-        ..TargetOptions::default()
-    };
-    let mut rng = frame_rng(seed, 0);
-    let (mut scene, _) = target_scene(&cam, &options, &mut rng, "");
-    let (landing, _) = landing_point(&scene, &marker).ok_or_else(|| SimError::Invalid {
-        reason: "vtol scene without its T".to_string(),
-    })?;
-    let quad = Quadrotor::iris();
-    // the heading target_scene drew (the T was placed in view for it)
-    let start_yaw = alight_geometry::frames::attitude_from_world_from_cam(
-        &scene.pose.world_from_cam,
-        &Mount::Downward,
-    )
-    .yaw;
-    let mut state = QuadState::hovering(&quad, scene.pose.position_m, start_yaw);
-    let vehicle = Vehicle {
-        mass: quad.mass,
-        inertia: quad.inertia,
-        max_thrust_n: 4.0 * quad.k_thrust * quad.rotor_speed.1.powi(2),
-        max_tilt: 25f64.to_radians(),
-    };
-    let mut ctrl = HoverController::new(vehicle, sc.gains);
-    let mut guide = LandingGuidance::new(sc.landing, sc.start_height_m, start_yaw);
+    let (mut scene, landing, start_yaw) = pad_scene(sc, &cam, seed)?;
     let mut sim_rng = frame_rng(seed, 1);
-    let attitude_bias = small_rotation(&mut sim_rng, sc.attitude_error_deg.to_radians());
-    let accel_bias = Vector3::new(gaussian(&mut sim_rng), gaussian(&mut sim_rng), 0.0) * 0.03;
-    let gust_speed = sc.wind_ned.norm().max(1.0);
-    let mut turbulence = Turbulence::new(sc.turbulence, frame_rng(seed, 2));
+    let mut air = Airborne::new(sc, seed, &mut sim_rng, scene.pose.position_m, start_yaw)?;
+    let mut ctrl = HoverController::new(air.vehicle(), sc.gains);
+    let mut guide = LandingGuidance::new(sc.landing, sc.start_height_m, start_yaw);
     let mut render_rng = frame_rng(seed, 3);
-    // before the first fix the filter holds where it starts (its own dead reckoning)
-    let mut filter = TargetRelativeFilter::new(Vector3::new(0.0, 0.0, -sc.start_height_m));
-    let hold = filter.position();
-    let mut have_fix = false;
+    let mut fixes = Fixes::new(sc.start_height_m);
+    let hold = fixes.filter.position();
     let mut arrived = Vec::new();
-    let mut last_fix_time: Option<f64> = None;
     let dt = 1.0 / sc.control_hz;
     let frame_every = (sc.control_hz / sc.camera_hz).round().max(1.0) as usize;
     let velocity_every = (sc.control_hz / 5.0).round().max(1.0) as usize;
     let mut log = Vec::new();
     let mut stats = VtolVisionStats::default();
-    let mut fix_errors = Vec::new();
-    let alloc_inv = quad
-        .allocation()
-        .try_inverse()
-        .ok_or_else(|| SimError::Invalid {
-            reason: "quadrotor allocation is singular".to_string(),
-        })?;
     let mut outcome = Outcome::GoAround;
     let mut touchdown = None;
     let steps = (sc.max_time_s * sc.control_hz).ceil() as usize;
@@ -449,19 +599,20 @@ pub fn fly_vtol_with(
             }
         }
         // an abandoned landing ends back at the start height
+        let state = air.state;
         if guide.phase == LandingPhase::GoAround
             && -(state.position.z - landing.z) >= guide.start_height_m() - 0.2
         {
             break;
         }
-        let est_att = state.attitude * attitude_bias;
+        let est_att = air.estimated_attitude();
         let view = AutopilotView {
             time_s: t,
             attitude: est_att,
             rates: state.rates,
             position_ned_m: state.position,
             velocity_ned_mps: state.velocity,
-            height_m: -filter.position().z,
+            height_m: -fixes.filter.position().z,
         };
         vision.tick(&view)?;
         if vision.stopped() {
@@ -495,33 +646,20 @@ pub fn fly_vtol_with(
             let truth_rel = log
                 .get(k)
                 .map_or(state.position - landing, |tick: &VtolTick| tick.truth_rel);
-            fix_errors.push((fix.relative_ned_m - truth_rel).norm());
+            fixes.take(fix, &truth_rel);
             stats.fixes += 1;
-            if !have_fix {
-                filter = TargetRelativeFilter::new(fix.relative_ned_m);
-                have_fix = true;
-            } else {
-                filter.correct(fix);
-            }
-            last_fix_time = Some(fix.capture_us as f64 * 1e-6);
         }
+        let filter = &mut fixes.filter;
         let estimate = HoverEstimate {
             position: filter.position(),
             velocity: filter.velocity(),
             attitude: est_att,
             rates: state.rates,
         };
-        let fix_age = last_fix_time.map(|f| t - f);
+        let fix_age = fixes.last_s.map(|f| t - f);
         let sp = guide.setpoint(&estimate, fix_age, &hold);
         let wrench = ctrl.update(&estimate, &sp, dt);
-        let thrusts = alloc_inv
-            * Vector4::new(
-                wrench.thrust_n,
-                wrench.torque.x,
-                wrench.torque.y,
-                wrench.torque.z,
-            );
-        let command = thrusts.map(|f| quad.speed_for(f));
+        let command = air.rotor_command(&wrench);
         log.push(VtolTick {
             time_s: t,
             state,
@@ -535,15 +673,9 @@ pub fn fly_vtol_with(
         if let (Some(w), Some(k)) = (watch.as_mut(), log.last()) {
             w.tick(k);
         }
-        // the air: steady wind and frozen turbulence carried by it
-        let gust = turbulence.step(gust_speed, dt);
-        let wind = sc.wind_ned + gust;
-        let (force, _) = forces_torques(&quad, &state, &wind);
-        state = quad_step(&quad, &state, &command, &wind, dt);
-        // the accelerometers, as the autopilot's attitude puts them in NED
-        let specific_body = state.attitude.inverse() * (force / quad.mass - gravity());
-        let accel = est_att * specific_body + gravity() + accel_bias;
+        let accel = air.step(&command, dt);
         filter.predict(micros(t + dt), &accel, dt);
+        let state = air.state;
         // the autopilot's velocity (satellite aided) at 5 Hz: it holds the vehicle before the
         // first fix and keeps the accelerometer bias observable when the T is out of view
         if step % velocity_every == 0 {
@@ -554,34 +686,14 @@ pub fn fly_vtol_with(
             ) * VELOCITY_SIGMA;
             filter.correct_velocity(&(state.velocity + noise), VELOCITY_SIGMA);
         }
-        // contact: the gear's feet reach the pad's plane
-        let foot = state.position.z + quad.gear_height_m - landing.z;
-        if foot >= 0.0 {
-            let rel = state.position - landing;
-            let up = state.attitude * Vector3::z();
-            let tilt_deg = up.z.clamp(-1.0, 1.0).acos().to_degrees();
-            let td = VtolTouchdown {
-                error_m: rel.xy().norm(),
-                north_m: rel.x,
-                east_m: rel.y,
-                descent_mps: state.velocity.z,
-                horizontal_mps: state.velocity.xy().norm(),
-                tilt_deg,
-            };
-            outcome = if td.descent_mps <= 1.0 && td.tilt_deg <= 15.0 && td.horizontal_mps <= 1.0 {
-                Outcome::Landed
-            } else {
-                Outcome::Crash
-            };
+        if let Some(td) = contact(&state, &air.quad, &landing) {
+            outcome = td.outcome();
             touchdown = Some(td);
             break;
         }
     }
-    fix_errors.sort_by(f64::total_cmp);
-    stats.median_fix_error_m = fix_errors
-        .get(fix_errors.len() / 2)
-        .copied()
-        .unwrap_or(f64::NAN);
+    stats.median_fix_error_m =
+        alight_geometry::stats::median(&mut fixes.errors_m).unwrap_or(f64::NAN);
     Ok(VtolFlight {
         outcome,
         touchdown,

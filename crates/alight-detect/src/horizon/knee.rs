@@ -212,43 +212,70 @@ impl KneeSearch {
         let down = -up;
         let centre = Point2::new((w - 1.0) / 2.0, (h - 1.0) / 2.0);
         let origin = centre - hint.normal() * hint.signed_distance(&centre);
-        let corners = [
-            Point2::new(0.0, 0.0),
-            Point2::new(w - 1.0, 0.0),
-            Point2::new(0.0, h - 1.0),
-            Point2::new(w - 1.0, h - 1.0),
-        ];
-        let span = |v: &Vector2<f64>| {
-            corners.iter().fold((f64::MAX, f64::MIN), |(lo, hi), c| {
-                let x = (c - origin).dot(v);
-                (lo.min(x), hi.max(x))
-            })
-        };
-        let above = self.sky_reach() as f64;
-        let below = (self.p.fall_px + 8) as f64;
         // the sky ends with the polarity of the two regions the hint splits: a visible sky also
         // brightens toward the horizon, but the ground below it is darker
         self.sign = polarity(frame, hint, &up);
         self.min_contrast = min_contrast;
+        let (angles, t0, peak) = self.peak_along(frame, &origin, &down, band_px, deepest_px)?;
+        let angle = self.refined_angle(&angles, &peak);
+        let d = rotate(&down, angle);
+        let e = Vector2::new(-d.y, d.x);
+        let t_peak = t0 + peak.at as f64;
+        let across = frame_span(frame, &origin, &e);
+        // the whole line's knee, at full density across
+        let knee = self.knee_on(frame, &origin, &d, across, t_peak, peak.sign)?;
+        let points = self.segment_knees(frame, &origin, &d, across, &knee, peak.sign);
+        if points.len() < self.p.min_segments {
+            return None;
+        }
+        let fit = fit_line_tls(&points).ok()?;
+        let share = points.len() as f64 / self.p.segments as f64;
+        let confidence = share * (knee.3 as f64 / (3.0 * min_contrast as f64)).min(1.0);
+        let mid = points.iter().fold(Vector2::zeros(), |s, p| s + p.coords) / points.len() as f64;
+        Some(Horizon {
+            line: fit.line,
+            covariance: fit.covariance,
+            sky_point: Point2::from(mid - d * 20.0),
+            confidence,
+            inliers: points,
+            method: Method::Region,
+        })
+    }
+
+    /// The sky's first end along lines about `down` through `origin`: over the whole frame
+    /// (coarse angles and every 8th pixel across, then fine about the coarse peak) when
+    /// `band_px` is `None`, down to `deepest_px` below the hint if given, else within `band_px`
+    /// of the hint. The angles searched (radians about `down`), the profiles' start `t0`
+    /// (pixels along `down`) and the peak.
+    fn peak_along(
+        &mut self,
+        frame: &GrayImage,
+        origin: &Point2<f64>,
+        down: &Vector2<f64>,
+        band_px: Option<f64>,
+        deepest_px: Option<f64>,
+    ) -> Option<(Vec<f64>, f64, Peak)> {
+        let above = self.sky_reach() as f64;
+        let below = (self.p.fall_px + 8) as f64;
         let fine_step = self.p.fine_step_deg;
         let fine_around = |a: f64, half: f64| grid(a, half, fine_step);
-        let (angles, t0, peak) = match band_px {
+        Some(match band_px {
             None => {
                 // coarse: the whole frame, wide angles, every 8th pixel along the lines (the fine
                 // pass confirms)
-                let (lo, hi) = span(&down);
+                let (lo, hi) = frame_span(frame, origin, down);
                 let hi = deepest_px.map_or(hi, |b| hi.min(b + below));
                 let t0 = lo.floor();
                 let coarse = grid(0.0, self.p.angle_half_deg, self.p.coarse_step_deg);
                 let n = (hi - t0) as usize + 1;
-                self.profiles(frame, &origin, &down, &coarse, 8.0, t0, n);
+                self.profiles(frame, origin, down, &coarse, 8.0, t0, n);
                 let c = self.first_end(None)?;
                 // fine: about the coarse angle, every pixel along, near the coarse peak
                 let t_c = t0 + c.at as f64;
                 let t0 = (t_c - above - 4.0).floor();
                 let fine = fine_around(coarse[c.angle], self.p.coarse_step_deg);
                 let n = (above + 4.0 + below + 4.0) as usize;
-                self.profiles(frame, &origin, &down, &fine, 1.0, t0, n);
+                self.profiles(frame, origin, down, &fine, 1.0, t0, n);
                 let at = (t_c - t0).round() as usize;
                 let f = self.first_end(Some((at.saturating_sub(2), at + 3)))?;
                 (fine, t0, f)
@@ -258,14 +285,18 @@ impl KneeSearch {
                 let t0 = (-up - above).floor();
                 let n = (up + above + b + below) as usize + 1;
                 let fine = fine_around(0.0, self.p.track_angle_half_deg);
-                self.profiles(frame, &origin, &down, &fine, 2.0, t0, n);
+                self.profiles(frame, origin, down, &fine, 2.0, t0, n);
                 let at = (-t0) as usize;
                 let f =
                     self.first_end(Some((at.saturating_sub(up as usize), at + b as usize + 1)))?;
                 (fine, t0, f)
             }
-        };
-        // the angle between the grid's, by a parabola through the peak's value at its neighbours
+        })
+    }
+
+    /// The peak's angle between the grid's, by a parabola through its value at its neighbours,
+    /// radians about `down`.
+    fn refined_angle(&self, angles: &[f64], peak: &Peak) -> f64 {
         let at_angle = |k: usize| {
             let (a0, a1) = self.valid[k];
             let (lo, hi) = (peak.at.saturating_sub(1).max(a0), (peak.at + 2).min(a1));
@@ -282,39 +313,33 @@ impl KneeSearch {
             );
             angle += parabola_peak(a, b, c) * self.p.fine_step_deg.to_radians();
         }
-        let d = rotate(&down, angle);
+        angle
+    }
+
+    /// The knee on each of the line's segments across `across` (pixels along the line) that
+    /// agrees with the whole line's `knee`: image points.
+    fn segment_knees(
+        &mut self,
+        frame: &GrayImage,
+        origin: &Point2<f64>,
+        d: &Vector2<f64>,
+        (s_lo, s_hi): (f64, f64),
+        knee: &(f64, f64, f32, f32, f64),
+        sign: f32,
+    ) -> Vec<Point2<f64>> {
         let e = Vector2::new(-d.y, d.x);
-        let t_peak = t0 + peak.at as f64;
-        let (s_lo, s_hi) = span(&e);
-        // the whole line's knee, at full density across
-        let knee = self.knee_on(frame, &origin, &d, (s_lo, s_hi), t_peak, peak.sign)?;
-        // then on segments
         let seg_len = (s_hi - s_lo) / self.p.segments as f64;
         let mut points = Vec::new();
         for i in 0..self.p.segments {
             let (a, b) = (s_lo + i as f64 * seg_len, s_lo + (i + 1) as f64 * seg_len);
-            if let Some(ks) = self.knee_on(frame, &origin, &d, (a, b), knee.4, peak.sign) {
+            if let Some(ks) = self.knee_on(frame, origin, d, (a, b), knee.4, sign) {
                 // a segment shows the knee when its peak is half the whole line's or more
                 if (ks.0 - knee.0).abs() <= self.p.segment_agree_px && ks.2 >= 0.5 * knee.2 {
                     points.push(origin + e * ks.1 + d * ks.0);
                 }
             }
         }
-        if points.len() < self.p.min_segments {
-            return None;
-        }
-        let fit = fit_line_tls(&points).ok()?;
-        let share = points.len() as f64 / self.p.segments as f64;
-        let confidence = share * (knee.3 as f64 / (3.0 * min_contrast as f64)).min(1.0);
-        let mid = points.iter().fold(Vector2::zeros(), |s, p| s + p.coords) / points.len() as f64;
-        Some(Horizon {
-            line: fit.line,
-            covariance: fit.covariance,
-            sky_point: Point2::from(mid - d * 20.0),
-            confidence,
-            inliers: points,
-            method: Method::Region,
-        })
+        points
     }
 
     /// Stage 1: the aligned profiles and their derivatives for `angles` (radians about `down`),
@@ -683,6 +708,22 @@ fn grid(centre: f64, half: f64, step: f64) -> Vec<f64> {
 }
 
 /// `v` turned by `a` radians.
+/// The frame's extent along `v` from `origin`: the least and greatest projection of its corner
+/// pixels, pixels.
+fn frame_span(frame: &GrayImage, origin: &Point2<f64>, v: &Vector2<f64>) -> (f64, f64) {
+    let (w, h) = (frame.width() as f64, frame.height() as f64);
+    let corners = [
+        Point2::new(0.0, 0.0),
+        Point2::new(w - 1.0, 0.0),
+        Point2::new(0.0, h - 1.0),
+        Point2::new(w - 1.0, h - 1.0),
+    ];
+    corners.iter().fold((f64::MAX, f64::MIN), |(lo, hi), c| {
+        let x = (c - origin).dot(v);
+        (lo.min(x), hi.max(x))
+    })
+}
+
 fn rotate(v: &Vector2<f64>, a: f64) -> Vector2<f64> {
     Rotation2::new(a) * v
 }

@@ -122,6 +122,27 @@ impl PriorParams {
     }
 }
 
+/// Where a pass searches: `half_width_px` either side of `line` (pixels), the sky on `sky`'s
+/// side, at the stations `only` keeps (their positions along the line), or at all of them.
+#[derive(Clone, Copy)]
+struct Band<'a> {
+    line: Line2,
+    sky: Point2<f64>,
+    half_width_px: f64,
+    only: Option<&'a [f64]>,
+}
+
+impl<'a> Band<'a> {
+    fn new(line: Line2, sky: Point2<f64>, half_width_px: f64, only: Option<&'a [f64]>) -> Self {
+        Band {
+            line,
+            sky,
+            half_width_px,
+            only,
+        }
+    }
+}
+
 /// A band's fit: the line fit, its inliers, the unit normal toward the sky, the inlier share.
 type BandFit = (
     alight_geometry::fit::LineFit,
@@ -198,7 +219,7 @@ impl PriorDetector {
         let tracking = track && self.tracked < self.p.reinit_every;
         if let (true, Some((last, last_sky, cols))) = (tracking, &self.last) {
             let band = self.p.track_band_px;
-            if let Some(f) = self.search(frame, *last, *last_sky, band, Some(cols)) {
+            if let Some(f) = self.search(frame, Band::new(*last, *last_sky, band, Some(cols))) {
                 if f.3 >= self.p.track_min_share {
                     return Ok(Some(self.keep(f, true)));
                 }
@@ -211,7 +232,7 @@ impl PriorDetector {
             (None, Some((l, s, _))) => (*l, *s),
             (None, None) => return Ok(None),
         };
-        match self.search(frame, line, sky, self.p.band_px, None) {
+        match self.search(frame, Band::new(line, sky, self.p.band_px, None)) {
             Some(f) => Ok(Some(self.keep(f, false))),
             None => {
                 self.reset();
@@ -220,26 +241,20 @@ impl PriorDetector {
         }
     }
 
-    /// Stages 2-4 in a band of `band` pixels around `line` (at the stations `only` keeps), then
-    /// the second pass in a narrow band around that fit and the onset: the fit, its inliers, the
-    /// unit normal toward the sky and the first pass's inlier share.
-    fn search(
-        &self,
-        frame: &GrayImage,
-        line: Line2,
-        sky: Point2<f64>,
-        band: f64,
-        only: Option<&[f64]>,
-    ) -> Option<BandFit> {
-        let (mut fit, mut inliers, to_sky, share) = self.fit_band(frame, line, sky, band, only)?;
+    /// Stages 2-4 in `band`, then the second pass in a narrow band around that fit and the
+    /// onset: the fit, its inliers, the unit normal toward the sky and the first pass's inlier
+    /// share.
+    fn search(&self, frame: &GrayImage, band: Band) -> Option<BandFit> {
+        let (mut fit, mut inliers, to_sky, share) = self.fit_band(frame, band)?;
         // a second pass in a narrow band around the first fit, at its inlier stations (the
         // tracking step of Kim et al., within the frame): the horixels of the faint horizon are
         // taken where the first fit says it is, and stray maxima of the wide band drop out
         let cols = along(&fit.line, &inliers);
         let near = Point2::from(inliers[0].coords + to_sky * 20.0);
-        if let Some((f2, i2, _, _)) =
-            self.fit_band(frame, fit.line, near, self.p.refine_band_px, Some(&cols))
-        {
+        if let Some((f2, i2, _, _)) = self.fit_band(
+            frame,
+            Band::new(fit.line, near, self.p.refine_band_px, Some(&cols)),
+        ) {
             if i2.len() * 10 >= inliers.len() * 8 {
                 fit = f2;
                 inliers = i2;
@@ -273,16 +288,15 @@ impl PriorDetector {
         }
     }
 
-    /// Stages 2-4 in a band of `band` pixels around `line` (at the stations `only` keeps, when
-    /// given): the fit, its inliers, the unit normal toward the sky and the inlier share.
-    fn fit_band(
-        &self,
-        frame: &GrayImage,
-        line: Line2,
-        sky: Point2<f64>,
-        band: f64,
-        only: Option<&[f64]>,
-    ) -> Option<BandFit> {
+    /// Stages 2-4 in band `b`: the fit, its inliers, the unit normal toward the sky and the
+    /// inlier share.
+    fn fit_band(&self, frame: &GrayImage, b: Band) -> Option<BandFit> {
+        let Band {
+            line,
+            sky,
+            half_width_px: band,
+            only,
+        } = b;
         let to_sky = alight_geometry::attitude::toward_sky(&line, &sky);
         let down = -to_sky;
         let dir = line.direction();

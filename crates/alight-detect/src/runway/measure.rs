@@ -335,9 +335,38 @@ pub fn measure_template(
         tbuf[nt] = t;
         nt += 1;
     }
-    let trans = &tbuf[..nt];
+    let labels = &ts.levels[..nt + 1];
+    let (f, n) = profile(frame, st, lo, hi)?;
+    let steps = (search_px / 0.1).round() as i32;
+    let design = Design::new(&tbuf[..nt], labels, lo, sigma_px, n, steps)?;
+    let ff: f64 = f[..n].iter().map(|v| v * v).sum();
+    let mut best = (f64::INFINITY, None, 0i32);
+    let mut sse_at = vec![0.0; (2 * steps + 1) as usize];
+    for i in -steps..=steps {
+        let (e, factored) = design.fit(&f[..n], ff, i);
+        sse_at[(i + steps) as usize] = e;
+        if e < best.0 {
+            best = (e, Some(factored), i);
+        }
+    }
+    let levels = best.1?.levels(design.m);
+    // the boundary's own contrast: outside against the first stretch inside
+    let inside = labels.get(1).copied().unwrap_or(0).min(3);
+    if (levels[0] - levels[inside]).abs() < min_step as f64 {
+        return None;
+    }
+    let delta = best.2 as f64 * 0.1 + 0.1 * vertex_offset(&sse_at, (best.2 + steps) as usize);
+    Some(TemplateFit {
+        point: st.at + st.outward * delta,
+        rms: (best.0 / n as f64).sqrt(),
+        levels,
+    })
+}
+
+/// The profile across station `st`: gray levels at half-pixel steps along its outward normal
+/// from `lo` to `hi` pixels (at most 96 of them), and how many; `None` when it leaves the frame.
+fn profile(frame: &GrayImage, st: &Station, lo: f64, hi: f64) -> Option<([f64; 96], usize)> {
     let mut n = 0;
-    let mut s = [0.0f64; 96];
     let mut f = [0.0f64; 96];
     while n < 96 {
         let si = lo + n as f64 * 0.5;
@@ -346,83 +375,136 @@ pub fn measure_template(
         }
         let q = st.at + st.outward * si;
         f[n] = bilinear(frame, q.x, q.y)? as f64;
-        s[n] = si;
         n += 1;
     }
-    let labels = &ts.levels[..trans.len() + 1];
-    let m = labels.iter().max().map_or(1, |l| l + 1).min(4);
-    // shifts are tenths of a pixel and samples half pixels apart, so every argument of the CDF
-    // is `lo + t_j + 0.1 g` for an integer g: one table per transition instead of an erf per
-    // sample, shift and transition
-    let steps = (search_px / 0.1).round() as i32;
-    let g0 = -steps;
-    let glen = (5 * (n as i32 - 1) + 2 * steps + 1).max(1) as usize;
-    const GMAX: usize = 640;
-    if glen > GMAX {
-        return None; // a search wider than the profile buffer holds (over 8 px)
+    Some((f, n))
+}
+
+/// The offset of the parabola's vertex through `sse[i - 1..=i + 1]` from `i`, in steps (within
+/// half a step); 0 at either end or where the three are not convex.
+fn vertex_offset(sse: &[f64], i: usize) -> f64 {
+    if i == 0 || i + 1 >= sse.len() {
+        return 0.0;
     }
-    // one table per transition, `glen` long, side by side
-    let tables: Vec<f64> = trans
-        .iter()
-        .flat_map(|t| {
-            (0..glen).map(move |g| phi((lo + t + 0.1 * (g as i32 + g0) as f64) / sigma_px))
-        })
-        .collect();
-    // stretch j lies between transitions j-1 (outer) and j (inner); its blurred indicator is the
-    // difference of their CDFs, the outside open-ended. A sample's row of the design matrix
-    // depends on its table index g alone, so each g's row, and the products of its entries
-    // that the normal equations sum, are worked out once rather than at every shift
-    // A shift's normal matrix sums those products over rows g = 5 i + c of the samples i (c the
-    // shift's offset): rows of one residue mod 5, consecutive, so running sums along each
-    // residue (`running[r * per + j]`: rows r, r + 5, ... before the j-th) give every shift's
-    // matrix as one difference instead of n sums.
-    let per = glen.div_ceil(5) + 1;
-    let mut running = vec![[0.0f64; 10]; 5 * per];
-    let mut rows = Vec::with_capacity(glen);
-    for g in 0..glen {
-        let cdf = |j: usize| tables[j * glen + g];
-        let mut row = [0.0f64; 4];
-        for (j, &l) in labels.iter().enumerate() {
-            // outward is +s: the outside stretch is where s > delta
-            let ind = if j == 0 {
-                cdf(0)
-            } else {
-                let inner_edge = if j < nt { cdf(j) } else { 1.0 };
-                inner_edge - cdf(j - 1)
-            };
-            row[l.min(3)] += ind;
+    let (l, c, r) = (sse[i - 1], sse[i], sse[i + 1]);
+    let den = l - 2.0 * c + r;
+    if den > 1e-12 {
+        (0.5 * (l - r) / den).clamp(-0.5, 0.5)
+    } else {
+        0.0
+    }
+}
+
+/// The template's design over a profile of `n` samples: the blurred step pattern's rows for
+/// every table index, and their running normal-matrix sums, so that each shift's least-squares
+/// fit of the levels is a difference and a 4x4 factorisation.
+///
+/// Shifts are tenths of a pixel and samples half pixels apart, so every argument of the CDF is
+/// `lo + t_j + 0.1 g` for an integer g: one table per transition instead of an erf per sample,
+/// shift and transition. Stretch j lies between transitions j-1 (outer) and j (inner); its
+/// blurred indicator is the difference of their CDFs, the outside open-ended. A sample's row of
+/// the design matrix depends on its table index g alone, so each g's row, and the products of
+/// its entries that the normal equations sum, are worked out once rather than at every shift.
+/// A shift's normal matrix sums those products over rows g = 5 i + c of the samples i (c the
+/// shift's offset): rows of one residue mod 5, consecutive, so running sums along each residue
+/// (`running[r * per + j]`: rows r, r + 5, ... before the j-th) give every shift's matrix as one
+/// difference instead of n sums.
+struct Design {
+    rows: Vec<[f64; 4]>,
+    running: Vec<[f64; 10]>,
+    per: usize,
+    /// Levels fitted (distinct labels, at most 4).
+    m: usize,
+    /// Table index of the first shift's first sample, less its residue.
+    g0: i32,
+    n: usize,
+}
+
+impl Design {
+    /// The design for transitions `trans` (pixels inward) with `labels` the level of each
+    /// stretch (outside first), samples from `lo` pixels, blur `sigma_px`, shifts of
+    /// `-steps..=steps` tenths; `None` for a search wider than the tables hold (over 8 px).
+    fn new(
+        trans: &[f64],
+        labels: &[usize],
+        lo: f64,
+        sigma_px: f64,
+        n: usize,
+        steps: i32,
+    ) -> Option<Self> {
+        const GMAX: usize = 640;
+        let m = labels.iter().max().map_or(1, |l| l + 1).min(4);
+        let g0 = -steps;
+        let glen = (5 * (n as i32 - 1) + 2 * steps + 1).max(1) as usize;
+        if glen > GMAX {
+            return None;
         }
-        let at = (g % 5) * per + g / 5;
-        let mut acc = running[at];
-        let mut q = 0;
-        for a in 0..m {
-            for b in a..m {
-                acc[q] += row[a] * row[b];
-                q += 1;
+        // one table per transition, `glen` long, side by side
+        let tables: Vec<f64> = trans
+            .iter()
+            .flat_map(|t| {
+                (0..glen).map(move |g| phi((lo + t + 0.1 * (g as i32 + g0) as f64) / sigma_px))
+            })
+            .collect();
+        let per = glen.div_ceil(5) + 1;
+        let mut running = vec![[0.0f64; 10]; 5 * per];
+        let mut rows = Vec::with_capacity(glen);
+        for g in 0..glen {
+            let cdf = |j: usize| tables[j * glen + g];
+            let mut row = [0.0f64; 4];
+            for (j, &l) in labels.iter().enumerate() {
+                // outward is +s: the outside stretch is where s > delta
+                let ind = if j == 0 {
+                    cdf(0)
+                } else {
+                    let inner_edge = if j < trans.len() { cdf(j) } else { 1.0 };
+                    inner_edge - cdf(j - 1)
+                };
+                row[l.min(3)] += ind;
             }
+            let at = (g % 5) * per + g / 5;
+            let mut acc = running[at];
+            let mut q = 0;
+            for a in 0..m {
+                for b in a..m {
+                    acc[q] += row[a] * row[b];
+                    q += 1;
+                }
+            }
+            running[at + 1] = acc;
+            rows.push(row);
         }
-        running[at + 1] = acc;
-        rows.push(row);
+        Some(Design {
+            rows,
+            running,
+            per,
+            m,
+            g0,
+            n,
+        })
     }
-    let ff: f64 = f[..n].iter().map(|v| v * v).sum();
+
+    /// The fit at shift `k` tenths of the profile `f` (`ff` its sum of squares): the residual
+    /// sum of squares and the factored normal equations. The levels are L^-T y, and since
+    /// L y = A^T f the residual sum of squares f.f - x.(A^T f) is f.f - y.y, so the levels are
+    /// solved for at the best shift alone.
     // indexed loops: as iterators over the rows this inner loop ran about 30% slower
     #[allow(clippy::needless_range_loop)]
-    // a shift's normal equations, factored: the levels are L^-T y, and since L y = A^T f the
-    // residual sum of squares f.f - x.(A^T f) is f.f - y.y, so the levels are solved for at the
-    // best shift alone
-    let fit = |k: i32| -> (f64, Factored) {
+    fn fit(&self, f: &[f64], ff: f64, k: i32) -> (f64, Factored) {
+        let m = self.m;
         let mut ata = [[0.0f64; 4]; 4];
         let mut atb = [0.0f64; 4];
         // s_i - delta + t_j = lo + t_j + 0.1 (5 i - k): table index 5 i + c
-        let c = (-k - g0) as usize;
-        for (i, fi) in f.iter().enumerate().take(n) {
-            let row = &rows[5 * i + c];
+        let c = (-k - self.g0) as usize;
+        for (i, fi) in f.iter().enumerate() {
+            let row = &self.rows[5 * i + c];
             for a in 0..m {
                 atb[a] += row[a] * fi;
             }
         }
         let (r, j0) = (c % 5, c / 5);
-        let (first, last) = (&running[r * per + j0], &running[r * per + j0 + n]);
+        let first = &self.running[r * self.per + j0];
+        let last = &self.running[r * self.per + j0 + self.n];
         let mut q = 0;
         for a in 0..m {
             for b in a..m {
@@ -435,41 +517,7 @@ pub fn measure_template(
         let factored = Factored::new(&ata, &atb, m);
         let yy: f64 = factored.y[..m].iter().map(|v| v * v).sum();
         ((ff - yy).max(0.0), factored)
-    };
-    let mut best = (f64::INFINITY, None, 0i32);
-    let mut sse_at = vec![0.0; (2 * steps + 1) as usize];
-    for i in -steps..=steps {
-        let (e, factored) = fit(i);
-        sse_at[(i + steps) as usize] = e;
-        if e < best.0 {
-            best = (e, Some(factored), i);
-        }
     }
-    let levels = best.1?.levels(m);
-    let best = (best.0, levels, best.2);
-    // the boundary's own contrast: outside against the first stretch inside
-    let inside = labels.get(1).copied().unwrap_or(0).min(3);
-    if (best.1[0] - best.1[inside]).abs() < min_step as f64 {
-        return None;
-    }
-    let i = best.2;
-    let mut delta = i as f64 * 0.1;
-    if i > -steps && i < steps {
-        let (l, c, r) = (
-            sse_at[(i + steps - 1) as usize],
-            sse_at[(i + steps) as usize],
-            sse_at[(i + steps + 1) as usize],
-        );
-        let den = l - 2.0 * c + r;
-        if den > 1e-12 {
-            delta += 0.1 * (0.5 * (l - r) / den).clamp(-0.5, 0.5);
-        }
-    }
-    Some(TemplateFit {
-        point: st.at + st.outward * delta,
-        rms: (best.0 / n as f64).sqrt(),
-        levels: best.1,
-    })
 }
 
 /// The Cholesky factor `L` of a symmetric positive definite system of at most 4 unknowns and

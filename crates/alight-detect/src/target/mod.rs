@@ -41,6 +41,13 @@ use nalgebra::{Point2, Vector3};
 use outline::Corners;
 use std::time::{Duration, Instant};
 
+/// The edge refinement's Levenberg-Marquardt settings: a step of 1e-5 rad (0.0006 deg) is well
+/// below what the edges resolve.
+const EDGE_LM: LmParams = LmParams {
+    iterations: 20,
+    huber_px: 0.5,
+    step_tol: 10.0,
+};
 /// The marker and the views of it to expect, which both methods derive their area range from.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Expected {
@@ -333,13 +340,7 @@ impl TargetDetector {
         let t1 = Instant::now();
         let (lo, hi) = (self.area_px.0 / 4.0, self.area_px.1 / 4.0);
         let (w, h) = (self.half.width(), self.half.height());
-        let kept: Vec<ComponentStats> = self
-            .comps
-            .label(&self.binary, Connectivity::Eight)
-            .iter()
-            .filter(|s| (lo..=hi).contains(&(s.area_px as f64)))
-            .copied()
-            .collect();
+        let kept = components_within(&mut self.comps, &self.binary, (lo, hi));
         self.comps
             .write_labels(&mut self.labels, w, h)
             .map_err(k("labelling"))?;
@@ -388,6 +389,84 @@ impl TargetDetector {
         let cam = &self.camera;
         let marker = &self.p.expected.marker;
         let n = marker.outline.len();
+        let (homography, outline_rms, from_part) = self.outline_homography(s)?;
+        let pose = pose_from_homography(cam, &homography).ok_or("homography has no pose")?;
+        // the outline at this pose must cover about the region (a quarter-size count), or for
+        // a partial view a part of it (the rest is glare or occluder merged with it)
+        let region = 4.0 * s.area_px as f64;
+        let least = if from_part { 0.1 } else { 0.5 };
+        match alight_geometry::target::projected_area_px(cam, marker, &pose) {
+            Some(a) if a > least * region && a < 2.0 * region => {}
+            _ => return Err("pose does not match the region"),
+        }
+        let lm = EDGE_LM;
+        let (fit, sides, stats) = self.refine_on_edges(frame, pose, &lm)?;
+        if fit.rms_px > self.p.max_rms_px {
+            return Err("edges do not fit the marker");
+        }
+        let (seen, mean_support) = self.sides_seen(&stats)?;
+        let partial = from_part || seen < n;
+        self.check_plausible(&fit)?;
+        let (fit, withheld, mirror) = self.resolve_mirror(&fit, &sides, &lm);
+        let corners_px: Vec<Point2<f64>> = (0..n)
+            .map(|i| cam.project(&fit.pose.to_cam(&marker.vertex(i))))
+            .collect::<Option<_>>()
+            .ok_or("behind the camera")?;
+        let origin_px = cam
+            .project(&fit.pose.translation)
+            .ok_or("behind the camera")?;
+        let ctr =
+            alight_geometry::polygon::centroid(&marker.outline).ok_or("marker has no area")?;
+        let centroid_px = cam
+            .project(&fit.pose.to_cam(&Vector3::new(ctr.x, ctr.y, 0.0)))
+            .ok_or("behind the camera")?;
+        let area_px = alight_geometry::polygon::signed_area(&corners_px).abs();
+        let visible = seen as f64 / n as f64;
+        let confidence =
+            (mean_support * visible * (-(fit.rms_px / (2.0 * self.p.max_rms_px)).powi(2)).exp())
+                .clamp(0.0, 1.0);
+        Ok(Target {
+            edge_points: sides
+                .iter()
+                .flat_map(|s| s.points.iter().copied())
+                .collect(),
+            fit,
+            withheld,
+            mirror,
+            corners_px,
+            origin_px,
+            centroid_px,
+            area_px,
+            hu,
+            match_error,
+            support: mean_support,
+            outline_rms_px: outline_rms,
+            side_support: stats
+                .iter()
+                .map(|st| {
+                    if st.coverage() >= 0.5 {
+                        st.support()
+                    } else {
+                        f64::NAN
+                    }
+                })
+                .collect(),
+            partial,
+            confidence,
+        })
+    }
+
+    /// The region's outline as the marker's: its border simplified to a polygon (the whole
+    /// outline, or where glare, an occluder or the frame's edge hides part of it, a chain of its
+    /// corners), matched to the marker's corners. The homography from the marker's plane to
+    /// ideal pixels, its RMS residual (pixels), and whether it rests on a part only.
+    fn outline_homography(
+        &self,
+        s: &ComponentStats,
+    ) -> Result<(nalgebra::Matrix3<f64>, f64, bool), &'static str> {
+        let cam = &self.camera;
+        let marker = &self.p.expected.marker;
+        let n = marker.outline.len();
         let stride = self.half.width() as usize;
         let border = outline::outer_border(
             &self.labels,
@@ -427,8 +506,8 @@ impl TargetDetector {
                 Some(c) => Ok((c.homography, c.rms_px, false)),
             };
         }
-        let (homography, outline_rms, from_part) = match whole {
-            Ok(h) => h,
+        match whole {
+            Ok(h) => Ok(h),
             Err(why) => {
                 // the hidden part's border (a glare halo) is ragged: simplify more coarsely,
                 // and give up on a border that stays ragged
@@ -441,27 +520,24 @@ impl TargetDetector {
                 let need = chain.max(n / 2 + 1);
                 match outline::correspond_partial(marker, &poly, chain, tol) {
                     Some(m) if m.pairs.len() >= need && m.rms_px <= tol => {
-                        (m.homography, m.rms_px, true)
+                        Ok((m.homography, m.rms_px, true))
                     }
-                    _ => return Err(why),
+                    _ => Err(why),
                 }
             }
-        };
-        let mut pose = pose_from_homography(cam, &homography).ok_or("homography has no pose")?;
-        // the outline at this pose must cover about the region (a quarter-size count), or for
-        // a partial view a part of it (the rest is glare or occluder merged with it)
-        let region = 4.0 * s.area_px as f64;
-        let least = if from_part { 0.1 } else { 0.5 };
-        match alight_geometry::target::projected_area_px(cam, marker, &pose) {
-            Some(a) if a > least * region && a < 2.0 * region => {}
-            _ => return Err("pose does not match the region"),
         }
-        // a step of 1e-5 rad (0.0006 deg) is well below what the edges resolve
-        let lm = LmParams {
-            iterations: 20,
-            huber_px: 0.5,
-            step_tol: 10.0,
-        };
+    }
+
+    /// The pose refined on the marker's sub-pixel edges from `pose`: the fit, each side's edge
+    /// points and their statistics.
+    fn refine_on_edges(
+        &self,
+        frame: &GrayImage,
+        mut pose: Pose,
+        lm: &LmParams,
+    ) -> Result<(PoseFit, Vec<SidePoints>, Vec<SideStats>), &'static str> {
+        let cam = &self.camera;
+        let marker = &self.p.expected.marker;
         let mut fit = None;
         let mut sides: Vec<SidePoints> = vec![];
         let mut stats = vec![];
@@ -477,7 +553,7 @@ impl TargetDetector {
         for round in 0..4 {
             let blur;
             (sides, stats, blur) = measure_sides(frame, cam, marker, &pose, &search);
-            let f = refine_marker_pose(cam, marker, &pose, &sides, &lm)
+            let f = refine_marker_pose(cam, marker, &pose, &sides, lm)
                 .map_err(|_| "too few edge points")?;
             let turn =
                 alight_geometry::pose::rotation_error(&f.pose.rotation, &pose.rotation).norm();
@@ -492,10 +568,13 @@ impl TargetDetector {
                 break;
             }
         }
-        let fit = fit.ok_or("no fit")?;
-        if fit.rms_px > self.p.max_rms_px {
-            return Err("edges do not fit the marker");
-        }
+        Ok((fit.ok_or("no fit")?, sides, stats))
+    }
+
+    /// How many sides could be seen (at least half their length in view and unsaturated), and
+    /// their mean edge support; the reason when the outline's edges do not hold.
+    fn sides_seen(&self, stats: &[SideStats]) -> Result<(usize, f64), &'static str> {
+        let n = self.p.expected.marker.outline.len();
         // every side that could be seen must show its edge; hidden ones (saturated, outside
         // the frame) are allowed, up to two
         let seen: Vec<&SideStats> = stats.iter().filter(|st| st.coverage() >= 0.5).collect();
@@ -510,7 +589,11 @@ impl TargetDetector {
         if mean_support < self.p.min_support {
             return Err("sides without edges");
         }
-        let partial = from_part || seen.len() < n;
+        Ok((seen.len(), mean_support))
+    }
+
+    /// Refuses a fit no hovering vehicle could have seen.
+    fn check_plausible(&self, fit: &PoseFit) -> Result<(), &'static str> {
         // a view a hovering vehicle can have: camera height within half the least to one and
         // a half times the most expected, tilt within the expected plus 25 deg
         let height = -fit.pose.camera_position().z;
@@ -530,53 +613,7 @@ impl TargetDetector {
         if (fit.pose.rotation * Vector3::z()).dot(&fit.pose.translation) <= 0.0 {
             return Err("seen from below");
         }
-        let (fit, withheld, mirror) = self.resolve_mirror(&fit, &sides, &lm);
-        let corners_px: Vec<Point2<f64>> = (0..n)
-            .map(|i| cam.project(&fit.pose.to_cam(&marker.vertex(i))))
-            .collect::<Option<_>>()
-            .ok_or("behind the camera")?;
-        let origin_px = cam
-            .project(&fit.pose.translation)
-            .ok_or("behind the camera")?;
-        let ctr =
-            alight_geometry::polygon::centroid(&marker.outline).ok_or("marker has no area")?;
-        let centroid_px = cam
-            .project(&fit.pose.to_cam(&Vector3::new(ctr.x, ctr.y, 0.0)))
-            .ok_or("behind the camera")?;
-        let area_px = alight_geometry::polygon::signed_area(&corners_px).abs();
-        let visible = seen.len() as f64 / n as f64;
-        let confidence =
-            (mean_support * visible * (-(fit.rms_px / (2.0 * self.p.max_rms_px)).powi(2)).exp())
-                .clamp(0.0, 1.0);
-        Ok(Target {
-            edge_points: sides
-                .iter()
-                .flat_map(|s| s.points.iter().copied())
-                .collect(),
-            fit,
-            withheld,
-            mirror,
-            corners_px,
-            origin_px,
-            centroid_px,
-            area_px,
-            hu,
-            match_error,
-            support: mean_support,
-            outline_rms_px: outline_rms,
-            side_support: stats
-                .iter()
-                .map(|st| {
-                    if st.coverage() >= 0.5 {
-                        st.support()
-                    } else {
-                        f64::NAN
-                    }
-                })
-                .collect(),
-            partial,
-            confidence,
-        })
+        Ok(())
     }
 
     /// Refines the mirror-image planar solution too; keeps the better of the two and withholds
@@ -658,4 +695,20 @@ pub fn halve(src: &GrayImage, dst: &mut GrayImage) {
             *o = ((sum + 2) / 4) as u8;
         }
     }
+}
+
+/// The 8-connected components of `binary`'s set pixels whose area lies in `area_px` (pixels,
+/// both ends kept): the area filter of document 001's stage 3.
+pub(crate) fn components_within(
+    comps: &mut Components,
+    binary: &GrayImage,
+    area_px: (f64, f64),
+) -> Vec<ComponentStats> {
+    let (lo, hi) = area_px;
+    comps
+        .label(binary, Connectivity::Eight)
+        .iter()
+        .filter(|s| (lo..=hi).contains(&(s.area_px as f64)))
+        .copied()
+        .collect()
 }

@@ -20,12 +20,12 @@
 //! aspect-corrected coordinates since this camera's pixels are not square. Lens distortion is
 //! ignored, as in the paper.
 
-use super::{hu_of, marker_hu, match_error, Expected, StageTimes};
+use super::{components_within, hu_of, marker_hu, match_error, Expected, StageTimes};
 use crate::DetectError;
 use alight_geometry::target::{vanishing_attitude, VanishingAttitude};
 use alight_geometry::{Camera, Line2};
 use alight_image::canny::{Canny, CannyParams};
-use alight_image::components::{Components, Connectivity};
+use alight_image::components::Components;
 use alight_image::hough::{HoughAccumulator, HoughParams, PeakParams, Suppression};
 use alight_image::median::MedianFilter;
 use alight_image::moments::Moments;
@@ -165,14 +165,7 @@ impl PaperTargetDetector {
         times.filter_threshold = t0.elapsed();
 
         let t1 = Instant::now();
-        let (lo, hi) = self.area_px;
-        let kept: Vec<_> = self
-            .comps
-            .label(&self.binary, Connectivity::Eight)
-            .iter()
-            .filter(|s| (lo..=hi).contains(&(s.area_px as f64)))
-            .copied()
-            .collect();
+        let kept = components_within(&mut self.comps, &self.binary, self.area_px);
         times.labelling = t1.elapsed();
 
         let t2 = Instant::now();

@@ -9,16 +9,17 @@
 //! the labels and the detection have the far end; on frames without a runway, the false ones.
 //! Frames of kind `side` (a runway in view but not ahead) are not scored.
 
-use crate::camera_file::camera_for;
-use crate::eval::{frames_bar, frames_out, mean, median, method_of, EvalArgs, Split};
-use crate::runway::{record, Found, RunwayDetectors, RunwayMethod};
+use super::runway::run_frame;
+use super::{frames_out, method_of, percent, print_summary, EvalArgs, Split};
+use crate::detectors::runway::{Found, RunwayDetectors, RunwayMethod};
+use crate::progress::frames_bar;
+use crate::stats::{mean, median};
 use alight_geometry::runway::RunwayModel;
 use alight_geometry::Line2;
 use anyhow::{bail, Context, Result};
 use clap::ValueEnum;
 use nalgebra::Point2;
 use serde_json::{json, Value};
-use std::io::Write;
 use std::path::Path;
 
 /// A runway is placed on the labelled one when both its side lines are within this of their
@@ -146,19 +147,15 @@ pub fn run(a: &EvalArgs, labels: &Path) -> Result<Value> {
     let bar = frames_bar(rows.len());
     for r in &rows {
         bar.inc(1);
-        let path = a.dir.join(&r.frame);
-        let (img, colour) = alight_image::io::read_frame(&path)?;
-        let cam = camera_for(&camera_file, img.width(), img.height(), &mut said)?;
-        let t0 = std::time::Instant::now();
-        let f = det.run(&img, colour.as_ref(), &cam, a.track)?;
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
-        if let Some(out) = frames_out.as_mut() {
-            writeln!(
-                out,
-                "{}",
-                serde_json::to_string(&record(&r.frame, &cam, f.as_ref()))?
-            )?;
-        }
+        let (f, ms) = run_frame(
+            a,
+            &r.frame,
+            &camera_file,
+            &mut det,
+            &mut said,
+            &mut frames_out,
+        )?;
+        times.push(ms);
         if r.kind == Kind::None {
             none += 1;
             false_runways += usize::from(f.is_some());
@@ -200,50 +197,47 @@ pub fn run(a: &EvalArgs, labels: &Path) -> Result<Value> {
         "false_runways_per_30": 30.0 * false_runways as f64 / none.max(1) as f64,
         "mean_ms_per_frame": mean(&times),
     });
-    let mut stdout = std::io::stdout().lock();
-    if a.json {
-        writeln!(stdout, "{}", serde_json::to_string(&summary)?)?;
-        return Ok(summary);
-    }
     let f = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
-    writeln!(
-        stdout,
+    let headline = format!(
         "{}: method {}, {} split, {approach} frames with a runway ahead, {none} without",
         a.dir.display(),
         summary["method"].as_str().unwrap_or(""),
         summary["split"].as_str().unwrap_or("")
-    )?;
-    writeln!(
-        stdout,
-        "  found             {:.1}%",
-        100.0 * f("found_rate")
-    )?;
-    writeln!(
-        stdout,
-        "  placed            {:.1}% (both sides within {PLACED_PX} px)",
-        100.0 * f("placed_rate")
-    )?;
-    writeln!(
-        stdout,
-        "  side error        median {:.2} px, {:.1}% within 3 px",
-        f("median_side_error_px"),
-        100.0 * f("sides_within_3px_rate")
-    )?;
-    writeln!(
-        stdout,
-        "  far corners       median {:.2} px over {}",
-        f("median_far_corner_error_px"),
-        far_err.len()
-    )?;
-    writeln!(
-        stdout,
-        "  false runways     {false_runways} of {none} ({:.2} per 30 frames)",
-        f("false_runways_per_30")
-    )?;
-    writeln!(
-        stdout,
-        "  time              {:.1} ms a frame",
-        f("mean_ms_per_frame")
-    )?;
+    );
+    let lines = [
+        ("found", percent(f("found_rate"))),
+        (
+            "placed",
+            format!(
+                "{} (both sides within {PLACED_PX} px)",
+                percent(f("placed_rate"))
+            ),
+        ),
+        (
+            "side error",
+            format!(
+                "median {:.2} px, {} within 3 px",
+                f("median_side_error_px"),
+                percent(f("sides_within_3px_rate"))
+            ),
+        ),
+        (
+            "far corners",
+            format!(
+                "median {:.2} px over {}",
+                f("median_far_corner_error_px"),
+                far_err.len()
+            ),
+        ),
+        (
+            "false runways",
+            format!(
+                "{false_runways} of {none} ({:.2} per 30 frames)",
+                f("false_runways_per_30")
+            ),
+        ),
+        ("time", format!("{:.1} ms a frame", f("mean_ms_per_frame"))),
+    ];
+    print_summary(a.json, &summary, &headline, &lines)?;
     Ok(summary)
 }

@@ -15,9 +15,9 @@
 //! first says HEARTBEAT); a frame exposed at simulated time `t` is stamped with the monotonic time
 //! the run started plus `t`.
 
-use crate::fly::now_us;
-use crate::gcs::StationArgs;
-use alight_control::cascade::{AttitudeTarget, Autopilot as Cascade, Estimate, Gains, Guidance};
+use crate::clock::now_us;
+use crate::station::StationArgs;
+use alight_control::cascade::{AttitudeTarget, Autopilot as Cascade, Gains, Guidance};
 use alight_control::Controls;
 use alight_estimate::vtol::TargetFix;
 use alight_geometry::frames::Euler;
@@ -35,6 +35,7 @@ use alight_link::mavlink::{MavConnection, MavHeader};
 use alight_link::timesync::ClockOffset;
 use alight_sim::fixed_wing::State;
 use alight_sim::landing::{true_estimate, Approach, Pilot};
+use alight_sim::landing::{ControlTick, PilotResult};
 use alight_sim::render::Rays;
 use alight_sim::scenario::{shoot_rays, Scene};
 use alight_sim::sensor::gaussian;
@@ -504,12 +505,7 @@ impl LinkVision {
     /// When `alight fly` failed or had to be killed, or the video could not be written.
     pub fn finish(mut self) -> Result<LinkStats> {
         let mut stats = self.link.finish()?;
-        self.latencies_ms.sort_by(f64::total_cmp);
-        stats.median_latency_ms = self
-            .latencies_ms
-            .get(self.latencies_ms.len() / 2)
-            .copied()
-            .unwrap_or(f64::NAN);
+        stats.median_latency_ms = crate::stats::median(&mut self.latencies_ms);
         Ok(stats)
     }
 
@@ -776,13 +772,8 @@ impl LinkPilot {
 }
 
 impl Pilot for LinkPilot {
-    fn control(
-        &mut self,
-        t: f64,
-        state: &State,
-        va: f64,
-        dt: f64,
-    ) -> Result<(Controls, Option<Estimate>), SimError> {
+    fn control(&mut self, tick: &ControlTick) -> PilotResult {
+        let ControlTick { t, state, va, dt } = *tick;
         self.link.tick(t)?;
         let mut inbox = std::mem::take(&mut self.inbox);
         self.link.poll(&mut inbox);

@@ -3,8 +3,11 @@
 //! campaign's seed and its index (reproducible, whatever the number of jobs); the runs go in
 //! parallel (rayon).
 
-use crate::simulate::{fly_once, fly_once_through, summary_of, Beside, Setup, Vision};
-use crate::through_mavlink::FlyLogs;
+use super::through_mavlink::FlyLogs;
+use super::{fly_once, fly_once_through, summary_of, Beside, Setup, Vision};
+use crate::output::write_csv;
+use crate::progress::runs_bar;
+use crate::stats::mean_std;
 use alight_link::landing_target::Autopilot;
 use alight_sim::landing::{Approach, Outcome};
 use anyhow::{Context, Result};
@@ -23,14 +26,6 @@ fn within_limits(s: &Value) -> bool {
         && (100.0..=400.0).contains(&f("touchdown_along_m"))
         && f("sink_rate_mps") <= 1.5
         && f("max_abs_bank_last_100m_deg") <= 5.0
-}
-
-/// Mean and standard deviation.
-pub fn mean_std(v: &[f64]) -> (f64, f64) {
-    let n = v.len().max(1) as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / n;
-    (m, var.sqrt())
 }
 
 /// Runs of outcome `o`.
@@ -127,18 +122,6 @@ pub fn say_link_errors(o: &mut impl Write, rows: &[Value]) -> Result<()> {
         )?;
     }
     Ok(())
-}
-
-/// The campaign's progress bar.
-pub fn runs_bar(runs: usize) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(runs as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "campaign [{bar:30}] {pos}/{len} runs, {elapsed_precise}, eta {eta}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar
 }
 
 /// Runs `one(i)` for `i` in `0..runs` on `jobs` workers (default: one a core, two a core for
@@ -310,47 +293,52 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
         },
         "wall_s": wall_s,
     });
-    crate::simulate::write_json(out, "campaign.json", &campaign)?;
-    let mut o = std::io::stdout().lock();
-    writeln!(o, "{runs} runs in {wall_s:.1} s")?;
-    writeln!(
-        o,
-        "  landed       {:>4}  ({within} within the limits: 3 m, 100-400 m, 1.5 m/s, 5 deg)",
-        count(Outcome::Landed)
-    )?;
-    writeln!(o, "  go-around    {:>4}", count(Outcome::GoAround))?;
-    writeln!(o, "  crash        {:>4}", count(Outcome::Crash))?;
-    say_link_errors(&mut o, &rows)?;
-    writeln!(o, "  touchdown    along {along_m:.0} +- {along_s:.0} m, lateral {lat_m:.1} +- {lat_s:.1} m, sink {sink_m:.2} +- {sink_s:.2} m/s")?;
-    writeln!(
-        o,
-        "  {}/runs.csv, {}/campaign.json",
-        out.display(),
-        out.display()
-    )?;
-    crate::need::check(&out.display().to_string(), &campaign, needs)
+    let outcomes = [
+        (
+            "landed",
+            count(Outcome::Landed),
+            format!("({within} within the limits: 3 m, 100-400 m, 1.5 m/s, 5 deg)"),
+        ),
+        ("go-around", count(Outcome::GoAround), String::new()),
+        ("crash", count(Outcome::Crash), String::new()),
+    ];
+    let spread = format!("along {along_m:.0} +- {along_s:.0} m, lateral {lat_m:.1} +- {lat_s:.1} m, sink {sink_m:.2} +- {sink_s:.2} m/s");
+    let title = format!("{runs} runs in {wall_s:.1} s");
+    conclude(
+        out,
+        &campaign,
+        &rows,
+        &title,
+        &outcomes,
+        ("touchdown", spread),
+        needs,
+    )
 }
 
-/// `runs.csv`: one row per run, the `keys` of its summary.
-pub fn write_csv(out: &Path, rows: &[Value], keys: &[&str]) -> Result<()> {
-    let path = out.join("runs.csv");
-    let mut f = std::io::BufWriter::new(
-        std::fs::File::create(&path).with_context(|| format!("{}", path.display()))?,
-    );
-    writeln!(f, "{}", keys.join(","))?;
-    for r in rows {
-        let cells: Vec<String> = keys
-            .iter()
-            .map(|k| match &r[*k] {
-                Value::Null => String::new(),
-                Value::String(s) => s.clone(),
-                v => v.to_string(),
-            })
-            .collect();
-        writeln!(f, "{}", cells.join(","))?;
+/// A campaign's end: writes `campaign.json`, prints `title`, a line per outcome (label, runs,
+/// note), the link's errors, the `spread` line (label, text) and where the files are, then
+/// checks the `--need` bars on the campaign's figures.
+pub fn conclude(
+    out: &Path,
+    campaign: &Value,
+    rows: &[Value],
+    title: &str,
+    outcomes: &[(&str, usize, String)],
+    spread: (&str, String),
+    needs: &[crate::need::Need],
+) -> Result<()> {
+    crate::output::write_json(out, "campaign.json", campaign)?;
+    let mut o = std::io::stdout().lock();
+    writeln!(o, "{title}")?;
+    for (label, runs, note) in outcomes {
+        let line = format!("  {label:12} {runs:>4}  {note}");
+        writeln!(o, "{}", line.trim_end())?;
     }
-    f.flush()?;
-    Ok(())
+    say_link_errors(&mut o, rows)?;
+    writeln!(o, "  {:12} {}", spread.0, spread.1)?;
+    writeln!(o, "  {0}/runs.csv, {0}/campaign.json", out.display())?;
+    o.flush()?;
+    crate::need::check(&out.display().to_string(), campaign, needs)
 }
 
 #[cfg(test)]

@@ -1,16 +1,18 @@
 //! `alight render`: scenes with exact truth, the ground truth of every detector test.
 
+mod flightgear;
+
 use crate::{camera_file, overlay};
 use alight_geometry::Camera;
 use alight_sim::render::RenderParams;
 use alight_sim::scenario::{
     frame_rng, horizon_scene, horizon_sequence_scene, runway_scene, runway_sequence_scene, shoot,
-    target_scene, HorizonOptions, Look, Occlusion, RunwayOptions, SensorChoice, SequenceStep,
-    Surface, TargetOptions,
+    target_scene, HorizonOptions, Look, Occlusion, RunwayOptions, Scene, SensorChoice,
+    SequenceStep, Surface, TargetOptions,
 };
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
+use rand_chacha::ChaCha8Rng;
 use std::io::Write;
 use std::path::PathBuf;
 
@@ -22,30 +24,6 @@ pub enum Kind {
     Runway,
     /// Downward view of a landing T among distractors.
     Target,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum OcclusionArg {
-    None,
-    Cloud,
-    Island,
-    Islands,
-    Coast,
-    Mixed,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum LookArg {
-    Visible,
-    Infrared,
-    Mixed,
-}
-
-#[derive(Clone, Copy, Debug, ValueEnum)]
-pub enum SurfaceArg {
-    Sea,
-    Land,
-    Mixed,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -94,13 +72,13 @@ pub struct RenderArgs {
     overlay: bool,
     /// Horizon: occluders.
     #[arg(long, value_enum, default_value = "mixed")]
-    occlusion: OcclusionArg,
+    occlusion: Occlusion,
     /// Horizon: camera look.
     #[arg(long, value_enum, default_value = "mixed")]
-    look: LookArg,
+    look: Look,
     /// Horizon: surface below the horizon.
     #[arg(long, value_enum, default_value = "mixed")]
-    surface: SurfaceArg,
+    surface: Surface,
     /// Horizon: fraction of frames with no discernible horizon (ground or fog).
     #[arg(long, default_value_t = 0.0)]
     no_horizon_fraction: f64,
@@ -136,7 +114,7 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value = "builtin")]
     world: WorldArg,
     #[command(flatten)]
-    flightgear: crate::render_flightgear::FlightGearArgs,
+    flightgear: flightgear::FlightGearArgs,
     /// Target: the marker painted, a marker file or `t` (default) or `h` (written to
     /// `marker.toml` beside the frames).
     #[arg(long, default_value = "t")]
@@ -189,7 +167,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             .camera
             .as_ref()
             .map_or("the default camera".into(), |p| p.display().to_string());
-        return crate::render_flightgear::render_runways(
+        return flightgear::render_runways(
             &a.flightgear,
             &camera,
             &camera_name,
@@ -206,35 +184,8 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         Some(p) => camera_file::read(p)?,
         None => default_camera(a.kind)?,
     };
-    check_fraction(a.no_horizon_fraction, "no-horizon-fraction")?;
-    if a.sequence_length == 0 {
-        bail!("--sequence-length 0: must be 1 frame or more");
-    }
-    check_fraction(a.no_target_fraction, "no-target-fraction")?;
-    if !(1..=8).contains(&a.supersample) {
-        bail!("--supersample {}: must be 1..8", a.supersample);
-    }
-    for (name, v) in [
-        ("noise-sigma", a.noise_sigma),
-        ("blur-sigma-px", a.blur_sigma_px),
-    ] {
-        if let Some(v) = v.filter(|v| !(v.is_finite() && (0.0..=50.0).contains(v))) {
-            bail!("--{name} {v}: must be 0 to 50");
-        }
-    }
-    if a.jpeg_quality.is_some_and(|q| q > 100) {
-        bail!("--jpeg-quality: must be 0 (none) to 100");
-    }
-    let sensor = SensorChoice {
-        clean: a.clean,
-        noise_sigma: a.noise_sigma,
-        blur_sigma_px: a.blur_sigma_px,
-        jpeg_quality: a.jpeg_quality,
-    };
-    let altitude = parse_range(&a.altitude_range_m, "altitude-range-m")?;
-    if !(a.runway_width_m > 0.0 && a.runway_length_m > 0.0) {
-        bail!("--runway-width-m and --runway-length-m must be positive");
-    }
+    check(a)?;
+    let options = options_of(a)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("{}: cannot create output folder", a.out.display()))?;
     if a.overlay {
@@ -242,114 +193,22 @@ pub fn run(a: &RenderArgs) -> Result<()> {
             .with_context(|| format!("{}: cannot create overlay folder", a.out.display()))?;
     }
     camera_file::write(&camera, &a.out.join("camera.toml"))?;
+    if matches!(a.kind, Kind::Target) {
+        std::fs::write(a.out.join("marker.toml"), options.marker_toml.as_bytes())
+            .with_context(|| format!("{}: cannot write marker.toml", a.out.display()))?;
+    }
     let truth_path = a.out.join("truth.jsonl");
     let mut truth_file = std::io::BufWriter::new(
         std::fs::File::create(&truth_path)
             .with_context(|| format!("{}: cannot create", truth_path.display()))?,
     );
-    let horizon = HorizonOptions {
-        occlusion: match a.occlusion {
-            OcclusionArg::None => Occlusion::None,
-            OcclusionArg::Cloud => Occlusion::Cloud,
-            OcclusionArg::Island => Occlusion::Island,
-            OcclusionArg::Islands => Occlusion::Islands,
-            OcclusionArg::Coast => Occlusion::Coast,
-            OcclusionArg::Mixed => Occlusion::Mixed,
-        },
-        look: match a.look {
-            LookArg::Visible => Look::Visible,
-            LookArg::Infrared => Look::Infrared,
-            LookArg::Mixed => Look::Mixed,
-        },
-        surface: match a.surface {
-            SurfaceArg::Sea => Surface::Sea,
-            SurfaceArg::Land => Surface::Land,
-            SurfaceArg::Mixed => Surface::Mixed,
-        },
-        no_horizon_fraction: a.no_horizon_fraction,
-        vibration: !a.no_vibration,
-        sensor,
-        ..HorizonOptions::default()
-    };
-    if !(0.0..=1.0).contains(&a.no_runway_fraction) {
-        bail!(
-            "--no-runway-fraction {}: must be a fraction in [0, 1]",
-            a.no_runway_fraction
-        );
-    }
-    if let Some(s) = a.sequence_step_m {
-        if !(s.is_finite() && s >= 0.0) {
-            bail!("--sequence-step-m {s}: must be a distance in metres, 0 or more");
-        }
-    }
-    let runway = RunwayOptions {
-        width_m: a.runway_width_m,
-        length_m: a.runway_length_m,
-        no_runway_fraction: a.no_runway_fraction,
-        sensor,
-        ..RunwayOptions::default()
-    };
-    let marker = crate::marker_file::marker_of(&a.marker)?;
-    if matches!(a.kind, Kind::Target) {
-        std::fs::write(a.out.join("marker.toml"), marker.to_toml_string())
-            .with_context(|| format!("{}: cannot write marker.toml", a.out.display()))?;
-    }
-    let target = TargetOptions {
-        outline: marker.outline_xy(),
-        altitude_m: altitude,
-        no_target_fraction: a.no_target_fraction,
-        sensor,
-        ..TargetOptions::default()
-    };
     let quality = RenderParams {
         supersample: a.supersample,
     };
-    let bar = ProgressBar::new(a.count);
-    bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_message(format!("render {:?}", a.kind).to_lowercase());
+    let bar = crate::progress::frames_bar(a.count as usize);
     for i in 0..a.count {
         let name = format!("{i:04}.png");
-        let mut rng = frame_rng(a.seed, i);
-        let (scene, truth_json) = match a.kind {
-            Kind::Horizon => {
-                let (s, t) = if a.sequence_length <= 1 {
-                    horizon_scene(&camera, &horizon, &mut rng, &name)
-                } else {
-                    // the scene is the independent set's frame of the sequence's number; the
-                    // vibration and the noise are this frame's
-                    rng = frame_rng(a.seed ^ SEQUENCE_FRAMES, i);
-                    horizon_sequence_scene(
-                        &camera,
-                        &horizon,
-                        &frame_rng(a.seed, i / a.sequence_length),
-                        &mut rng,
-                        &name,
-                    )
-                };
-                (s, serde_json::to_value(t)?)
-            }
-            Kind::Runway => {
-                let (s, t) = match a.sequence_step_m {
-                    None => runway_scene(&camera, &runway, &mut rng, &name),
-                    Some(step_m) => runway_sequence_scene(
-                        &camera,
-                        &runway,
-                        &frame_rng(a.seed, u64::MAX),
-                        &mut rng,
-                        SequenceStep { index: i, step_m },
-                        &name,
-                    ),
-                };
-                (s, serde_json::to_value(t)?)
-            }
-            Kind::Target => {
-                let (s, t) = target_scene(&camera, &target, &mut rng, &name);
-                (s, serde_json::to_value(t)?)
-            }
-        };
+        let (scene, truth_json, mut rng) = scene_of(a, &options, &camera, i, &name)?;
         let frame =
             shoot(&scene, &camera, &quality, &mut rng).with_context(|| format!("frame {name}"))?;
         let path = a.out.join(&name);
@@ -370,6 +229,135 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+/// Refuses options out of their ranges, naming the option.
+fn check(a: &RenderArgs) -> Result<()> {
+    check_fraction(a.no_horizon_fraction, "no-horizon-fraction")?;
+    check_fraction(a.no_target_fraction, "no-target-fraction")?;
+    check_fraction(a.no_runway_fraction, "no-runway-fraction")?;
+    if a.sequence_length == 0 {
+        bail!("--sequence-length 0: must be 1 frame or more");
+    }
+    if !(1..=8).contains(&a.supersample) {
+        bail!("--supersample {}: must be 1..8", a.supersample);
+    }
+    for (name, v) in [
+        ("noise-sigma", a.noise_sigma),
+        ("blur-sigma-px", a.blur_sigma_px),
+    ] {
+        if let Some(v) = v.filter(|v| !(v.is_finite() && (0.0..=50.0).contains(v))) {
+            bail!("--{name} {v}: must be 0 to 50");
+        }
+    }
+    if a.jpeg_quality.is_some_and(|q| q > 100) {
+        bail!("--jpeg-quality: must be 0 (none) to 100");
+    }
+    if !(a.runway_width_m > 0.0 && a.runway_length_m > 0.0) {
+        bail!("--runway-width-m and --runway-length-m must be positive");
+    }
+    if let Some(s) = a.sequence_step_m {
+        if !(s.is_finite() && s >= 0.0) {
+            bail!("--sequence-step-m {s}: must be a distance in metres, 0 or more");
+        }
+    }
+    Ok(())
+}
+
+/// The scene options of each kind, from the command line.
+struct Options {
+    horizon: HorizonOptions,
+    runway: RunwayOptions,
+    target: TargetOptions,
+    /// The marker's file, written beside the target frames.
+    marker_toml: String,
+}
+
+fn options_of(a: &RenderArgs) -> Result<Options> {
+    let sensor = SensorChoice {
+        clean: a.clean,
+        noise_sigma: a.noise_sigma,
+        blur_sigma_px: a.blur_sigma_px,
+        jpeg_quality: a.jpeg_quality,
+    };
+    let altitude = parse_range(&a.altitude_range_m, "altitude-range-m")?;
+    let marker = crate::marker_file::marker_of(&a.marker)?;
+    Ok(Options {
+        horizon: HorizonOptions {
+            occlusion: a.occlusion,
+            look: a.look,
+            surface: a.surface,
+            no_horizon_fraction: a.no_horizon_fraction,
+            vibration: !a.no_vibration,
+            sensor,
+            ..HorizonOptions::default()
+        },
+        runway: RunwayOptions {
+            width_m: a.runway_width_m,
+            length_m: a.runway_length_m,
+            no_runway_fraction: a.no_runway_fraction,
+            sensor,
+            ..RunwayOptions::default()
+        },
+        target: TargetOptions {
+            outline: marker.outline_xy(),
+            altitude_m: altitude,
+            no_target_fraction: a.no_target_fraction,
+            sensor,
+            ..TargetOptions::default()
+        },
+        marker_toml: marker.to_toml_string(),
+    })
+}
+
+/// Frame `i` of the set (named `name`): its scene, its truth record, and the generator the
+/// render then draws its noise from.
+fn scene_of(
+    a: &RenderArgs,
+    o: &Options,
+    camera: &Camera,
+    i: u64,
+    name: &str,
+) -> Result<(Scene, serde_json::Value, ChaCha8Rng)> {
+    let mut rng = frame_rng(a.seed, i);
+    let (scene, truth) = match a.kind {
+        Kind::Horizon => {
+            let (s, t) = if a.sequence_length <= 1 {
+                horizon_scene(camera, &o.horizon, &mut rng, name)
+            } else {
+                // the scene is the independent set's frame of the sequence's number; the
+                // vibration and the noise are this frame's
+                rng = frame_rng(a.seed ^ SEQUENCE_FRAMES, i);
+                horizon_sequence_scene(
+                    camera,
+                    &o.horizon,
+                    &frame_rng(a.seed, i / a.sequence_length),
+                    &mut rng,
+                    name,
+                )
+            };
+            (s, serde_json::to_value(t)?)
+        }
+        Kind::Runway => {
+            let (s, t) = match a.sequence_step_m {
+                None => runway_scene(camera, &o.runway, &mut rng, name),
+                Some(step_m) => runway_sequence_scene(
+                    camera,
+                    &o.runway,
+                    &frame_rng(a.seed, u64::MAX),
+                    &mut rng,
+                    SequenceStep { index: i, step_m },
+                    name,
+                ),
+            };
+            (s, serde_json::to_value(t)?)
+        }
+        Kind::Target => {
+            let (s, t) = target_scene(camera, &o.target, &mut rng, name);
+            (s, serde_json::to_value(t)?)
+        }
+    };
+    Ok((scene, truth, rng))
 }
 
 fn pair(v: &serde_json::Value) -> Option<[f64; 2]> {

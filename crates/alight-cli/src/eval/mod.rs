@@ -7,15 +7,21 @@
 //! at the centre, so it does not grow with the angle); the mean vertical error, the mean of
 //! `|v_detected(u) - v_true(u)|` over the labelled points (InfML-HDD) or over all columns (renders).
 
+mod report;
+mod runway;
+mod runway_real;
+mod target;
+
 use crate::camera_file::camera_for;
-use crate::eval_report::{Drawn, Report, Row};
-use crate::horizon::{Detectors, MethodArg};
+use crate::detectors::horizon::{Detectors, MethodArg};
+use crate::stats::{mean, median};
 use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::Line2;
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use nalgebra::Point2;
+use report::{Drawn, Report, Row};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -234,6 +240,33 @@ fn mean_vertical_error(det: &Line2, pts: &[(f64, f64)]) -> f64 {
     errs.iter().sum::<f64>() / errs.len().max(1) as f64
 }
 
+/// Writes a set's summary to standard output: one JSON line with `--json`; else `headline`,
+/// then `lines` of (label, text), the labels aligned.
+pub fn print_summary(
+    json: bool,
+    summary: &serde_json::Value,
+    headline: &str,
+    lines: &[(&str, String)],
+) -> Result<()> {
+    let mut out = std::io::stdout().lock();
+    if json {
+        writeln!(out, "{}", serde_json::to_string(summary)?)?;
+    } else {
+        writeln!(out, "{headline}")?;
+        let width = lines.iter().map(|(l, _)| l.len()).max().unwrap_or(0);
+        for (label, text) in lines {
+            writeln!(out, "  {label:width$}  {text}")?;
+        }
+    }
+    out.flush()?;
+    Ok(())
+}
+
+/// A rate (0 to 1) as a percentage to one place.
+pub fn percent(rate: f64) -> String {
+    format!("{:.1}%", 100.0 * rate)
+}
+
 /// The `--frames-out` file, created.
 pub fn frames_out(a: &EvalArgs) -> Result<Option<std::fs::File>> {
     a.frames_out
@@ -243,38 +276,14 @@ pub fn frames_out(a: &EvalArgs) -> Result<Option<std::fs::File>> {
         .context("--frames-out")
 }
 
-/// A progress bar over `n` frames.
-pub fn frames_bar(n: usize) -> indicatif::ProgressBar {
-    let bar = indicatif::ProgressBar::new(n as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} frames, {eta} left")
-            .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar
-}
-
-/// The median of `v`; NaN (`null` in the JSON summary) for none.
-pub fn median(v: &mut [f64]) -> f64 {
-    alight_geometry::stats::median(v).unwrap_or(f64::NAN)
-}
-
-/// The mean of `v`; NaN (`null` in the JSON summary) when there is nothing to average, as
-/// [`median`].
-pub fn mean(v: &[f64]) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.iter().sum::<f64>() / v.len() as f64
-}
-
 pub fn run(a: &EvalArgs) -> Result<()> {
     if a.report.is_some() && !matches!(a.what, What::Horizon) {
         bail!("--report: horizon sets only (a runway or target set's figures are in its table)");
     }
     let summary = match a.what {
         What::Horizon => run_horizon(a)?,
-        What::Runway => crate::eval_runway::run(a)?,
-        What::Target => crate::eval_target::run(a)?,
+        What::Runway => runway::run(a)?,
+        What::Target => target::run(a)?,
     };
     crate::need::check(&a.dir.display().to_string(), &summary, &a.need)
 }
@@ -299,34 +308,13 @@ fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
     let mut det = Detectors::new(method);
     let mut said = true; // evaluation: the default camera is documented, no need to repeat it
     let mut frames_out = frames_out(a)?;
-    let (mut angle, mut rho, mut vert, mut roll_e, mut pitch_e) =
-        (vec![], vec![], vec![], vec![], vec![]);
-    let (mut pass, mut total, mut missed, mut false_alarm, mut absent, mut correct) =
-        (0, 0, 0, 0, 0, 0);
-    let mut faint_found = 0;
-    // frames the tracker coasted through (found, scored as any other)
-    let mut coasted = 0;
-    let mut times = Vec::new();
+    let mut tally = HorizonTally::default();
     let mut rows = Vec::new();
     let mut frame_height = 0;
     for it in &items {
         let img = alight_image::io::read_gray(&it.path)?;
         let cam = camera_for(&camera, img.width(), img.height(), &mut said)?;
-        let (prior, prior_error_deg, height) = match &it.truth {
-            Truth::Line {
-                prior,
-                prior_error_deg,
-                height_m,
-                ..
-            }
-            | Truth::Absent {
-                prior,
-                prior_error_deg,
-                height_m,
-                ..
-            } => (*prior, *prior_error_deg, *height_m),
-            Truth::Points(_) => (None, None, None),
-        };
+        let (prior, prior_error_deg, height) = it.truth.prior();
         let prior = prior.zip(height).and_then(|((r, p), h)| {
             predicted_horizon(&cam, &Mount::Forward, r.to_radians(), p.to_radians(), h)
         });
@@ -335,152 +323,48 @@ fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
         }
         let t0 = std::time::Instant::now();
         let h = det.run(&img, prior, a.track)?;
-        times.push(t0.elapsed().as_secs_f64() * 1e3);
+        tally.times.push(t0.elapsed().as_secs_f64() * 1e3);
         let rec = det.record(&it.name, &cam, h.as_ref(), height);
-        coasted += usize::from(rec.get("coasted").is_some());
+        tally.coasted += usize::from(rec.get("coasted").is_some());
         if let Some(f) = frames_out.as_mut() {
             writeln!(f, "{}", serde_json::to_string(&rec)?)?;
         }
-        let columns = |line: &Line2| -> Vec<(f64, f64)> {
-            (0..img.width())
-                .step_by(4)
-                .filter_map(|u| line.v_at(u as f64).map(|v| (u as f64, v)))
-                .collect()
-        };
-        let drawn = match &it.truth {
-            Truth::Line { line, .. } => Drawn::Line(*line),
-            Truth::Absent { faint: Some(t), .. } => Drawn::Line(*t),
-            Truth::Absent { faint: None, .. } => Drawn::Nothing,
-            Truth::Points(p) => Drawn::Points(p.clone()),
-        };
         let mut row = Row {
             name: it.name.clone(),
             path: it.path.clone(),
             present: !matches!(it.truth, Truth::Absent { .. }),
             error: None,
             found: h.as_ref().map(|d| d.line),
-            truth: drawn,
+            truth: it.truth.drawn(),
         };
-        // the error of a line found on a horizon too faint to count
-        let faint_error = match (&it.truth, &h) {
-            (Truth::Absent { faint: Some(t), .. }, Some(d)) => {
-                Some(mean_vertical_error(&d.line, &columns(t)))
-            }
-            _ => None,
-        };
-        match (&it.truth, &h) {
-            (Truth::Absent { .. }, None) => {
-                absent += 1;
-                correct += 1;
-            }
-            // a horizon too faint to count, found where it is: right, and no false alarm
-            (Truth::Absent { .. }, Some(_)) if faint_error.is_some_and(|e| e <= 1.0) => {
-                absent += 1;
-                faint_found += 1;
-                correct += 1;
-                row.error = faint_error;
-            }
-            (Truth::Absent { .. }, Some(_)) => {
-                absent += 1;
-                false_alarm += 1;
-            }
-            (_, None) => {
-                total += 1;
-                missed += 1;
-            }
-            (
-                Truth::Line {
-                    line,
-                    roll_deg,
-                    pitch_deg,
-                    ..
-                },
-                Some(d),
-            ) => {
-                total += 1;
-                let (ae, re) = line_errors(&d.line, line, img.width(), img.height());
-                angle.push(ae);
-                rho.push(re);
-                if ae <= 5.0 && re <= 0.05 * img.height() as f64 {
-                    pass += 1;
-                }
-                let mv = mean_vertical_error(&d.line, &columns(line));
-                vert.push(mv);
-                if mv <= 1.0 {
-                    correct += 1;
-                }
-                // the set's own measure: Horizon-UAV's bar is on rho
-                row.error = Some(if kind == "render" { mv } else { re });
-                if let (Some(r), Some(p), Some(rr), Some(pp)) = (
-                    roll_deg,
-                    pitch_deg,
-                    rec["roll_deg"].as_f64(),
-                    rec["pitch_deg"].as_f64(),
-                ) {
-                    roll_e.push((rr - r).abs());
-                    pitch_e.push((pp - p).abs());
-                }
-            }
-            (Truth::Points(pts), Some(d)) => {
-                total += 1;
-                let mv = mean_vertical_error(&d.line, pts);
-                vert.push(mv);
-                row.error = Some(mv);
-                if mv <= 2.0 {
-                    pass += 1;
-                }
-            }
-        }
+        let found = h.as_ref().map(|d| (&d.line, &rec));
+        row.error = tally.score(&it.truth, found, img.dimensions(), kind);
         frame_height = img.height();
         rows.push(row);
     }
-    let n_present = total.max(1) as f64;
-    let mut stdout = std::io::stdout().lock();
-    let summary = serde_json::json!({
-        "set": a.dir.display().to_string(),
-        "kind": kind,
-        "method": format!("{method:?}").to_lowercase(),
-        "track": a.track,
-        "frames": items.len(),
-        "with_horizon": total,
-        "missed": missed,
-        "coasted": coasted,
-        "without_horizon": absent,
-        "false_alarms": false_alarm,
-        "faint_found": faint_found,
-        "pass_rate": pass as f64 / n_present,
-        "detection_rate": if kind == "render" { correct as f64 / items.len().max(1) as f64 } else { (total - missed) as f64 / n_present },
-        "mean_angle_error_deg": mean(&angle),
-        "mean_rho_error_px": mean(&rho),
-        "median_rho_error_px": median(&mut rho.clone()),
-        "mean_vertical_error_px": mean(&vert),
-        "median_vertical_error_px": median(&mut vert.clone()),
-        "within_2px_rate": vert.iter().filter(|&&v| v <= 2.0).count() as f64 / n_present,
-        "median_roll_error_deg": median(&mut roll_e.clone()),
-        "median_pitch_error_deg": median(&mut pitch_e.clone()),
-        "mean_ms_per_frame": mean(&times),
-    });
-    if a.json {
-        writeln!(stdout, "{}", serde_json::to_string(&summary)?)?;
-    } else {
-        writeln!(
-            stdout,
-            "{} ({kind}), method {}, {} frames",
-            a.dir.display(),
-            summary["method"].as_str().unwrap_or(""),
-            items.len()
-        )?;
-        for (k, v) in summary.as_object().into_iter().flatten() {
-            // counts as counts, rates and errors to four places, a mean of nothing as n/a
-            if let Some(n) = v.as_u64() {
-                writeln!(stdout, "  {k:28} {n}")?;
-            } else if let Some(x) = v.as_f64() {
-                writeln!(stdout, "  {k:28} {x:.4}")?;
-            } else if v.is_null() {
-                writeln!(stdout, "  {k:28} n/a")?;
-            }
-        }
-    }
+    let summary = tally.summary(a, kind, method, items.len());
+    let headline = format!(
+        "{} ({kind}), method {}, {} frames",
+        a.dir.display(),
+        summary["method"].as_str().unwrap_or(""),
+        items.len()
+    );
+    // counts as counts, rates and errors to four places, a mean of nothing as n/a
+    let lines: Vec<_> = summary
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter_map(|(k, v)| {
+            let text = match (v.as_u64(), v.as_f64()) {
+                (Some(n), _) => n.to_string(),
+                (None, Some(x)) => format!("{x:.4}"),
+                _ if v.is_null() => "n/a".to_string(),
+                _ => return None,
+            };
+            Some((k.as_str(), text))
+        })
+        .collect();
+    print_summary(a.json, &summary, &headline, &lines)?;
     if let Some(out) = &a.report {
         // each set's own bar: Horizon-UAV's rho within 5% of the height, the labelled points'
         // mean within 2 px, a render's line within 1 px
@@ -495,8 +379,200 @@ fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
             metric,
             bar_px,
         };
-        crate::eval_report::write(out, &report, &summary, &rows)?;
+        report::write(out, &report, &summary, &rows)?;
         eprintln!("report: {}", out.join("report.html").display());
     }
     Ok(summary)
+}
+
+impl Truth {
+    /// The prior the frame carries: roll and pitch (degrees), their error bound (degrees), the
+    /// camera's height (metres).
+    fn prior(&self) -> (Option<(f64, f64)>, Option<f64>, Option<f64>) {
+        match self {
+            Truth::Line {
+                prior,
+                prior_error_deg,
+                height_m,
+                ..
+            }
+            | Truth::Absent {
+                prior,
+                prior_error_deg,
+                height_m,
+                ..
+            } => (*prior, *prior_error_deg, *height_m),
+            Truth::Points(_) => (None, None, None),
+        }
+    }
+
+    /// The truth as the report draws it.
+    fn drawn(&self) -> Drawn {
+        match self {
+            Truth::Line { line, .. } => Drawn::Line(*line),
+            Truth::Absent { faint: Some(t), .. } => Drawn::Line(*t),
+            Truth::Absent { faint: None, .. } => Drawn::Nothing,
+            Truth::Points(p) => Drawn::Points(p.clone()),
+        }
+    }
+}
+
+/// The horizon evaluation's counts and errors over a set.
+#[derive(Default)]
+struct HorizonTally {
+    /// Angle errors, degrees, and rho errors, pixels, of the lines found on a labelled line.
+    angle: Vec<f64>,
+    rho: Vec<f64>,
+    /// Mean vertical errors of the lines found, pixels.
+    vert: Vec<f64>,
+    /// Roll and pitch errors where the truth has them, degrees.
+    roll: Vec<f64>,
+    pitch: Vec<f64>,
+    /// Frames within the set's own bar.
+    pass: usize,
+    /// Frames with a horizon, and of those without a line found.
+    total: usize,
+    missed: usize,
+    /// Frames without a horizon, with a line found anyway, and a faint horizon found where it is.
+    absent: usize,
+    false_alarm: usize,
+    faint_found: usize,
+    /// Frames right: a line within 1 px, or no line where there is none.
+    correct: usize,
+    /// Frames the tracker coasted through (found, scored as any other).
+    coasted: usize,
+    /// Detection times, milliseconds.
+    times: Vec<f64>,
+}
+
+impl HorizonTally {
+    /// Scores a frame of size `(w, h)` against `truth`, with `found` the line and its record
+    /// when one was: the frame's error in the set's own measure (pixels) when it has one.
+    fn score(
+        &mut self,
+        truth: &Truth,
+        found: Option<(&Line2, &serde_json::Value)>,
+        (w, h): (u32, u32),
+        kind: &str,
+    ) -> Option<f64> {
+        let columns = |line: &Line2| -> Vec<(f64, f64)> {
+            (0..w)
+                .step_by(4)
+                .filter_map(|u| line.v_at(u as f64).map(|v| (u as f64, v)))
+                .collect()
+        };
+        // the error of a line found on a horizon too faint to count
+        let faint_error = match (truth, found) {
+            (Truth::Absent { faint: Some(t), .. }, Some((d, _))) => {
+                Some(mean_vertical_error(d, &columns(t)))
+            }
+            _ => None,
+        };
+        match (truth, found) {
+            (Truth::Absent { .. }, None) => {
+                self.absent += 1;
+                self.correct += 1;
+                None
+            }
+            // a horizon too faint to count, found where it is: right, and no false alarm
+            (Truth::Absent { .. }, Some(_)) if faint_error.is_some_and(|e| e <= 1.0) => {
+                self.absent += 1;
+                self.faint_found += 1;
+                self.correct += 1;
+                faint_error
+            }
+            (Truth::Absent { .. }, Some(_)) => {
+                self.absent += 1;
+                self.false_alarm += 1;
+                None
+            }
+            (_, None) => {
+                self.total += 1;
+                self.missed += 1;
+                None
+            }
+            (
+                Truth::Line {
+                    line,
+                    roll_deg,
+                    pitch_deg,
+                    ..
+                },
+                Some((d, rec)),
+            ) => {
+                self.total += 1;
+                let (ae, re) = line_errors(d, line, w, h);
+                self.angle.push(ae);
+                self.rho.push(re);
+                if ae <= 5.0 && re <= 0.05 * h as f64 {
+                    self.pass += 1;
+                }
+                let mv = mean_vertical_error(d, &columns(line));
+                self.vert.push(mv);
+                if mv <= 1.0 {
+                    self.correct += 1;
+                }
+                if let (Some(r), Some(p), Some(rr), Some(pp)) = (
+                    roll_deg,
+                    pitch_deg,
+                    rec["roll_deg"].as_f64(),
+                    rec["pitch_deg"].as_f64(),
+                ) {
+                    self.roll.push((rr - r).abs());
+                    self.pitch.push((pp - p).abs());
+                }
+                // the set's own measure: Horizon-UAV's bar is on rho
+                Some(if kind == "render" { mv } else { re })
+            }
+            (Truth::Points(pts), Some((d, _))) => {
+                self.total += 1;
+                let mv = mean_vertical_error(d, pts);
+                self.vert.push(mv);
+                if mv <= 2.0 {
+                    self.pass += 1;
+                }
+                Some(mv)
+            }
+        }
+    }
+
+    /// The set's summary (CONVENTIONS.md's eval fields) over `frames` frames.
+    fn summary(
+        &self,
+        a: &EvalArgs,
+        kind: &str,
+        method: MethodArg,
+        frames: usize,
+    ) -> serde_json::Value {
+        let n_present = self.total.max(1) as f64;
+        let detection_rate = if kind == "render" {
+            self.correct as f64 / frames.max(1) as f64
+        } else {
+            (self.total - self.missed) as f64 / n_present
+        };
+        serde_json::json!({
+            "set": a.dir.display().to_string(),
+            "kind": kind,
+            "method": format!("{method:?}").to_lowercase(),
+            "track": a.track,
+            "frames": frames,
+            "with_horizon": self.total,
+            "missed": self.missed,
+            "coasted": self.coasted,
+            "without_horizon": self.absent,
+            "false_alarms": self.false_alarm,
+            "faint_found": self.faint_found,
+            "pass_rate": self.pass as f64 / n_present,
+            "detection_rate": detection_rate,
+            "mean_angle_error_deg": mean(&self.angle),
+            "mean_rho_error_px": mean(&self.rho),
+            "median_rho_error_px": median(&mut self.rho.clone()),
+            "mean_vertical_error_px": mean(&self.vert),
+            "median_vertical_error_px": median(&mut self.vert.clone()),
+            "within_2px_rate": self.vert.iter().filter(|&&v| v <= 2.0).count() as f64 / n_present,
+            "median_roll_error_deg": median(&mut self.roll.clone()),
+            "median_pitch_error_deg": median(&mut self.pitch.clone()),
+            "mean_ms_per_frame": mean(&self.times),
+        })
+    }
 }

@@ -182,7 +182,7 @@ pub fn render_runways(
         v["runway"] = rw.end.ident.clone().into();
         if overlay {
             let mut drawn = frame.clone();
-            crate::render::draw_truth(&mut drawn, &v);
+            super::draw_truth(&mut drawn, &v);
             crate::overlay::save(&drawn, &out.join("overlay"), &name)?;
         }
         alight_image::io::write_png(frame, &out.join(&name))?;

@@ -3,9 +3,13 @@
 //! the autopilot acts on their estimates; the flight model, wind and turbulence do the rest.
 //! Writes the log (CSV and JSON Lines), `summary.json`, annotated frames and `report.html`.
 
-use crate::gcs::{CameraLog, Live, LiveArgs, Pace, Watch, Watched};
+mod campaign;
+mod through_mavlink;
+mod vtol;
+
+use crate::output::{create_out, log_writers, write_json};
 use crate::report;
-use crate::through_mavlink::{FlyLogs, LinkCamera, LinkPilot, LinkStats};
+use crate::station::{CameraLog, Live, LiveArgs, Pace, Watch, Watched};
 use alight_control::cascade::{Gains, Guidance};
 use alight_detect::runway::RunwayParams;
 use alight_estimate::runway_nav::RunwayNavParams;
@@ -13,6 +17,7 @@ use alight_geometry::Camera;
 use alight_link::landing_target::Autopilot;
 use alight_sim::fixed_wing::{trim, Airframe, Trim};
 use alight_sim::landing::{fly, fly_with, Approach, Cascade, Flight, Phase, Pilot, Tick};
+use alight_sim::landing::{ControlTick, PilotResult};
 use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions, Scene};
 use alight_sim::vision_nav::{VisionNav, VisionParams, VisionStats};
 use alight_sim::wind::Dryden;
@@ -23,6 +28,7 @@ use serde::Deserialize;
 use serde_json::json;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use through_mavlink::{FlyLogs, LinkCamera, LinkPilot, LinkStats};
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
@@ -62,10 +68,10 @@ pub struct SimulateArgs {
     #[arg(long, value_parser = crate::need::parse, requires = "runs")]
     need: Vec<crate::need::Need>,
     /// With `--through-mavlink`: the autopilot the simulated vehicle plays.
-    #[arg(long, value_enum, default_value_t = crate::fly::AutopilotArg::Px4)]
-    autopilot: crate::fly::AutopilotArg,
+    #[arg(long, value_enum, default_value_t = crate::autopilot_arg::AutopilotArg::Px4)]
+    autopilot: crate::autopilot_arg::AutopilotArg,
     #[command(flatten)]
-    live: crate::gcs::LiveArgs,
+    live: crate::station::LiveArgs,
 }
 
 /// The kind of landing.
@@ -85,7 +91,7 @@ struct Scenario {
     approach: ApproachFile,
     vision: VisionFile,
     autopilot: AutopilotFile,
-    vtol: crate::simulate_vtol::VtolFile,
+    vtol: vtol::VtolFile,
 }
 
 #[derive(Debug, Deserialize)]
@@ -173,12 +179,6 @@ fn read_scenario(path: &Option<PathBuf>) -> Result<Scenario> {
     let text = std::fs::read_to_string(p)
         .with_context(|| format!("{}: cannot read scenario", p.display()))?;
     toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {}", p.display(), e.message()))
-}
-
-/// The output folder, created.
-pub fn create_out(out: &Path) -> Result<()> {
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create output folder", out.display()))
 }
 
 /// Refuses a scenario table with a number that is not finite (a `nan` or `inf` in the file),
@@ -306,7 +306,7 @@ pub fn fly_once(
 }
 
 /// [`fly_once`] watched: its camera recorded under `out/camera/` (every
-/// [`crate::gcs::RECORD_EVERY`]-th frame, or all with `--record-camera` or `--gcs`), and with
+/// [`crate::station::RECORD_EVERY`]-th frame, or all with `--record-camera` or `--gcs`), and with
 /// `live.gcs` served to the ground station (paced, waiting for Engage, taking the operator's
 /// controls). The station is returned to be dropped once the flight's files are written.
 pub fn fly_watched(
@@ -318,7 +318,7 @@ pub fn fly_watched(
     on_time: impl FnMut(f64),
 ) -> Result<(Flight, VisionStats, Scene, f64, Option<Live>)> {
     let (nav, scene) = vision_of(s, ap, seed)?;
-    let hello = crate::gcs::hello_fixed_wing(s.cam.width, s.cam.height, ap);
+    let hello = crate::station::hello_fixed_wing(s.cam.width, s.cam.height, ap);
     write_json(out, "station.json", &hello)?;
     let station = live.station.start(hello)?;
     let cascade = Cascade::new(&s.airframe, ap, s.guidance, s.gains, nav)
@@ -392,21 +392,9 @@ fn fly_telling(
 }
 
 impl<P: Pilot + ?Sized, F: FnMut(f64)> Pilot for Progress<'_, P, F> {
-    fn control(
-        &mut self,
-        t: f64,
-        state: &alight_sim::fixed_wing::State,
-        va: f64,
-        dt: f64,
-    ) -> Result<
-        (
-            alight_control::Controls,
-            Option<alight_control::cascade::Estimate>,
-        ),
-        SimError,
-    > {
-        (self.on_time)(t);
-        self.pilot.control(t, state, va, dt)
+    fn control(&mut self, tick: &ControlTick) -> PilotResult {
+        (self.on_time)(tick.t);
+        self.pilot.control(tick)
     }
 
     fn going_around(&self) -> bool {
@@ -432,11 +420,11 @@ pub struct Beside<'a> {
     /// Its logs kept or not.
     pub logs: FlyLogs,
     /// Its ground station.
-    pub station: Option<&'a crate::gcs::StationArgs>,
+    pub station: Option<&'a crate::station::StationArgs>,
 }
 
 /// One flight closed over MAVLink: `alight fly --mode fixed-wing --control` beside the simulated
-/// aircraft (see [`crate::through_mavlink`]); the same scene, camera misalignment and sensor
+/// aircraft (see [`through_mavlink`]); the same scene, camera misalignment and sensor
 /// noise as [`fly_once`].
 pub fn fly_once_through(
     s: &Setup,
@@ -544,10 +532,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             bail!("--run: re-flying one campaign run is for the fixed-wing scenario");
         }
         let vision = match a.through_mavlink {
-            true => crate::simulate_vtol::Vision::Link(a.autopilot.into()),
-            false => crate::simulate_vtol::Vision::InProcess,
+            true => vtol::Vision::Link(a.autopilot.into()),
+            false => vtol::Vision::InProcess,
         };
-        let plan = crate::simulate_vtol::Plan {
+        let plan = vtol::Plan {
             seed,
             runs: a.runs,
             jobs: a.jobs,
@@ -556,7 +544,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             live: &a.live,
             out: &a.out,
         };
-        return crate::simulate_vtol::run(&sc.vtol, &plan).map_err(named);
+        return vtol::run(&sc.vtol, &plan).map_err(named);
     }
     let through = a.through_mavlink.then_some(Autopilot::from(a.autopilot));
     // over the link the outer loops are alight fly's, with its own (default) gains
@@ -595,10 +583,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     };
     create_out(&a.out)?;
     if let Some(n) = a.runs {
-        return crate::campaign::run(
+        return campaign::run(
             &setup,
             &ap,
-            &crate::campaign::Plan {
+            &campaign::Plan {
                 seed,
                 runs: n,
                 jobs: a.jobs,
@@ -609,7 +597,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         );
     }
     let (ap, setup, seed) = match a.run {
-        Some(k) => crate::campaign::draw(&setup, &ap, seed, k),
+        Some(k) => campaign::draw(&setup, &ap, seed, k),
         None => (ap, setup, seed),
     };
     let bar = indicatif::ProgressBar::new(ap.max_time_s.ceil() as u64);
@@ -648,10 +636,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let mut summary = vision.summary(&flight, seed, wall_s);
     summary["guidance"] = json!(setup.guidance);
     write_json(&a.out, "summary.json", &summary)?;
-    let hello = crate::gcs::hello_fixed_wing(setup.cam.width, setup.cam.height, &ap);
-    let ticks: Vec<_> = flight.log.iter().map(crate::gcs::tick_json).collect();
+    let hello = crate::station::hello_fixed_wing(setup.cam.width, setup.cam.height, &ap);
+    let ticks: Vec<_> = flight.log.iter().map(crate::station::tick_json).collect();
     let title = "alight simulate: vision-guided landing";
-    let fields = report::FIXED_WING_FIELDS;
+    let fields = &report::summary_fields(report::FIXED_WING_TOUCHDOWN, report::FIXED_WING_VISION);
     report::write_html(&a.out, title, &hello, &summary, fields, &ticks)?;
     drop(station);
     print_summary(&flight, duration_s, wall_s, &a.out)
@@ -680,24 +668,6 @@ fn print_summary(f: &Flight, duration_s: f64, wall_s: f64, out: &Path) -> Result
         out.display()
     )?;
     Ok(())
-}
-
-type Writer = std::io::BufWriter<std::fs::File>;
-
-/// The per-tick logs `log.csv` and `log.jsonl` in `out`, created.
-pub fn log_writers(out: &Path) -> Result<(Writer, Writer)> {
-    let open = |name: &str| -> Result<Writer> {
-        let path = out.join(name);
-        let f = std::fs::File::create(&path).with_context(|| format!("{}", path.display()))?;
-        Ok(std::io::BufWriter::new(f))
-    };
-    Ok((open("log.csv")?, open("log.jsonl")?))
-}
-
-/// Writes `value` as pretty JSON to `out/name`.
-pub fn write_json(out: &Path, name: &str, value: &serde_json::Value) -> Result<()> {
-    std::fs::write(out.join(name), serde_json::to_string_pretty(value)?)
-        .with_context(|| format!("{}: cannot write {name}", out.display()))
 }
 
 fn write_logs(out: &Path, log: &[Tick]) -> Result<()> {
@@ -734,7 +704,7 @@ fn write_logs(out: &Path, log: &[Tick]) -> Result<()> {
             c.rudder.to_degrees(),
             c.throttle
         )?;
-        let rec = crate::gcs::tick_json(k);
+        let rec = crate::station::tick_json(k);
         writeln!(jl, "{}", serde_json::to_string(&rec)?)?;
     }
     csv.flush()?;

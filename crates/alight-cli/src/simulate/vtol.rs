@@ -1,8 +1,8 @@
 //! `alight simulate --scenario vtol`: the quadrotor's landing on the T in closed loop, one flight
 //! (log, summary, report) or a Monte Carlo campaign (`--runs N`).
 
-use crate::gcs::{CameraLog, Live, LiveArgs, Pace, VtolWatched, Watch};
-use crate::through_mavlink::{FlyLogs, LinkStats, LinkVision};
+use super::through_mavlink::{FlyLogs, LinkStats, LinkVision};
+use crate::station::{CameraLog, Live, LiveArgs, Pace, VtolWatched, Watch};
 use alight_control::hover::{HoverGains, LandingParams};
 use alight_geometry::target::Marker;
 use alight_link::landing_target::Autopilot;
@@ -69,7 +69,7 @@ fn fly_one(
     vision: Vision,
     dir: &Path,
     logs: FlyLogs,
-    station: Option<&crate::gcs::StationArgs>,
+    station: Option<&crate::station::StationArgs>,
     on_time: impl FnMut(f64),
 ) -> Result<(VtolFlight, Option<LinkStats>)> {
     match vision {
@@ -106,7 +106,7 @@ fn fly_watched(
 ) -> Result<(VtolFlight, Option<Live>, f64)> {
     let cam = vtol_camera();
     let hello = hello_vtol();
-    crate::simulate::write_json(out, "station.json", &hello)?;
+    crate::output::write_json(out, "station.json", &hello)?;
     let station = live.station.start(hello)?;
     let pace = Pace {
         speed: if station.is_some() { live.speed } else { 0.0 },
@@ -133,9 +133,9 @@ fn fly_watched(
 const ON_TARGET_M: f64 = 0.3;
 
 fn scenario_of(f: &VtolFile) -> Result<VtolScenario> {
-    let turbulence = crate::simulate::turbulence_of(&f.turbulence, "vtol")?;
-    crate::simulate::check_finite("vtol.landing", &f.landing)?;
-    crate::simulate::check_finite("vtol.gains", &f.gains)?;
+    let turbulence = super::turbulence_of(&f.turbulence, "vtol")?;
+    super::check_finite("vtol.landing", &f.landing)?;
+    super::check_finite("vtol.gains", &f.gains)?;
     for (name, v) in [
         ("start_height_m", f.start_height_m),
         ("camera_hz", f.camera_hz),
@@ -218,7 +218,7 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
         out,
     } = *plan;
     let sc = scenario_of(file)?;
-    crate::simulate::create_out(out)?;
+    crate::output::create_out(out)?;
     if let Some(n) = runs {
         return campaign(&sc, seed, n, jobs, vision, needs, out);
     }
@@ -251,10 +251,15 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
     if let Some(link) = link {
         summary["link"] = json!(link);
     }
-    crate::simulate::write_json(out, "summary.json", &summary)?;
-    let ticks: Vec<_> = flight.log.iter().map(crate::gcs::vtol_tick_json).collect();
+    crate::output::write_json(out, "summary.json", &summary)?;
+    let ticks: Vec<_> = flight
+        .log
+        .iter()
+        .map(crate::station::vtol_tick_json)
+        .collect();
     let title = "alight simulate: the VTOL's landing on the T";
-    let fields = crate::report::VTOL_FIELDS;
+    let fields =
+        &crate::report::summary_fields(crate::report::VTOL_TOUCHDOWN, crate::report::VTOL_VISION);
     crate::report::write_html(out, title, &hello_vtol(), &summary, fields, &ticks)?;
     drop(station);
     let mut o = std::io::stdout().lock();
@@ -277,7 +282,7 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
 }
 
 fn write_logs(out: &Path, f: &VtolFlight) -> Result<()> {
-    let (mut csv, mut jl) = crate::simulate::log_writers(out)?;
+    let (mut csv, mut jl) = crate::output::log_writers(out)?;
     writeln!(
         csv,
         "time_s,phase,north_m,east_m,height_m,roll_deg,pitch_deg,yaw_deg,est_north_m,est_east_m,est_height_m,est_vn_mps,est_ve_mps,est_vd_mps,fix_age_s,rotor1,rotor2,rotor3,rotor4"
@@ -309,7 +314,7 @@ fn write_logs(out: &Path, f: &VtolFlight) -> Result<()> {
             c[2],
             c[3]
         )?;
-        let rec = crate::gcs::vtol_tick_json(k);
+        let rec = crate::station::vtol_tick_json(k);
         writeln!(jl, "{}", serde_json::to_string(&rec)?)?;
     }
     csv.flush()?;
@@ -326,9 +331,9 @@ fn campaign(
     needs: &[crate::need::Need],
     out: &Path,
 ) -> Result<()> {
-    let bar = crate::campaign::runs_bar(runs);
+    let bar = crate::progress::runs_bar(runs);
     let wall = std::time::Instant::now();
-    let gate = crate::campaign::LoadGate::default();
+    let gate = super::campaign::LoadGate::default();
     let one = |i: usize| -> Result<Value> {
         let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
         let mut rng = frame_rng(run_seed, u64::MAX);
@@ -348,7 +353,7 @@ fn campaign(
             Ok(flown) => flown,
             Err(e) if vision != Vision::InProcess => {
                 bar.inc(1);
-                let mut row = crate::campaign::link_error_row(i, run_seed, &e);
+                let mut row = super::campaign::link_error_row(i, run_seed, &e);
                 row["reflown_for_load"] = json!(again);
                 return Ok(row);
             }
@@ -366,11 +371,11 @@ fn campaign(
         bar.inc(1);
         Ok(s)
     };
-    let results = crate::campaign::map_runs(runs, jobs, vision != Vision::InProcess, one)?;
+    let results = super::campaign::map_runs(runs, jobs, vision != Vision::InProcess, one)?;
     bar.finish_and_clear();
     let rows: Vec<Value> = results.into_iter().collect::<Result<_>>()?;
     let wall_s = wall.elapsed().as_secs_f64();
-    crate::campaign::write_csv(
+    crate::output::write_csv(
         out,
         &rows,
         &[
@@ -390,7 +395,7 @@ fn campaign(
             "link_max_lag_ms",
         ],
     )?;
-    let count = |o: Outcome| crate::campaign::count(&rows, o);
+    let count = |o: Outcome| super::campaign::count(&rows, o);
     let mut errors: Vec<f64> = rows
         .iter()
         .filter(|r| r["outcome"] == "landed")
@@ -403,13 +408,13 @@ fn campaign(
             .get(((errors.len() as f64 * q) as usize).min(errors.len().saturating_sub(1)))
             .copied()
     };
-    let (mean, std) = crate::campaign::mean_std(&errors);
+    let (mean, std) = crate::stats::mean_std(&errors);
     let campaign = json!({
         "scenario": "vtol",
         "runs": runs,
         "seed": seed,
-        "outcomes": crate::campaign::outcomes(&rows),
-        "reflown_for_load": crate::campaign::reflown(&rows),
+        "outcomes": super::campaign::outcomes(&rows),
+        "reflown_for_load": super::campaign::reflown(&rows),
         "landed_within_0_3_m": on_target,
         "landed_within_0_3_m_rate": on_target as f64 / runs.max(1) as f64,
         "crashes": count(Outcome::Crash),
@@ -424,43 +429,42 @@ fn campaign(
             .iter()
             .filter_map(|r| r["link_latency_ms"].as_f64())
             .collect();
-        latency.sort_by(f64::total_cmp);
         let lag = rows
             .iter()
             .filter_map(|r| r["link_max_lag_ms"].as_f64())
             .fold(0.0, f64::max);
         campaign["link"] = json!({
             "autopilot": format!("{autopilot:?}").to_lowercase(),
-            "median_latency_ms": latency.get(latency.len() / 2),
+            "median_latency_ms": alight_geometry::stats::median(&mut latency),
             "max_lag_ms": lag,
         });
     }
-    crate::simulate::write_json(out, "campaign.json", &campaign)?;
-    let mut o = std::io::stdout().lock();
-    writeln!(o, "{runs} VTOL runs in {wall_s:.1} s")?;
-    writeln!(
-        o,
-        "  landed       {:>4}  ({on_target} within {ON_TARGET_M} m of the T's centre)",
-        count(Outcome::Landed)
-    )?;
-    writeln!(
-        o,
-        "  not landed   {:>4}  (out of time, searching)",
-        count(Outcome::GoAround)
-    )?;
-    writeln!(o, "  crash        {:>4}", count(Outcome::Crash))?;
-    crate::campaign::say_link_errors(&mut o, &rows)?;
-    writeln!(
-        o,
-        "  error        mean {mean:.3} +- {std:.3} m, median {:.3} m, 95% {:.3} m",
+    let outcomes = [
+        (
+            "landed",
+            count(Outcome::Landed),
+            format!("({on_target} within {ON_TARGET_M} m of the T's centre)"),
+        ),
+        (
+            "not landed",
+            count(Outcome::GoAround),
+            "(out of time, searching)".to_string(),
+        ),
+        ("crash", count(Outcome::Crash), String::new()),
+    ];
+    let spread = format!(
+        "mean {mean:.3} +- {std:.3} m, median {:.3} m, 95% {:.3} m",
         pick(0.5).unwrap_or(f64::NAN),
         pick(0.95).unwrap_or(f64::NAN)
-    )?;
-    writeln!(
-        o,
-        "  {}/runs.csv, {}/campaign.json",
-        out.display(),
-        out.display()
-    )?;
-    crate::need::check(&out.display().to_string(), &campaign, needs)
+    );
+    let title = format!("{runs} VTOL runs in {wall_s:.1} s");
+    super::campaign::conclude(
+        out,
+        &campaign,
+        &rows,
+        &title,
+        &outcomes,
+        ("error", spread),
+        needs,
+    )
 }
