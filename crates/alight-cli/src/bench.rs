@@ -16,6 +16,7 @@ use alight_detect::runway::paper::{PaperDetector, PaperParams};
 use alight_detect::runway::{RunwayDetector, RunwayParams};
 use alight_detect::target::paper::{PaperParams as TargetPaperParams, PaperTargetDetector};
 use alight_detect::target::{TargetDetector, TargetParams};
+use alight_detect::Frames;
 use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::{Camera, Line2};
@@ -393,7 +394,7 @@ fn detector_rows(set: &FrameSet) -> Vec<Row<'_>> {
         r.add("horizon.region", each, region, |d, _, f| some(d.detect(f)));
         let tracker = move |c: &Camera| Ok(HorizonTracker::new(p(), c.width, c.height));
         r.add("horizon.track", sequence, tracker, |d, _, f| {
-            some(d.step(f, true))
+            some(d.step(f, Frames::Sequence))
         });
         if let Some(priors) = &set.priors {
             let prior = |c: &Camera| {
@@ -405,7 +406,7 @@ fn detector_rows(set: &FrameSet) -> Vec<Row<'_>> {
                 Ok(d)
             };
             let detect = move |d: &mut PriorDetector, i: usize, f: &GrayImage| {
-                some(d.detect(f, priors.lines[i], false))
+                some(d.detect(f, priors.lines[i], Frames::Independent))
             };
             r.add("horizon.prior", each, prior, detect);
         }
@@ -428,7 +429,10 @@ fn detector_rows(set: &FrameSet) -> Vec<Row<'_>> {
             let model = RunwayParams::default().model;
             let cli = move |_: &Camera| Ok(RunwayDetectors::new(RunwayMethod::Default, model));
             let detect = move |d: &mut RunwayDetectors, i: usize, f: &GrayImage| {
-                Ok(d.run(f, Some(&colour[i]), &set.camera, false)?.is_some())
+                Ok(
+                    d.run(f, Some(&colour[i]), &set.camera, Frames::Independent)?
+                        .is_some(),
+                )
             };
             r.add("runway.colour", each, cli, detect);
         }

@@ -393,7 +393,6 @@ fn check(a: &FlyArgs) -> Result<()> {
 pub fn run(a: &FlyArgs) -> Result<()> {
     check(a)?;
     let camera = crate::camera_file::read(&a.camera)?;
-    let autopilot = Autopilot::from(a.autopilot);
     let video = VideoSource::open(&a.video)?;
     if video.size() != (camera.width, camera.height) {
         bail!(
@@ -420,75 +419,18 @@ pub fn run(a: &FlyArgs) -> Result<()> {
         };
         crate::station::Watch::new(Some(&l.station), None, pace)
     });
-
     let link_rx = spawn_link_reader(Arc::clone(&conn));
     let drop_late = SourceKind::parse(&a.video) != SourceKind::Stdin;
     let latency_us = (a.latency_ms * 1000.0).round() as i64;
     let (video_rx, recycle, dropped) = spawn_video_reader(video, drop_late, latency_us);
-    let mut rt = Runtime {
-        a,
-        autopilot,
-        link: Link {
-            conn,
-            system_id: a.system_id,
-            sequence: 0,
-            failing: 0,
-        },
-        logs,
-        path,
-        vehicle: VehicleState::new(),
-        clock: ClockOffset::new(),
-        counts: Counts::default(),
-        timesyncs_sent: 0,
-        last_frame_us: now_us(),
-        stalled: false,
-        lost_said: false,
-        origin: None,
-        last_target_us: i64::MIN / 2,
-        watch,
-        engaged: a.station.gcs.is_none() || a.station.engaged,
-        camera,
-        start_us: now_us(),
-        axis_m: match a.mode {
-            FlyMode::Vtol => 0.5 * marker_of(&a.marker)?.extent_m(),
-            FlyMode::FixedWing => 0.0,
-        },
-        last_point_cam_m: None,
+    let link = Link {
+        conn,
+        system_id: a.system_id,
+        sequence: 0,
+        failing: 0,
     };
-    let start_us = rt.start_us;
-    let (mut next_heartbeat, mut next_timesync, mut next_status) = (start_us, start_us, start_us);
-    let video_error = loop {
-        let now = now_us();
-        if rt.operator(now) {
-            eprintln!("\ralight fly: aborted from the ground station: nothing more is sent");
-            break None;
-        }
-        if now >= next_heartbeat {
-            rt.link.send(&heartbeat(), &mut rt.logs)?;
-            next_heartbeat += 1_000_000;
-        }
-        if now >= next_timesync {
-            next_timesync = now + rt.send_timesync(now)?;
-        }
-        while let Ok(event) = link_rx.try_recv() {
-            rt.on_link(event)?;
-        }
-        match video_rx.recv_timeout(LINK_POLL) {
-            Ok(VideoEvent::Frame(index, arrival_us, capture, img)) => {
-                rt.on_frame(index, arrival_us, capture, &img)?;
-                // the reader may have ended; then the buffer is simply dropped
-                let _ = recycle.send(img);
-            }
-            Ok(VideoEvent::Failed(e)) => break Some(e),
-            Err(RecvTimeoutError::Timeout) => rt.check_stall(),
-            Err(RecvTimeoutError::Disconnected) => break None,
-        }
-        let now = now_us();
-        if now >= next_status {
-            rt.status();
-            next_status = now + 1_000_000;
-        }
-    };
+    let mut rt = Runtime::new(a, camera, link, logs, path, watch)?;
+    let video_error = rt.serve(&link_rx, &video_rx, &recycle)?;
     rt.logs.flush()?;
     let c = &rt.counts;
     eprintln!(
@@ -504,6 +446,92 @@ pub fn run(a: &FlyArgs) -> Result<()> {
         bail!("{e}");
     }
     Ok(())
+}
+
+impl<'a> Runtime<'a> {
+    /// The runtime at its start, on `link` with `camera`'s frames.
+    fn new(
+        a: &'a FlyArgs,
+        camera: alight_geometry::Camera,
+        link: Link,
+        logs: Logs,
+        path: Path,
+        watch: Option<crate::station::Watch<'a>>,
+    ) -> Result<Self> {
+        Ok(Runtime {
+            a,
+            autopilot: Autopilot::from(a.autopilot),
+            link,
+            logs,
+            path,
+            vehicle: VehicleState::new(),
+            clock: ClockOffset::new(),
+            counts: Counts::default(),
+            timesyncs_sent: 0,
+            last_frame_us: now_us(),
+            stalled: false,
+            lost_said: false,
+            origin: None,
+            last_target_us: i64::MIN / 2,
+            watch,
+            engaged: a.station.gcs.is_none() || a.station.engaged,
+            camera,
+            start_us: now_us(),
+            axis_m: match a.mode {
+                FlyMode::Vtol => 0.5 * marker_of(&a.marker)?.extent_m(),
+                FlyMode::FixedWing => 0.0,
+            },
+            last_point_cam_m: None,
+        })
+    }
+
+    /// Serves the link and the video until the video ends or the operator aborts: heartbeats
+    /// at 1 Hz, TIMESYNC as due, every message in, every frame detected and sent, a status line
+    /// a second. The video's error, when it failed.
+    fn serve(
+        &mut self,
+        link_rx: &mpsc::Receiver<LinkEvent>,
+        video_rx: &mpsc::Receiver<VideoEvent>,
+        recycle: &mpsc::Sender<image::GrayImage>,
+    ) -> Result<Option<String>> {
+        let rt = self;
+        let start_us = rt.start_us;
+        let (mut next_heartbeat, mut next_timesync, mut next_status) =
+            (start_us, start_us, start_us);
+        let video_error = loop {
+            let now = now_us();
+            if rt.operator(now) {
+                eprintln!("\ralight fly: aborted from the ground station: nothing more is sent");
+                break None;
+            }
+            if now >= next_heartbeat {
+                rt.link.send(&heartbeat(), &mut rt.logs)?;
+                next_heartbeat += 1_000_000;
+            }
+            if now >= next_timesync {
+                next_timesync = now + rt.send_timesync(now)?;
+            }
+            while let Ok(event) = link_rx.try_recv() {
+                rt.on_link(event)?;
+            }
+            match video_rx.recv_timeout(LINK_POLL) {
+                Ok(VideoEvent::Frame(index, arrival_us, capture, img)) => {
+                    rt.on_frame(index, arrival_us, capture, &img)?;
+                    // the reader may have ended; then the buffer is simply dropped
+                    let _ = recycle.send(img);
+                }
+                Ok(VideoEvent::Failed(e)) => break Some(e),
+                Err(RecvTimeoutError::Timeout) => rt.check_stall(),
+                Err(RecvTimeoutError::Disconnected) => break None,
+            }
+            let now = now_us();
+            if now >= next_status {
+                rt.status();
+                next_status = now + 1_000_000;
+            }
+        };
+        Ok(video_error)
+    }
 }
 
 /// Reads the link on a thread of its own: messages with their arrival times, unreadable bytes,

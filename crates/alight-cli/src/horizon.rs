@@ -2,6 +2,7 @@
 
 use crate::detectors::horizon::{Detectors, MethodArg};
 use crate::{camera_file, frames, overlay};
+use alight_detect::Frames;
 use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
 use anyhow::{bail, Context, Result};
@@ -91,7 +92,7 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
         if let Some(e) = a.prior_error_deg {
             det.set_prior_error(&cam, e.to_radians());
         }
-        let h = det.run(f.image, prior, a.track)?;
+        let h = det.run(f.image, prior, Frames::tracked(a.track))?;
         let record = det.record(&f.name, &cam, h.as_ref(), a.height_m);
         if a.output.json {
             writeln!(out, "{}", serde_json::to_string(&record)?)?;

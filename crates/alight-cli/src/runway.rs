@@ -4,6 +4,7 @@
 use crate::camera_file::camera_for;
 use crate::detectors::runway::{draw, model_of, record, RunwayDetectors, RunwayMethod};
 use crate::{camera_file, frames, overlay};
+use alight_detect::Frames;
 use anyhow::{Context, Result};
 use clap::Args;
 use std::io::Write;
@@ -44,7 +45,7 @@ pub fn run(a: &RunwayArgs) -> Result<()> {
     let errors = frames::for_each_frame(&a.inputs, |f| {
         let cam = camera_for(&camera_file, f.image.width(), f.image.height(), &mut said)
             .with_context(|| f.name.clone())?;
-        let found = det.run(f.image, f.colour, &cam, a.track)?;
+        let found = det.run(f.image, f.colour, &cam, Frames::tracked(a.track))?;
         let rec = record(&f.name, &cam, found.as_ref());
         if a.output.json {
             writeln!(out, "{}", serde_json::to_string(&rec)?)?;

@@ -8,6 +8,7 @@ use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
 use alight_detect::horizon::prior::{PriorDetector, PriorParams};
 use alight_detect::horizon::region::{RegionDetector, RegionParams};
 use alight_detect::horizon::tracker::HorizonTracker;
+use alight_detect::Frames;
 use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::Camera;
@@ -43,11 +44,11 @@ fn horizon(c: &mut Criterion) {
     g.throughput(Throughput::Elements(1));
     let mut tracker = HorizonTracker::new(RegionParams::default(), 480, 480);
     assert!(
-        tracker.step(&img, true).unwrap().is_some(),
+        tracker.step(&img, Frames::Sequence).unwrap().is_some(),
         "the tracker initialises"
     );
     g.bench_function("auto_tracking_480", |b| {
-        b.iter(|| tracker.step(&img, true).unwrap().is_some())
+        b.iter(|| tracker.step(&img, Frames::Sequence).unwrap().is_some())
     });
     let mut region = RegionDetector::new(RegionParams::default(), 480, 480);
     g.bench_function("region_480", |b| {
@@ -69,16 +70,25 @@ fn horizon(c: &mut Criterion) {
     });
     let mut p = PriorDetector::new(PriorParams::default());
     g.bench_function("prior_480", |b| {
-        b.iter(|| p.detect(&img, prior, false).unwrap().is_some())
+        b.iter(|| {
+            p.detect(&img, prior, Frames::Independent)
+                .unwrap()
+                .is_some()
+        })
     });
     let mut paper = PriorDetector::new(PriorParams::paper());
     g.bench_function("prior_paper_480", |b| {
-        b.iter(|| paper.detect(&img, prior, false).unwrap().is_some())
+        b.iter(|| {
+            paper
+                .detect(&img, prior, Frames::Independent)
+                .unwrap()
+                .is_some()
+        })
     });
     let mut pt = PriorDetector::new(PriorParams::default());
-    pt.detect(&img, prior, true).unwrap();
+    pt.detect(&img, prior, Frames::Sequence).unwrap();
     g.bench_function("prior_tracking_480", |b| {
-        b.iter(|| pt.detect(&img, prior, true).unwrap().is_some())
+        b.iter(|| pt.detect(&img, prior, Frames::Sequence).unwrap().is_some())
     });
     let ir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../fixtures/real/infrared-horizon/images/2021-08-29-20-39-20.png");
@@ -87,9 +97,9 @@ fn horizon(c: &mut Criterion) {
             let f = f.to_luma8();
             let (w, h) = f.dimensions();
             let mut tracker = HorizonTracker::new(RegionParams::default(), w, h);
-            assert!(tracker.step(&f, true).unwrap().is_some());
+            assert!(tracker.step(&f, Frames::Sequence).unwrap().is_some());
             g.bench_function("auto_tracking_infrared_384x288", |b| {
-                b.iter(|| tracker.step(&f, true).unwrap().is_some())
+                b.iter(|| tracker.step(&f, Frames::Sequence).unwrap().is_some())
             });
             let mut region = RegionDetector::new(RegionParams::default(), w, h);
             g.bench_function("region_infrared_384x288", |b| {

@@ -41,7 +41,7 @@ fn main() {
     let level = alight_geometry::Line2::new(cam.cy, std::f64::consts::FRAC_PI_2);
     let sky = nalgebra::Point2::new(cam.cx, 0.0);
     let col = columns
-        .detect(&img, Some((level, sky)), false)
+        .detect(&img, Some((level, sky)), alight_detect::Frames::Independent)
         .ok()
         .flatten();
     let mut horizons = hd.candidates(&img, 5).unwrap_or_default();

@@ -154,7 +154,11 @@ impl ApproachVision {
         hint: &NavHint,
     ) -> Option<HorizonFix> {
         self.last_went_to_runway = false;
-        let found = self.horizon.step(frame, true).ok().flatten()?;
+        let found = self
+            .horizon
+            .step(frame, crate::Frames::Sequence)
+            .ok()
+            .flatten()?;
         // a coasted line is the track's prediction, not a measurement: no fix
         if self.horizon.coasted() > 0 {
             return None;

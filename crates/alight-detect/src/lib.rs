@@ -15,6 +15,26 @@ pub mod target;
 #[doc = include_str!("../../../README.md")]
 pub struct ReadmeExample;
 
+/// How a frame stands to the one before it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Frames {
+    /// The next frame of a sequence: a detector may track from its last result.
+    Sequence,
+    /// A frame on its own: found from scratch.
+    Independent,
+}
+
+impl Frames {
+    /// A sequence when `track` (a command line's `--track`), else independent frames.
+    pub fn tracked(track: bool) -> Self {
+        if track {
+            Frames::Sequence
+        } else {
+            Frames::Independent
+        }
+    }
+}
+
 /// What went wrong in a detector (bad parameters or buffers; "nothing found" is not an error).
 #[derive(Debug, thiserror::Error)]
 pub enum DetectError {

@@ -5,6 +5,7 @@
 use alight_detect::horizon::prior::{PriorDetector, PriorParams};
 use alight_detect::horizon::region::{RegionDetector, RegionParams};
 use alight_detect::horizon::Horizon;
+use alight_detect::Frames;
 use alight_geometry::attitude::{attitude_from_horizon, predicted_horizon};
 use alight_geometry::frames::Mount;
 use alight_geometry::{Camera, Line2};
@@ -70,7 +71,7 @@ fn prior_method_finds_occluded_horizons_to_a_pixel() {
             let img = shoot(&scene, &cam, &RenderParams { supersample: 3 }, &mut rng).unwrap();
             let prior = prior_of(&cam, &truth);
             n += 1;
-            let Some(h) = det.detect(&img, prior, false).unwrap() else {
+            let Some(h) = det.detect(&img, prior, Frames::Independent).unwrap() else {
                 continue;
             };
             found += 1;
@@ -143,7 +144,7 @@ fn paper_kind(
         let prior = prior_of(&cam, &truth);
         for (det, (right, roll_err, pitch_err)) in dets.iter_mut().zip(out.iter_mut()) {
             det.set_band_px(band);
-            let found = det.detect(&img, prior, false).unwrap();
+            let found = det.detect(&img, prior, Frames::Independent).unwrap();
             *right += is_right(&found, &truth, &cam) as usize;
             if let (Some(h), true) = (&found, truth.present) {
                 let (r, p) = attitude_errors(&cam, h, &truth);
@@ -259,10 +260,16 @@ fn the_prior_tracker_holds_through_vibration_and_occlusion() {
                 tracker.set_band_px(band);
                 single.set_band_px(band);
                 let prior = prior_of(&cam, &truth);
-                tracked_right +=
-                    is_right(&tracker.detect(&img, prior, true).unwrap(), &truth, &cam) as usize;
-                single_right +=
-                    is_right(&single.detect(&img, prior, false).unwrap(), &truth, &cam) as usize;
+                tracked_right += is_right(
+                    &tracker.detect(&img, prior, Frames::Sequence).unwrap(),
+                    &truth,
+                    &cam,
+                ) as usize;
+                single_right += is_right(
+                    &single.detect(&img, prior, Frames::Independent).unwrap(),
+                    &truth,
+                    &cam,
+                ) as usize;
             }
             table += &format!(
                 "{occlusion:?} {look:?}: tracking {tracked_right}/{frames}, one at a time \

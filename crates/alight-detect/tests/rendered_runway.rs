@@ -7,6 +7,7 @@ use alight_detect::horizon::tracker::HorizonTracker;
 use alight_detect::runway::measure::{measure_template, Station, TemplateStation};
 use alight_detect::runway::paper::{PaperDetector, PaperParams};
 use alight_detect::runway::{RunwayDetector, RunwayParams};
+use alight_detect::Frames;
 use alight_geometry::{Camera, Line2};
 use alight_image::GrayImage;
 use alight_sim::render::RenderParams;
@@ -173,7 +174,7 @@ fn a_search_below_a_tracked_horizon_finds_what_the_whole_search_finds() {
         let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
         // the closed loop's tracker
         let mut tracker = HorizonTracker::new(RegionParams::first_step(), cam.width, cam.height);
-        let Some(hz) = tracker.step(&img, true).unwrap() else {
+        let Some(hz) = tracker.step(&img, Frames::Sequence).unwrap() else {
             continue;
         };
         let a = whole.detect(&img).unwrap();

@@ -104,7 +104,6 @@ impl Canny {
                 format!("need 0 <= low <= high, got {} and {}", p.low, p.high),
             ));
         }
-        let (w, h) = (self.width, self.height);
         sobel(src, &mut self.gx, &mut self.gy, Border::Replicate)?;
         let (low, high) = match p.norm {
             Norm::L1 => (p.low.floor() as i64, p.high.floor() as i64),
@@ -113,13 +112,23 @@ impl Canny {
                 ((l * l).floor() as i64, (hh * hh).floor() as i64)
             }
         };
+        self.magnitudes(p.norm);
+        self.suppress(low, high);
+        self.hysteresis();
+        self.write_edges(dst);
+        Ok(())
+    }
+
+    /// The gradient magnitude in the norm `norm` of every pixel, into the padded buffer.
+    fn magnitudes(&mut self, norm: Norm) {
+        let (w, h) = (self.width, self.height);
         let stride = w + 2;
         let gx = self.gx.as_raw();
         let gy = self.gy.as_raw();
         for y in 0..h {
             let row = &mut self.mag[(y + 1) * stride + 1..(y + 1) * stride + 1 + w];
             let (rx, ry) = (&gx[y * w..y * w + w], &gy[y * w..y * w + w]);
-            match p.norm {
+            match norm {
                 Norm::L1 => {
                     for ((m, &a), &b) in row.iter_mut().zip(rx).zip(ry) {
                         *m = (a as i32).abs() + (b as i32).abs();
@@ -132,7 +141,16 @@ impl Canny {
                 }
             }
         }
-        // Non-maximum suppression and classification, a row at a time on row slices. Magnitudes
+    }
+
+    /// Non-maximum suppression and classification against `low` and `high` (in the norm's
+    /// units, squared for L2), the strong pixels stacked for the hysteresis.
+    fn suppress(&mut self, low: i64, high: i64) {
+        let (w, h) = (self.width, self.height);
+        let stride = w + 2;
+        let gx = self.gx.as_raw();
+        let gy = self.gy.as_raw();
+        // a row at a time on row slices. Magnitudes
         // fit i32 comfortably: |g| <= 1020, so |g| << 15 < 2^25 and the tan products < 2^27.
         self.stack.clear();
         let (low, high) = (
@@ -177,7 +195,11 @@ impl Canny {
                 }
             }
         }
-        // Hysteresis: grow strong edges into 8-connected weak candidates.
+    }
+
+    /// Grows the strong edges into 8-connected weak candidates.
+    fn hysteresis(&mut self) {
+        let stride = self.width + 2;
         let offsets = [
             -(stride as isize) - 1,
             -(stride as isize),
@@ -197,6 +219,12 @@ impl Canny {
                 }
             }
         }
+    }
+
+    /// The edges as 255 (edge) and 0 into `dst`.
+    fn write_edges(&self, dst: &mut GrayImage) {
+        let (w, h) = (self.width, self.height);
+        let stride = w + 2;
         let out: &mut [u8] = dst.as_mut();
         for y in 0..h {
             let m = &self.map[(y + 1) * stride + 1..(y + 1) * stride + 1 + w];
@@ -204,7 +232,6 @@ impl Canny {
                 *o = if s == 2 { 255 } else { 0 };
             }
         }
-        Ok(())
     }
 }
 

@@ -379,15 +379,51 @@ pub fn probabilistic_segments(
 ) -> Result<Vec<Segment>, ImageError> {
     check_not_empty(edges)?;
     let (w, h) = (edges.width() as i64, edges.height() as i64);
-    let mut acc = HoughAccumulator::new(p.hough, edges.width(), edges.height())?;
+    let acc = HoughAccumulator::new(p.hough, edges.width(), edges.height())?;
     // 0: empty, 1: edge not yet voted, 2: edge that has voted
-    let mut mask: Vec<u8> = edges.as_raw().iter().map(|&v| (v != 0) as u8).collect();
+    let mask: Vec<u8> = edges.as_raw().iter().map(|&v| (v != 0) as u8).collect();
+    let points = shuffled_points(&mask, w, p.seed);
+    let mut pp = Progressive {
+        off: ((acc.num_rho - 1) / 2) as i64,
+        stride: acc.num_rho + 2,
+        acc,
+        mask,
+        w,
+        h,
+    };
+    let mut segments = Vec::new();
+    for &(x, y) in &points {
+        if pp.mask[(y * w + x) as usize] != 1 {
+            continue;
+        }
+        pp.mask[(y * w + x) as usize] = 2;
+        let (best_v, best_n) = pp.vote(x, y);
+        if best_v < p.min_votes as f32 {
+            continue;
+        }
+        let theta = p.hough.theta_min_rad + best_n as f64 * p.hough.theta_res_rad;
+        let ends = pp.ends(x, y, theta, p.max_gap_px);
+        let seg = Segment {
+            p0: (ends[1].0 as f64, ends[1].1 as f64),
+            p1: (ends[0].0 as f64, ends[0].1 as f64),
+        };
+        let good = seg.length() >= p.min_length_px;
+        pp.clear(ends, (x, y), theta, good);
+        if good {
+            segments.push(seg);
+        }
+    }
+    Ok(segments)
+}
+
+/// The edge pixels of `mask` (`w` wide) in a random order from `seed`: Fisher-Yates with a
+/// 64-bit xorshift*, reproducible, no dependency for a shuffle.
+fn shuffled_points(mask: &[u8], w: i64, seed: u64) -> Vec<(i64, i64)> {
     let mut points: Vec<(i64, i64)> = (0..mask.len())
         .filter(|&i| mask[i] != 0)
         .map(|i| (i as i64 % w, i as i64 / w))
         .collect();
-    // Fisher-Yates with a 64-bit xorshift*: reproducible, no dependency for a shuffle.
-    let mut state = p.seed ^ 0x9E37_79B9_7F4A_7C15;
+    let mut state = seed ^ 0x9E37_79B9_7F4A_7C15;
     for i in (1..points.len()).rev() {
         state ^= state >> 12;
         state ^= state << 25;
@@ -395,31 +431,48 @@ pub fn probabilistic_segments(
         let j = (state.wrapping_mul(0x2545_F491_4F6C_DD1D) % (i as u64 + 1)) as usize;
         points.swap(i, j);
     }
-    let off = ((acc.num_rho - 1) / 2) as i64;
-    let stride = acc.num_rho + 2;
-    let mut segments = Vec::new();
-    for &(x, y) in &points {
-        if mask[(y * w + x) as usize] != 1 {
-            continue;
-        }
-        mask[(y * w + x) as usize] = 2;
+    points
+}
+
+/// The progressive transform's state: the accumulator and the edge mask (0 empty, 1 an edge
+/// not yet voted, 2 one that has voted), `w` x `h`.
+struct Progressive {
+    acc: HoughAccumulator,
+    mask: Vec<u8>,
+    w: i64,
+    h: i64,
+    /// The rho index of rho 0, and the accumulator's row stride.
+    off: i64,
+    stride: usize,
+}
+
+impl Progressive {
+    /// The accumulator cell of point `(x, y)` at angle `n`.
+    fn cell(&self, x: i64, y: i64, n: usize) -> usize {
+        let a = &self.acc;
+        let r = ((x as f32) * a.cos_tab[n] + (y as f32) * a.sin_tab[n]).round_ties_even() as i64
+            + self.off;
+        (n + 1) * self.stride + r as usize + 1
+    }
+
+    /// Point `(x, y)` votes at every angle: the most votes a cell has now, and its angle.
+    fn vote(&mut self, x: i64, y: i64) -> (f32, usize) {
         let (mut best_v, mut best_n) = (0f32, 0usize);
-        for n in 0..acc.num_theta {
-            let r = ((x as f32) * acc.cos_tab[n] + (y as f32) * acc.sin_tab[n]).round_ties_even()
-                as i64
-                + off;
-            let cell = &mut acc.acc[(n + 1) * stride + r as usize + 1];
+        for n in 0..self.acc.num_theta {
+            let i = self.cell(x, y, n);
+            let cell = &mut self.acc.acc[i];
             *cell += 1.0;
             if *cell > best_v {
                 best_v = *cell;
                 best_n = n;
             }
         }
-        if best_v < p.min_votes as f32 {
-            continue;
-        }
-        // Walk along the line through (x, y) with the winning normal, both ways.
-        let theta = p.hough.theta_min_rad + best_n as f64 * p.hough.theta_res_rad;
+        (best_v, best_n)
+    }
+
+    /// The ends of the run of edge pixels through `(x, y)` along the line of normal angle
+    /// `theta`, both ways, bridging gaps up to `max_gap_px`.
+    fn ends(&self, x: i64, y: i64, theta: f64, max_gap_px: f64) -> [(i64, i64); 2] {
         let (dx, dy) = (-theta.sin(), theta.cos());
         let step = 1.0 / dx.abs().max(dy.abs());
         let (sx, sy) = (dx * step, dy * step);
@@ -431,26 +484,28 @@ pub fn probabilistic_segments(
                 fx += sign * sx;
                 fy += sign * sy;
                 let (ix, iy) = (fx.round() as i64, fy.round() as i64);
-                if ix < 0 || iy < 0 || ix >= w || iy >= h {
+                if ix < 0 || iy < 0 || ix >= self.w || iy >= self.h {
                     break;
                 }
-                if mask[(iy * w + ix) as usize] != 0 {
+                if self.mask[(iy * self.w + ix) as usize] != 0 {
                     gap = 0.0;
                     ends[k] = (ix, iy);
                 } else {
                     gap += step.hypot(0.0);
-                    if gap > p.max_gap_px {
+                    if gap > max_gap_px {
                         break;
                     }
                 }
             }
         }
-        let seg = Segment {
-            p0: (ends[1].0 as f64, ends[1].1 as f64),
-            p1: (ends[0].0 as f64, ends[0].1 as f64),
-        };
-        let good = seg.length() >= p.min_length_px;
-        // Clear the pixels of the segment; un-vote those that had voted when the segment is kept.
+        ends
+    }
+
+    /// Clears the pixels between `ends` (found from `seed` at normal angle `theta`); when the
+    /// segment is kept (`good`), its neighbours within a pixel of the line too, and those that
+    /// had voted take their votes back.
+    fn clear(&mut self, ends: [(i64, i64); 2], seed: (i64, i64), theta: f64, good: bool) {
+        let (x, y) = seed;
         let n_steps = ((ends[0].0 - ends[1].0)
             .abs()
             .max((ends[0].1 - ends[1].1).abs())) as usize;
@@ -469,11 +524,11 @@ pub fn probabilistic_segments(
                 (ix, iy + 1),
                 (ix, iy - 1),
             ] {
-                if qx < 0 || qy < 0 || qx >= w || qy >= h {
+                if qx < 0 || qy < 0 || qx >= self.w || qy >= self.h {
                     continue;
                 }
-                let m = &mut mask[(qy * w + qx) as usize];
-                if *m == 0 || ((qx, qy) != (ix, iy) && !good) {
+                let q = (qy * self.w + qx) as usize;
+                if self.mask[q] == 0 || ((qx, qy) != (ix, iy) && !good) {
                     continue;
                 }
                 // Neighbours off the exact line are taken only along a kept segment (edge width).
@@ -484,22 +539,16 @@ pub fn probabilistic_segments(
                         continue;
                     }
                 }
-                if good && *m == 2 {
-                    for n in 0..acc.num_theta {
-                        let r = ((qx as f32) * acc.cos_tab[n] + (qy as f32) * acc.sin_tab[n])
-                            .round_ties_even() as i64
-                            + off;
-                        acc.acc[(n + 1) * stride + r as usize + 1] -= 1.0;
+                if good && self.mask[q] == 2 {
+                    for n in 0..self.acc.num_theta {
+                        let c = self.cell(qx, qy, n);
+                        self.acc.acc[c] -= 1.0;
                     }
                 }
-                *m = 0;
+                self.mask[q] = 0;
             }
         }
-        if good {
-            segments.push(seg);
-        }
     }
-    Ok(segments)
 }
 
 #[cfg(test)]

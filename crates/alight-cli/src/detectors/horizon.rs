@@ -7,6 +7,7 @@ use alight_detect::horizon::prior::{PriorDetector, PriorParams};
 use alight_detect::horizon::region::{RegionDetector, RegionParams};
 use alight_detect::horizon::tracker::HorizonTracker;
 use alight_detect::horizon::Horizon;
+use alight_detect::Frames;
 use alight_geometry::attitude::attitude_from_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::Camera;
@@ -92,7 +93,7 @@ impl Detectors {
         &mut self,
         img: &alight_image::GrayImage,
         prior: Option<(alight_geometry::Line2, nalgebra::Point2<f64>)>,
-        track: bool,
+        frames: Frames,
     ) -> Result<Option<Horizon>> {
         if img.dimensions() != self.size {
             self.size = img.dimensions();
@@ -122,10 +123,10 @@ impl Detectors {
             MethodArg::Auto => self
                 .tracker
                 .as_mut()
-                .map(|d| d.step_with_prior(img, prior, track))
+                .map(|d| d.step_with_prior(img, prior, frames))
                 .transpose()?
                 .flatten(),
-            MethodArg::Prior => self.prior.detect(img, prior, track)?,
+            MethodArg::Prior => self.prior.detect(img, prior, frames)?,
         })
     }
 }

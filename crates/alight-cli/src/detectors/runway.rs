@@ -5,6 +5,7 @@ use crate::overlay;
 use alight_detect::horizon::edge::{EdgeDetector, EdgeParams};
 use alight_detect::runway::paper::{PaperDetector, PaperParams, PaperRunway};
 use alight_detect::runway::{Runway, RunwayDetector, RunwayParams, RunwayStrip};
+use alight_detect::Frames;
 use alight_geometry::attitude::attitude_from_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::runway::{vanishing_state, ApproachState, RunwayModel};
@@ -68,7 +69,7 @@ impl RunwayDetectors {
         img: &GrayImage,
         colour: Option<&image::RgbImage>,
         cam: &Camera,
-        track: bool,
+        frames: Frames,
     ) -> Result<Option<Found>> {
         if img.dimensions() != self.size {
             self.size = img.dimensions();
@@ -101,7 +102,10 @@ impl RunwayDetectors {
                     d.reset();
                     return Ok(strip.map(|s| Found::Strip(Box::new(s))));
                 }
-                let r = if track { d.track(img)? } else { d.detect(img)? };
+                let r = match frames {
+                    Frames::Sequence => d.track(img)?,
+                    Frames::Independent => d.detect(img)?,
+                };
                 match r {
                     Some(r) => Some(Found::Model(Box::new(r))),
                     None => strip.map(|s| Found::Strip(Box::new(s))),
@@ -162,116 +166,124 @@ fn angles_json(s: &ApproachState) -> Value {
 
 /// The JSON record of one frame (CONVENTIONS.md and issue fields).
 pub fn record(name: &str, cam: &Camera, found: Option<&Found>) -> Value {
-    let Some(found) = found else {
-        return json!({"frame": name, "found": false});
-    };
     match found {
-        Found::Model(r) => {
-            let s = &r.state;
-            let rows = |m: &nalgebra::Matrix3<f64>| {
-                (0..3)
-                    .map(|i| (0..3).map(|j| m[(i, j)]).collect::<Vec<f64>>())
-                    .collect::<Vec<_>>()
-            };
-            let (ang, lin) = r.sigmas;
-            let t = r.fit.pose.translation;
-            let mut v = json!({
-                "frame": name,
-                "found": true,
-                "method": "default",
-                "left_edge": line_json(&r.left_edge, cam),
-                "right_edge": line_json(&r.right_edge, cam),
-                "threshold": line_json(&r.threshold, cam),
-                "centreline": line_json(&r.centreline, cam),
-                "corners_px": r.corners_px.iter().map(|(_, p)| [p.x, p.y]).collect::<Vec<_>>(),
-                "corner_names": r.corners_px.iter().map(|(c, _)| c.name()).collect::<Vec<_>>(),
-                "heading_deg": s.heading.to_degrees(),
-                "elevation_deg": s.elevation.to_degrees(),
-                "lateral_deg": s.lateral.to_degrees(),
-                "roll_deg": s.roll.to_degrees(),
-                "pitch_deg": s.pitch.to_degrees(),
-                "distance_m": s.distance_m,
-                "lateral_m": s.lateral_m,
-                "height_m": s.height_m,
-                "heading_sigma_deg": ang[0].to_degrees(),
-                "elevation_sigma_deg": ang[1].to_degrees(),
-                "lateral_sigma_deg": ang[2].to_degrees(),
-                "distance_sigma_m": lin[0],
-                "lateral_sigma_m": lin[1],
-                "height_sigma_m": lin[2],
-                "R_cam_from_runway": rows(r.fit.pose.rotation.matrix()),
-                "t_cam_m": [t.x, t.y, t.z],
-                "reprojection_rms_px": r.fit.rms_px,
-                "edge_sigma_px": r.edge_sigma_px,
-                "edge_consistency": r.edge_consistency,
-                "confidence": r.confidence,
-            });
-            if let Some(vp) = &r.vanishing_point {
-                v["vanishing_point_px"] = json!([vp.point_px.x, vp.point_px.y]);
-                let c = vp.covariance;
-                v["vanishing_point_cov_px2"] =
-                    json!([[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]]);
-            }
-            if let Some(d) = &r.document_state {
-                v["document"] = angles_json(d);
-            }
-            v
-        }
-        Found::Strip(r) => {
-            let st = &r.strip;
-            let pt = |p: &nalgebra::Point2<f64>| [p.x, p.y];
-            let mut v = json!({
-                "frame": name,
-                "found": true,
-                "method": "default",
-                "partial": true,
-                "near_end_cut": st.near_end_cut,
-                "far_end_visible": st.far_end_visible,
-                "left_edge": line_json(&st.left_edge, cam),
-                "right_edge": line_json(&st.right_edge, cam),
-                "vanishing_point_px": pt(&st.vanishing_point),
-                "near_px": [pt(&st.near[0]), pt(&st.near[1])],
-                "far_px": [pt(&st.far[0]), pt(&st.far[1])],
-                "contrast": st.contrast,
-                "support": st.support,
-                "edge_rms_px": st.edge_rms_px,
-                "elevation_deg": null,
-                "lateral_deg": null,
-                "distance_m": null,
-            });
-            if st.far_end_visible {
-                v["corners_px"] = json!([pt(&st.far[1]), pt(&st.far[0])]);
-                v["corner_names"] = json!(["far_right", "far_left"]);
-            }
-            if let Some(s) = &r.state {
-                v["heading_deg"] = json!(s.heading.to_degrees());
-                v["roll_deg"] = json!(s.roll.to_degrees());
-                v["pitch_deg"] = json!(s.pitch.to_degrees());
-                v["lateral_m"] = json!(s.lateral_m);
-                v["height_m"] = json!(s.height_m);
-            }
-            v
-        }
-        Found::Paper(r, state) => {
-            let mut v = json!({
-                "frame": name,
-                "found": true,
-                "method": "paper",
-                "left_edge": line_json(&r.left_edge, cam),
-                "right_edge": line_json(&r.right_edge, cam),
-                "vanishing_point_px": [r.vanishing_point.x, r.vanishing_point.y],
-                "corners_px": [[r.threshold_left.x, r.threshold_left.y], [r.threshold_right.x, r.threshold_right.y]],
-                "corner_names": ["threshold_left", "threshold_right"],
-                "votes": [r.votes.0, r.votes.1],
-            });
-            if let Some(s) = state {
-                for (k, x) in angles_json(s).as_object().into_iter().flatten() {
-                    v[k] = x.clone();
-                }
-            }
-            v
+        None => json!({"frame": name, "found": false}),
+        Some(Found::Model(r)) => model_json(name, cam, r),
+        Some(Found::Strip(r)) => strip_json(name, cam, r),
+        Some(Found::Paper(r, state)) => paper_json(name, cam, r, state.as_ref()),
+    }
+}
+
+/// The record of a runway found with its threshold: edges, corners, the full pose with its
+/// sigmas, the document's angles.
+fn model_json(name: &str, cam: &Camera, r: &Runway) -> Value {
+    let s = &r.state;
+    let rows = |m: &nalgebra::Matrix3<f64>| {
+        (0..3)
+            .map(|i| (0..3).map(|j| m[(i, j)]).collect::<Vec<f64>>())
+            .collect::<Vec<_>>()
+    };
+    let (ang, lin) = r.sigmas;
+    let t = r.fit.pose.translation;
+    let mut v = json!({
+        "frame": name,
+        "found": true,
+        "method": "default",
+        "left_edge": line_json(&r.left_edge, cam),
+        "right_edge": line_json(&r.right_edge, cam),
+        "threshold": line_json(&r.threshold, cam),
+        "centreline": line_json(&r.centreline, cam),
+        "corners_px": r.corners_px.iter().map(|(_, p)| [p.x, p.y]).collect::<Vec<_>>(),
+        "corner_names": r.corners_px.iter().map(|(c, _)| c.name()).collect::<Vec<_>>(),
+        "heading_deg": s.heading.to_degrees(),
+        "elevation_deg": s.elevation.to_degrees(),
+        "lateral_deg": s.lateral.to_degrees(),
+        "roll_deg": s.roll.to_degrees(),
+        "pitch_deg": s.pitch.to_degrees(),
+        "distance_m": s.distance_m,
+        "lateral_m": s.lateral_m,
+        "height_m": s.height_m,
+        "heading_sigma_deg": ang[0].to_degrees(),
+        "elevation_sigma_deg": ang[1].to_degrees(),
+        "lateral_sigma_deg": ang[2].to_degrees(),
+        "distance_sigma_m": lin[0],
+        "lateral_sigma_m": lin[1],
+        "height_sigma_m": lin[2],
+        "R_cam_from_runway": rows(r.fit.pose.rotation.matrix()),
+        "t_cam_m": [t.x, t.y, t.z],
+        "reprojection_rms_px": r.fit.rms_px,
+        "edge_sigma_px": r.edge_sigma_px,
+        "edge_consistency": r.edge_consistency,
+        "confidence": r.confidence,
+    });
+    if let Some(vp) = &r.vanishing_point {
+        v["vanishing_point_px"] = json!([vp.point_px.x, vp.point_px.y]);
+        let c = vp.covariance;
+        v["vanishing_point_cov_px2"] = json!([[c[(0, 0)], c[(0, 1)]], [c[(1, 0)], c[(1, 1)]]]);
+    }
+    if let Some(d) = &r.document_state {
+        v["document"] = angles_json(d);
+    }
+    v
+}
+
+/// The record of a paved strip found without its threshold: what can be known of it.
+fn strip_json(name: &str, cam: &Camera, r: &RunwayStrip) -> Value {
+    let st = &r.strip;
+    let pt = |p: &nalgebra::Point2<f64>| [p.x, p.y];
+    let mut v = json!({
+        "frame": name,
+        "found": true,
+        "method": "default",
+        "partial": true,
+        "near_end_cut": st.near_end_cut,
+        "far_end_visible": st.far_end_visible,
+        "left_edge": line_json(&st.left_edge, cam),
+        "right_edge": line_json(&st.right_edge, cam),
+        "vanishing_point_px": pt(&st.vanishing_point),
+        "near_px": [pt(&st.near[0]), pt(&st.near[1])],
+        "far_px": [pt(&st.far[0]), pt(&st.far[1])],
+        "contrast": st.contrast,
+        "support": st.support,
+        "edge_rms_px": st.edge_rms_px,
+        "elevation_deg": null,
+        "lateral_deg": null,
+        "distance_m": null,
+    });
+    if st.far_end_visible {
+        v["corners_px"] = json!([pt(&st.far[1]), pt(&st.far[0])]);
+        v["corner_names"] = json!(["far_right", "far_left"]);
+    }
+    if let Some(s) = &r.state {
+        v["heading_deg"] = json!(s.heading.to_degrees());
+        v["roll_deg"] = json!(s.roll.to_degrees());
+        v["pitch_deg"] = json!(s.pitch.to_degrees());
+        v["lateral_m"] = json!(s.lateral_m);
+        v["height_m"] = json!(s.height_m);
+    }
+    v
+}
+
+/// The record of document 000's method: its edges, threshold corners and Hough votes, and the
+/// angles from them.
+fn paper_json(name: &str, cam: &Camera, r: &PaperRunway, state: Option<&ApproachState>) -> Value {
+    let mut v = json!({
+        "frame": name,
+        "found": true,
+        "method": "paper",
+        "left_edge": line_json(&r.left_edge, cam),
+        "right_edge": line_json(&r.right_edge, cam),
+        "vanishing_point_px": [r.vanishing_point.x, r.vanishing_point.y],
+        "corners_px": [[r.threshold_left.x, r.threshold_left.y], [r.threshold_right.x, r.threshold_right.y]],
+        "corner_names": ["threshold_left", "threshold_right"],
+        "votes": [r.votes.0, r.votes.1],
+    });
+    if let Some(s) = state {
+        for (k, x) in angles_json(s).as_object().into_iter().flatten() {
+            v[k] = x.clone();
         }
     }
+    v
 }
 
 /// Draws a result over a frame (over its colour pixels when it has them).

@@ -15,6 +15,7 @@ mod target;
 use crate::camera_file::camera_for;
 use crate::detectors::horizon::{Detectors, MethodArg};
 use crate::stats::{mean, median};
+use alight_detect::Frames;
 use alight_geometry::attitude::predicted_horizon;
 use alight_geometry::frames::Mount;
 use alight_geometry::Line2;
@@ -322,7 +323,7 @@ fn run_horizon(a: &EvalArgs) -> Result<serde_json::Value> {
             det.set_prior_error(&cam, e.to_radians());
         }
         let t0 = std::time::Instant::now();
-        let h = det.run(&img, prior, a.track)?;
+        let h = det.run(&img, prior, Frames::tracked(a.track))?;
         tally.times.push(t0.elapsed().as_secs_f64() * 1e3);
         let rec = det.record(&it.name, &cam, h.as_ref(), height);
         tally.coasted += usize::from(rec.get("coasted").is_some());

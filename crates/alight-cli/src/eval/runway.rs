@@ -13,6 +13,7 @@ use crate::camera_file::camera_for;
 use crate::detectors::runway::{record, Found, RunwayDetectors, RunwayMethod};
 use crate::progress::frames_bar;
 use crate::stats::{mean, median};
+use alight_detect::Frames;
 use alight_geometry::runway::{ApproachState, RunwayModel};
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
@@ -102,7 +103,7 @@ pub fn run_frame(
     let (img, colour) = alight_image::io::read_frame(&a.dir.join(frame))?;
     let cam = camera_for(camera, img.width(), img.height(), said)?;
     let t0 = std::time::Instant::now();
-    let found = det.run(&img, colour.as_ref(), &cam, a.track)?;
+    let found = det.run(&img, colour.as_ref(), &cam, Frames::tracked(a.track))?;
     let ms = t0.elapsed().as_secs_f64() * 1e3;
     if let Some(out) = frames_out.as_mut() {
         let rec = record(frame, &cam, found.as_ref());

@@ -199,6 +199,72 @@ pub struct Plan<'a> {
     pub out: &'a Path,
 }
 
+/// The columns of a fixed-wing campaign's `runs.csv`.
+const RUN_COLUMNS: &[&str] = &[
+    "run",
+    "seed",
+    "outcome",
+    "touchdown_along_m",
+    "touchdown_lateral_m",
+    "sink_rate_mps",
+    "bank_at_touchdown_deg",
+    "max_abs_bank_last_100m_deg",
+    "duration_s",
+    "wall_s",
+    "start_lateral_m",
+    "start_height_offset_m",
+    "crosswind_mps",
+    "camera_misalignment_deg",
+    "link_max_lag_ms",
+    "link_stale_ticks",
+];
+
+/// Run `i` of a campaign from `seed`: its approach drawn ([`draw`]), flown in this process or
+/// with `through` an autopilot over MAVLink; its row of `runs.csv`, or over a link that failed,
+/// the failure's row.
+fn campaign_run(
+    setup: &Setup,
+    base: &Approach,
+    seed: u64,
+    i: usize,
+    through: Option<Autopilot>,
+    out: &Path,
+    gate: &LoadGate,
+) -> Result<Value> {
+    let (ap, setup, run_seed) = draw(setup, base, seed, i);
+    let mis = setup.vision.camera_misalignment;
+    let mut s = match through {
+        None => {
+            let (f, stats, _, wall_s) = fly_once(&setup, &ap, run_seed, |_| {})?;
+            summary_of(&f, &stats, run_seed, wall_s)
+        }
+        Some(autopilot) => {
+            let dir = out.join("link").join(format!("run-{i}"));
+            let beside = Beside {
+                autopilot,
+                dir: &dir,
+                logs: FlyLogs::Skip,
+                station: None,
+            };
+            let (flown, again) =
+                gate.fly(|| fly_once_through(&setup, &ap, run_seed, &beside, |_| {}));
+            let mut s = match flown {
+                Ok((f, link, _, wall_s)) => Vision::Link(link).summary(&f, run_seed, wall_s),
+                Err(e) => link_error_row(i, run_seed, &e),
+            };
+            s["reflown_for_load"] = json!(again);
+            s
+        }
+    };
+    s["run"] = json!(i);
+    s["start_lateral_m"] = json!(ap.start_lateral_m);
+    s["start_height_offset_m"] = json!(ap.start_height_offset_m);
+    s["crosswind_mps"] = json!(ap.wind_ned.y);
+    s["camera_misalignment_deg"] =
+        json!(mis.iter().map(|v| v.to_degrees().abs()).fold(0.0, f64::max));
+    Ok(s)
+}
+
 /// A fixed-wing campaign, in process or with each run `through` the MAVLink link.
 pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilot>) -> Result<()> {
     let Plan {
@@ -212,65 +278,14 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
     let wall = std::time::Instant::now();
     let gate = LoadGate::default();
     let results = map_runs(runs, jobs, through.is_some(), |i| {
-        let (ap, setup, run_seed) = draw(setup, base, seed, i);
-        let mis = setup.vision.camera_misalignment;
-        let mut s = match through {
-            None => {
-                let (f, stats, _, wall_s) = fly_once(&setup, &ap, run_seed, |_| {})?;
-                summary_of(&f, &stats, run_seed, wall_s)
-            }
-            Some(autopilot) => {
-                let dir = out.join("link").join(format!("run-{i}"));
-                let beside = Beside {
-                    autopilot,
-                    dir: &dir,
-                    logs: FlyLogs::Skip,
-                    station: None,
-                };
-                let (flown, again) =
-                    gate.fly(|| fly_once_through(&setup, &ap, run_seed, &beside, |_| {}));
-                let mut s = match flown {
-                    Ok((f, link, _, wall_s)) => Vision::Link(link).summary(&f, run_seed, wall_s),
-                    Err(e) => link_error_row(i, run_seed, &e),
-                };
-                s["reflown_for_load"] = json!(again);
-                s
-            }
-        };
-        s["run"] = json!(i);
-        s["start_lateral_m"] = json!(ap.start_lateral_m);
-        s["start_height_offset_m"] = json!(ap.start_height_offset_m);
-        s["crosswind_mps"] = json!(ap.wind_ned.y);
-        s["camera_misalignment_deg"] =
-            json!(mis.iter().map(|v| v.to_degrees().abs()).fold(0.0, f64::max));
+        let row = campaign_run(setup, base, seed, i, through, out, &gate);
         bar.inc(1);
-        Ok(s)
+        row
     })?;
     bar.finish_and_clear();
     let rows: Vec<Value> = results.into_iter().collect::<Result<_>>()?;
     let wall_s = wall.elapsed().as_secs_f64();
-    write_csv(
-        out,
-        &rows,
-        &[
-            "run",
-            "seed",
-            "outcome",
-            "touchdown_along_m",
-            "touchdown_lateral_m",
-            "sink_rate_mps",
-            "bank_at_touchdown_deg",
-            "max_abs_bank_last_100m_deg",
-            "duration_s",
-            "wall_s",
-            "start_lateral_m",
-            "start_height_offset_m",
-            "crosswind_mps",
-            "camera_misalignment_deg",
-            "link_max_lag_ms",
-            "link_stale_ticks",
-        ],
-    )?;
+    write_csv(out, &rows, RUN_COLUMNS)?;
     let count = |o: Outcome| count(&rows, o);
     let landed: Vec<&Value> = rows.iter().filter(|r| r["outcome"] == "landed").collect();
     let col = |k: &str| -> Vec<f64> { landed.iter().filter_map(|r| r[k].as_f64()).collect() };

@@ -511,19 +511,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         Some(p) => e.context(p.display().to_string()),
         None => e,
     };
-    let watched = a.live.station.gcs.is_some() || a.live.record_camera;
-    if watched && a.runs.is_some() {
-        bail!("--gcs and --record-camera: for one flight (not a campaign, --runs)");
-    }
-    if a.live.record_camera && a.through_mavlink {
-        bail!("--record-camera: over the link the camera is alight fly's, which records its detections in its --log");
-    }
-    if !(a.live.speed.is_finite() && a.live.speed >= 0.0) {
-        bail!(
-            "--speed {}: must be 0 (as fast as it goes) or more",
-            a.live.speed
-        );
-    }
+    check_live(a)?;
     if let (true, Some(addr)) = (a.through_mavlink, a.live.station.gcs) {
         eprintln!("alight: alight fly serves the ground station at http://{addr}/");
     }
@@ -555,32 +543,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             "--through-mavlink: the outer loops are alight fly's, with its default gains and scheduled guidance; the scenario's [autopilot] would apply to the inner loops only"
         )));
     }
-    check_finite("autopilot.gains", &sc.autopilot.gains).map_err(named)?;
-    let ap = approach_of(&sc.approach, seed).map_err(named)?;
-    let v = &sc.vision;
-    if !(v.velocity_sigma_mps.is_finite() && v.velocity_sigma_mps >= 0.0) {
-        return Err(named(anyhow::anyhow!(
-            "scenario vision.velocity_sigma_mps = {}: must be 0 (none) or more",
-            v.velocity_sigma_mps
-        )));
-    }
-    let setup = Setup {
-        cam: Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?,
-        airframe: Airframe::aerosonde(),
-        guidance: sc.autopilot.guidance,
-        gains: sc.autopilot.gains,
-        vision: VisionParams {
-            runway_hz: v.runway_hz,
-            horizon_hz: v.horizon_hz,
-            latency_s: v.latency_s,
-            band_frames: v.band_frames,
-            nav: RunwayNavParams {
-                velocity_sigma_mps: v.velocity_sigma_mps,
-                ..RunwayNavParams::default()
-            },
-            ..VisionParams::default()
-        },
-    };
+    let (setup, ap) = setup_of(&sc, seed).map_err(named)?;
     create_out(&a.out)?;
     if let Some(n) = a.runs {
         return campaign::run(
@@ -600,6 +563,67 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         Some(k) => campaign::draw(&setup, &ap, seed, k),
         None => (ap, setup, seed),
     };
+    fly_one(a, &setup, &ap, seed, through)
+}
+
+/// Refuses live options that do not go together.
+fn check_live(a: &SimulateArgs) -> Result<()> {
+    let watched = a.live.station.gcs.is_some() || a.live.record_camera;
+    if watched && a.runs.is_some() {
+        bail!("--gcs and --record-camera: for one flight (not a campaign, --runs)");
+    }
+    if a.live.record_camera && a.through_mavlink {
+        bail!("--record-camera: over the link the camera is alight fly's, which records its detections in its --log");
+    }
+    if !(a.live.speed.is_finite() && a.live.speed >= 0.0) {
+        bail!(
+            "--speed {}: must be 0 (as fast as it goes) or more",
+            a.live.speed
+        );
+    }
+    Ok(())
+}
+
+/// The fixed wing's setup and approach from the scenario file, drawn from `seed`.
+fn setup_of(sc: &Scenario, seed: u64) -> Result<(Setup, Approach)> {
+    check_finite("autopilot.gains", &sc.autopilot.gains)?;
+    let ap = approach_of(&sc.approach, seed)?;
+    let v = &sc.vision;
+    if !(v.velocity_sigma_mps.is_finite() && v.velocity_sigma_mps >= 0.0) {
+        bail!(
+            "scenario vision.velocity_sigma_mps = {}: must be 0 (none) or more",
+            v.velocity_sigma_mps
+        );
+    }
+    let setup = Setup {
+        cam: Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?,
+        airframe: Airframe::aerosonde(),
+        guidance: sc.autopilot.guidance,
+        gains: sc.autopilot.gains,
+        vision: VisionParams {
+            runway_hz: v.runway_hz,
+            horizon_hz: v.horizon_hz,
+            latency_s: v.latency_s,
+            band_frames: v.band_frames,
+            nav: RunwayNavParams {
+                velocity_sigma_mps: v.velocity_sigma_mps,
+                ..RunwayNavParams::default()
+            },
+            ..VisionParams::default()
+        },
+    };
+    Ok((setup, ap))
+}
+
+/// Flies one fixed-wing landing from `seed` (in this process, or with `through` an autopilot
+/// over MAVLink) and writes its folder: logs, summary, report.
+fn fly_one(
+    a: &SimulateArgs,
+    setup: &Setup,
+    ap: &Approach,
+    seed: u64,
+    through: Option<Autopilot>,
+) -> Result<()> {
     let bar = indicatif::ProgressBar::new(ap.max_time_s.ceil() as u64);
     bar.set_style(
         indicatif::ProgressStyle::with_template(
@@ -613,7 +637,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let (flight, vision, _, wall_s) = match through {
         None => {
             let (flight, stats, scene, wall_s, live) =
-                fly_watched(&setup, &ap, seed, &a.live, &a.out, on_time)?;
+                fly_watched(setup, ap, seed, &a.live, &a.out, on_time)?;
             station = live;
             (flight, Vision::InProcess(stats), scene, wall_s)
         }
@@ -626,7 +650,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
                 station: Some(&a.live.station),
             };
             let (flight, link, scene, wall_s) =
-                fly_once_through(&setup, &ap, seed, &beside, on_time)?;
+                fly_once_through(setup, ap, seed, &beside, on_time)?;
             (flight, Vision::Link(link), scene, wall_s)
         }
     };
@@ -636,7 +660,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let mut summary = vision.summary(&flight, seed, wall_s);
     summary["guidance"] = json!(setup.guidance);
     write_json(&a.out, "summary.json", &summary)?;
-    let hello = crate::station::hello_fixed_wing(setup.cam.width, setup.cam.height, &ap);
+    let hello = crate::station::hello_fixed_wing(setup.cam.width, setup.cam.height, ap);
     let ticks: Vec<_> = flight.log.iter().map(crate::station::tick_json).collect();
     let title = "alight simulate: vision-guided landing";
     let fields = &report::summary_fields(report::FIXED_WING_TOUCHDOWN, report::FIXED_WING_VISION);

@@ -322,6 +322,86 @@ fn write_logs(out: &Path, f: &VtolFlight) -> Result<()> {
     Ok(())
 }
 
+/// Run `i` of a campaign from `seed`: a wind of up to 5 m/s from anywhere; the pad, the T's
+/// place and heading, the turbulence and the attitude errors from the run's own seed. Its row of
+/// `runs.csv`, or over a link that failed, the failure's row.
+fn campaign_run(
+    base: &VtolScenario,
+    seed: u64,
+    i: usize,
+    vision: Vision,
+    out: &Path,
+    gate: &super::campaign::LoadGate,
+) -> Result<Value> {
+    let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
+    let mut rng = frame_rng(run_seed, u64::MAX);
+    let speed = rng.random_range(0.0..=5.0);
+    let from = rng.random_range(0.0..std::f64::consts::TAU);
+    let sc = VtolScenario {
+        wind_ned: nalgebra::Vector3::new(speed * from.cos(), speed * from.sin(), 0.0),
+        ..base.clone()
+    };
+    let t0 = std::time::Instant::now();
+    let dir = out.join("link").join(format!("run-{i}"));
+    let (flown, again) =
+        gate.fly(|| fly_one(&sc, run_seed, vision, &dir, FlyLogs::Skip, None, |_| {}));
+    let (f, link) = match flown {
+        Ok(flown) => flown,
+        Err(e) if vision != Vision::InProcess => {
+            let mut row = super::campaign::link_error_row(i, run_seed, &e);
+            row["reflown_for_load"] = json!(again);
+            return Ok(row);
+        }
+        Err(e) => return Err(e),
+    };
+    let mut s = summary_of(&f, run_seed, t0.elapsed().as_secs_f64());
+    if let Some(link) = link {
+        s["link_latency_ms"] = json!(link.median_latency_ms);
+        s["link_max_lag_ms"] = json!(link.max_lag_ms);
+        s["link"] = json!(link);
+    }
+    s["run"] = json!(i);
+    s["reflown_for_load"] = json!(again);
+    s["wind_mps"] = json!(speed);
+    Ok(s)
+}
+
+/// The link's figures over a campaign's `rows`: the autopilot, the median of the runs' median
+/// latencies and the largest lag, milliseconds.
+fn link_summary(rows: &[Value], autopilot: Autopilot) -> Value {
+    let mut latency: Vec<f64> = rows
+        .iter()
+        .filter_map(|r| r["link_latency_ms"].as_f64())
+        .collect();
+    let lag = rows
+        .iter()
+        .filter_map(|r| r["link_max_lag_ms"].as_f64())
+        .fold(0.0, f64::max);
+    json!({
+        "autopilot": format!("{autopilot:?}").to_lowercase(),
+        "median_latency_ms": alight_geometry::stats::median(&mut latency),
+        "max_lag_ms": lag,
+    })
+}
+
+/// The columns of a VTOL campaign's `runs.csv`.
+const RUN_COLUMNS: &[&str] = &[
+    "run",
+    "seed",
+    "outcome",
+    "touchdown_error_m",
+    "touchdown_north_m",
+    "touchdown_east_m",
+    "descent_rate_mps",
+    "horizontal_speed_mps",
+    "tilt_at_touchdown_deg",
+    "duration_s",
+    "wall_s",
+    "wind_mps",
+    "link_latency_ms",
+    "link_max_lag_ms",
+];
+
 fn campaign(
     base: &VtolScenario,
     seed: u64,
@@ -335,66 +415,15 @@ fn campaign(
     let wall = std::time::Instant::now();
     let gate = super::campaign::LoadGate::default();
     let one = |i: usize| -> Result<Value> {
-        let run_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
-        let mut rng = frame_rng(run_seed, u64::MAX);
-        // a wind of up to 5 m/s from anywhere; the pad, the T's place and heading, the
-        // turbulence and the attitude errors come from the run's seed
-        let speed = rng.random_range(0.0..=5.0);
-        let from = rng.random_range(0.0..std::f64::consts::TAU);
-        let sc = VtolScenario {
-            wind_ned: nalgebra::Vector3::new(speed * from.cos(), speed * from.sin(), 0.0),
-            ..base.clone()
-        };
-        let t0 = std::time::Instant::now();
-        let dir = out.join("link").join(format!("run-{i}"));
-        let (flown, again) =
-            gate.fly(|| fly_one(&sc, run_seed, vision, &dir, FlyLogs::Skip, None, |_| {}));
-        let (f, link) = match flown {
-            Ok(flown) => flown,
-            Err(e) if vision != Vision::InProcess => {
-                bar.inc(1);
-                let mut row = super::campaign::link_error_row(i, run_seed, &e);
-                row["reflown_for_load"] = json!(again);
-                return Ok(row);
-            }
-            Err(e) => return Err(e),
-        };
-        let mut s = summary_of(&f, run_seed, t0.elapsed().as_secs_f64());
-        if let Some(link) = link {
-            s["link_latency_ms"] = json!(link.median_latency_ms);
-            s["link_max_lag_ms"] = json!(link.max_lag_ms);
-            s["link"] = json!(link);
-        }
-        s["run"] = json!(i);
-        s["reflown_for_load"] = json!(again);
-        s["wind_mps"] = json!(speed);
+        let row = campaign_run(base, seed, i, vision, out, &gate);
         bar.inc(1);
-        Ok(s)
+        row
     };
     let results = super::campaign::map_runs(runs, jobs, vision != Vision::InProcess, one)?;
     bar.finish_and_clear();
     let rows: Vec<Value> = results.into_iter().collect::<Result<_>>()?;
     let wall_s = wall.elapsed().as_secs_f64();
-    crate::output::write_csv(
-        out,
-        &rows,
-        &[
-            "run",
-            "seed",
-            "outcome",
-            "touchdown_error_m",
-            "touchdown_north_m",
-            "touchdown_east_m",
-            "descent_rate_mps",
-            "horizontal_speed_mps",
-            "tilt_at_touchdown_deg",
-            "duration_s",
-            "wall_s",
-            "wind_mps",
-            "link_latency_ms",
-            "link_max_lag_ms",
-        ],
-    )?;
+    crate::output::write_csv(out, &rows, RUN_COLUMNS)?;
     let count = |o: Outcome| super::campaign::count(&rows, o);
     let mut errors: Vec<f64> = rows
         .iter()
@@ -425,19 +454,7 @@ fn campaign(
     });
     let mut campaign = campaign;
     if let Vision::Link(autopilot) = vision {
-        let mut latency: Vec<f64> = rows
-            .iter()
-            .filter_map(|r| r["link_latency_ms"].as_f64())
-            .collect();
-        let lag = rows
-            .iter()
-            .filter_map(|r| r["link_max_lag_ms"].as_f64())
-            .fold(0.0, f64::max);
-        campaign["link"] = json!({
-            "autopilot": format!("{autopilot:?}").to_lowercase(),
-            "median_latency_ms": alight_geometry::stats::median(&mut latency),
-            "max_lag_ms": lag,
-        });
+        campaign["link"] = link_summary(&rows, autopilot);
     }
     let outcomes = [
         (

@@ -405,54 +405,8 @@ impl KneeSearch {
         let (mut rlo, mut rhi) = (f64::MAX, f64::MIN);
         while s <= s_hi {
             let b = origin + e * s + d * t0;
-            // the samples i with 0 <= b + i d <= (w-2, h-2): one interval per axis
-            let (mut lo, mut hi) = (0.0f64, (n - 1) as f64);
-            for (p, dv, max) in [(b.x, d.x, wf), (b.y, d.y, hf)] {
-                if dv.abs() < 1e-12 {
-                    if !(0.0..=max).contains(&p) {
-                        hi = -1.0;
-                    }
-                } else {
-                    let (x0, x1) = ((0.0 - p) / dv, (max - p) / dv);
-                    lo = lo.max(x0.min(x1));
-                    hi = hi.min(x0.max(x1));
-                }
-            }
-            if hi >= lo {
-                // one sample's rounding inward keeps every read inside
-                let (i0, i1) = (
-                    (lo + 1e-9).ceil() as usize,
-                    ((hi - 1e-9).floor() as usize).min(n - 1),
-                );
-                if i1 < i0 {
-                    // the interval holds no whole sample
-                    s += s_step;
-                    continue;
-                }
-                let (mut x, mut y) = (
-                    (b.x + i0 as f64 * d.x) as f32,
-                    (b.y + i0 as f64 * d.y) as f32,
-                );
-                let (dx, dy) = (d.x as f32, d.y as f32);
-                for acc in &mut self.sum[i0..=i1] {
-                    // x, y >= 0 (to rounding: the interval is inward), so `as` floors
-                    let (xi, yi) = (x.max(0.0) as usize, y.max(0.0) as usize);
-                    let (fx, fy) = (x - xi as f32, y - yi as f32);
-                    // (the interval keeps k + w + 1 in the frame; the clamp only absorbs the
-                    // f32 steps' rounding)
-                    let k = (yi * w + xi).min(raw.len() - w - 2);
-                    let (a, bb, c, dd) = (
-                        raw[k] as f32,
-                        raw[k + 1] as f32,
-                        raw[k + w] as f32,
-                        raw[k + w + 1] as f32,
-                    );
-                    let top = a + (bb - a) * fx;
-                    let bot = c + (dd - c) * fx;
-                    *acc += top + (bot - top) * fy;
-                    x += dx;
-                    y += dy;
-                }
+            if let Some((i0, i1)) = samples_inside(&b, d, n, (wf, hf)) {
+                add_line(&mut self.sum[i0..=i1], raw, w, &(b + d * i0 as f64), d);
                 // the samples per line, as a difference: +1 from i0, -1 after i1
                 self.count[i0] += 1;
                 self.count[i1 + 1] -= 1;
@@ -470,6 +424,12 @@ impl KneeSearch {
                     .map_or((rlo, rhi), |(l, hh)| (l.min(rlo), hh.max(rhi))),
             );
         }
+        self.means(n, out)
+    }
+
+    /// The means of the lines' sums into `out` (0 where no line reached), and the run of samples
+    /// that at least 60% of the most lines reached.
+    fn means(&mut self, n: usize, out: &mut Vec<f32>) -> (usize, usize) {
         let mut run = 0;
         for c in self.count.iter_mut() {
             run += *c;
@@ -708,6 +668,63 @@ fn grid(centre: f64, half: f64, step: f64) -> Vec<f64> {
 }
 
 /// `v` turned by `a` radians.
+/// The samples `i` in `0..n` of the line `b + i d` inside `[0, max.0] x [0, max.1]` (pixels),
+/// one interval per axis, rounded a sample inward so that every read is inside; `None` when
+/// the line misses or the interval holds no whole sample.
+fn samples_inside(
+    b: &Point2<f64>,
+    d: &Vector2<f64>,
+    n: usize,
+    (wf, hf): (f64, f64),
+) -> Option<(usize, usize)> {
+    let (mut lo, mut hi) = (0.0f64, (n - 1) as f64);
+    for (p, dv, max) in [(b.x, d.x, wf), (b.y, d.y, hf)] {
+        if dv.abs() < 1e-12 {
+            if !(0.0..=max).contains(&p) {
+                hi = -1.0;
+            }
+        } else {
+            let (x0, x1) = ((0.0 - p) / dv, (max - p) / dv);
+            lo = lo.max(x0.min(x1));
+            hi = hi.min(x0.max(x1));
+        }
+    }
+    if hi < lo {
+        return None;
+    }
+    let (i0, i1) = (
+        (lo + 1e-9).ceil() as usize,
+        ((hi - 1e-9).floor() as usize).min(n - 1),
+    );
+    (i1 >= i0).then_some((i0, i1))
+}
+
+/// Adds the frame's bilinear samples at `start + k d` (pixels, inside the frame less its last
+/// column and row) to `sum[k]`; `raw` is the frame's pixels, `w` wide.
+fn add_line(sum: &mut [f32], raw: &[u8], w: usize, start: &Point2<f64>, d: &Vector2<f64>) {
+    let (mut x, mut y) = (start.x as f32, start.y as f32);
+    let (dx, dy) = (d.x as f32, d.y as f32);
+    for acc in sum {
+        // x, y >= 0 (to rounding: the interval is inward), so `as` floors
+        let (xi, yi) = (x.max(0.0) as usize, y.max(0.0) as usize);
+        let (fx, fy) = (x - xi as f32, y - yi as f32);
+        // (the interval keeps k + w + 1 in the frame; the clamp only absorbs the f32 steps'
+        // rounding)
+        let k = (yi * w + xi).min(raw.len() - w - 2);
+        let (a, bb, c, dd) = (
+            raw[k] as f32,
+            raw[k + 1] as f32,
+            raw[k + w] as f32,
+            raw[k + w + 1] as f32,
+        );
+        let top = a + (bb - a) * fx;
+        let bot = c + (dd - c) * fx;
+        *acc += top + (bot - top) * fy;
+        x += dx;
+        y += dy;
+    }
+}
+
 /// The frame's extent along `v` from `origin`: the least and greatest projection of its corner
 /// pixels, pixels.
 fn frame_span(frame: &GrayImage, origin: &Point2<f64>, v: &Vector2<f64>) -> (f64, f64) {

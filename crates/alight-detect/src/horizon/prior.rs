@@ -25,6 +25,7 @@
 use super::profile::{bilinear, parabola_peak, sample, stations, Reach, StepOnset};
 use super::{Horizon, Method};
 use crate::DetectError;
+use crate::Frames;
 use alight_geometry::fit::{fit_line_tls, ransac_line, RansacParams};
 use alight_geometry::Line2;
 use alight_image::GrayImage;
@@ -205,8 +206,8 @@ impl PriorDetector {
         Some(acc as f32)
     }
 
-    /// Detects around `prior` (sky on the side of `sky`); in tracking mode (`track`), around the
-    /// last detection when there is one.
+    /// Detects around `prior` (sky on the side of `sky`); in a sequence, around the last
+    /// detection when there is one.
     ///
     /// # Errors
     /// None at present; the signature matches the other detectors.
@@ -214,9 +215,9 @@ impl PriorDetector {
         &mut self,
         frame: &GrayImage,
         prior: Option<(Line2, Point2<f64>)>,
-        track: bool,
+        frames: Frames,
     ) -> Result<Option<Horizon>, DetectError> {
-        let tracking = track && self.tracked < self.p.reinit_every;
+        let tracking = frames == Frames::Sequence && self.tracked < self.p.reinit_every;
         if let (true, Some((last, last_sky, cols))) = (tracking, &self.last) {
             let band = self.p.track_band_px;
             if let Some(f) = self.search(frame, Band::new(*last, *last_sky, band, Some(cols))) {
@@ -288,6 +289,63 @@ impl PriorDetector {
         }
     }
 
+    /// The horixel at station `p`: the strongest step of polarity `sign` within `band` pixels
+    /// along `down` (or the first that reaches its share of it), to a tenth of a pixel by a
+    /// parabola; `None` when too weak or an occluder's step stands above it. `resp` is scratch.
+    fn horixel(
+        &self,
+        frame: &GrayImage,
+        p: &Point2<f64>,
+        down: &Vector2<f64>,
+        band: f64,
+        sign: f32,
+        resp: &mut Vec<(f64, f32)>,
+    ) -> Option<Point2<f64>> {
+        let (mut best, mut best_s) = (f32::MIN, None);
+        resp.clear();
+        let mut s = -band;
+        while s <= band {
+            if let Some(r) = self
+                .response(frame, &(p + down * s), down)
+                .map(|r| r * sign)
+            {
+                resp.push((s, r));
+                if r > best {
+                    best = r;
+                    best_s = Some(s);
+                }
+            }
+            s += 1.0;
+        }
+        if let Some(share) = self.p.first_step_share {
+            let floor = (share * best).max(self.p.min_response);
+            if let Some(w) = resp
+                .windows(3)
+                .find(|w| w[1].1 >= floor && w[1].1 >= w[0].1 && w[1].1 > w[2].1)
+            {
+                (best, best_s) = (w[1].1, Some(w[1].0));
+            }
+        }
+        if let Some(share) = self.p.occluder_share {
+            if self.step_above(frame, p, down, band) >= (share * best).max(self.p.min_response) {
+                return None;
+            }
+        }
+        let s0 = best_s.filter(|_| best >= self.p.min_response)?;
+        // parabola through the peak and its neighbours
+        let a = self
+            .response(frame, &(p + down * (s0 - 1.0)), down)
+            .map(|r| r * sign);
+        let c = self
+            .response(frame, &(p + down * (s0 + 1.0)), down)
+            .map(|r| r * sign);
+        let off = match (a, c) {
+            (Some(a), Some(c)) => parabola_peak(a as f64, best as f64, c as f64),
+            _ => 0.0,
+        };
+        Some(p + down * (s0 + off))
+    }
+
     /// Stages 2-4 in band `b`: the fit, its inliers, the unit normal toward the sky and the
     /// inlier share.
     fn fit_band(&self, frame: &GrayImage, b: Band) -> Option<BandFit> {
@@ -318,58 +376,12 @@ impl PriorDetector {
                     .any(|&c| (c - t).abs() < self.p.column_step_px / 2.0)
             });
         }
-        let mut pts = Vec::new();
         let sign = self.polarity(frame, &line, &down);
         let mut resp: Vec<(f64, f32)> = Vec::new();
-        for p in &st {
-            let (mut best, mut best_s) = (f32::MIN, None);
-            resp.clear();
-            let mut s = -band;
-            while s <= band {
-                if let Some(r) = self
-                    .response(frame, &(p + down * s), &down)
-                    .map(|r| r * sign)
-                {
-                    resp.push((s, r));
-                    if r > best {
-                        best = r;
-                        best_s = Some(s);
-                    }
-                }
-                s += 1.0;
-            }
-            if let Some(share) = self.p.first_step_share {
-                let floor = (share * best).max(self.p.min_response);
-                if let Some(w) = resp
-                    .windows(3)
-                    .find(|w| w[1].1 >= floor && w[1].1 >= w[0].1 && w[1].1 > w[2].1)
-                {
-                    (best, best_s) = (w[1].1, Some(w[1].0));
-                }
-            }
-            if let Some(share) = self.p.occluder_share {
-                if self.step_above(frame, p, &down, band) >= (share * best).max(self.p.min_response)
-                {
-                    continue;
-                }
-            }
-            if let Some(s0) = best_s {
-                if best >= self.p.min_response {
-                    // parabola through the peak and its neighbours
-                    let a = self
-                        .response(frame, &(p + down * (s0 - 1.0)), &down)
-                        .map(|r| r * sign);
-                    let c = self
-                        .response(frame, &(p + down * (s0 + 1.0)), &down)
-                        .map(|r| r * sign);
-                    let off = match (a, c) {
-                        (Some(a), Some(c)) => parabola_peak(a as f64, best as f64, c as f64),
-                        _ => 0.0,
-                    };
-                    pts.push(p + down * (s0 + off));
-                }
-            }
-        }
+        let pts: Vec<Point2<f64>> = st
+            .iter()
+            .filter_map(|p| self.horixel(frame, p, &down, band, sign, &mut resp))
+            .collect();
         if pts.len() < 5 || (pts.len() as f64) < self.p.min_inlier_fraction * st.len().max(1) as f64
         {
             return None;

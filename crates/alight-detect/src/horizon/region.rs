@@ -27,7 +27,7 @@ use super::knee::{KneeParams, KneeSearch};
 use super::profile::{bilinear, sample, sky_edge, sky_edge_over_trend, stations};
 use super::{Horizon, Method};
 use crate::DetectError;
-use alight_geometry::fit::{fit_line_tls, ransac_line, RansacParams};
+use alight_geometry::fit::{fit_line_tls, ransac_line, LineFit, RansacParams};
 use alight_geometry::Line2;
 use alight_image::GrayImage;
 use nalgebra::{Matrix2, Point2, Vector2};
@@ -740,32 +740,21 @@ impl RegionDetector {
         Some(second.unwrap_or(first))
     }
 
-    fn refine_once(
+    /// The sky's edge at each station of `st`, within `half` pixels across along `down`: the
+    /// points, their contrast (gray levels) and the index of the station each came from.
+    fn sky_edges(
         &mut self,
         frame: &GrayImage,
-        line: &Line2,
-        sky: &Point2<f64>,
+        st: &[Point2<f64>],
+        down: &Vector2<f64>,
         half: i32,
-        min_share: f64,
-    ) -> Option<(Horizon, f64)> {
-        let to_sky = alight_geometry::attitude::toward_sky(line, sky);
-        let down: Vector2<f64> = -to_sky;
-        let st = stations(
-            line,
-            frame.width(),
-            frame.height(),
-            self.p.station_step_px,
-            1.0,
-        );
-        if st.len() < 5 {
-            return None;
-        }
+    ) -> (Vec<Point2<f64>>, Vec<f32>, Vec<usize>) {
         let mut pts = Vec::with_capacity(st.len());
         let mut contrast = Vec::with_capacity(st.len());
         let mut station_of = Vec::with_capacity(st.len());
         for (i, p) in st.iter().enumerate() {
             let start = p - down * half as f64;
-            if !self.sample_noted(frame, &(start + down * half as f64), &down, half) {
+            if !self.sample_noted(frame, &(start + down * half as f64), down, half) {
                 continue;
             }
             if let Some((k, c)) = self.locate() {
@@ -774,11 +763,15 @@ impl RegionDetector {
                 station_of.push(i);
             }
         }
-        if (pts.len() as f64) < min_share * st.len() as f64 || pts.len() < 5 {
-            return None;
-        }
+        (pts, contrast, station_of)
+    }
+
+    /// The line most of `pts` agree on (RANSAC, `least` inliers at the fewest), refitted by
+    /// total least squares on the points within the consensus's own spread (twice, while the
+    /// band keeps them all): the fit and the indices of its points.
+    fn consensus(&self, pts: &[Point2<f64>], least: f64) -> Option<(LineFit, Vec<usize>)> {
         let r = ransac_line(
-            &pts,
+            pts,
             &RansacParams {
                 inlier_threshold_px: self.p.inlier_px,
                 max_iterations: 200,
@@ -788,7 +781,7 @@ impl RegionDetector {
             },
         )
         .ok()??;
-        if (r.inliers.len() as f64) < min_share * st.len() as f64 {
+        if (r.inliers.len() as f64) < least {
             return None;
         }
         let mut fit = r.fit;
@@ -813,6 +806,34 @@ impl RegionDetector {
             fit = fit_line_tls(&band_pts).ok()?;
             chosen = band;
         }
+        Some((fit, chosen))
+    }
+
+    fn refine_once(
+        &mut self,
+        frame: &GrayImage,
+        line: &Line2,
+        sky: &Point2<f64>,
+        half: i32,
+        min_share: f64,
+    ) -> Option<(Horizon, f64)> {
+        let to_sky = alight_geometry::attitude::toward_sky(line, sky);
+        let down: Vector2<f64> = -to_sky;
+        let st = stations(
+            line,
+            frame.width(),
+            frame.height(),
+            self.p.station_step_px,
+            1.0,
+        );
+        if st.len() < 5 {
+            return None;
+        }
+        let (pts, contrast, station_of) = self.sky_edges(frame, &st, &down, half);
+        if (pts.len() as f64) < min_share * st.len() as f64 || pts.len() < 5 {
+            return None;
+        }
+        let (mut fit, chosen) = self.consensus(&pts, min_share * st.len() as f64)?;
         let mut cs: Vec<f32> = chosen.iter().map(|&i| contrast[i]).collect();
         let mut inliers: Vec<Point2<f64>> = chosen.iter().map(|&i| pts[i]).collect();
         if self.p.trace_step_px > 0.0 {

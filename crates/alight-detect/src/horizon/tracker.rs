@@ -12,6 +12,7 @@ use super::prior::{PriorDetector, PriorParams};
 use super::region::{RegionDetector, RegionParams};
 use super::Horizon;
 use crate::DetectError;
+use crate::Frames;
 use alight_geometry::Line2;
 use alight_image::GrayImage;
 use nalgebra::Matrix2;
@@ -158,16 +159,16 @@ impl HorizonTracker {
         &mut self,
         frame: &GrayImage,
         prior: Option<(alight_geometry::Line2, nalgebra::Point2<f64>)>,
-        track: bool,
+        frames: Frames,
     ) -> Result<Option<Horizon>, DetectError> {
         match prior {
             Some(p) => {
-                let h = self.prior.detect(frame, Some(p), track)?;
+                let h = self.prior.detect(frame, Some(p), frames)?;
                 self.coasted = 0;
                 self.last = h.clone();
                 Ok(h)
             }
-            None => self.step(frame, track),
+            None => self.step(frame, frames),
         }
     }
 
@@ -175,7 +176,12 @@ impl HorizonTracker {
     ///
     /// # Errors
     /// [`DetectError::FrameSize`] for a frame of another size.
-    pub fn step(&mut self, frame: &GrayImage, track: bool) -> Result<Option<Horizon>, DetectError> {
+    pub fn step(
+        &mut self,
+        frame: &GrayImage,
+        frames: Frames,
+    ) -> Result<Option<Horizon>, DetectError> {
+        let track = frames == Frames::Sequence;
         let due = track && self.since_search >= self.reinit_every;
         if track {
             if let Some(h) = self.follow_within(frame, 0..frame.height()) {
@@ -314,7 +320,9 @@ mod tests {
         let mut sigma = 0.0;
         for k in 0..40 {
             let crushed = (15..18).contains(&k) || k >= 22;
-            let h = t.step(&frame(k, crushed, &mut rng), true).unwrap();
+            let h = t
+                .step(&frame(k, crushed, &mut rng), Frames::Sequence)
+                .unwrap();
             match k {
                 0..15 | 18..22 => {
                     let h = h.expect("a measured line");
@@ -342,11 +350,11 @@ mod tests {
         // without tracking a frame without a line is simply none
         let mut once = HorizonTracker::new(RegionParams::default(), W, H);
         assert!(once
-            .step(&frame(0, false, &mut rng), false)
+            .step(&frame(0, false, &mut rng), Frames::Independent)
             .unwrap()
             .is_some());
         assert!(once
-            .step(&frame(1, true, &mut rng), false)
+            .step(&frame(1, true, &mut rng), Frames::Independent)
             .unwrap()
             .is_none());
     }

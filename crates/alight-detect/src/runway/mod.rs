@@ -38,6 +38,11 @@ use nalgebra::{Point2, Rotation3, Unit, Vector2, Vector3};
 use search::{HorizonFrame, SearchParams, Strip, StripSearch};
 use strip::{PavedStrip, StripDetector, StripParams};
 
+/// A boundary's measured points (ideal pixels) and how many stations were tried along it.
+type Measured = (Boundary, Vec<Point2<f64>>, usize);
+
+/// The boundaries a pose is refined on.
+const BOUNDARIES: [Boundary; 3] = [Boundary::Left, Boundary::Right, Boundary::Threshold];
 /// A detected runway, in image pixels (the frame's own, distorted, coordinates for points;
 /// lines in ideal pinhole pixels, equal to the frame's for a camera without distortion).
 #[derive(Clone, Debug, PartialEq)]
@@ -336,7 +341,9 @@ impl RunwayDetector {
         // graded sky that the region criterion splits elsewhere
         let level = Line2::new(self.camera.cy, std::f64::consts::FRAC_PI_2);
         let sky = Point2::new(self.camera.cx, 0.0);
-        let columns = self.columns.detect(frame, Some((level, sky)), false)?;
+        let columns = self
+            .columns
+            .detect(frame, Some((level, sky)), crate::Frames::Independent)?;
         if let Some(hz) = columns.filter(|h| {
             !horizons.iter().any(|o| {
                 (o.line.theta - h.line.theta).abs() < 0.02 && (o.line.rho - h.line.rho).abs() < 3.0
@@ -653,72 +660,21 @@ impl RunwayDetector {
         let model = self.p.model;
         let mut pose = *init;
         let mut fit = None;
-        let mut measured: Vec<(Boundary, Vec<Point2<f64>>, usize)> = Vec::new();
+        let mut measured: Vec<Measured> = Vec::new();
         let mut sigma: Option<f64> = None;
         let mut steps: Vec<f64> = Vec::new();
         let coarse = usize::from(schedule.coarse_search_px > 0.0);
-        let bounds = [Boundary::Left, Boundary::Right, Boundary::Threshold];
         for round in 0..coarse + schedule.template_rounds.min(3) {
-            measured.clear();
-            if round < coarse {
-                // the outermost step, wide, to pull a rough start in
-                let mp = MeasureParams {
-                    search_px: schedule.coarse_search_px,
-                    station_px: schedule.station_px,
-                    ..self.p.measure
-                };
-                let margin = mp.search_px + 8.0;
-                for b in bounds {
-                    let sp = Spacing {
-                        step_px: mp.station_px,
-                        margin_px: margin,
-                        vp_gap_px: 3.0,
-                    };
-                    let st = stations(&cam, &model, &pose, b, &sp);
-                    let pts: Vec<Point2<f64>> = st
-                        .iter()
-                        .filter_map(|s| measure(frame, s, &mp, &mut self.profile))
-                        .filter_map(|p| cam.undistort_pixel(&p))
-                        .collect();
-                    measured.push((b, pts, st.len()));
-                }
+            measured = if round < coarse {
+                self.measure_coarse(frame, &pose, schedule)
             } else {
                 let search = schedule.template_search_px[round - coarse];
-                let margin = search + 10.0;
-                let st: Vec<Vec<TemplateStation>> = bounds
-                    .iter()
-                    .map(|&b| {
-                        let pattern = self.p.markings.pattern(b);
-                        let sp = Spacing {
-                            step_px: schedule.station_px,
-                            margin_px: margin,
-                            vp_gap_px: 3.0,
-                        };
-                        template_stations(&cam, &model, &pose, b, &pattern, &sp)
-                    })
-                    .collect();
-                let min_step = self.p.measure.min_step;
-                let sg = *sigma.get_or_insert_with(|| match blur_hint {
-                    Some(b) => estimate_blur_near(frame, &st, search, min_step, b),
-                    None => estimate_blur(frame, &st, search, min_step),
-                });
-                steps.clear();
-                for (b, st) in bounds.iter().zip(&st) {
-                    let fits: Vec<_> = st
-                        .iter()
-                        .filter_map(|s| measure_template(frame, s, sg, search, min_step))
-                        .collect();
-                    if matches!(b, Boundary::Left | Boundary::Right) {
-                        // the step from the ground outside to the asphalt inside
-                        steps.extend(fits.iter().map(|f| f.levels[0] - f.levels[1]));
-                    }
-                    let pts: Vec<Point2<f64>> = fits
-                        .iter()
-                        .filter_map(|f| cam.undistort_pixel(&f.point))
-                        .collect();
-                    measured.push((*b, pts, st.len()));
-                }
-            }
+                let (m, sg) = self.measure_on_templates(
+                    frame, &pose, schedule, search, sigma, blur_hint, &mut steps,
+                );
+                sigma = Some(sg);
+                m
+            };
             let mut features: Vec<Feature> = measured
                 .iter()
                 .filter(|(_, pts, _)| pts.len() >= 2)
@@ -743,6 +699,93 @@ impl RunwayDetector {
         let mut r = self.assemble(frame, fit, &measured, horizon, edge_consistency(&mut steps))?;
         r.edge_sigma_px = sigma.unwrap_or(self.p.edge_sigma_px);
         Some(r)
+    }
+
+    /// The outermost step of each boundary at `pose`, searched wide (`schedule`'s coarse
+    /// search) to pull a rough start in: its ideal points and how many stations were tried.
+    fn measure_coarse(
+        &mut self,
+        frame: &GrayImage,
+        pose: &RunwayPose,
+        schedule: &Schedule,
+    ) -> Vec<Measured> {
+        let (cam, model) = (self.camera, self.p.model);
+        let mut measured = Vec::new();
+        let mp = MeasureParams {
+            search_px: schedule.coarse_search_px,
+            station_px: schedule.station_px,
+            ..self.p.measure
+        };
+        let margin = mp.search_px + 8.0;
+        for b in BOUNDARIES {
+            let sp = Spacing {
+                step_px: mp.station_px,
+                margin_px: margin,
+                vp_gap_px: 3.0,
+            };
+            let st = stations(&cam, &model, pose, b, &sp);
+            let pts: Vec<Point2<f64>> = st
+                .iter()
+                .filter_map(|s| measure(frame, s, &mp, &mut self.profile))
+                .filter_map(|p| cam.undistort_pixel(&p))
+                .collect();
+            measured.push((b, pts, st.len()));
+        }
+        measured
+    }
+
+    /// Each boundary's marking pattern fitted at `pose` within `search` pixels, the blur
+    /// `sigma` (pixels) estimated on the first call (near `blur_hint` when given): the ideal
+    /// points and how many stations were tried, and the blur. `steps` gets the ground-to-asphalt
+    /// steps of the side edges (gray levels).
+    #[allow(clippy::too_many_arguments)]
+    fn measure_on_templates(
+        &mut self,
+        frame: &GrayImage,
+        pose: &RunwayPose,
+        schedule: &Schedule,
+        search: f64,
+        sigma: Option<f64>,
+        blur_hint: Option<f64>,
+        steps: &mut Vec<f64>,
+    ) -> (Vec<Measured>, f64) {
+        let (cam, model) = (self.camera, self.p.model);
+        let mut measured = Vec::new();
+        let margin = search + 10.0;
+        let st: Vec<Vec<TemplateStation>> = BOUNDARIES
+            .iter()
+            .map(|&b| {
+                let pattern = self.p.markings.pattern(b);
+                let sp = Spacing {
+                    step_px: schedule.station_px,
+                    margin_px: margin,
+                    vp_gap_px: 3.0,
+                };
+                template_stations(&cam, &model, pose, b, &pattern, &sp)
+            })
+            .collect();
+        let min_step = self.p.measure.min_step;
+        let sg = sigma.unwrap_or_else(|| match blur_hint {
+            Some(b) => estimate_blur_near(frame, &st, search, min_step, b),
+            None => estimate_blur(frame, &st, search, min_step),
+        });
+        steps.clear();
+        for (b, st) in BOUNDARIES.iter().zip(&st) {
+            let fits: Vec<_> = st
+                .iter()
+                .filter_map(|s| measure_template(frame, s, sg, search, min_step))
+                .collect();
+            if matches!(b, Boundary::Left | Boundary::Right) {
+                // the step from the ground outside to the asphalt inside
+                steps.extend(fits.iter().map(|f| f.levels[0] - f.levels[1]));
+            }
+            let pts: Vec<Point2<f64>> = fits
+                .iter()
+                .filter_map(|f| cam.undistort_pixel(&f.point))
+                .collect();
+            measured.push((*b, pts, st.len()));
+        }
+        (measured, sg)
     }
 
     fn assemble(

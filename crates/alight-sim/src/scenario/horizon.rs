@@ -160,111 +160,160 @@ fn horizon_silhouettes(
 ) -> Vec<Silhouette> {
     let mut out = Vec::new();
     let seed = rng.random::<u32>();
-    // azimuth of a span's centre: within the view, with the span inside it
-    let place = |rng: &mut ChaCha8Rng, half: f64| {
-        yaw + uni(
-            rng,
-            -(hfov / 2.0 - half).max(0.0),
-            (hfov / 2.0 - half).max(0.0),
-        )
-    };
-    // height at distance d standing `px` pixels above the horizon line
-    let tall = |d: f64, px: f64| {
-        d * (px / fy - dip_angle(height)).tan().max(0.0)
-            + d * d / (2.0 * alight_geometry::frames::EARTH_RADIUS_M)
-            + height
+    let v = HorizonView {
+        yaw,
+        hfov,
+        fy,
+        height,
     };
     match kind {
         Occlusion::None | Occlusion::Mixed => {}
-        Occlusion::Cloud => {
-            let n = rng.random_range(1..=3);
-            let mut budget = hfov / 3.0;
-            for k in 0..n {
-                let half = (uni(rng, 0.3, 1.0) * budget / (n - k) as f64 / 2.0).max(0.01);
-                budget -= 2.0 * half;
-                let d = uni(rng, 9_000.0, 25_000.0);
-                out.push(Silhouette {
-                    profile: Profile::Bank,
-                    azimuth_rad: place(rng, half),
-                    half_width_rad: half,
-                    distance_m: d,
-                    height_m: tall(d, uni(rng, 8.0, 40.0)),
-                    radiance: pal.cloud,
-                    seed: seed.wrapping_add(k),
-                });
-            }
-        }
-        Occlusion::Island | Occlusion::Islands => {
-            let near_share = if kind == Occlusion::Island {
-                uni(rng, 0.25, 0.33)
-            } else {
-                uni(rng, 0.14, 0.2)
-            };
-            let half = near_share * hfov / 2.0;
-            let d = uni(rng, 2_000.0, 6_000.0);
-            out.push(Silhouette {
-                profile: Profile::Dome,
-                azimuth_rad: place(rng, half),
-                half_width_rad: half,
-                distance_m: d,
-                height_m: tall(d, uni(rng, 15.0, 60.0)),
-                radiance: pal.occluder,
-                seed,
-            });
-            if kind == Occlusion::Islands {
-                let half = uni(rng, 0.08, 0.13) * hfov / 2.0;
-                let d = uni(rng, 25_000.0, 45_000.0);
-                out.push(Silhouette {
-                    profile: Profile::Dome,
-                    azimuth_rad: place(rng, half),
-                    half_width_rad: half,
-                    distance_m: d,
-                    height_m: uni(rng, 150.0, 500.0),
-                    radiance: pal.occluder * 0.5 + pal.sky_horizon * 0.5,
-                    seed: seed ^ 0xBEEF,
-                });
-            }
-        }
-        Occlusion::Coast => {
-            let share = uni(rng, 0.18, 0.24);
-            let half = share * hfov / 2.0;
-            let side = if rng.random::<f64>() < 0.5 { -1.0 } else { 1.0 };
-            let centre = yaw + side * (hfov / 2.0 - half * 0.8);
-            let d = uni(rng, 1_000.0, 3_000.0);
-            out.push(Silhouette {
-                profile: Profile::Dome,
-                azimuth_rad: centre,
-                half_width_rad: half,
-                distance_m: d,
-                height_m: tall(d, uni(rng, 10.0, 35.0)),
-                radiance: pal.occluder,
-                seed,
-            });
-            out.push(Silhouette {
-                profile: Profile::Blocks,
-                azimuth_rad: centre - side * half * 0.3,
-                half_width_rad: half * uni(rng, 0.3, 0.5),
-                distance_m: d - 50.0,
-                height_m: tall(d, uni(rng, 20.0, 50.0)),
-                radiance: pal.occluder * 0.8 + 0.2 * pal.sky_horizon,
-                seed: seed ^ 0x51,
-            });
-            for k in 0..rng.random_range(1..=3u32) {
-                let db = uni(rng, 400.0, 3_000.0);
-                let half = (uni(rng, 15.0, 40.0) / 2.0) / db;
-                out.push(Silhouette {
-                    profile: Profile::Boat,
-                    azimuth_rad: place(rng, half),
-                    half_width_rad: half,
-                    distance_m: db,
-                    height_m: uni(rng, 4.0, 10.0),
-                    radiance: pal.occluder * 0.7,
-                    seed: seed ^ (0x900 + k),
-                });
-            }
-        }
+        Occlusion::Cloud => clouds(rng, &v, pal, seed, &mut out),
+        Occlusion::Island | Occlusion::Islands => islands(rng, &v, pal, seed, kind, &mut out),
+        Occlusion::Coast => coast(rng, &v, pal, seed, &mut out),
     }
     out
+}
+
+/// Where a horizon frame looks: its heading and horizontal field of view (radians), focal
+/// length (pixels) and height (metres).
+struct HorizonView {
+    yaw: f64,
+    hfov: f64,
+    fy: f64,
+    height: f64,
+}
+
+impl HorizonView {
+    /// The azimuth of a span's centre, radians: within the view, with the span (`half` either
+    /// side) inside it.
+    fn place(&self, rng: &mut ChaCha8Rng, half: f64) -> f64 {
+        let room = (self.hfov / 2.0 - half).max(0.0);
+        self.yaw + uni(rng, -room, room)
+    }
+
+    /// The height (metres) at distance `d` (metres) that stands `px` pixels above the horizon.
+    fn tall(&self, d: f64, px: f64) -> f64 {
+        d * (px / self.fy - dip_angle(self.height)).tan().max(0.0)
+            + d * d / (2.0 * alight_geometry::frames::EARTH_RADIUS_M)
+            + self.height
+    }
+}
+
+/// One to three banks of low cloud on the horizon, over a third of the view at most.
+fn clouds(
+    rng: &mut ChaCha8Rng,
+    v: &HorizonView,
+    pal: &Palette,
+    seed: u32,
+    out: &mut Vec<Silhouette>,
+) {
+    let hfov = v.hfov;
+    let n = rng.random_range(1..=3);
+    let mut budget = hfov / 3.0;
+    for k in 0..n {
+        let half = (uni(rng, 0.3, 1.0) * budget / (n - k) as f64 / 2.0).max(0.01);
+        budget -= 2.0 * half;
+        let d = uni(rng, 9_000.0, 25_000.0);
+        out.push(Silhouette {
+            profile: Profile::Bank,
+            azimuth_rad: v.place(rng, half),
+            half_width_rad: half,
+            distance_m: d,
+            height_m: v.tall(d, uni(rng, 8.0, 40.0)),
+            radiance: pal.cloud,
+            seed: seed.wrapping_add(k),
+        });
+    }
+}
+
+/// A near island over a quarter to a third of the view (`Occlusion::Island`), or a smaller one
+/// and a remote one beyond the horizon (`Occlusion::Islands`).
+fn islands(
+    rng: &mut ChaCha8Rng,
+    v: &HorizonView,
+    pal: &Palette,
+    seed: u32,
+    kind: Occlusion,
+    out: &mut Vec<Silhouette>,
+) {
+    let hfov = v.hfov;
+    let near_share = if kind == Occlusion::Island {
+        uni(rng, 0.25, 0.33)
+    } else {
+        uni(rng, 0.14, 0.2)
+    };
+    let half = near_share * hfov / 2.0;
+    let d = uni(rng, 2_000.0, 6_000.0);
+    out.push(Silhouette {
+        profile: Profile::Dome,
+        azimuth_rad: v.place(rng, half),
+        half_width_rad: half,
+        distance_m: d,
+        height_m: v.tall(d, uni(rng, 15.0, 60.0)),
+        radiance: pal.occluder,
+        seed,
+    });
+    if kind == Occlusion::Islands {
+        let half = uni(rng, 0.08, 0.13) * hfov / 2.0;
+        let d = uni(rng, 25_000.0, 45_000.0);
+        out.push(Silhouette {
+            profile: Profile::Dome,
+            azimuth_rad: v.place(rng, half),
+            half_width_rad: half,
+            distance_m: d,
+            height_m: uni(rng, 150.0, 500.0),
+            radiance: pal.occluder * 0.5 + pal.sky_horizon * 0.5,
+            seed: seed ^ 0xBEEF,
+        });
+    }
+}
+
+/// A near coast at one side of the view with buildings on it, and one to three boats.
+fn coast(
+    rng: &mut ChaCha8Rng,
+    v: &HorizonView,
+    pal: &Palette,
+    seed: u32,
+    out: &mut Vec<Silhouette>,
+) {
+    let (yaw, hfov) = (v.yaw, v.hfov);
+    let share = uni(rng, 0.18, 0.24);
+    let half = share * hfov / 2.0;
+    let side = if rng.random::<f64>() < 0.5 { -1.0 } else { 1.0 };
+    let centre = yaw + side * (hfov / 2.0 - half * 0.8);
+    let d = uni(rng, 1_000.0, 3_000.0);
+    out.push(Silhouette {
+        profile: Profile::Dome,
+        azimuth_rad: centre,
+        half_width_rad: half,
+        distance_m: d,
+        height_m: v.tall(d, uni(rng, 10.0, 35.0)),
+        radiance: pal.occluder,
+        seed,
+    });
+    out.push(Silhouette {
+        profile: Profile::Blocks,
+        azimuth_rad: centre - side * half * 0.3,
+        half_width_rad: half * uni(rng, 0.3, 0.5),
+        distance_m: d - 50.0,
+        height_m: v.tall(d, uni(rng, 20.0, 50.0)),
+        radiance: pal.occluder * 0.8 + 0.2 * pal.sky_horizon,
+        seed: seed ^ 0x51,
+    });
+    for k in 0..rng.random_range(1..=3u32) {
+        let db = uni(rng, 400.0, 3_000.0);
+        let half = (uni(rng, 15.0, 40.0) / 2.0) / db;
+        out.push(Silhouette {
+            profile: Profile::Boat,
+            azimuth_rad: v.place(rng, half),
+            half_width_rad: half,
+            distance_m: db,
+            height_m: uni(rng, 4.0, 10.0),
+            radiance: pal.occluder * 0.7,
+            seed: seed ^ (0x900 + k),
+        });
+    }
 }
 
 fn occluded(world: &World, dir: &Vector3<f64>, height: f64) -> bool {
