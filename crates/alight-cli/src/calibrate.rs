@@ -62,8 +62,9 @@ pub fn run(a: &CalibrateArgs) -> Result<()> {
                 size.unwrap_or_default().1
             );
         }
-        let d = det
-            .get_or_insert_with(|| RegionDetector::new(RegionParams::first_step(), dims.0, dims.1));
+        let d = det.get_or_insert_with(|| {
+            RegionDetector::new(RegionParams::first_step_only(), dims.0, dims.1)
+        });
         let Some(hz) = d
             .candidates(&img, 1)
             .with_context(|| path.display().to_string())?

@@ -8,8 +8,7 @@ use crate::clock::unix_ms;
 use alight_control::cascade::Estimate;
 use alight_gcs::overlay::Overlay;
 use alight_gcs::{Control, FrameHeader, Recording, Server, Station};
-use alight_sim::landing::{phase_of, Approach, Cascade, Pilot, Tick};
-use alight_sim::landing::{ControlTick, PilotResult};
+use alight_sim::landing::{phase_of, Approach, Cascade, ControlTick, Pilot, PilotResult, Tick};
 use alight_sim::vision_nav::{VisionNav, VisionStats};
 use anyhow::{bail, Context, Result};
 use clap::Args;
@@ -94,7 +93,7 @@ impl Live {
             alight_gcs::check_token(t)?;
         }
         let url = url(addr, &token);
-        let station = Station::live(hello, token, true);
+        let station = Station::live(hello, token);
         let server = Server::start(station.clone(), addr)?;
         eprintln!(
             "alight: ground station at {}",

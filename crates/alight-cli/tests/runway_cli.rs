@@ -3,17 +3,11 @@
 
 mod common;
 
-use common::{alight, json_lines, run_ok, tmp};
+use common::{alight, json_lines, tmp};
 use std::path::{Path, PathBuf};
 
 fn render(dir: &Path, count: u32, extra: &[&str]) {
-    run_ok(
-        alight()
-            .args(["render", "runway", "--count", &count.to_string()])
-            .args(["--seed", "12", "--supersample", "2", "--out"])
-            .arg(dir)
-            .args(extra),
-    );
+    common::render("runway", 12, dir, count, extra);
 }
 
 #[test]

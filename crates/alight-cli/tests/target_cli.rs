@@ -7,13 +7,7 @@ use common::{alight, json_lines, run_ok, tmp};
 use std::path::{Path, PathBuf};
 
 fn render(dir: &Path, count: u32, extra: &[&str]) {
-    run_ok(
-        alight()
-            .args(["render", "target", "--count", &count.to_string()])
-            .args(["--seed", "21", "--supersample", "2", "--out"])
-            .arg(dir)
-            .args(extra),
-    );
+    common::render("target", 21, dir, count, extra);
 }
 
 fn frames(d: &Path, n: u32) -> Vec<PathBuf> {

@@ -12,7 +12,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::time::Duration;
 
 fn runway(c: &mut Criterion) {
-    let cam = Camera::from_hfov(720, 480, 50.0).unwrap();
+    let cam = Camera::runway_reference();
     let o = RunwayOptions::default();
     let base = frame_rng(41, u64::MAX);
     let frames: Vec<_> = (10..19)

@@ -10,7 +10,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::time::Duration;
 
 fn target(c: &mut Criterion) {
-    let cam = Camera::from_fov(737, 575, 95.0, 59.0).unwrap();
+    let cam = Camera::target_reference();
     let frames = target_frames(&cam, 43, 8).unwrap();
     let mut g = c.benchmark_group("target");
     g.warm_up_time(Duration::from_millis(300))

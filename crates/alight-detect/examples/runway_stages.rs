@@ -45,7 +45,7 @@ fn main() {
         let path = std::path::Path::new(dir).join(v["frame"].as_str().unwrap());
         let img = alight_image::io::read_gray(&path).expect("image");
         let cam = Camera::from_hfov(img.width(), img.height(), 60.0).unwrap();
-        let mut hd = RegionDetector::new(RegionParams::first_step(), cam.width, cam.height);
+        let mut hd = RegionDetector::new(RegionParams::first_step_only(), cam.width, cam.height);
         let mut search = StripSearch::new(SearchParams::default(), cam.width, cam.height);
         n += 1;
         let horizons = hd.candidates(&img, 5).unwrap_or_default();

@@ -23,7 +23,7 @@ fn main() {
         eprintln!("{e}");
         std::process::exit(2)
     });
-    let mut hd = RegionDetector::new(RegionParams::first_step(), cam.width, cam.height);
+    let mut hd = RegionDetector::new(RegionParams::first_step_only(), cam.width, cam.height);
     let mut search = StripSearch::new(
         SearchParams {
             strips: 8,

@@ -84,7 +84,7 @@ impl ApproachVision {
     /// Detectors for a forward `camera` looking for the runway of `runway`.
     pub fn new(p: ApproachParams, runway: RunwayParams, camera: Camera) -> Self {
         let mut horizon =
-            HorizonTracker::new(RegionParams::first_step(), camera.width, camera.height);
+            HorizonTracker::new(RegionParams::first_step_only(), camera.width, camera.height);
         horizon.reinit_every = p.horizon_search_every;
         // the estimator gates each horizon against the gyro-held attitude instead
         horizon.max_move_px = f64::INFINITY;

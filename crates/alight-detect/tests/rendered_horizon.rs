@@ -2,6 +2,8 @@
 //! attitude-sensor noise of Kim et al. (roll +-0.5 deg, horizon +-3 px): the line against the exact
 //! truth (mean vertical error over the columns), and roll and pitch from it.
 
+mod common;
+
 use alight_detect::horizon::prior::{PriorDetector, PriorParams};
 use alight_detect::horizon::region::{RegionDetector, RegionParams};
 use alight_detect::horizon::Horizon;
@@ -15,6 +17,7 @@ use alight_sim::scenario::{
     Surface,
 };
 use alight_sim::truth::HorizonTruth;
+use common::median;
 
 fn mean_vertical_error(a: &Line2, b: &Line2, w: u32) -> f64 {
     let e: Vec<f64> = (0..w)
@@ -164,10 +167,6 @@ fn is_right(found: &Option<Horizon>, truth: &HorizonTruth, cam: &Camera) -> bool
         Some(h) => exact.is_some_and(|t| mean_vertical_error(&h.line, &t, cam.width) <= 1.0),
         None => !truth.present,
     }
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    alight_geometry::stats::median(v).expect("samples to take the median of")
 }
 
 #[test]

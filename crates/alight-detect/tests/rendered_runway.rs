@@ -2,6 +2,8 @@
 //! issue's ranges, noise, blur and JPEG) against the renderer's exact truth; and the edge
 //! template and document 000's pipeline against analytic images.
 
+mod common;
+
 use alight_detect::horizon::region::RegionParams;
 use alight_detect::horizon::tracker::HorizonTracker;
 use alight_detect::runway::measure::{measure_template, Station, TemplateStation};
@@ -15,15 +17,8 @@ use alight_sim::scenario::{
     frame_rng, runway_scene, runway_sequence_scene, shoot, RunwayOptions, SequenceStep,
 };
 use alight_sim::truth::RunwayTruth;
+use common::median;
 use nalgebra::{Point2, Vector2};
-
-fn camera() -> Camera {
-    Camera::from_hfov(720, 480, 50.0).unwrap()
-}
-
-fn median(v: &mut [f64]) -> f64 {
-    alight_geometry::stats::median(v).expect("samples to take the median of")
-}
 
 /// Errors of one detection against its truth: worse threshold corner (px), heading, elevation,
 /// lateral angle (deg), distance (%), and the document method's heading, elevation, lateral.
@@ -54,7 +49,7 @@ fn errors(r: &alight_detect::runway::Runway, t: &RunwayTruth) -> ([f64; 5], Opti
 
 #[test]
 fn default_method_meets_the_approach_figures_and_abstains_without_a_runway() {
-    let cam = camera();
+    let cam = Camera::runway_reference();
     let o = RunwayOptions {
         no_runway_fraction: 0.2,
         ..RunwayOptions::default()
@@ -173,7 +168,8 @@ fn a_search_below_a_tracked_horizon_finds_what_the_whole_search_finds() {
         let (scene, _) = runway_scene(&cam, &o, &mut rng, "f");
         let img = shoot(&scene, &cam, &RenderParams::default(), &mut rng).unwrap();
         // the closed loop's tracker
-        let mut tracker = HorizonTracker::new(RegionParams::first_step(), cam.width, cam.height);
+        let mut tracker =
+            HorizonTracker::new(RegionParams::first_step_only(), cam.width, cam.height);
         let Some(hz) = tracker.step(&img, Frames::Sequence).unwrap() else {
             continue;
         };
@@ -222,7 +218,7 @@ fn a_search_below_a_tracked_horizon_finds_what_the_whole_search_finds() {
 
 #[test]
 fn tracking_holds_through_an_approach() {
-    let cam = camera();
+    let cam = Camera::runway_reference();
     // from 900-1500 m in 25 m steps: the approach stays in the range (to 300 m or so)
     let o = RunwayOptions {
         distance_m: (900.0, 1500.0),
@@ -340,7 +336,7 @@ fn document_pipeline_finds_the_two_bounding_lines_of_a_plain_runway() {
 fn a_runway_whose_threshold_is_below_the_frame_gives_heading_height_and_lateral_offset() {
     // 30-40 m short of the threshold at 30-45 m: the threshold and its bars are below the
     // frame, the runway runs from the frame's bottom to the horizon
-    let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+    let cam = Camera::horizon_reference();
     let o = RunwayOptions {
         distance_m: (30.0, 40.0),
         glide_deg: (45.0, 50.0),
@@ -394,7 +390,7 @@ fn a_runway_whose_threshold_is_below_the_frame_gives_heading_height_and_lateral_
 /// those of scoring every pair in full.
 #[test]
 fn the_rough_pair_score_keeps_the_detections_of_the_full_one() {
-    let cam = camera();
+    let cam = Camera::runway_reference();
     let o = RunwayOptions {
         no_runway_fraction: 0.2,
         ..RunwayOptions::default()

@@ -3,6 +3,8 @@
 //! without the T) against the renderer's exact truth; the near-nadir view where document 001's
 //! vanishing points go to infinity; the helipad H's two-fold yaw; a T cut by the frame's edge.
 
+mod common;
+
 use alight_detect::target::paper::{PaperParams, PaperTargetDetector};
 use alight_detect::target::{Expected, TargetDetector, TargetParams};
 use alight_geometry::pose::rotation_error;
@@ -12,18 +14,11 @@ use alight_image::GrayImage;
 use alight_sim::render::RenderParams;
 use alight_sim::scenario::{frame_rng, shoot, target_scene, TargetOptions};
 use alight_sim::truth::TargetTruth;
+use common::median;
 use nalgebra::{Matrix3, Rotation3, Vector3};
-
-fn camera() -> Camera {
-    Camera::from_fov(737, 575, 95.0, 59.0).unwrap()
-}
 
 /// 2 x 2 rays a pixel: a quarter of the default's time, edges still well within 0.05 px.
 const QUALITY: RenderParams = RenderParams { supersample: 2 };
-
-fn median(v: &mut [f64]) -> f64 {
-    alight_geometry::stats::median(v).expect("samples to take the median of")
-}
 
 fn rms(v: &[f64]) -> f64 {
     (v.iter().map(|x| x * x).sum::<f64>() / v.len() as f64).sqrt()
@@ -35,7 +30,7 @@ fn truth_rotation(t: &TargetTruth) -> Rotation3<f64> {
 }
 
 fn render(o: &TargetOptions, seed: u64, i: u64) -> (GrayImage, TargetTruth) {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let mut rng = frame_rng(seed, i);
     let (scene, truth) = target_scene(&cam, o, &mut rng, "f");
     (shoot(&scene, &cam, &QUALITY, &mut rng).unwrap(), truth)
@@ -56,7 +51,7 @@ fn on_target(c: [f64; 2], t: &TargetTruth) -> bool {
 
 #[test]
 fn default_method_meets_the_target_figures_and_the_paper_method_stands_beside_it() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let o = TargetOptions::default();
     let mut det = TargetDetector::new(&cam, TargetParams::default()).unwrap();
     let mut paper = PaperTargetDetector::new(&cam, PaperParams::default()).unwrap();
@@ -135,7 +130,7 @@ fn default_method_meets_the_target_figures_and_the_paper_method_stands_beside_it
 
 #[test]
 fn near_nadir_the_pose_holds_where_the_vanishing_points_go_to_infinity() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let o = TargetOptions {
         max_tilt_deg: 0.0,
         no_target_fraction: 0.0,
@@ -176,7 +171,7 @@ fn near_nadir_the_pose_holds_where_the_vanishing_points_go_to_infinity() {
 
 #[test]
 fn a_helipad_h_is_found_with_its_yaw_known_modulo_180_degrees() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let h = Marker::helipad_h(1.0).unwrap();
     assert_eq!(h.yaw_ambiguity_deg(), Some(180.0));
     let o = TargetOptions {
@@ -219,7 +214,7 @@ fn a_helipad_h_is_found_with_its_yaw_known_modulo_180_degrees() {
 
 #[test]
 fn a_t_cut_by_the_frame_edge_gives_a_sound_partial_pose_or_none() {
-    let full = camera();
+    let full = Camera::target_reference();
     let o = TargetOptions {
         no_target_fraction: 0.0,
         glare_fraction: 0.0,

@@ -107,12 +107,13 @@ pub struct Station {
 }
 
 impl Station {
+    /// A live station (no `recording`) takes the operator's controls; a replay does not.
     fn new(
         hello: serde_json::Value,
         token: Option<String>,
-        accepts_controls: bool,
         recording: Option<Recording>,
     ) -> Station {
+        let accepts_controls = recording.is_none();
         let (tx, _) = broadcast::channel(QUEUE);
         Station {
             shared: Arc::new(Shared {
@@ -132,15 +133,15 @@ impl Station {
     }
 
     /// A station for a flight in progress, described to each browser by `hello` (a JSON object:
-    /// what flies, the camera's size), taking the operator's controls when `accepts_controls`;
-    /// with `token`, every request must carry it.
-    pub fn live(hello: serde_json::Value, token: Option<String>, accepts_controls: bool) -> Self {
-        Station::new(hello, token, accepts_controls, None)
+    /// what flies, the camera's size), taking the operator's controls; with `token`, every
+    /// request must carry it.
+    pub fn live(hello: serde_json::Value, token: Option<String>) -> Self {
+        Station::new(hello, token, None)
     }
 
     /// A station replaying `recording`, described by `hello`; no controls.
     pub fn replay(hello: serde_json::Value, recording: Recording, token: Option<String>) -> Self {
-        Station::new(hello, token, false, Some(recording))
+        Station::new(hello, token, Some(recording))
     }
 
     fn send(&self, m: Message) {

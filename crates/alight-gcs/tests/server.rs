@@ -16,7 +16,7 @@ fn loopback() -> SocketAddr {
 }
 
 fn live(token: Option<&str>) -> (Station, Server) {
-    let station = Station::live(json!({"what": "test"}), token.map(str::to_string), true);
+    let station = Station::live(json!({"what": "test"}), token.map(str::to_string));
     let server = Server::start(station.clone(), loopback()).unwrap();
     (station, server)
 }
@@ -92,7 +92,7 @@ async fn next_text(ws: &mut Socket) -> serde_json::Value {
 
 #[test]
 fn an_address_beyond_loopback_needs_a_token_and_is_not_bound_without_one() {
-    let station = Station::live(json!({}), None, true);
+    let station = Station::live(json!({}), None);
     let r = Server::start(station, "0.0.0.0:0".parse().unwrap());
     assert!(matches!(r, Err(GcsError::TokenNeeded { .. })));
     assert!(alight_gcs::check_token("a-Good_token.1~").is_ok());

@@ -6,7 +6,7 @@ fn main() {
     let att = Euler::from_degrees(0.0, 0.0, 30.0);
     let r = world_from_cam(&att, &Mount::Downward).inverse();
     println!("{}", r.matrix());
-    let cam = Camera::from_fov(737, 575, 95.0, 59.0).unwrap();
+    let cam = Camera::target_reference();
     let t = Marker::default_t();
     let p = alight_geometry::pose::Pose {
         rotation: r,

@@ -233,7 +233,7 @@ mod tests {
 
     #[test]
     fn recovers_roll_and_pitch_with_dip_from_the_exact_horizon() {
-        let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+        let cam = Camera::horizon_reference();
         for &(r, p, h) in &[
             (0.0, 0.0, 20.0),
             (12.0, -4.0, 100.0),

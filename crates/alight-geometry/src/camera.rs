@@ -116,6 +116,22 @@ pub struct Camera {
 }
 
 impl Camera {
+    /// The camera of alight's rendered horizon sets: 640x480, 60 deg horizontal field of view.
+    pub fn horizon_reference() -> Camera {
+        Camera::from_hfov(640, 480, 60.0).expect("a field of view within (0, 180) deg")
+    }
+
+    /// The camera of alight's rendered runway approaches: 720x480, 50 deg horizontal field of
+    /// view.
+    pub fn runway_reference() -> Camera {
+        Camera::from_hfov(720, 480, 50.0).expect("a field of view within (0, 180) deg")
+    }
+
+    /// The camera of alight's rendered landing targets (document 001's): 737x575, 95 x 59 deg.
+    pub fn target_reference() -> Camera {
+        Camera::from_fov(737, 575, 95.0, 59.0).expect("fields of view within (0, 180) deg")
+    }
+
     /// A distortion-free camera with square pixels, centred principal point
     /// (`cx = (width - 1) / 2`) and horizontal field of view `hfov_deg`.
     ///
@@ -335,6 +351,21 @@ impl Camera {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_reference_cameras_have_their_fields_of_view() {
+        for (c, w, h, hfov, vfov) in [
+            (Camera::horizon_reference(), 640, 480, 60.0, None),
+            (Camera::runway_reference(), 720, 480, 50.0, None),
+            (Camera::target_reference(), 737, 575, 95.0, Some(59.0)),
+        ] {
+            assert_eq!((c.width, c.height), (w, h));
+            assert!((c.hfov().to_degrees() - hfov).abs() < 1e-9);
+            if let Some(v) = vfov {
+                assert!((c.vfov().to_degrees() - v).abs() < 1e-9);
+            }
+        }
+    }
 
     #[test]
     fn parses_both_forms_and_round_trips() {

@@ -201,7 +201,7 @@ mod tests {
 
     /// Image row of a far level point straight ahead for a forward camera at an attitude.
     fn horizon_row(pitch_deg: f64) -> f64 {
-        let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+        let cam = Camera::horizon_reference();
         let cam_from_world =
             world_from_cam(&Euler::from_degrees(0.0, pitch_deg, 0.0), &Mount::Forward).inverse();
         cam.project(&(cam_from_world * Vector3::new(1e6, 0.0, 0.0)))
@@ -220,7 +220,7 @@ mod tests {
     fn right_roll_tilts_the_horizon_counter_clockwise_in_the_image() {
         // Rolling right, the left part of the horizon goes down in the image: the point to the left
         // of the centre has a larger v than the one to the right.
-        let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+        let cam = Camera::horizon_reference();
         let cam_from_world =
             world_from_cam(&Euler::from_degrees(10.0, 0.0, 0.0), &Mount::Forward).inverse();
         let left = cam

@@ -115,7 +115,7 @@ mod tests {
 
     #[test]
     fn roll_tilts_the_line_by_the_roll_angle() {
-        let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+        let cam = Camera::horizon_reference();
         let att = Euler::from_degrees(12.0, 3.0, 40.0);
         let c = horizon_in_image(&cam, &world_from_cam(&att, &Mount::Forward), 1.0).unwrap();
         // line direction angle in the image: right roll -> the horizon rises to the right
@@ -130,7 +130,7 @@ mod tests {
 
     #[test]
     fn looking_at_the_ground_shows_no_horizon() {
-        let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+        let cam = Camera::horizon_reference();
         let att = Euler::from_degrees(0.0, -60.0, 0.0);
         assert!(horizon_in_image(&cam, &world_from_cam(&att, &Mount::Forward), 100.0).is_none());
     }

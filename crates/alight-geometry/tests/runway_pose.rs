@@ -10,10 +10,6 @@ use nalgebra::{Point2, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-fn camera() -> Camera {
-    Camera::from_hfov(720, 480, 50.0).unwrap()
-}
-
 const MODEL: RunwayModel = RunwayModel {
     width_m: 30.0,
     length_m: 1000.0,
@@ -87,7 +83,7 @@ fn approach_state_reads_back_the_definitions() {
 
 #[test]
 fn initial_pose_is_exact_on_exact_inputs() {
-    let cam = camera();
+    let cam = Camera::runway_reference();
     let mut rng = ChaCha8Rng::seed_from_u64(4);
     for _ in 0..50 {
         let d = rng.random_range(150.0..1500.0);
@@ -117,7 +113,7 @@ fn initial_pose_is_exact_on_exact_inputs() {
 
 #[test]
 fn refinement_recovers_the_pose_from_noisy_edge_points() {
-    let cam = camera();
+    let cam = Camera::runway_reference();
     let mut rng = ChaCha8Rng::seed_from_u64(9);
     let params = RefineParams::default();
     let mut dist_err = Vec::new();
@@ -185,7 +181,7 @@ fn refinement_recovers_the_pose_from_noisy_edge_points() {
 
 #[test]
 fn document_state_matches_the_exact_one_for_a_level_aircraft() {
-    let cam = camera();
+    let cam = Camera::runway_reference();
     // wings level, small angles: the paper's approximation holds to a few hundredths of a degree
     let att = Euler::from_degrees(0.0, -1.0, 3.0);
     let truth = pose(1000.0, 20.0, 52.0, &att);
@@ -209,7 +205,7 @@ fn document_state_matches_the_exact_one_for_a_level_aircraft() {
 #[test]
 fn strip_state_reads_height_lateral_and_attitude_from_the_sides_alone() {
     // a camera over the runway, short of the far end, its threshold behind it
-    let cam = camera();
+    let cam = Camera::runway_reference();
     for (att, lat, h) in [
         (Euler::from_degrees(5.0, -8.0, 7.0), 6.0, 40.0),
         (Euler::from_degrees(-12.0, -15.0, -4.0), -11.0, 25.0),

@@ -10,10 +10,6 @@ use alight_geometry::target::{
 use alight_geometry::{Camera, GeometryError, Line2};
 use nalgebra::{Point2, Rotation3, Vector2, Vector3};
 
-fn camera() -> Camera {
-    Camera::from_fov(737, 575, 95.0, 59.0).unwrap()
-}
-
 /// The T seen from `altitude` with a vehicle attitude, the T's origin under pixel `(u, v)`.
 fn pose_at(cam: &Camera, roll: f64, pitch: f64, yaw: f64, altitude: f64, u: f64, v: f64) -> Pose {
     let att = Euler::from_degrees(roll, pitch, yaw);
@@ -44,7 +40,7 @@ fn poses(cam: &Camera) -> Vec<Pose> {
 
 #[test]
 fn homography_recovers_the_pose_exactly() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let t = Marker::default_t();
     for truth in poses(&cam) {
         let img = corners(&cam, &t, &truth);
@@ -76,7 +72,7 @@ fn side_points(cam: &Camera, m: &Marker, p: &Pose, per_side: usize) -> Vec<SideP
 
 #[test]
 fn refinement_on_edge_points_converges_to_the_truth() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let t = Marker::default_t();
     for truth in poses(&cam) {
         let sides = side_points(&cam, &t, &truth, 12);
@@ -101,7 +97,7 @@ fn refinement_on_edge_points_converges_to_the_truth() {
 
 #[test]
 fn mirrored_solution_is_distinct_and_worse_with_perspective() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let t = Marker::default_t();
     let truth = pose_at(&cam, 10.0, -8.0, 35.0, 2.0, 250.0, 200.0);
     let sides = side_points(&cam, &t, &truth, 12);
@@ -140,7 +136,7 @@ fn side_line(cam: &Camera, m: &Marker, p: &Pose, s: usize) -> Line2 {
 
 #[test]
 fn vanishing_attitude_is_exact_on_exact_lines() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let t = Marker::default_t();
     for truth in poses(&cam).into_iter().skip(1) {
         // set A: the crossbar's top (side 0) and its underside (side 6); set B: the stem's sides 3, 5
@@ -168,7 +164,7 @@ fn vanishing_attitude_is_exact_on_exact_lines() {
 
 #[test]
 fn at_nadir_the_vanishing_points_are_at_infinity_and_the_paper_tilt_is_ill_conditioned() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let t = Marker::default_t();
     let truth = pose_at(&cam, 0.0, 0.0, 30.0, 4.0, 368.0, 287.0);
     let lines: Vec<Line2> = [0, 6, 3, 5]
@@ -210,7 +206,7 @@ fn at_nadir_the_vanishing_points_are_at_infinity_and_the_paper_tilt_is_ill_condi
 
 #[test]
 fn vehicle_attitude_of_the_nominal_view() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let p = pose_at(&cam, 5.0, -3.0, 40.0, 3.0, 368.0, 287.0);
     let e = vehicle_attitude(&p, &Mount::Downward);
     assert!((e.roll.to_degrees() - 5.0).abs() < 1e-9);
@@ -220,7 +216,7 @@ fn vehicle_attitude_of_the_nominal_view() {
 
 #[test]
 fn area_range_brackets_the_nadir_areas() {
-    let cam = camera();
+    let cam = Camera::target_reference();
     let t = Marker::default_t();
     let (lo, hi) = area_range_px(&cam, &t, (2.0, 5.0), 10f64.to_radians()).unwrap();
     let nadir = |z: f64| t.area_m2() * cam.fx * cam.fy / (z * z);

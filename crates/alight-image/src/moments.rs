@@ -103,6 +103,15 @@ impl MomentAccumulator {
     }
 }
 
+/// How an image's pixels weigh in its moments.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Weights {
+    /// Every non-zero pixel as 1 (OpenCV's `binaryImage`).
+    Binary,
+    /// Each pixel by its gray level.
+    Gray,
+}
+
 impl Moments {
     /// Completes the moments from raw ones `[m00, m10, m01, m20, m11, m02, m30, m21, m12, m03]`
     /// (for instance a polygon's exact moments).
@@ -143,8 +152,9 @@ impl Moments {
         ])
     }
 
-    /// Moments of a whole image; `binary` counts every non-zero pixel as 1 (OpenCV's `binaryImage`).
-    pub fn of_image(src: &GrayImage, binary: bool) -> Moments {
+    /// Moments of a whole image, its pixels weighed as `weights` says.
+    pub fn of_image(src: &GrayImage, weights: Weights) -> Moments {
+        let binary = weights == Weights::Binary;
         let w = src.width() as usize;
         let mut acc = MomentAccumulator::default();
         for (y, row) in src.as_raw().chunks_exact(w.max(1)).enumerate() {
@@ -227,7 +237,7 @@ mod tests {
         let src = GrayImage::from_fn(23, 17, |x, y| {
             image::Luma([((x * 7 + y * y * 3) % 200) as u8])
         });
-        let m = Moments::of_image(&src, false);
+        let m = Moments::of_image(&src, Weights::Gray);
         let (m00, cx, cy, mu) = naive(&src);
         assert_eq!(m.m00, m00);
         assert!(
@@ -266,8 +276,8 @@ mod tests {
             }])
         });
         let (ha, hb) = (
-            Moments::of_image(&a, true).hu(),
-            Moments::of_image(&b, true).hu(),
+            Moments::of_image(&a, Weights::Binary).hu(),
+            Moments::of_image(&b, Weights::Binary).hu(),
         );
         for i in 0..6 {
             assert!(
@@ -279,7 +289,7 @@ mod tests {
         }
         // hu[6] is a pseudo-invariant: a mirror flips its sign, a rotation does not
         assert!((ha[6] - hb[6]).abs() <= 1e-12 + 1e-9 * ha[6].abs());
-        let empty = Moments::of_image(&GrayImage::new(4, 4), true);
+        let empty = Moments::of_image(&GrayImage::new(4, 4), Weights::Binary);
         assert_eq!(empty.centroid(), None);
         assert_eq!(empty.hu(), [0.0; 7]);
     }
@@ -293,6 +303,6 @@ mod tests {
         for y in 0..9 {
             acc.add_run(y, y + 1, 10);
         }
-        assert_eq!(acc.finish(), Moments::of_image(&src, true));
+        assert_eq!(acc.finish(), Moments::of_image(&src, Weights::Binary));
     }
 }

@@ -16,7 +16,7 @@ use crate::hough::{
 };
 use crate::line_masks::{line_response, LineMask};
 use crate::median::median_filter;
-use crate::moments::Moments;
+use crate::moments::{Moments, Weights};
 use crate::morphology::{Element, Morphology};
 use crate::sobel::sobel;
 use crate::threshold::{otsu_level, threshold_binary, AdaptiveMean};
@@ -237,7 +237,7 @@ pub fn kernels() -> Vec<Kernel> {
             name: "moments_binary",
             make: |_, _| {
                 Ok(Box::new(|i| {
-                    Ok(Moments::of_image(&i.binary, true).hu()[0].is_finite() as usize)
+                    Ok(Moments::of_image(&i.binary, Weights::Binary).hu()[0].is_finite() as usize)
                 }))
             },
         },

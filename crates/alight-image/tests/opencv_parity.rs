@@ -11,7 +11,7 @@ use alight_image::{
     hough::{HoughAccumulator, HoughParams, PeakParams, Suppression},
     io::read_gray,
     median::median_filter,
-    moments::Moments,
+    moments::{Moments, Weights},
     morphology::{Element, Morphology},
     sobel::sobel,
     threshold::{otsu_level, AdaptiveMean},
@@ -248,12 +248,12 @@ fn components_stats_match() {
 fn hu_moments_within_1e9_relative() {
     let m = manifest();
     for (name, binary) in [
-        ("t_upright", true),
-        ("t_rot37", true),
-        ("t_skew", true),
-        ("disc", true),
-        ("bar", true),
-        ("scene_gray", false),
+        ("t_upright", Weights::Binary),
+        ("t_rot37", Weights::Binary),
+        ("t_skew", Weights::Binary),
+        ("disc", Weights::Binary),
+        ("bar", Weights::Binary),
+        ("scene_gray", Weights::Gray),
     ] {
         let file = if name == "scene_gray" {
             "scene.png".to_string()

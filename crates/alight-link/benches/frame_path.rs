@@ -15,7 +15,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::time::Duration;
 
 fn frame_path(c: &mut Criterion) {
-    let cam = Camera::from_fov(737, 575, 95.0, 59.0).unwrap();
+    let cam = Camera::target_reference();
     let frames = target_frames(&cam, 43, 8).unwrap();
     // the autopilot's state, sampled at 50 Hz over the last second
     let mut vehicle = VehicleState::new();

@@ -493,6 +493,34 @@ impl Fixes {
     }
 }
 
+/// The camera's frame from the vehicle's true `state`, the scene's pose moved to it.
+fn camera_frame(
+    scene: &mut Scene,
+    cam: &Camera,
+    state: &QuadState,
+    rng: &mut ChaCha8Rng,
+) -> Result<GrayImage, SimError> {
+    scene.pose = CameraPose {
+        position_m: state.position,
+        world_from_cam: state.attitude.to_rotation_matrix() * Mount::Downward.body_from_cam(),
+    };
+    shoot(scene, cam, &RenderParams { supersample: 1 }, rng)
+}
+
+/// The truth a fix captured at `capture_us` is scored against: the logged tick of its capture
+/// (ticks are logged one a step of `dt` seconds), or `now` (NED from the landing point, m).
+fn truth_at(log: &[VtolTick], capture_us: i64, dt: f64, now: Vector3<f64>) -> Vector3<f64> {
+    let k = (capture_us as f64 * 1e-6 / dt).round() as usize;
+    log.get(k).map_or(now, |tick| tick.truth_rel)
+}
+
+/// The autopilot's satellite-aided velocity (NED, m/s): the truth with noise of
+/// [`VELOCITY_SIGMA`] drawn from `rng`.
+fn aided_velocity(state: &QuadState, rng: &mut ChaCha8Rng) -> Vector3<f64> {
+    let noise = Vector3::new(gaussian(rng), gaussian(rng), gaussian(rng)) * VELOCITY_SIGMA;
+    state.velocity + noise
+}
+
 /// The touchdown, once the gear's feet reach the pad's plane (`landing`, NED metres).
 fn contact(state: &QuadState, quad: &Quadrotor, landing: &Vector3<f64>) -> Option<VtolTouchdown> {
     let foot = state.position.z + quad.gear_height_m - landing.z;
@@ -619,19 +647,8 @@ pub fn fly_vtol_with(
             outcome = Outcome::Aborted;
             break;
         }
-        // the camera: a frame from the true state
         if step % frame_every == 0 {
-            scene.pose = CameraPose {
-                position_m: state.position,
-                world_from_cam: state.attitude.to_rotation_matrix()
-                    * Mount::Downward.body_from_cam(),
-            };
-            let img = shoot(
-                &scene,
-                &cam,
-                &RenderParams { supersample: 1 },
-                &mut render_rng,
-            )?;
+            let img = camera_frame(&mut scene, &cam, &state, &mut render_rng)?;
             stats.frames += 1;
             vision.frame(&img, &view)?;
             if let Some(w) = watch.as_mut() {
@@ -641,12 +658,10 @@ pub fn fly_vtol_with(
         arrived.clear();
         vision.fixes(t, &mut arrived);
         for fix in &arrived {
-            // scored against the truth at its capture time (ticks are logged one a step)
-            let k = (fix.capture_us as f64 * 1e-6 / dt).round() as usize;
-            let truth_rel = log
-                .get(k)
-                .map_or(state.position - landing, |tick: &VtolTick| tick.truth_rel);
-            fixes.take(fix, &truth_rel);
+            fixes.take(
+                fix,
+                &truth_at(&log, fix.capture_us, dt, state.position - landing),
+            );
             stats.fixes += 1;
         }
         let filter = &mut fixes.filter;
@@ -679,12 +694,7 @@ pub fn fly_vtol_with(
         // the autopilot's velocity (satellite aided) at 5 Hz: it holds the vehicle before the
         // first fix and keeps the accelerometer bias observable when the T is out of view
         if step % velocity_every == 0 {
-            let noise = Vector3::new(
-                gaussian(&mut sim_rng),
-                gaussian(&mut sim_rng),
-                gaussian(&mut sim_rng),
-            ) * VELOCITY_SIGMA;
-            filter.correct_velocity(&(state.velocity + noise), VELOCITY_SIGMA);
+            filter.correct_velocity(&aided_velocity(&state, &mut sim_rng), VELOCITY_SIGMA);
         }
         if let Some(td) = contact(&state, &air.quad, &landing) {
             outcome = td.outcome();

@@ -121,6 +121,51 @@ fn mean_distance(line: &Line2, pts: &[Point2<f64>]) -> f64 {
         / pts.len().max(1) as f64
 }
 
+/// The real-runway evaluation's counts and errors over a split.
+#[derive(Default)]
+struct RealTally {
+    /// Frames with a runway ahead; of those with a runway found, and placed (both sides within
+    /// [`PLACED_PX`]).
+    approach: usize,
+    found: usize,
+    placed: usize,
+    /// Frames without a runway, and of those with one reported.
+    none: usize,
+    false_runways: usize,
+    /// The placed sides' mean distances from their labels, and the far corners' errors, pixels.
+    side_err: Vec<f64>,
+    far_err: Vec<f64>,
+    /// Detection times, milliseconds.
+    times: Vec<f64>,
+}
+
+impl RealTally {
+    /// Scores what was found in labelled frame `r`.
+    fn score(&mut self, r: &Labelled, f: Option<&Found>) {
+        if r.kind == Kind::None {
+            self.none += 1;
+            self.false_runways += usize::from(f.is_some());
+            return;
+        }
+        self.approach += 1;
+        let Some(f) = f else { return };
+        self.found += 1;
+        let (lines, far) = sides_of(f);
+        let e = [
+            mean_distance(&lines[0], &r.sides[0]),
+            mean_distance(&lines[1], &r.sides[1]),
+        ];
+        if e[0].max(e[1]) > PLACED_PX {
+            return;
+        }
+        self.placed += 1;
+        self.side_err.extend(e);
+        if let (Some(t), Some(d)) = (r.far_corners, far) {
+            self.far_err.extend((0..2).map(|k| (t[k] - d[k]).norm()));
+        }
+    }
+}
+
 pub fn run(a: &EvalArgs, labels: &Path) -> Result<Value> {
     let method = method_of(&a.method, RunwayMethod::Default)?;
     let rows = load(labels, a.split)?;
@@ -142,8 +187,7 @@ pub fn run(a: &EvalArgs, labels: &Path) -> Result<Value> {
     );
     let mut frames_out = frames_out(a)?;
     let mut said = true;
-    let (mut approach, mut found, mut placed, mut none, mut false_runways) = (0, 0, 0, 0, 0);
-    let (mut side_err, mut far_err, mut times) = (Vec::new(), Vec::new(), Vec::new());
+    let mut t = RealTally::default();
     let bar = frames_bar(rows.len());
     for r in &rows {
         bar.inc(1);
@@ -155,30 +199,20 @@ pub fn run(a: &EvalArgs, labels: &Path) -> Result<Value> {
             &mut said,
             &mut frames_out,
         )?;
-        times.push(ms);
-        if r.kind == Kind::None {
-            none += 1;
-            false_runways += usize::from(f.is_some());
-            continue;
-        }
-        approach += 1;
-        let Some(f) = f else { continue };
-        found += 1;
-        let (lines, far) = sides_of(&f);
-        let e = [
-            mean_distance(&lines[0], &r.sides[0]),
-            mean_distance(&lines[1], &r.sides[1]),
-        ];
-        if e[0].max(e[1]) > PLACED_PX {
-            continue;
-        }
-        placed += 1;
-        side_err.extend(e);
-        if let (Some(t), Some(d)) = (r.far_corners, far) {
-            far_err.extend((0..2).map(|k| (t[k] - d[k]).norm()));
-        }
+        t.times.push(ms);
+        t.score(r, f.as_ref());
     }
     bar.finish_and_clear();
+    let RealTally {
+        approach,
+        found,
+        placed,
+        none,
+        false_runways,
+        side_err,
+        far_err,
+        times,
+    } = t;
     let within3 = side_err.iter().filter(|&&e| e <= 3.0).count();
     let summary = json!({
         "set": a.dir.display().to_string(),

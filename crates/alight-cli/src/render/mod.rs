@@ -125,12 +125,12 @@ pub struct RenderArgs {
 /// differ from the scenes' own.
 const SEQUENCE_FRAMES: u64 = 0x5EC0_F4A3;
 
-fn default_camera(kind: Kind) -> Result<Camera> {
-    Ok(match kind {
-        Kind::Horizon => Camera::from_hfov(640, 480, 60.0)?,
-        Kind::Runway => Camera::from_hfov(720, 480, 50.0)?,
-        Kind::Target => Camera::from_fov(737, 575, 95.0, 59.0)?,
-    })
+fn default_camera(kind: Kind) -> Camera {
+    match kind {
+        Kind::Horizon => Camera::horizon_reference(),
+        Kind::Runway => Camera::runway_reference(),
+        Kind::Target => Camera::target_reference(),
+    }
 }
 
 fn parse_range(s: &str, what: &str) -> Result<(f64, f64)> {
@@ -182,7 +182,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     }
     let camera = match &a.camera {
         Some(p) => camera_file::read(p)?,
-        None => default_camera(a.kind)?,
+        None => default_camera(a.kind),
     };
     check(a)?;
     let options = options_of(a)?;

@@ -16,8 +16,9 @@ use alight_estimate::runway_nav::RunwayNavParams;
 use alight_geometry::Camera;
 use alight_link::landing_target::Autopilot;
 use alight_sim::fixed_wing::{trim, Airframe, Trim};
-use alight_sim::landing::{fly, fly_with, Approach, Cascade, Flight, Phase, Pilot, Tick};
-use alight_sim::landing::{ControlTick, PilotResult};
+use alight_sim::landing::{
+    fly, fly_with, Approach, Cascade, ControlTick, Flight, Phase, Pilot, PilotResult, Tick,
+};
 use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions, Scene};
 use alight_sim::vision_nav::{VisionNav, VisionParams, VisionStats};
 use alight_sim::wind::Dryden;

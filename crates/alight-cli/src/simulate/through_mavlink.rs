@@ -34,8 +34,7 @@ use alight_link::landing_target::{vehicle_from_target, Autopilot, VehicleAtCaptu
 use alight_link::mavlink::{MavConnection, MavHeader};
 use alight_link::timesync::ClockOffset;
 use alight_sim::fixed_wing::State;
-use alight_sim::landing::{true_estimate, Approach, Pilot};
-use alight_sim::landing::{ControlTick, PilotResult};
+use alight_sim::landing::{true_estimate, Approach, ControlTick, Pilot, PilotResult};
 use alight_sim::render::Rays;
 use alight_sim::scenario::{shoot_rays, Scene};
 use alight_sim::sensor::gaussian;
@@ -110,6 +109,64 @@ fn autopilot_arg(a: Autopilot) -> &'static str {
     }
 }
 
+/// The ground station's options passed on to `alight fly` (its station is its own, as beside a
+/// real autopilot).
+fn station_args(cmd: &mut Command, station: Option<&StationArgs>) {
+    if let Some((s, addr)) = station.and_then(|s| s.gcs.map(|a| (s, a))) {
+        cmd.args(["--gcs", &addr.to_string()]);
+        if let Some(t) = &s.token {
+            cmd.args(["--token", t]);
+        }
+        if s.engaged {
+            cmd.arg("--engaged");
+        }
+    }
+}
+
+/// The thread that writes the frames sent to it as a Y4M stream of `cam`'s size at `fps` to
+/// `alight fly`'s standard input, each with its capture time (microseconds).
+fn spawn_frame_writer(
+    stdin: std::process::ChildStdin,
+    cam: &Camera,
+    fps: u32,
+) -> (
+    mpsc::SyncSender<(GrayImage, i64)>,
+    std::thread::JoinHandle<Result<()>>,
+) {
+    let (frames_tx, frames_rx) = mpsc::sync_channel::<(GrayImage, i64)>(2);
+    let (w, h) = (cam.width, cam.height);
+    let writer = std::thread::spawn(move || -> Result<()> {
+        let mut out = Y4mWriter::new(stdin, w, h, (fps, 1))?;
+        for (img, capture_us) in frames_rx {
+            out.write_frame_captured(&img, Some(capture_us))?;
+        }
+        Ok(())
+    });
+    (frames_tx, writer)
+}
+
+/// The thread that reads the link's messages into the channel it returns (until the receiver
+/// is dropped); unreadable ones are skipped.
+fn spawn_reader(
+    conn: Arc<dyn MavConnection<MavMessage> + Send + Sync>,
+) -> mpsc::Receiver<(MavHeader, MavMessage)> {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || loop {
+        match conn.recv() {
+            Ok(hm) => {
+                if tx.send(hm).is_err() {
+                    return;
+                }
+            }
+            Err(alight_link::mavlink::error::MessageReadError::Io(_)) => {
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            Err(_) => {}
+        }
+    });
+    rx
+}
+
 /// The link both loops share: `alight fly` as a child process, its video, the socket, the clock.
 struct Link {
     autopilot: Autopilot,
@@ -170,16 +227,7 @@ impl Link {
         if logs == FlyLogs::Keep {
             cmd.arg("--log").arg(dir.join("fly"));
         }
-        // the ground station is alight fly's own, as beside a real autopilot
-        if let Some((s, addr)) = station.and_then(|s| s.gcs.map(|a| (s, a))) {
-            cmd.args(["--gcs", &addr.to_string()]);
-            if let Some(t) = &s.token {
-                cmd.args(["--token", t]);
-            }
-            if s.engaged {
-                cmd.arg("--engaged");
-            }
-        }
+        station_args(&mut cmd, station);
         let mut child = cmd
             .stdin(Stdio::piped())
             .stdout(Stdio::null())
@@ -187,30 +235,8 @@ impl Link {
             .spawn()
             .context("cannot start alight fly")?;
         let stdin = child.stdin.take().context("alight fly's standard input")?;
-        let (frames_tx, frames_rx) = mpsc::sync_channel::<(GrayImage, i64)>(2);
-        let (w, h) = (cam.width, cam.height);
-        let writer = std::thread::spawn(move || -> Result<()> {
-            let mut out = Y4mWriter::new(stdin, w, h, (fps, 1))?;
-            for (img, capture_us) in frames_rx {
-                out.write_frame_captured(&img, Some(capture_us))?;
-            }
-            Ok(())
-        });
-        let (tx, rx) = mpsc::channel();
-        let reader = Arc::clone(&conn);
-        std::thread::spawn(move || loop {
-            match reader.recv() {
-                Ok(hm) => {
-                    if tx.send(hm).is_err() {
-                        return;
-                    }
-                }
-                Err(alight_link::mavlink::error::MessageReadError::Io(_)) => {
-                    std::thread::sleep(Duration::from_millis(10));
-                }
-                Err(_) => {}
-            }
-        });
+        let (frames_tx, writer) = spawn_frame_writer(stdin, cam, fps);
+        let rx = spawn_reader(Arc::clone(&conn));
         let mut link = Link {
             autopilot,
             vehicle,
@@ -229,14 +255,22 @@ impl Link {
             stats: LinkStats::default(),
             stopped: false,
         };
+        link.wait_heartbeat(&stderr_path)?;
+        link.start_us = now_us();
+        Ok(link)
+    }
+
+    /// Waits for `alight fly`'s first HEARTBEAT, at most 10 s; its exit before, named with its
+    /// standard error's file.
+    fn wait_heartbeat(&mut self, stderr_path: &Path) -> Result<()> {
         let deadline = now_us() + 10_000_000;
         loop {
-            match link.rx.recv_timeout(Duration::from_millis(100)) {
-                Ok((_, MavMessage::HEARTBEAT(_))) => break,
+            match self.rx.recv_timeout(Duration::from_millis(100)) {
+                Ok((_, MavMessage::HEARTBEAT(_))) => return Ok(()),
                 Ok(_) | Err(mpsc::RecvTimeoutError::Timeout) => {}
                 Err(mpsc::RecvTimeoutError::Disconnected) => bail!("the link's reader ended"),
             }
-            if let Some(status) = link.child.try_wait()? {
+            if let Some(status) = self.child.try_wait()? {
                 bail!(
                     "alight fly exited ({status}) before its first HEARTBEAT; see {}",
                     stderr_path.display()
@@ -246,8 +280,6 @@ impl Link {
                 bail!("alight fly sent no HEARTBEAT within 10 s");
             }
         }
-        link.start_us = now_us();
-        Ok(link)
     }
 
     /// Closes the video, waits for `alight fly` to finish (killing it after 10 s).

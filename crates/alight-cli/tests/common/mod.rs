@@ -28,6 +28,18 @@ pub fn run_ok(c: &mut Command) -> std::process::Output {
     out
 }
 
+/// Renders `count` frames of `kind` from `seed` at two rays a pixel into `dir`, with the
+/// `extra` options.
+pub fn render(kind: &str, seed: u64, dir: &std::path::Path, count: u32, extra: &[&str]) {
+    run_ok(
+        alight()
+            .args(["render", kind, "--count", &count.to_string()])
+            .args(["--seed", &seed.to_string(), "--supersample", "2", "--out"])
+            .arg(dir)
+            .args(extra),
+    );
+}
+
 /// Runs `c`, which must succeed, and parses its standard output as JSON Lines.
 pub fn json_lines(c: &mut Command) -> Vec<serde_json::Value> {
     let out = run_ok(c);

@@ -723,7 +723,7 @@ mod tests {
     #[test]
     fn the_band_holds_the_horizon_under_the_priors_error() {
         // the exact horizon of the perturbed attitude, against the band around the prior's
-        let cam = Camera::from_hfov(640, 480, 60.0).unwrap();
+        let cam = Camera::horizon_reference();
         let e = 0.5f64.to_radians();
         let band = PriorParams::band_for_error(&cam, e, 0.0);
         let mut widest: f64 = 0.0;

@@ -115,7 +115,7 @@ enum Locator {
 impl RegionParams {
     /// The first-step locator alone, no confidence floor and no fallback splits: the preset of
     /// the runway search and the closed loop's horizon tracker, whose own gates judge the line.
-    pub fn first_step() -> Self {
+    pub fn first_step_only() -> Self {
         RegionParams {
             profile_half_share: 0.0,
             fallback_candidates: 0,

@@ -295,7 +295,7 @@ impl RunwayDetector {
             horizon: RegionDetector::new(
                 RegionParams {
                     trace_step_px: 0.0,
-                    ..RegionParams::first_step()
+                    ..RegionParams::first_step_only()
                 },
                 camera.width,
                 camera.height,

@@ -522,35 +522,54 @@ fn horizon_visibility(
     (contrast_levels, occluded_fraction)
 }
 
-fn horizon_scene_in(
-    camera: &Camera,
-    o: &HorizonOptions,
+/// What a horizon frame shows: infrared or visible, land or sea, which occluders.
+struct HorizonKind {
+    infrared: bool,
+    land: bool,
+    occlusion: Occlusion,
+}
+
+impl HorizonKind {
+    /// The kind of a frame of options `o`, the mixed choices drawn from `rng`.
+    fn draw(rng: &mut ChaCha8Rng, o: &HorizonOptions) -> Self {
+        let infrared = match o.look {
+            Look::Infrared => true,
+            Look::Visible => false,
+            Look::Mixed => rng.random::<f64>() < 0.5,
+        };
+        let land = match o.surface {
+            Surface::Land => true,
+            Surface::Sea => false,
+            Surface::Mixed => rng.random::<f64>() < 0.3,
+        };
+        let occlusion = match o.occlusion {
+            Occlusion::Mixed => [
+                Occlusion::None,
+                Occlusion::Cloud,
+                Occlusion::Island,
+                Occlusion::Islands,
+                Occlusion::Coast,
+            ][rng.random_range(0..5)],
+            k => k,
+        };
+        HorizonKind {
+            infrared,
+            land,
+            occlusion,
+        }
+    }
+}
+
+/// Where a horizon frame is seen from: the camera's height (metres), its prior attitude
+/// (radians; the horizon in the middle of the frame, or for a frame without a horizon, below
+/// it or in fog) and the visibility (metres).
+fn draw_view(
     rng: &mut ChaCha8Rng,
-    vibration: Option<&mut ChaCha8Rng>,
-    frame: &str,
-) -> (Scene, HorizonTruth) {
-    let sensor = sample_sensor(rng, &o.sensor);
-    let infrared = match o.look {
-        Look::Infrared => true,
-        Look::Visible => false,
-        Look::Mixed => rng.random::<f64>() < 0.5,
-    };
-    let land = match o.surface {
-        Surface::Land => true,
-        Surface::Sea => false,
-        Surface::Mixed => rng.random::<f64>() < 0.3,
-    };
-    let occlusion = match o.occlusion {
-        Occlusion::Mixed => [
-            Occlusion::None,
-            Occlusion::Cloud,
-            Occlusion::Island,
-            Occlusion::Islands,
-            Occlusion::Coast,
-        ][rng.random_range(0..5)],
-        k => k,
-    };
-    let (pal, polarity) = palette(rng, infrared);
+    o: &HorizonOptions,
+    camera: &Camera,
+    infrared: bool,
+    land: bool,
+) -> (f64, Euler, f64) {
     let height = if land {
         uni(rng, 20f64.ln(), 300f64.ln()).exp()
     } else {
@@ -575,6 +594,25 @@ fn horizon_scene_in(
             pitch = -(vfov / 2.0 + uni(rng, 10f64.to_radians(), 40f64.to_radians()));
         }
     }
+    (height, Euler { roll, pitch, yaw }, visibility)
+}
+
+fn horizon_scene_in(
+    camera: &Camera,
+    o: &HorizonOptions,
+    rng: &mut ChaCha8Rng,
+    vibration: Option<&mut ChaCha8Rng>,
+    frame: &str,
+) -> (Scene, HorizonTruth) {
+    let sensor = sample_sensor(rng, &o.sensor);
+    let HorizonKind {
+        infrared,
+        land,
+        occlusion,
+    } = HorizonKind::draw(rng, o);
+    let (pal, polarity) = palette(rng, infrared);
+    let (height, Euler { roll, pitch, yaw }, visibility) =
+        draw_view(rng, o, camera, infrared, land);
     let (prior, truth_att, prior_error) = horizon_attitude(
         rng,
         vibration,
