@@ -117,107 +117,124 @@ enum Truth {
 
 fn load(dir: &Path) -> Result<(Vec<Item>, Option<alight_geometry::Camera>, &'static str)> {
     if dir.join("label.csv").exists() {
-        let text = std::fs::read_to_string(dir.join("label.csv")).context("label.csv")?;
-        let mut items = Vec::new();
-        for (i, line) in text.lines().enumerate().skip(1) {
-            let f: Vec<&str> = line.split(',').collect();
-            if f.len() != 3 {
-                bail!("label.csv line {}: expected filename,slope,offset", i + 1);
-            }
-            let (slope, offset): (f64, f64) = (
-                f[1].parse().context("slope")?,
-                f[2].parse().context("offset")?,
-            );
-            // y = slope x + offset * 480  <=>  -slope x + y = 480 offset, normalised
-            let n = (slope * slope + 1.0).sqrt();
-            let line = Line2::from_normal_point(
-                nalgebra::Vector2::new(-slope / n, 1.0 / n),
-                Point2::new(0.0, offset * 480.0),
-            );
-            items.push(Item {
-                path: dir.join("images").join(f[0]),
-                name: f[0].to_string(),
-                truth: Truth::Line {
-                    line,
-                    roll_deg: None,
-                    pitch_deg: None,
-                    height_m: None,
-                    prior: None,
-                    prior_error_deg: None,
-                },
-            });
-        }
-        return Ok((items, None, "horizon-uav"));
+        return Ok((load_slope_offset(dir)?, None, "horizon-uav"));
     }
     if dir.join("labels.jsonl").exists() {
-        let text = std::fs::read_to_string(dir.join("labels.jsonl")).context("labels.jsonl")?;
-        let mut items = Vec::new();
-        for (i, line) in text.lines().enumerate() {
-            let v: serde_json::Value = serde_json::from_str(line)
-                .with_context(|| format!("labels.jsonl line {}", i + 1))?;
-            let xs = v["x_coordinate"].as_array().context("x_coordinate")?;
-            let ys = v["y_coordinate"].as_array().context("y_coordinate")?;
-            let pts = xs
-                .iter()
-                .zip(ys)
-                .filter_map(|(x, y)| Some((x.as_f64()?, y.as_f64()?)))
-                .collect();
-            let raw = v["raw_file"].as_str().context("raw_file")?;
-            items.push(Item {
-                path: dir.join(raw),
-                name: raw.to_string(),
-                truth: Truth::Points(pts),
-            });
-        }
-        items.sort_by(|a, b| a.name.cmp(&b.name));
-        return Ok((items, None, "points"));
+        return Ok((load_points(dir)?, None, "points"));
     }
     if dir.join("truth.jsonl").exists() {
         let cam = crate::camera_file::read(&dir.join("camera.toml"))?;
-        let text = std::fs::read_to_string(dir.join("truth.jsonl")).context("truth.jsonl")?;
-        let mut items = Vec::new();
-        for (i, line) in text.lines().enumerate() {
-            let v: serde_json::Value = serde_json::from_str(line)
-                .with_context(|| format!("truth.jsonl line {}", i + 1))?;
-            let name = v["frame"].as_str().context("frame")?.to_string();
-            let l = &v["line"];
-            let line = l["rho"]
-                .as_f64()
-                .zip(l["theta"].as_f64())
-                .map(|(rho, theta)| Line2::new(rho, theta));
-            let prior = v["prior_roll_deg"]
-                .as_f64()
-                .zip(v["prior_pitch_deg"].as_f64());
-            let prior_error_deg = v["prior_error_deg"].as_f64().filter(|&e| e > 0.0);
-            let truth = match (v["present"].as_bool() == Some(true), line) {
-                (true, Some(line)) => Truth::Line {
-                    line,
-                    roll_deg: v["roll_deg"].as_f64(),
-                    pitch_deg: v["pitch_deg"].as_f64(),
-                    height_m: v["height_m"].as_f64(),
-                    prior,
-                    prior_error_deg,
-                },
-                (true, None) => bail!("truth.jsonl line {}: present without a line", i + 1),
-                (false, faint) => Truth::Absent {
-                    faint,
-                    prior,
-                    prior_error_deg,
-                    height_m: v["height_m"].as_f64(),
-                },
-            };
-            items.push(Item {
-                path: dir.join(&name),
-                name,
-                truth,
-            });
-        }
-        return Ok((items, Some(cam), "render"));
+        return Ok((load_truth(dir)?, Some(cam), "render"));
     }
     bail!(
         "{}: no label.csv, labels.jsonl or truth.jsonl",
         dir.display()
     )
+}
+
+/// Horizon-UAV's `label.csv` (`filename,slope,offset`, the images in `images/`): each frame's
+/// line `y = slope x + offset * 480`.
+fn load_slope_offset(dir: &Path) -> Result<Vec<Item>> {
+    let text = std::fs::read_to_string(dir.join("label.csv")).context("label.csv")?;
+    let mut items = Vec::new();
+    for (i, line) in text.lines().enumerate().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        if f.len() != 3 {
+            bail!("label.csv line {}: expected filename,slope,offset", i + 1);
+        }
+        let (slope, offset): (f64, f64) = (
+            f[1].parse().context("slope")?,
+            f[2].parse().context("offset")?,
+        );
+        // y = slope x + offset * 480  <=>  -slope x + y = 480 offset, normalised
+        let n = (slope * slope + 1.0).sqrt();
+        let line = Line2::from_normal_point(
+            nalgebra::Vector2::new(-slope / n, 1.0 / n),
+            Point2::new(0.0, offset * 480.0),
+        );
+        items.push(Item {
+            path: dir.join("images").join(f[0]),
+            name: f[0].to_string(),
+            truth: Truth::Line {
+                line,
+                roll_deg: None,
+                pitch_deg: None,
+                height_m: None,
+                prior: None,
+                prior_error_deg: None,
+            },
+        });
+    }
+    Ok(items)
+}
+
+/// InfML-HDD's `labels.jsonl`: each frame's labelled horizon points, in file-name order.
+fn load_points(dir: &Path) -> Result<Vec<Item>> {
+    let text = std::fs::read_to_string(dir.join("labels.jsonl")).context("labels.jsonl")?;
+    let mut items = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let v: serde_json::Value =
+            serde_json::from_str(line).with_context(|| format!("labels.jsonl line {}", i + 1))?;
+        let xs = v["x_coordinate"].as_array().context("x_coordinate")?;
+        let ys = v["y_coordinate"].as_array().context("y_coordinate")?;
+        let pts = xs
+            .iter()
+            .zip(ys)
+            .filter_map(|(x, y)| Some((x.as_f64()?, y.as_f64()?)))
+            .collect();
+        let raw = v["raw_file"].as_str().context("raw_file")?;
+        items.push(Item {
+            path: dir.join(raw),
+            name: raw.to_string(),
+            truth: Truth::Points(pts),
+        });
+    }
+    items.sort_by(|a, b| a.name.cmp(&b.name));
+    Ok(items)
+}
+
+/// A render's `truth.jsonl` (`alight render horizon`): each frame's line or its absence, with
+/// its attitude, height and prior.
+fn load_truth(dir: &Path) -> Result<Vec<Item>> {
+    let text = std::fs::read_to_string(dir.join("truth.jsonl")).context("truth.jsonl")?;
+    let mut items = Vec::new();
+    for (i, line) in text.lines().enumerate() {
+        let v: serde_json::Value =
+            serde_json::from_str(line).with_context(|| format!("truth.jsonl line {}", i + 1))?;
+        let name = v["frame"].as_str().context("frame")?.to_string();
+        let l = &v["line"];
+        let line = l["rho"]
+            .as_f64()
+            .zip(l["theta"].as_f64())
+            .map(|(rho, theta)| Line2::new(rho, theta));
+        let prior = v["prior_roll_deg"]
+            .as_f64()
+            .zip(v["prior_pitch_deg"].as_f64());
+        let prior_error_deg = v["prior_error_deg"].as_f64().filter(|&e| e > 0.0);
+        let truth = match (v["present"].as_bool() == Some(true), line) {
+            (true, Some(line)) => Truth::Line {
+                line,
+                roll_deg: v["roll_deg"].as_f64(),
+                pitch_deg: v["pitch_deg"].as_f64(),
+                height_m: v["height_m"].as_f64(),
+                prior,
+                prior_error_deg,
+            },
+            (true, None) => bail!("truth.jsonl line {}: present without a line", i + 1),
+            (false, faint) => Truth::Absent {
+                faint,
+                prior,
+                prior_error_deg,
+                height_m: v["height_m"].as_f64(),
+            },
+        };
+        items.push(Item {
+            path: dir.join(&name),
+            name,
+            truth,
+        });
+    }
+    Ok(items)
 }
 
 /// (angle error deg, centre-rho error px) between two lines.

@@ -3,14 +3,14 @@
 //! corners from FlightGear's airport data on its scenery's heights), so that `alight eval
 //! runway` scores the detectors on imagery this project did not draw.
 
-use crate::camera_file;
 use alight_geometry::Camera;
+use alight_sim::flightgear::native_fdm::Placement;
 use alight_sim::flightgear::session::{FlightGear, ViewParams};
 use alight_sim::flightgear::{airport, elevation, placement, Runway};
 use alight_sim::scenario::{approach_pose, frame_rng, runway_truth, RunwayOptions, SensorChoice};
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
+
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
@@ -88,6 +88,29 @@ fn check_camera(c: &Camera, name: &str) -> Result<f64> {
 
 /// Renders `count` frames of approaches to `fg`'s runways into `out`, as `alight render runway`
 /// does for its own world.
+/// FlightGear's frame at `at`: FlightGear started there for the first frame (its files in
+/// `work`), settled after a move to another runway (`moved`).
+fn shoot(
+    session: &mut Option<FlightGear>,
+    view: &ViewParams,
+    work: &Path,
+    at: &Placement,
+    moved: bool,
+) -> Result<image::RgbImage> {
+    Ok(match session.as_mut() {
+        Some(s) if !moved => s.shoot(at)?,
+        Some(s) => {
+            s.settle(at)?;
+            s.shoot(at)?
+        }
+        None => {
+            eprintln!("alight: starting FlightGear");
+            let s = session.insert(FlightGear::start(view, work, at)?);
+            s.shoot(at)?
+        }
+    })
+}
+
 pub fn render_runways(
     fg: &FlightGearArgs,
     camera: &Camera,
@@ -103,18 +126,7 @@ pub fn render_runways(
         bail!("--visibility-m {visibility_m}: must be a positive distance");
     }
     let runways = fg.runways()?;
-    std::fs::create_dir_all(out)
-        .with_context(|| format!("{}: cannot create output folder", out.display()))?;
-    camera_file::write(camera, &out.join("camera.toml"))?;
-    if overlay {
-        std::fs::create_dir_all(out.join("overlay"))
-            .with_context(|| format!("{}: cannot create overlay folder", out.display()))?;
-    }
-    let truth_path = out.join("truth.jsonl");
-    let mut truth_file = std::io::BufWriter::new(
-        std::fs::File::create(&truth_path)
-            .with_context(|| format!("{}: cannot create", truth_path.display()))?,
-    );
+    let mut truth_file = super::open_set(out, camera, overlay)?;
     let mut view = ViewParams::new(fg.fg_root(), camera.width, camera.height, hfov_deg);
     view.visibility_m = visibility_m;
     if let Some(d) = &fg.date_gmt {
@@ -127,12 +139,7 @@ pub fn render_runways(
         .map(|i| ((i as usize) % runways.len(), i))
         .collect();
     plan.sort_by_key(|&(r, i)| (r, i));
-    let bar = ProgressBar::new(count);
-    bar.set_style(
-        ProgressStyle::with_template("{msg} [{bar:30}] {pos}/{len} {elapsed_precise} eta {eta}")
-            .unwrap_or_else(|_| ProgressStyle::default_bar()),
-    );
-    bar.set_message("render runway (FlightGear)");
+    let bar = crate::progress::frames_bar(count as usize);
     let mut session: Option<FlightGear> = None;
     let mut current = usize::MAX;
     for (r, i) in plan {
@@ -150,23 +157,9 @@ pub fn render_runways(
         let mut rng = frame_rng(seed, i);
         let (pose, attitude) = approach_pose(&o, &mut rng);
         let at = placement(&rw.frame, &pose);
-        let fresh = current != r;
+        let moved = current != r;
         current = r;
-        let frame = match session.as_mut() {
-            Some(s) if !fresh => s.shoot(&at)?,
-            Some(s) => {
-                s.settle(&at)?;
-                s.shoot(&at)?
-            }
-            None => {
-                bar.set_message("starting FlightGear");
-                let mut s = FlightGear::start(&view, &work, &at)?;
-                bar.set_message("render runway (FlightGear)");
-                let f = s.shoot(&at)?;
-                session = Some(s);
-                f
-            }
-        };
+        let frame = shoot(&mut session, &view, &work, &at, moved)?;
         let truth = runway_truth(
             camera,
             &pose,

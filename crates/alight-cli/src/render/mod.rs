@@ -14,7 +14,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
 use rand_chacha::ChaCha8Rng;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub enum Kind {
@@ -186,22 +186,11 @@ pub fn run(a: &RenderArgs) -> Result<()> {
     };
     check(a)?;
     let options = options_of(a)?;
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("{}: cannot create output folder", a.out.display()))?;
-    if a.overlay {
-        std::fs::create_dir_all(a.out.join("overlay"))
-            .with_context(|| format!("{}: cannot create overlay folder", a.out.display()))?;
-    }
-    camera_file::write(&camera, &a.out.join("camera.toml"))?;
+    let mut truth_file = open_set(&a.out, &camera, a.overlay)?;
     if matches!(a.kind, Kind::Target) {
         std::fs::write(a.out.join("marker.toml"), options.marker_toml.as_bytes())
             .with_context(|| format!("{}: cannot write marker.toml", a.out.display()))?;
     }
-    let truth_path = a.out.join("truth.jsonl");
-    let mut truth_file = std::io::BufWriter::new(
-        std::fs::File::create(&truth_path)
-            .with_context(|| format!("{}: cannot create", truth_path.display()))?,
-    );
     let quality = RenderParams {
         supersample: a.supersample,
     };
@@ -229,6 +218,25 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         a.out.display()
     );
     Ok(())
+}
+
+/// A set's folder `out`, created with its `camera.toml` (and an `overlay/` folder when asked):
+/// its `truth.jsonl`, open for the frames' records.
+fn open_set(
+    out: &Path,
+    camera: &Camera,
+    overlay: bool,
+) -> Result<std::io::BufWriter<std::fs::File>> {
+    crate::output::create_out(out)?;
+    if overlay {
+        std::fs::create_dir_all(out.join("overlay"))
+            .with_context(|| format!("{}: cannot create overlay folder", out.display()))?;
+    }
+    camera_file::write(camera, &out.join("camera.toml"))?;
+    let truth_path = out.join("truth.jsonl");
+    let f = std::fs::File::create(&truth_path)
+        .with_context(|| format!("{}: cannot create", truth_path.display()))?;
+    Ok(std::io::BufWriter::new(f))
 }
 
 /// Refuses options out of their ranges, naming the option.

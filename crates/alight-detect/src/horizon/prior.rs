@@ -765,9 +765,8 @@ mod tests {
 
     #[test]
     fn the_horizon_above_two_banks_feet_is_taken_over_a_line_through_them() {
-        // rendered cloud frame 0005 (seed 31) in points: the horizon at v = 100 but where two
-        // cloud banks nearer than it show their feet 4.5 and 3.1 px below it; every 4 px,
-        // +-0.4 px of scatter
+        // the horizon at v = 100 but where two cloud banks nearer than it show their feet 4.5
+        // and 3.1 px below it (as on a rendered cloud frame); every 4 px, +-0.4 px of scatter
         let pts = stations_at(0.4, |u| match u {
             u if (50.0..150.0).contains(&u) => 104.5,
             u if (175.0..265.0).contains(&u) => 103.1,

@@ -554,7 +554,6 @@ mod tests {
         let median = |v: &[f64]| alight_geometry::stats::median(&mut v.to_vec()).unwrap();
         let all: Vec<f64> = first.iter().chain(&far).copied().collect();
         let (m_first, m_far, m_all) = (median(&first), median(&far), median(&all));
-        // measured: 49 of 400 on the sky end, medians +1.50 (first), -1.20 (far), +1.35 (all)
         assert!(
             sky_end >= 30,
             "the sky end is a common case: {sky_end} of 400"

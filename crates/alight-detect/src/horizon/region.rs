@@ -186,6 +186,24 @@ pub struct RegionDetector {
     follows_knee: bool,
 }
 
+/// The best `count` splits of `per_angle` (best first) whose angles lie more than 10 deg apart.
+fn distinct_angles(per_angle: Vec<Split>, count: usize) -> Vec<Split> {
+    let mut chosen: Vec<Split> = Vec::new();
+    for c in per_angle {
+        let far = |o: &Split| {
+            let dt = (c.1 - o.1).abs();
+            dt.min(std::f64::consts::PI - dt) > 10f64.to_radians()
+        };
+        if chosen.iter().all(far) {
+            chosen.push(c);
+            if chosen.len() == count {
+                break;
+            }
+        }
+    }
+    chosen
+}
+
 impl RegionDetector {
     /// A detector for `width` x `height` frames.
     pub fn new(p: RegionParams, width: u32, height: u32) -> Self {
@@ -546,10 +564,33 @@ impl RegionDetector {
     /// least 10 deg from the others: a frame can hold several strong boundaries (a sky gradient,
     /// a cloud bank, a coast), and the refinement decides among them.
     pub fn coarse_candidates(&mut self, frame: &GrayImage, count: usize) -> Vec<CoarseSplit> {
-        let (k, sw, sh) = (self.factor as usize, self.sw, self.sh);
+        let (sw, sh) = (self.sw, self.sh);
         if sw < 4 || sh < 4 {
             return vec![];
         }
+        self.shrink(frame);
+        // every angle, every split: each pixel's moments (1, x, g, x^2, g^2, x g: x its level,
+        // g its gradient) into the bin of its distance along the angle's normal
+        let diag = ((sw * sw + sh * sh) as f64).sqrt().ceil() as usize;
+        let min_n = self.p.min_fraction * (sw * sh) as f64;
+        let steps = (180.0 / self.p.theta_step_deg).round() as usize;
+        let mut per_angle: Vec<Split> = (0..steps)
+            .filter_map(|t| {
+                let theta = (t as f64 * self.p.theta_step_deg).to_radians();
+                self.best_split_at(theta, diag, min_n)
+            })
+            .collect();
+        per_angle.sort_by(|x, y| y.0.total_cmp(&x.0));
+        distinct_angles(per_angle, count)
+            .iter()
+            .map(|c| self.split(frame, c))
+            .collect()
+    }
+
+    /// The frame shrunk by the coarse factor (box means) and its gradient magnitude (L1 of the
+    /// central differences, replicated at the border), into `small` and `grad`.
+    fn shrink(&mut self, frame: &GrayImage) {
+        let (k, sw, sh) = (self.factor as usize, self.sw, self.sh);
         // 1. shrink
         let w = frame.width() as usize;
         let src = frame.as_raw();
@@ -574,78 +615,60 @@ impl RegionDetector {
                 self.grad[j * sw + i] = gx.abs() + gy.abs();
             }
         }
-        // 2. every angle, every split: each pixel's moments (1, x, g, x^2, g^2, x g: x its
-        // level, g its gradient) into the bin of its distance along the angle's normal
-        let diag = ((sw * sw + sh * sh) as f64).sqrt().ceil() as usize;
+    }
+
+    /// The best split of the shrunk frame across lines of normal angle `theta` (radians): the
+    /// bins of each pixel's distance along the normal (`diag` the frame's diagonal), both sides
+    /// holding `min_n` pixels at least.
+    fn best_split_at(&mut self, theta: f64, diag: usize, min_n: f64) -> Option<Split> {
+        let sw = self.sw;
         let nb = 2 * diag + 2;
-        let total = (sw * sh) as f64;
-        let min_n = self.p.min_fraction * total;
-        let mut per_angle: Vec<Split> = Vec::new();
-        let steps = (180.0 / self.p.theta_step_deg).round() as usize;
-        for t in 0..steps {
-            let theta = (t as f64 * self.p.theta_step_deg).to_radians();
-            let (c, s) = (theta.cos(), theta.sin());
-            self.bins.clear();
-            self.bins.resize(nb, [0.0; 6]);
-            self.column_offsets.clear();
-            self.column_offsets.extend((0..sw).map(|i| i as f64 * c));
-            let rows = self.small.chunks_exact(sw).zip(self.grad.chunks_exact(sw));
-            for (j, (xs, gs)) in rows.enumerate() {
-                let sj = j as f64 * s;
-                for ((&x, &g), ci) in xs.iter().zip(gs).zip(&self.column_offsets) {
-                    // the distance plus `diag` is not negative: truncation is the floor
-                    let b = (ci + sj + diag as f64) as u32 as usize;
-                    let (x, g) = (x as f64, g as f64);
-                    let e = &mut self.bins[b];
-                    e[0] += 1.0;
-                    e[1] += x;
-                    e[2] += g;
-                    e[3] += x * x;
-                    e[4] += g * g;
-                    e[5] += x * g;
-                }
-            }
-            let mut all = [0.0; 6];
-            for e in &self.bins {
-                for q in 0..6 {
-                    all[q] += e[q];
-                }
-            }
-            let mut a = [0.0; 6];
-            let mut best: Option<Split> = None;
-            for (b, e) in self.bins.iter().enumerate() {
-                for q in 0..6 {
-                    a[q] += e[q];
-                }
-                let bside: [f64; 6] = std::array::from_fn(|q| all[q] - a[q]);
-                if a[0] < min_n || bside[0] < min_n {
-                    continue;
-                }
-                let j = score(&a) + score(&bside);
-                let lam = largest(&a) + largest(&bside);
-                let jj = 1.0 / (j + lam * lam + 1e-9);
-                if best.is_none_or(|bb| jj > bb.0) {
-                    let rho = (b + 1) as f64 - diag as f64;
-                    best = Some((jj, theta, rho, a, bside));
-                }
-            }
-            per_angle.extend(best);
-        }
-        per_angle.sort_by(|x, y| y.0.total_cmp(&x.0));
-        let mut chosen: Vec<Split> = Vec::new();
-        for c in per_angle {
-            let far = |o: &Split| {
-                let dt = (c.1 - o.1).abs();
-                dt.min(std::f64::consts::PI - dt) > 10f64.to_radians()
-            };
-            if chosen.iter().all(far) {
-                chosen.push(c);
-                if chosen.len() == count {
-                    break;
-                }
+        let (c, s) = (theta.cos(), theta.sin());
+        self.bins.clear();
+        self.bins.resize(nb, [0.0; 6]);
+        self.column_offsets.clear();
+        self.column_offsets.extend((0..sw).map(|i| i as f64 * c));
+        let rows = self.small.chunks_exact(sw).zip(self.grad.chunks_exact(sw));
+        for (j, (xs, gs)) in rows.enumerate() {
+            let sj = j as f64 * s;
+            for ((&x, &g), ci) in xs.iter().zip(gs).zip(&self.column_offsets) {
+                // the distance plus `diag` is not negative: truncation is the floor
+                let b = (ci + sj + diag as f64) as u32 as usize;
+                let (x, g) = (x as f64, g as f64);
+                let e = &mut self.bins[b];
+                e[0] += 1.0;
+                e[1] += x;
+                e[2] += g;
+                e[3] += x * x;
+                e[4] += g * g;
+                e[5] += x * g;
             }
         }
-        chosen.iter().map(|c| self.split(frame, c)).collect()
+        let mut all = [0.0; 6];
+        for e in &self.bins {
+            for q in 0..6 {
+                all[q] += e[q];
+            }
+        }
+        let mut a = [0.0; 6];
+        let mut best: Option<Split> = None;
+        for (b, e) in self.bins.iter().enumerate() {
+            for q in 0..6 {
+                a[q] += e[q];
+            }
+            let bside: [f64; 6] = std::array::from_fn(|q| all[q] - a[q]);
+            if a[0] < min_n || bside[0] < min_n {
+                continue;
+            }
+            let j = score(&a) + score(&bside);
+            let lam = largest(&a) + largest(&bside);
+            let jj = 1.0 / (j + lam * lam + 1e-9);
+            if best.is_none_or(|bb| jj > bb.0) {
+                let rho = (b + 1) as f64 - diag as f64;
+                best = Some((jj, theta, rho, a, bside));
+            }
+        }
+        best
     }
 
     /// A scored split as a full-resolution line with its sky side.

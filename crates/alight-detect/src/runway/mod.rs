@@ -38,6 +38,23 @@ use nalgebra::{Point2, Rotation3, Unit, Vector2, Vector3};
 use search::{HorizonFrame, SearchParams, Strip, StripSearch};
 use strip::{PavedStrip, StripDetector, StripParams};
 
+/// The measured side edges' lines (total least squares on at least three points each) and
+/// their intersection: the data's own vanishing point.
+fn measured_vanishing_point(measured: &[Measured]) -> Option<VanishingPoint> {
+    let mut edge_lines = Vec::new();
+    for (b, pts, _) in measured {
+        if matches!(b, Boundary::Left | Boundary::Right) && pts.len() >= 3 {
+            if let Ok(f) = fit_line_tls(pts) {
+                let sigma = (f.rms_px / (f.count as f64).sqrt()).max(1e-3);
+                edge_lines.push((f.line, sigma));
+            }
+        }
+    }
+    (edge_lines.len() == 2)
+        .then(|| intersect_lines(&edge_lines, 1e8).ok().flatten())
+        .flatten()
+}
+
 /// A boundary's measured points (ideal pixels) and how many stations were tried along it.
 type Measured = (Boundary, Vec<Point2<f64>>, usize);
 
@@ -788,6 +805,40 @@ impl RunwayDetector {
         (measured, sg)
     }
 
+    /// The confidence of a fit on `measured` points: the share of stations that found an edge,
+    /// the fit's residual, the runway's darkness against its surroundings and the fit's inlier
+    /// share, each in [0, 1], so the confidence is too (detect_below's early end needs it).
+    fn confidence(&self, frame: &GrayImage, fit: &PoseFit, measured: &[Measured]) -> f64 {
+        let found: usize = measured.iter().map(|(_, p, _)| p.len()).sum();
+        let tried: usize = measured.iter().map(|(_, _, n)| *n).sum();
+        let coverage = found as f64 / tried.max(1) as f64;
+        let rms_term = (1.0 - (fit.rms_px - 0.4).max(0.0) / 1.2).clamp(0.0, 1.0);
+        let dark = self.darkness(frame, &fit.pose);
+        let dark_term = ((dark - 3.0) / 10.0).clamp(0.0, 1.0) as f64;
+        let inlier_term = fit.inliers as f64 / fit.points.max(1) as f64;
+        (coverage.min(1.0) * rms_term * dark_term * inlier_term).sqrt()
+    }
+
+    /// Document 000's angles from the vanishing point `vp` and the threshold's middle `thr`
+    /// (pixels), with roll and pitch from the horizon `hz`.
+    fn document_state(
+        &self,
+        hz: &Horizon,
+        vp: &Point2<f64>,
+        thr: &Point2<f64>,
+    ) -> Option<ApproachState> {
+        let cam = self.camera;
+        let att = alight_geometry::attitude::attitude_from_horizon(
+            &cam,
+            &self.p.mount,
+            &hz.line,
+            &hz.covariance,
+            &hz.sky_point,
+            None,
+        )?;
+        Some(vanishing_state(&cam, vp, thr, att.roll, att.pitch))
+    }
+
     fn assemble(
         &self,
         frame: &GrayImage,
@@ -827,50 +878,19 @@ impl RunwayDetector {
         }
         // edges that wander and differ along their length: a patch of trees or a track, not a
         // runway. The steps along a runway under some 18 px wide are too few and too noisy to
-        // tell alike from not, so there only the wandering counts. The limits: of 584 runways
-        // found on four rendered sets (`alight render runway`, seeds 77-80), those 18 px wide or
-        // more with edges this unalike had a reprojection RMS of 0.53 px at most, and all of
-        // them 0.71 px at most.
+        // tell alike from not, so there only the wandering counts. The limits keep the runways
+        // of the rendered approaches (their found rate is held by `tests/rendered_runway.rs`).
         let wide = (corners_px[1].1 - corners_px[0].1).norm() >= 18.0;
         if fit.rms_px > 0.8 || (wide && fit.rms_px > 0.55 && consistency < 0.4) {
             return None;
         }
-        // measured edge lines and their intersection (the data's own vanishing point)
-        let mut edge_lines = Vec::new();
-        for (b, pts, _) in measured {
-            if matches!(b, Boundary::Left | Boundary::Right) && pts.len() >= 3 {
-                if let Ok(f) = fit_line_tls(pts) {
-                    let sigma = (f.rms_px / (f.count as f64).sqrt()).max(1e-3);
-                    edge_lines.push((f.line, sigma));
-                }
-            }
-        }
-        let vanishing_point = (edge_lines.len() == 2)
-            .then(|| intersect_lines(&edge_lines, 1e8).ok().flatten())
-            .flatten();
-        // confidence: the share of stations that found an edge, the fit's residual, the darkness
-        let found: usize = measured.iter().map(|(_, p, _)| p.len()).sum();
-        let tried: usize = measured.iter().map(|(_, _, n)| *n).sum();
-        let coverage = found as f64 / tried.max(1) as f64;
-        let rms_term = (1.0 - (fit.rms_px - 0.4).max(0.0) / 1.2).clamp(0.0, 1.0);
-        let dark = self.darkness(frame, &pose);
-        let dark_term = ((dark - 3.0) / 10.0).clamp(0.0, 1.0) as f64;
-        let inlier_term = fit.inliers as f64 / fit.points.max(1) as f64;
-        // each term is in [0, 1], so the confidence is too (detect_below's early end needs it)
-        let confidence = (coverage.min(1.0) * rms_term * dark_term * inlier_term).sqrt();
+        let vanishing_point = measured_vanishing_point(measured);
+        let confidence = self.confidence(frame, &fit, measured);
         let edge_points = measured.iter().map(|(b, p, _)| (*b, p.clone())).collect();
         let document_state = match (&horizon, &vanishing_point) {
             (Some(hz), Some(vp)) => {
-                let att = alight_geometry::attitude::attitude_from_horizon(
-                    &cam,
-                    &self.p.mount,
-                    &hz.line,
-                    &hz.covariance,
-                    &hz.sky_point,
-                    None,
-                );
                 let thr = midpoint(&corners_px[0].1, &corners_px[1].1);
-                att.map(|a| vanishing_state(&cam, &vp.point_px, &thr, a.roll, a.pitch))
+                self.document_state(hz, &vp.point_px, &thr)
             }
             _ => None,
         };
