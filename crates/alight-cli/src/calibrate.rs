@@ -39,17 +39,16 @@ const KAPPA: f64 = 0.6;
 /// Bootstrap draws for the uncertainty.
 const RESAMPLES: usize = 50;
 
-pub fn run(a: &CalibrateArgs) -> Result<()> {
-    if !(a.hfov_deg.is_finite() && a.hfov_deg > 1.0 && a.hfov_deg < 179.0) {
-        bail!(
-            "--hfov-deg {}: must be between 1 and 179 degrees",
-            a.hfov_deg
-        );
-    }
+/// One horizon's sky-edge points, pixels.
+type EdgePoints = Vec<Point2<f64>>;
+
+/// The sky's edge points of each frame whose horizon is clear (confidence 0.5 or more) and
+/// measured over half the frame's width at least, and the frames' size (all one size).
+fn horizon_points(frames: &[PathBuf]) -> Result<(Vec<EdgePoints>, (u32, u32))> {
     let mut size = None;
     let mut det = None;
     let mut sets: Vec<Vec<Point2<f64>>> = Vec::new();
-    for path in &a.frames {
+    for path in frames {
         let img = alight_image::io::read_gray(path)?;
         let dims = img.dimensions();
         if *size.get_or_insert(dims) != dims {
@@ -83,7 +82,17 @@ pub fn run(a: &CalibrateArgs) -> Result<()> {
             sets.push(pts);
         }
     }
-    let (w, h) = size.context("no frames")?;
+    Ok((sets, size.context("no frames")?))
+}
+
+pub fn run(a: &CalibrateArgs) -> Result<()> {
+    if !(a.hfov_deg.is_finite() && a.hfov_deg > 1.0 && a.hfov_deg < 179.0) {
+        bail!(
+            "--hfov-deg {}: must be between 1 and 179 degrees",
+            a.hfov_deg
+        );
+    }
+    let (sets, (w, h)) = horizon_points(&a.frames)?;
     let fit = division_from_lines(&sets, w, h, KAPPA, RESAMPLES, 1)
         .with_context(|| format!("{} frames with a horizon to measure", sets.len()))?;
     let mut cam = Camera::from_hfov(w, h, a.hfov_deg)?;

@@ -17,26 +17,25 @@ pub struct Series<'a> {
     pub dashed: bool,
 }
 
-/// A line chart, 640 x 260, with its axes' ranges from the data.
-pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
-    let (w, h, m) = (640.0, 260.0, 48.0);
-    let all = series
-        .iter()
-        .flat_map(|s| s.points.iter())
-        .filter(|p| p.0.is_finite() && p.1.is_finite());
+/// The range of `series`' finite points, `(x0, x1, y0, y1)`: a unit range where there is no
+/// data or all of it on one value, and the y range padded by 5% either way.
+fn extent(series: &[Series]) -> (f64, f64, f64, f64) {
     let (mut x0, mut x1, mut y0, mut y1) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
         f64::INFINITY,
         f64::NEG_INFINITY,
     );
+    let all = series
+        .iter()
+        .flat_map(|s| s.points.iter())
+        .filter(|p| p.0.is_finite() && p.1.is_finite());
     for &(x, y) in all {
         x0 = x0.min(x);
         x1 = x1.max(x);
         y0 = y0.min(y);
         y1 = y1.max(y);
     }
-    // no data, or all on one value: a unit range
     if !x0.is_finite() {
         (x0, x1) = (0.0, 1.0);
     }
@@ -50,7 +49,13 @@ pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> St
         y1 = y0 + 1.0;
     }
     let pad = 0.05 * (y1 - y0);
-    let (y0, y1) = (y0 - pad, y1 + pad);
+    (x0, x1, y0 - pad, y1 + pad)
+}
+
+/// A line chart, 640 x 260, with its axes' ranges from the data.
+pub fn chart(title: &str, x_label: &str, y_label: &str, series: &[Series]) -> String {
+    let (w, h, m) = (640.0, 260.0, 48.0);
+    let (x0, x1, y0, y1) = extent(series);
     let sx = |x: f64| m + (x - x0) / (x1 - x0) * (w - 1.5 * m);
     let sy = |y: f64| h - m + (y0 - y) / (y1 - y0) * (h - 1.5 * m);
     let mut s = String::new();

@@ -271,17 +271,7 @@ impl Autopilot {
     /// decisions.
     pub fn targets(&mut self, e: &Estimate, c: &Command, dt: f64) -> AttitudeTarget {
         let g = self.gains;
-        // far out there is time to find the runway again: the coast allowed grows with height
-        let coast = g.max_coast_s * (e.height_m / g.decision_height_m).max(1.0);
-        if !self.flaring && e.height_m > g.decision_height_m && e.fix_age_s > coast {
-            self.going_around = true;
-        }
-        if !self.flaring
-            && e.height_m <= g.decision_height_m
-            && e.lateral_m.abs() > g.max_lateral_at_decision_m
-        {
-            self.going_around = true;
-        }
+        self.check_go_around(e);
         if self.going_around {
             // climb out on the runway heading, wings level, full power
             return AttitudeTarget {
@@ -294,6 +284,48 @@ impl Autopilot {
         if self.guidance == Guidance::Scheduled && e.height_m < self.gains.flare_height_m {
             self.flaring = true;
         }
+        let bank = self.bank(e, dt);
+        let decrab_rudder =
+            if self.flaring && g.decrab_height_m > 0.0 && e.height_m < g.decrab_height_m {
+                // positive rudder yaws left with this airframe: a nose-right heading needs it
+                self.decrab.update(e.heading, 0.0, dt)
+            } else {
+                0.0
+            };
+        let pitch_offset = self.pitch_offset(e, c, dt);
+        // the airspeed is held through the flare: with the throttle closed this airframe's
+        // speed (and lift) decays faster than the flare can round out
+        let throttle = (self.trim.throttle
+            + self.airspeed.update(c.airspeed - e.airspeed, 0.0, dt))
+        .clamp(0.0, 1.0);
+        AttitudeTarget {
+            bank,
+            pitch: self.trim_pitch + pitch_offset,
+            throttle,
+            decrab_rudder,
+        }
+    }
+
+    /// Goes around when the runway has been lost longer than the coast allowed, or at the
+    /// decision height too far off the centreline.
+    fn check_go_around(&mut self, e: &Estimate) {
+        let g = self.gains;
+        // far out there is time to find the runway again: the coast allowed grows with height
+        let coast = g.max_coast_s * (e.height_m / g.decision_height_m).max(1.0);
+        if !self.flaring && e.height_m > g.decision_height_m && e.fix_age_s > coast {
+            self.going_around = true;
+        }
+        if !self.flaring
+            && e.height_m <= g.decision_height_m
+            && e.lateral_m.abs() > g.max_lateral_at_decision_m
+        {
+            self.going_around = true;
+        }
+    }
+
+    /// The lateral loops, course to heading to bank: the bank to fly, radians.
+    fn bank(&mut self, e: &Estimate, dt: f64) -> f64 {
+        let g = self.gains;
         // lateral: course -> heading -> bank
         let y = e.lateral_m;
         let heading_cmd = match self.guidance {
@@ -321,15 +353,13 @@ impl Autopilot {
             let lim = self.gains.low_bank_limit;
             bank = bank.clamp(-lim, lim);
         }
-        let decrab_rudder =
-            if self.flaring && g.decrab_height_m > 0.0 && e.height_m < g.decrab_height_m {
-                // positive rudder yaws left with this airframe: a nose-right heading needs it
-                self.decrab.update(e.heading, 0.0, dt)
-            } else {
-                0.0
-            };
-        // longitudinal: elevation -> pitch, airspeed -> throttle
-        let pitch_offset = match self.guidance {
+        bank
+    }
+
+    /// The longitudinal loop, elevation (or height, or in the flare sink) to pitch: the pitch
+    /// offset from trim, radians.
+    fn pitch_offset(&mut self, e: &Estimate, c: &Command, dt: f64) -> f64 {
+        match self.guidance {
             Guidance::Document => self.elevation.update(c.elevation - e.elevation, 0.0, dt),
             Guidance::Scheduled if self.flaring => {
                 // |h|: an estimate at or below the ground while still flying is biased low by
@@ -353,17 +383,6 @@ impl Autopilot {
                 self.height
                     .update(want - e.height_m, e.climb_mps - path_climb, dt)
             }
-        };
-        // the airspeed is held through the flare: with the throttle closed this airframe's
-        // speed (and lift) decays faster than the flare can round out
-        let throttle = (self.trim.throttle
-            + self.airspeed.update(c.airspeed - e.airspeed, 0.0, dt))
-        .clamp(0.0, 1.0);
-        AttitudeTarget {
-            bank,
-            pitch: self.trim_pitch + pitch_offset,
-            throttle,
-            decrab_rudder,
         }
     }
 

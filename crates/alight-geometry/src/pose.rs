@@ -154,15 +154,7 @@ where
     let mut w = base_w.to_vec();
     let cost = |r: &[f64], w: &[f64]| r.iter().zip(w).map(|(a, b)| a * a * b).sum::<f64>();
     for _ in 0..params.iterations {
-        for (wi, (ri, bi)) in w.iter_mut().zip(r.iter().zip(base_w)) {
-            let a = ri.abs() * bi.sqrt();
-            *wi = bi
-                * if a <= params.huber_px {
-                    1.0
-                } else {
-                    params.huber_px / a
-                };
-        }
+        huber_weights(&mut w, &r, base_w, params.huber_px);
         if !jacobian(&pose, &steps, &mut residuals, &mut jac, (&mut rp, &mut rm)) {
             return Err(bad);
         }
@@ -202,15 +194,7 @@ where
         return Err(bad);
     }
     let (h, _) = normal_equations(&jac, &r, &w);
-    let inl: Vec<f64> = r
-        .iter()
-        .zip(base_w)
-        .filter(|(ri, bi)| ri.abs() * bi.sqrt() <= 3.0 * params.huber_px)
-        .map(|(ri, bi)| ri * ri * bi)
-        .collect();
-    let inliers = inl.len();
-    let rms = (inl.iter().sum::<f64>() / inliers.max(1) as f64).sqrt();
-    let sigma2 = inl.iter().sum::<f64>() / (inliers.saturating_sub(6).max(1)) as f64;
+    let (inliers, rms, sigma2) = inlier_statistics(&r, base_w, 3.0 * params.huber_px);
     let covariance = h.try_inverse().ok_or(GeometryError::Degenerate {
         reason: "pose normal equations are singular",
     })? * sigma2;
@@ -221,6 +205,30 @@ where
         inliers,
         points: n,
     })
+}
+
+/// Huber's weights of residuals `r` (pixels) with prior weights `base_w`, into `w`: the prior
+/// weight within `huber_px`, falling as its inverse beyond.
+fn huber_weights(w: &mut [f64], r: &[f64], base_w: &[f64], huber_px: f64) {
+    for (wi, (ri, bi)) in w.iter_mut().zip(r.iter().zip(base_w)) {
+        let a = ri.abs() * bi.sqrt();
+        *wi = bi * if a <= huber_px { 1.0 } else { huber_px / a };
+    }
+}
+
+/// The residuals within `limit_px` (weighted by `base_w`): how many, their RMS (pixels), and
+/// the residual variance with the pose's six degrees of freedom taken off.
+fn inlier_statistics(r: &[f64], base_w: &[f64], limit_px: f64) -> (usize, f64, f64) {
+    let inl: Vec<f64> = r
+        .iter()
+        .zip(base_w)
+        .filter(|(ri, bi)| ri.abs() * bi.sqrt() <= limit_px)
+        .map(|(ri, bi)| ri * ri * bi)
+        .collect();
+    let inliers = inl.len();
+    let rms = (inl.iter().sum::<f64>() / inliers.max(1) as f64).sqrt();
+    let sigma2 = inl.iter().sum::<f64>() / (inliers.saturating_sub(6).max(1)) as f64;
+    (inliers, rms, sigma2)
 }
 
 /// Central-difference Jacobian of the residuals over the left perturbation; false when a

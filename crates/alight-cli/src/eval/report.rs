@@ -49,6 +49,45 @@ pub struct Report<'a> {
     pub bar_px: f64,
 }
 
+/// The `k`-th worst frame `row` drawn (truth green, detection red) into `out` as
+/// `worst-NN.png`: the file's name and its caption.
+fn worst_frame(out: &Path, r: &Report, k: usize, row: &Row) -> Result<(String, String)> {
+    let img = alight_image::io::read_gray(&row.path)
+        .with_context(|| format!("{}: cannot read", row.path.display()))?;
+    let mut rgb = overlay::to_rgb(&img);
+    let (w, h) = (img.width(), img.height());
+    match &row.truth {
+        Drawn::Line(l) => {
+            if let Some((a, b)) = l.clip(w, h) {
+                overlay::segment(&mut rgb, [a.x, a.y], [b.x, b.y], overlay::GREEN);
+            }
+        }
+        Drawn::Points(pts) => {
+            for &(x, y) in pts {
+                overlay::dot(&mut rgb, [x, y], overlay::GREEN);
+            }
+        }
+        Drawn::Nothing => {}
+    }
+    if let Some((a, b)) = row.found.as_ref().and_then(|l| l.clip(w, h)) {
+        overlay::segment(&mut rgb, [a.x, a.y], [b.x, b.y], overlay::RED);
+    }
+    let file = format!("worst-{:02}.png", k + 1);
+    rgb.save(out.join(&file))
+        .with_context(|| format!("{}: cannot write", out.join(&file).display()))?;
+    let what = match (row.present, row.error, &row.found) {
+        (true, Some(e), _) => format!("{} {e:.2} px", r.metric),
+        (true, None, _) => "abstained on a horizon".to_string(),
+        (false, Some(e), _) => format!("a horizon too faint to count, found within {e:.2} px"),
+        (false, None, Some(_)) => "a line where no horizon counts".to_string(),
+        (false, None, None) => "no horizon, none found".to_string(),
+    };
+    Ok((
+        file,
+        format!("{}: {what} (truth green, detection red)", row.name),
+    ))
+}
+
 /// Writes `out/report.html` and the worst frames' pictures.
 ///
 /// # Errors
@@ -106,43 +145,11 @@ pub fn write(out: &Path, r: &Report, summary: &serde_json::Value, rows: &[Row]) 
             },
         ],
     );
-    let mut frames = Vec::new();
-    for (k, row) in worst(rows).into_iter().enumerate() {
-        let img = alight_image::io::read_gray(&row.path)
-            .with_context(|| format!("{}: cannot read", row.path.display()))?;
-        let mut rgb = overlay::to_rgb(&img);
-        let (w, h) = (img.width(), img.height());
-        match &row.truth {
-            Drawn::Line(l) => {
-                if let Some((a, b)) = l.clip(w, h) {
-                    overlay::segment(&mut rgb, [a.x, a.y], [b.x, b.y], overlay::GREEN);
-                }
-            }
-            Drawn::Points(pts) => {
-                for &(x, y) in pts {
-                    overlay::dot(&mut rgb, [x, y], overlay::GREEN);
-                }
-            }
-            Drawn::Nothing => {}
-        }
-        if let Some((a, b)) = row.found.as_ref().and_then(|l| l.clip(w, h)) {
-            overlay::segment(&mut rgb, [a.x, a.y], [b.x, b.y], overlay::RED);
-        }
-        let file = format!("worst-{:02}.png", k + 1);
-        rgb.save(out.join(&file))
-            .with_context(|| format!("{}: cannot write", out.join(&file).display()))?;
-        let what = match (row.present, row.error, &row.found) {
-            (true, Some(e), _) => format!("{} {e:.2} px", r.metric),
-            (true, None, _) => "abstained on a horizon".to_string(),
-            (false, Some(e), _) => format!("a horizon too faint to count, found within {e:.2} px"),
-            (false, None, Some(_)) => "a line where no horizon counts".to_string(),
-            (false, None, None) => "no horizon, none found".to_string(),
-        };
-        frames.push((
-            file,
-            format!("{}: {what} (truth green, detection red)", row.name),
-        ));
-    }
+    let frames = worst(rows)
+        .into_iter()
+        .enumerate()
+        .map(|(k, row)| worst_frame(out, r, k, row))
+        .collect::<Result<Vec<_>>>()?;
     let html = page(r.title, summary, &[&per_frame, &cumulative], &frames);
     let path = out.join("report.html");
     std::fs::write(&path, html).with_context(|| format!("{}: cannot write", path.display()))

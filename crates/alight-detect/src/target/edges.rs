@@ -12,7 +12,7 @@ use alight_geometry::pose::Pose;
 use alight_geometry::target::{Marker, SidePoints};
 use alight_geometry::Camera;
 use alight_image::GrayImage;
-use nalgebra::Vector2;
+use nalgebra::{Point2, Vector2};
 
 /// A gray level at which the sensor is taken to be saturated.
 const SATURATED: f32 = 250.0;
@@ -72,32 +72,66 @@ pub fn measure_sides(
     search: &EdgeSearch,
 ) -> (Vec<SidePoints>, Vec<SideStats>, Option<f64>) {
     let n = marker.outline.len();
+    let view = SideView {
+        frame,
+        camera,
+        marker,
+        pose,
+        search,
+    };
     let mut sides = Vec::with_capacity(n);
     let mut support = Vec::with_capacity(n);
     let mut prof = Vec::new();
     let mut blurs = Vec::new();
-    let r = search.reach_px;
-    let straight = camera.dist.is_zero();
     for s in 0..n {
+        let (points, st) = view.side(s, &mut prof, &mut blurs);
+        support.push(st);
+        sides.push(SidePoints { side: s, points });
+    }
+    let blur = (blurs.len() >= 8).then(|| {
+        blurs.sort_by(f64::total_cmp);
+        blurs[blurs.len() / 2]
+    });
+    (sides, support, blur)
+}
+
+/// What the sides of a marker are measured on: the frame, its camera, the marker at `pose`,
+/// the profiles' search.
+struct SideView<'a> {
+    frame: &'a GrayImage,
+    camera: &'a Camera,
+    marker: &'a Marker,
+    pose: &'a Pose,
+    search: &'a EdgeSearch,
+}
+
+impl SideView<'_> {
+    /// Side `s`'s edge points (ideal pixels) and its statistics; `prof` is scratch, each
+    /// profile's blur is added to `blurs`.
+    fn side(
+        &self,
+        s: usize,
+        prof: &mut Vec<f32>,
+        blurs: &mut Vec<f64>,
+    ) -> (Vec<Point2<f64>>, SideStats) {
+        let SideView {
+            frame,
+            camera,
+            marker,
+            pose,
+            search,
+        } = *self;
+        let r = search.reach_px;
+        let straight = camera.dist.is_zero();
         let (a, d) = marker.side(s);
         let pix = |f: f64| camera.project(&pose.to_cam(&(a + d * f)));
         let (Some(p0), Some(p1)) = (pix(0.0), pix(1.0)) else {
-            sides.push(SidePoints {
-                side: s,
-                points: vec![],
-            });
-            support.push(SideStats::default());
-            continue;
+            return (vec![], SideStats::default());
         };
         let len = (p1 - p0).norm();
         if !(len.is_finite() && len <= 2.0 * (frame.width() + frame.height()) as f64) {
             // a side longer than the frame's perimeter twice over is no side of this view
-            sides.push(SidePoints {
-                side: s,
-                points: vec![],
-            });
-            support.push(SideStats::default());
-            continue;
+            return (vec![], SideStats::default());
         }
         // keep a profile's reach (and a pixel) away from the corners, where sides meet
         let clear = (r as f64 + search.corner_clear_px) / len.max(1e-9);
@@ -126,7 +160,7 @@ pub fn measure_sides(
             };
             // outward normal of a clockwise outline on a y-down screen
             let out = Vector2::new(t.y, -t.x);
-            if !sample(frame, &c, &out, r, &mut prof) {
+            if !sample(frame, &c, &out, r, prof) {
                 continue;
             }
             // a saturated profile hides whatever edge there is (glare)
@@ -136,8 +170,8 @@ pub fn measure_sides(
                 continue;
             }
             st.observable += 1;
-            if let Some(off) = half_crossing(&prof, search.min_contrast) {
-                if let Some(b) = blur_of(&prof, off) {
+            if let Some(off) = half_crossing(prof, search.min_contrast) {
+                if let Some(b) = blur_of(prof, off) {
                     blurs.push(b);
                 }
                 let q = c + out * (off - r as f64);
@@ -147,14 +181,8 @@ pub fn measure_sides(
                 }
             }
         }
-        support.push(st);
-        sides.push(SidePoints { side: s, points });
+        (points, st)
     }
-    let blur = (blurs.len() >= 8).then(|| {
-        blurs.sort_by(f64::total_cmp);
-        blurs[blurs.len() / 2]
-    });
-    (sides, support, blur)
 }
 
 /// Gaussian blur of a step from its profile: the steepest slope of an erf step of contrast `c`
