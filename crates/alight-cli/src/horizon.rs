@@ -41,8 +41,8 @@ pub struct HorizonArgs {
     output: frames::Output,
 }
 
-pub fn run(a: &HorizonArgs) -> Result<()> {
-    let camera_file = camera_file::read_opt(&a.camera)?;
+/// Refuses options out of their ranges, or that do not go together, naming them.
+fn check(a: &HorizonArgs) -> Result<()> {
     if a.method == MethodArg::Prior
         && (a.prior_pitch_deg.is_none() || a.prior_roll_deg.is_none() || a.height_m.is_none())
     {
@@ -74,6 +74,12 @@ pub fn run(a: &HorizonArgs) -> Result<()> {
             bail!("--prior-error-deg {e}: must be an error bound in degrees, above 0 and below 45");
         }
     }
+    Ok(())
+}
+
+pub fn run(a: &HorizonArgs) -> Result<()> {
+    let camera_file = camera_file::read_opt(&a.camera)?;
+    check(a)?;
     overlay::create_dir(&a.output.overlay)?;
     let mut det = Detectors::new(a.method);
     let mut said = false;

@@ -325,94 +325,109 @@ impl RunwayNav {
 
     /// A runway pose fix, fused against the estimate at its capture time.
     pub fn take_runway(&mut self, fix: &RunwayFix) {
+        let taken = match (self.nav.is_some(), self.at(fix.capture_us)) {
+            (true, Some(then)) => self.correct_with(fix, &then),
+            _ => self.start_from(fix),
+        };
+        if taken {
+            self.last_runway_us = Some(fix.capture_us);
+        }
+    }
+
+    /// Corrects the estimate with `fix`, against the estimate `then` at its capture time: gated
+    /// by the fix's attitude and five sigmas of its position (a run of consistent refused fresh
+    /// fixes restarts the estimate on them). Whether the fix was taken.
+    fn correct_with(&mut self, fix: &RunwayFix, then: &Nav) -> bool {
         let captured = seconds(fix.capture_us);
-        let then = self.at(fix.capture_us);
         let (position, attitude) = (fix.position_m, fix.attitude);
         let q_fix = UnitQuaternion::from_euler_angles(attitude.roll, attitude.pitch, attitude.yaw);
         let last_runway = self.last_runway_us.map_or(f64::NEG_INFINITY, seconds);
         let mut taken_fix = true;
-        match (self.nav.as_mut(), then) {
-            (Some(n), Some(then)) => {
-                let miss = position - then.position;
-                let turned = q_fix.angle_to(&then.attitude);
-                // the distance's sigma floored at a share of the estimated distance (the
-                // estimate's, not the fix's own, which a misplaced threshold would widen to let
-                // itself through)
-                let mut sigma = fix.sigma_m;
-                sigma.x = sigma.x.max(self.p.range_sigma * then.position.x.abs());
-                let r = sigma.component_mul(&sigma);
-                let refused = turned > self.p.pose_attitude_gate
-                    || (0..3).any(|k| miss[k].abs() > 5.0 * (n.variance[k] + r[k]).sqrt());
-                let mut taken = Vector3::zeros();
-                if !refused {
-                    for k in 0..3 {
-                        let gain = n.variance[k] / (n.variance[k] + r[k]);
-                        taken[k] = gain * miss[k];
-                        n.variance[k] *= 1.0 - gain;
-                    }
-                    n.position += taken;
-                    n.attitude = n.attitude.nlerp(
-                        &(q_fix * then.attitude.inverse() * n.attitude),
-                        self.p.attitude_gain,
-                    );
+        let Some(n) = self.nav.as_mut() else {
+            return false;
+        };
+        let miss = position - then.position;
+        let turned = q_fix.angle_to(&then.attitude);
+        // the distance's sigma floored at a share of the estimated distance (the
+        // estimate's, not the fix's own, which a misplaced threshold would widen to let
+        // itself through)
+        let mut sigma = fix.sigma_m;
+        sigma.x = sigma.x.max(self.p.range_sigma * then.position.x.abs());
+        let r = sigma.component_mul(&sigma);
+        let refused = turned > self.p.pose_attitude_gate
+            || (0..3).any(|k| miss[k].abs() > 5.0 * (n.variance[k] + r[k]).sqrt());
+        let mut taken = Vector3::zeros();
+        if !refused {
+            for k in 0..3 {
+                let gain = n.variance[k] / (n.variance[k] + r[k]);
+                taken[k] = gain * miss[k];
+                n.variance[k] *= 1.0 - gain;
+            }
+            n.position += taken;
+            n.attitude = n.attitude.nlerp(
+                &(q_fix * then.attitude.inverse() * n.attitude),
+                self.p.attitude_gain,
+            );
+        }
+        // dead reckoning on the airspeed: what keeps being corrected is wind (the
+        // satellite-aided velocity has the wind in it already)
+        if self.velocity.is_none() {
+            let since = (captured - last_runway).clamp(0.1, 5.0);
+            n.wind_ned += taken * (self.p.wind_gain / since);
+        }
+        if !refused {
+            self.refusals = 0;
+            self.recheck.clear();
+        } else {
+            taken_fix = false;
+            self.refusals += 1;
+            if fix.fresh && turned <= self.p.restart_attitude_gate {
+                self.recheck.push((captured, position, sigma));
+                if self.recheck.len() > 3 {
+                    self.recheck.remove(0);
                 }
-                // dead reckoning on the airspeed: what keeps being corrected is wind (the
-                // satellite-aided velocity has the wind in it already)
-                if self.velocity.is_none() {
-                    let since = (captured - last_runway).clamp(0.1, 5.0);
-                    n.wind_ned += taken * (self.p.wind_gain / since);
-                }
-                if !refused {
+                if consistent(&self.recheck) {
+                    n.position += position - then.position;
+                    n.attitude = q_fix * then.attitude.inverse() * n.attitude;
+                    n.variance = sigma.component_mul(&sigma);
                     self.refusals = 0;
                     self.recheck.clear();
-                } else {
-                    taken_fix = false;
-                    self.refusals += 1;
-                    if fix.fresh && turned <= self.p.restart_attitude_gate {
-                        self.recheck.push((captured, position, sigma));
-                        if self.recheck.len() > 3 {
-                            self.recheck.remove(0);
-                        }
-                        if consistent(&self.recheck) {
-                            n.position += position - then.position;
-                            n.attitude = q_fix * then.attitude.inverse() * n.attitude;
-                            n.variance = sigma.component_mul(&sigma);
-                            self.refusals = 0;
-                            self.recheck.clear();
-                            self.restarts += 1;
-                            taken_fix = true;
-                        }
-                    }
+                    self.restarts += 1;
+                    taken_fix = true;
                 }
             }
-            _ => {
-                let sigma = fix.sigma_m;
-                let gate = self.p.horizon_gate;
-                let level = self.level_before.is_none_or(|(t0, roll, pitch)| {
-                    captured - t0 > 1.0
-                        || ((attitude.roll - roll).abs() < gate
-                            && (attitude.pitch - pitch).abs() < gate)
-                });
-                let confirmed = level
-                    && self
-                        .candidate
-                        .is_some_and(|c| agree(&c, &(captured, position, sigma)));
-                self.candidate = Some((captured, position, sigma));
-                if !confirmed {
-                    return;
-                }
-                self.nav = Some(Nav {
-                    position,
-                    velocity_ned: Vector3::zeros(),
-                    attitude: q_fix,
-                    wind_ned: Vector3::zeros(),
-                    variance: sigma.component_mul(&sigma),
-                });
-            }
         }
-        if taken_fix {
-            self.last_runway_us = Some(fix.capture_us);
+        taken_fix
+    }
+
+    /// Starts the estimate on `fix` when the one before agrees with it and the aircraft was
+    /// level enough to trust both. Whether it started.
+    fn start_from(&mut self, fix: &RunwayFix) -> bool {
+        let captured = seconds(fix.capture_us);
+        let (position, attitude) = (fix.position_m, fix.attitude);
+        let q_fix = UnitQuaternion::from_euler_angles(attitude.roll, attitude.pitch, attitude.yaw);
+        let sigma = fix.sigma_m;
+        let gate = self.p.horizon_gate;
+        let level = self.level_before.is_none_or(|(t0, roll, pitch)| {
+            captured - t0 > 1.0
+                || ((attitude.roll - roll).abs() < gate && (attitude.pitch - pitch).abs() < gate)
+        });
+        let confirmed = level
+            && self
+                .candidate
+                .is_some_and(|c| agree(&c, &(captured, position, sigma)));
+        self.candidate = Some((captured, position, sigma));
+        if !confirmed {
+            return false;
         }
+        self.nav = Some(Nav {
+            position,
+            velocity_ned: Vector3::zeros(),
+            attitude: q_fix,
+            wind_ned: Vector3::zeros(),
+            variance: sigma.component_mul(&sigma),
+        });
+        true
     }
 
     /// A horizon's roll and pitch, fused against the estimate at its capture time.

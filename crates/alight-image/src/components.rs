@@ -71,6 +71,14 @@ impl Components {
 
     /// Labels `src`; returns the components' stats, in label order.
     pub fn label(&mut self, src: &GrayImage, conn: Connectivity) -> &[ComponentStats] {
+        self.join_runs(src, conn);
+        self.resolve();
+        &self.stats
+    }
+
+    /// The runs of set pixels, row by row, each joined (union-find) with the runs of the row
+    /// above that touch it under `conn`.
+    fn join_runs(&mut self, src: &GrayImage, conn: Connectivity) {
         let (w, h) = (src.width(), src.height());
         self.runs.clear();
         self.parent.clear();
@@ -116,7 +124,11 @@ impl Components {
             }
             prev_start = cur_start;
         }
-        // Resolve labels in order of roots (root = first run of the component in raster order).
+    }
+
+    /// Each run's label, and each component's statistics.
+    fn resolve(&mut self) {
+        // labels in order of roots (root = first run of the component in raster order)
         self.run_label.clear();
         self.run_label.resize(self.runs.len(), 0);
         self.stats.clear();
@@ -156,7 +168,6 @@ impl Components {
         for (st, sum) in self.stats.iter_mut().zip(&self.sums) {
             st.centroid = (sum.0 / st.area_px as f64, sum.1 / st.area_px as f64);
         }
-        &self.stats
     }
 
     /// The stats of the last [`Components::label`] call.

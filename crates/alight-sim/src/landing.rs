@@ -351,6 +351,29 @@ pub fn fly(
     fly_with(a, ap, &mut pilot).ok()
 }
 
+/// The fastest sink at touchdown that lands, m/s.
+pub const LANDING_MAX_SINK_MPS: f64 = 3.0;
+/// The most nose-down pitch at touchdown that lands, degrees.
+pub const LANDING_MIN_PITCH_DEG: f64 = -3.0;
+
+impl Touchdown {
+    /// Landed: on the runway, not hard, nose not down, and neither wing tip on the ground
+    /// (airframe `a` with its gear `gear_height_m` tall, metres); else a crash.
+    pub fn outcome(&self, a: &Airframe, gear_height_m: f64) -> Outcome {
+        let on_runway = self.along_m >= 0.0;
+        let hard = self.sink_rate_mps > LANDING_MAX_SINK_MPS;
+        // a wing tip at b / 2 strikes before the gear beyond this bank
+        let tip = (gear_height_m / (a.b / 2.0)).asin().to_degrees();
+        let wing = self.bank_deg.abs() > tip;
+        let nose = self.pitch_deg < LANDING_MIN_PITCH_DEG;
+        if on_runway && !hard && !wing && !nose {
+            Outcome::Landed
+        } else {
+            Outcome::Crash
+        }
+    }
+}
+
 /// Flies `ap` with `pilot` at the approach's control rate: the flight model, actuators and wind
 /// as [`fly`] has them, whatever flies.
 ///
@@ -399,17 +422,7 @@ pub fn fly_with(a: &Airframe, ap: &Approach, pilot: &mut dyn Pilot) -> Result<Fl
         });
         if -s.position.z <= ap.gear_height_m {
             let td = touchdown(&s, t);
-            let on_runway = td.along_m >= 0.0;
-            let hard = td.sink_rate_mps > 3.0;
-            // a wing tip at b / 2 strikes before the gear beyond this bank
-            let tip = (ap.gear_height_m / (a.b / 2.0)).asin().to_degrees();
-            let wing = td.bank_deg.abs() > tip;
-            let nose = td.pitch_deg < -3.0;
-            let outcome = if on_runway && !hard && !wing && !nose {
-                Outcome::Landed
-            } else {
-                Outcome::Crash
-            };
+            let outcome = td.outcome(a, ap.gear_height_m);
             let last = max_bank_before(&log, s.position.x, 100.0);
             return Ok(Flight {
                 outcome,

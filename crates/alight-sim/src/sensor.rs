@@ -166,20 +166,8 @@ pub fn expose_rows(
         radiance.as_raw()[row_span(&src)].to_vec(),
     )
     .expect("a whole number of rows");
-    let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
-    let rmax2 = cx * cx + cy * cy;
     if p.vignetting > 0.0 || !p.glare.is_empty() {
-        for (x, y, px) in img.enumerate_pixels_mut() {
-            let y = y + src.start;
-            let (dx, dy) = (x as f64 - cx, y as f64 - cy);
-            let mut v =
-                px[0] * (1.0 - p.vignetting * ((dx * dx + dy * dy) / rmax2.max(1.0)) as f32);
-            for g in &p.glare {
-                let d2 = (x as f64 - g.center_px[0]).powi(2) + (y as f64 - g.center_px[1]).powi(2);
-                v += g.strength * (-d2 / (2.0 * g.radius_px * g.radius_px)).exp() as f32;
-            }
-            px[0] = v;
-        }
+        vignette_and_glare(&mut img, p, (w, h), src.start);
     }
     if p.blur_sigma_px > 0.0 && !img.is_empty() {
         let mut blurred = GrayF32::new(img.width(), img.height());
@@ -222,27 +210,44 @@ pub fn expose_rows(
             });
         }
         if !exposed.is_empty() {
-            let band = GrayImage::from_raw(
-                w,
-                exposed.len() as u32,
-                out.as_raw()[row_span(&exposed)].to_vec(),
-            )
-            .expect("a whole number of rows");
-            let mut buf = Vec::new();
-            image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, q)
-                .encode_image(&band)
-                .map_err(|e| SimError::Encode {
-                    reason: e.to_string(),
-                })?;
-            let decoded = image::load_from_memory(&buf)
-                .map_err(|e| SimError::Encode {
-                    reason: e.to_string(),
-                })?
-                .to_luma8();
-            out.as_mut()[row_span(&exposed)].copy_from_slice(decoded.as_raw());
+            let band = &mut out.as_mut()[row_span(&exposed)];
+            jpeg_round_trip(band, w, q)?;
         }
     }
     Ok(out)
+}
+
+/// Darkens `img` (rows from `first_row` of a `size` frame) toward the corners by the sensor's
+/// vignetting and adds its glare spots.
+fn vignette_and_glare(img: &mut GrayF32, p: &SensorParams, (w, h): (u32, u32), first_row: u32) {
+    let (cx, cy) = ((w as f64 - 1.0) / 2.0, (h as f64 - 1.0) / 2.0);
+    let rmax2 = cx * cx + cy * cy;
+    for (x, y, px) in img.enumerate_pixels_mut() {
+        let y = y + first_row;
+        let (dx, dy) = (x as f64 - cx, y as f64 - cy);
+        let mut v = px[0] * (1.0 - p.vignetting * ((dx * dx + dy * dy) / rmax2.max(1.0)) as f32);
+        for g in &p.glare {
+            let d2 = (x as f64 - g.center_px[0]).powi(2) + (y as f64 - g.center_px[1]).powi(2);
+            v += g.strength * (-d2 / (2.0 * g.radius_px * g.radius_px)).exp() as f32;
+        }
+        px[0] = v;
+    }
+}
+
+/// The rows `band` (`w` wide) through a JPEG encoding at quality `q` and back.
+fn jpeg_round_trip(band: &mut [u8], w: u32, q: u8) -> Result<(), SimError> {
+    let encode = |e: image::ImageError| SimError::Encode {
+        reason: e.to_string(),
+    };
+    let img = GrayImage::from_raw(w, (band.len() / w as usize) as u32, band.to_vec())
+        .expect("a whole number of rows");
+    let mut buf = Vec::new();
+    image::codecs::jpeg::JpegEncoder::new_with_quality(&mut buf, q)
+        .encode_image(&img)
+        .map_err(encode)?;
+    let decoded = image::load_from_memory(&buf).map_err(encode)?.to_luma8();
+    band.copy_from_slice(decoded.as_raw());
+    Ok(())
 }
 
 #[cfg(test)]

@@ -493,6 +493,43 @@ impl Fixes {
     }
 }
 
+/// The vehicle's own loops: the hover controller on the landing guidance, holding `hold` (NED
+/// from the landing point, m) before the first fix.
+struct VtolPilot {
+    ctrl: HoverController,
+    guide: LandingGuidance,
+    hold: Vector3<f64>,
+}
+
+impl VtolPilot {
+    /// The rotor speeds (rad/s) for the next `dt` seconds, on the filter's estimate (its last
+    /// fix `fix_age_s` old) and the autopilot's attitude.
+    fn command(
+        &mut self,
+        air: &Airborne,
+        filter: &TargetRelativeFilter,
+        fix_age_s: Option<f64>,
+        dt: f64,
+    ) -> Vector4<f64> {
+        let estimate = HoverEstimate {
+            position: filter.position(),
+            velocity: filter.velocity(),
+            attitude: air.estimated_attitude(),
+            rates: air.state.rates,
+        };
+        let sp = self.guide.setpoint(&estimate, fix_age_s, &self.hold);
+        let wrench = self.ctrl.update(&estimate, &sp, dt);
+        air.rotor_command(&wrench)
+    }
+
+    /// An abandoned landing has climbed back to the start height (`landing`: NED, m): the
+    /// flight ends.
+    fn climbed_back(&self, state: &QuadState, landing: &Vector3<f64>) -> bool {
+        self.guide.phase == LandingPhase::GoAround
+            && -(state.position.z - landing.z) >= self.guide.start_height_m() - 0.2
+    }
+}
+
 /// The camera's frame from the vehicle's true `state`, the scene's pose moved to it.
 fn camera_frame(
     scene: &mut Scene,
@@ -596,11 +633,13 @@ pub fn fly_vtol_with(
     let (mut scene, landing, start_yaw) = pad_scene(sc, &cam, seed)?;
     let mut sim_rng = frame_rng(seed, 1);
     let mut air = Airborne::new(sc, seed, &mut sim_rng, scene.pose.position_m, start_yaw)?;
-    let mut ctrl = HoverController::new(air.vehicle(), sc.gains);
-    let mut guide = LandingGuidance::new(sc.landing, sc.start_height_m, start_yaw);
     let mut render_rng = frame_rng(seed, 3);
     let mut fixes = Fixes::new(sc.start_height_m);
-    let hold = fixes.filter.position();
+    let mut pilot = VtolPilot {
+        ctrl: HoverController::new(air.vehicle(), sc.gains),
+        guide: LandingGuidance::new(sc.landing, sc.start_height_m, start_yaw),
+        hold: fixes.filter.position(),
+    };
     let mut arrived = Vec::new();
     let dt = 1.0 / sc.control_hz;
     let frame_every = (sc.control_hz / sc.camera_hz).round().max(1.0) as usize;
@@ -620,7 +659,7 @@ pub fn fly_vtol_with(
             .map_or(Directive::Continue, |w| w.directive(t))
         {
             Directive::Continue => {}
-            Directive::GoAround => guide.go_around(),
+            Directive::GoAround => pilot.guide.go_around(),
             Directive::Abort => {
                 outcome = Outcome::Aborted;
                 break;
@@ -628,9 +667,7 @@ pub fn fly_vtol_with(
         }
         // an abandoned landing ends back at the start height
         let state = air.state;
-        if guide.phase == LandingPhase::GoAround
-            && -(state.position.z - landing.z) >= guide.start_height_m() - 0.2
-        {
+        if pilot.climbed_back(&state, &landing) {
             break;
         }
         let est_att = air.estimated_attitude();
@@ -664,24 +701,16 @@ pub fn fly_vtol_with(
             );
             stats.fixes += 1;
         }
-        let filter = &mut fixes.filter;
-        let estimate = HoverEstimate {
-            position: filter.position(),
-            velocity: filter.velocity(),
-            attitude: est_att,
-            rates: state.rates,
-        };
         let fix_age = fixes.last_s.map(|f| t - f);
-        let sp = guide.setpoint(&estimate, fix_age, &hold);
-        let wrench = ctrl.update(&estimate, &sp, dt);
-        let command = air.rotor_command(&wrench);
+        let command = pilot.command(&air, &fixes.filter, fix_age, dt);
+        let filter = &mut fixes.filter;
         log.push(VtolTick {
             time_s: t,
             state,
             truth_rel: state.position - landing,
             estimate_rel: filter.position(),
             estimate_vel: filter.velocity(),
-            phase: guide.phase,
+            phase: pilot.guide.phase,
             fix_age_s: fix_age,
             command,
         });

@@ -164,6 +164,38 @@ impl RealTally {
             self.far_err.extend((0..2).map(|k| (t[k] - d[k]).norm()));
         }
     }
+
+    /// The split's summary.
+    fn summary(&self, a: &EvalArgs, labels: &Path, method: RunwayMethod) -> Value {
+        let RealTally {
+            approach,
+            found,
+            placed,
+            none,
+            false_runways,
+            ref side_err,
+            ref far_err,
+            ref times,
+        } = *self;
+        let within3 = side_err.iter().filter(|&&e| e <= 3.0).count();
+        json!({
+            "set": a.dir.display().to_string(),
+            "labels": labels.display().to_string(),
+            "split": a.split.to_possible_value().map(|v| v.get_name().to_string()),
+            "method": format!("{method:?}").to_lowercase(),
+            "with_runway": approach,
+            "found_rate": found as f64 / approach.max(1) as f64,
+            "placed_rate": placed as f64 / approach.max(1) as f64,
+            "median_side_error_px": median(&mut side_err.clone()),
+            "sides_within_3px_rate": within3 as f64 / side_err.len().max(1) as f64,
+            "far_corners": far_err.len(),
+            "median_far_corner_error_px": median(&mut far_err.clone()),
+            "without_runway": none,
+            "false_runways": false_runways,
+            "false_runways_per_30": 30.0 * false_runways as f64 / none.max(1) as f64,
+            "mean_ms_per_frame": mean(times),
+        })
+    }
 }
 
 pub fn run(a: &EvalArgs, labels: &Path) -> Result<Value> {
@@ -203,34 +235,9 @@ pub fn run(a: &EvalArgs, labels: &Path) -> Result<Value> {
         t.score(r, f.as_ref());
     }
     bar.finish_and_clear();
-    let RealTally {
-        approach,
-        found,
-        placed,
-        none,
-        false_runways,
-        side_err,
-        far_err,
-        times,
-    } = t;
-    let within3 = side_err.iter().filter(|&&e| e <= 3.0).count();
-    let summary = json!({
-        "set": a.dir.display().to_string(),
-        "labels": labels.display().to_string(),
-        "split": a.split.to_possible_value().map(|v| v.get_name().to_string()),
-        "method": format!("{method:?}").to_lowercase(),
-        "with_runway": approach,
-        "found_rate": found as f64 / approach.max(1) as f64,
-        "placed_rate": placed as f64 / approach.max(1) as f64,
-        "median_side_error_px": median(&mut side_err.clone()),
-        "sides_within_3px_rate": within3 as f64 / side_err.len().max(1) as f64,
-        "far_corners": far_err.len(),
-        "median_far_corner_error_px": median(&mut far_err.clone()),
-        "without_runway": none,
-        "false_runways": false_runways,
-        "false_runways_per_30": 30.0 * false_runways as f64 / none.max(1) as f64,
-        "mean_ms_per_frame": mean(&times),
-    });
+    let summary = t.summary(a, labels, method);
+    let (approach, none, false_runways) = (t.approach, t.none, t.false_runways);
+    let far_err = &t.far_err;
     let f = |k: &str| summary[k].as_f64().unwrap_or(f64::NAN);
     let headline = format!(
         "{}: method {}, {} split, {approach} frames with a runway ahead, {none} without",

@@ -86,8 +86,6 @@ fn check_camera(c: &Camera, name: &str) -> Result<f64> {
     Ok((2.0 * ((c.width as f64 / 2.0) / c.fx).atan()).to_degrees())
 }
 
-/// Renders `count` frames of approaches to `fg`'s runways into `out`, as `alight render runway`
-/// does for its own world.
 /// FlightGear's frame at `at`: FlightGear started there for the first frame (its files in
 /// `work`), settled after a move to another runway (`moved`).
 fn shoot(
@@ -111,6 +109,8 @@ fn shoot(
     })
 }
 
+/// Renders `count` frames of approaches to `fg`'s runways into `out`, as `alight render runway`
+/// does for its own world.
 pub fn render_runways(
     fg: &FlightGearArgs,
     camera: &Camera,

@@ -667,7 +667,6 @@ fn grid(centre: f64, half: f64, step: f64) -> Vec<f64> {
         .collect()
 }
 
-/// `v` turned by `a` radians.
 /// The samples `i` in `0..n` of the line `b + i d` inside `[0, max.0] x [0, max.1]` (pixels),
 /// one interval per axis, rounded a sample inward so that every read is inside; `None` when
 /// the line misses or the interval holds no whole sample.
@@ -741,6 +740,7 @@ fn frame_span(frame: &GrayImage, origin: &Point2<f64>, v: &Vector2<f64>) -> (f64
     })
 }
 
+/// `v` turned by `a` radians.
 fn rotate(v: &Vector2<f64>, a: f64) -> Vector2<f64> {
     Rotation2::new(a) * v
 }

@@ -361,34 +361,7 @@ impl StripSearch {
             contrast.push(ml.min(mr) - mi);
             y += 1.0;
         }
-        // the dark run between the far end and the threshold, gaps of markings allowed: the
-        // run of most contrast (a stray dark blip nearer the vanishing point does not start it)
-        let tau = self.p.min_contrast;
-        let mut best: Option<(usize, usize, f64)> = None;
-        let mut run: Option<(usize, usize, f64)> = None;
-        let mut gap = 0usize;
-        for (k, &c) in contrast.iter().enumerate() {
-            if c > tau {
-                let r = run.get_or_insert((k, k, 0.0));
-                r.1 = k;
-                r.2 += c as f64;
-                gap = 0;
-            } else if let Some(r) = run {
-                gap += 1;
-                if gap > 3usize.max((k - r.0) / 4) {
-                    if best.is_none_or(|b| r.2 > b.2) {
-                        best = Some(r);
-                    }
-                    run = None;
-                }
-            }
-        }
-        if let Some(r) = run {
-            if best.is_none_or(|b| r.2 > b.2) {
-                best = Some(r);
-            }
-        }
-        let (first, last, sum) = best?;
+        let (first, last, sum) = darkest_run(&contrast, self.p.min_contrast)?;
         let len = last - first + 1;
         if len < 4 || first as f64 > 0.8 * last as f64 {
             return None;
@@ -445,4 +418,36 @@ fn peaks(v: &[f64], count: usize, sep: usize) -> Vec<usize> {
         }
     }
     out
+}
+
+/// The dark run between the far end and the threshold: the run of rows whose `contrast` (gray
+/// levels) exceeds `tau`, gaps of markings allowed (up to 3 rows or a quarter of the run), of
+/// the most contrast in all (a stray dark blip nearer the vanishing point does not start it).
+/// Its first and last rows and its summed contrast.
+fn darkest_run(contrast: &[f32], tau: f32) -> Option<(usize, usize, f64)> {
+    let mut best: Option<(usize, usize, f64)> = None;
+    let mut run: Option<(usize, usize, f64)> = None;
+    let mut gap = 0usize;
+    for (k, &c) in contrast.iter().enumerate() {
+        if c > tau {
+            let r = run.get_or_insert((k, k, 0.0));
+            r.1 = k;
+            r.2 += c as f64;
+            gap = 0;
+        } else if let Some(r) = run {
+            gap += 1;
+            if gap > 3usize.max((k - r.0) / 4) {
+                if best.is_none_or(|b| r.2 > b.2) {
+                    best = Some(r);
+                }
+                run = None;
+            }
+        }
+    }
+    if let Some(r) = run {
+        if best.is_none_or(|b| r.2 > b.2) {
+            best = Some(r);
+        }
+    }
+    best
 }

@@ -117,6 +117,51 @@ pub fn approach_pose(o: &RunwayOptions, rng: &mut ChaCha8Rng) -> (CameraPose, Ap
     (pose, ApproachAttitude { att, prior })
 }
 
+/// The world of an approach: sky with clouds or none, fields, and the runway of options `o`
+/// on them when `paved`, hazy.
+fn airfield_world(rng: &mut ChaCha8Rng, o: &RunwayOptions, paved: bool) -> World {
+    let sky_h = uni32(rng, 0.65, 0.88);
+    let land = Land {
+        mean: uni32(rng, 0.28, 0.45),
+        field_contrast: uni32(rng, 0.1, 0.3),
+        field_m: uni(rng, 40.0, 150.0),
+        texture_contrast: uni32(rng, 0.08, 0.2),
+    };
+    let runway = Runway {
+        width_m: o.width_m,
+        length_m: o.length_m,
+        asphalt: uni32(rng, 0.1, 0.22),
+        paint: uni32(rng, 0.75, 0.92),
+    };
+    let clouds = (rng.random::<f64>() < 0.6).then(|| Clouds {
+        altitude_m: uni(rng, 800.0, 3000.0),
+        coverage: uni32(rng, 0.1, 0.6),
+        radiance: uni32(rng, 0.85, 0.97),
+        scale_m: uni(rng, 300.0, 1500.0),
+        seed: rng.random(),
+    });
+    World {
+        sky: Sky {
+            horizon: sky_h,
+            zenith: sky_h - uni32(rng, 0.1, 0.3),
+            gradient_rad: uni(rng, 0.2, 0.5),
+            clouds,
+        },
+        ground: if paved {
+            Ground::Airfield { land, runway }
+        } else {
+            Ground::Land(land)
+        },
+        silhouettes: vec![],
+        haze: Haze {
+            visibility_m: uni(rng, 5_000.0, 30_000.0),
+            radiance: sky_h,
+        },
+        texture: !o.sensor.clean,
+        seed: rng.random(),
+    }
+}
+
 fn runway_scene_in(
     camera: &Camera,
     o: &RunwayOptions,
@@ -149,46 +194,7 @@ fn runway_scene_in(
         position_m: position,
         world_from_cam: wfc,
     };
-    let sky_h = uni32(rng, 0.65, 0.88);
-    let land = Land {
-        mean: uni32(rng, 0.28, 0.45),
-        field_contrast: uni32(rng, 0.1, 0.3),
-        field_m: uni(rng, 40.0, 150.0),
-        texture_contrast: uni32(rng, 0.08, 0.2),
-    };
-    let runway = Runway {
-        width_m: o.width_m,
-        length_m: o.length_m,
-        asphalt: uni32(rng, 0.1, 0.22),
-        paint: uni32(rng, 0.75, 0.92),
-    };
-    let clouds = (rng.random::<f64>() < 0.6).then(|| Clouds {
-        altitude_m: uni(rng, 800.0, 3000.0),
-        coverage: uni32(rng, 0.1, 0.6),
-        radiance: uni32(rng, 0.85, 0.97),
-        scale_m: uni(rng, 300.0, 1500.0),
-        seed: rng.random(),
-    });
-    let world = World {
-        sky: Sky {
-            horizon: sky_h,
-            zenith: sky_h - uni32(rng, 0.1, 0.3),
-            gradient_rad: uni(rng, 0.2, 0.5),
-            clouds,
-        },
-        ground: if paved {
-            Ground::Airfield { land, runway }
-        } else {
-            Ground::Land(land)
-        },
-        silhouettes: vec![],
-        haze: Haze {
-            visibility_m: uni(rng, 5_000.0, 30_000.0),
-            radiance: sky_h,
-        },
-        texture: !o.sensor.clean,
-        seed: rng.random(),
-    };
+    let world = airfield_world(rng, o, paved);
     let (w2, l) = (o.width_m / 2.0, o.length_m);
     let corners = [(0.0, -w2), (0.0, w2), (l, w2), (l, -w2)].map(|(n, e)| surface_point(n, e));
     let truth = runway_truth(
