@@ -20,6 +20,7 @@ import argparse
 import json
 import os
 import pathlib
+import shutil
 import socket
 import subprocess
 import sys
@@ -127,6 +128,16 @@ def main():
         a.go_around_at_s = 8.0 if vtol else 20.0
 
     out = pathlib.Path(a.out or tempfile.mkdtemp(prefix="alight-gcs-"))
+    try:
+        return watch(a, out)
+    finally:
+        if not a.out:
+            shutil.rmtree(out, ignore_errors=True)
+
+
+def watch(a, out):
+    """Runs the simulation into `out` with the browsers on it; prints the result, returns the exit code."""
+    vtol = a.scenario == "vtol"
     port = free_port()
     sim = subprocess.Popen(
         [a.alight, "simulate", "--scenario", a.scenario, "--gcs", f"127.0.0.1:{port}", "--out", str(out),
@@ -168,7 +179,8 @@ def main():
             while sim.poll() is None:
                 s = page.evaluate("""() => { const g = window.alightGcs;
                     return {t: g.rollDrawnAtS, roll: g.rollDrawnDeg, phase: g.phase,
-                            frames: g.framesDrawn, open: g.wsOpen}; }""")
+                            frames: g.framesDrawn, open: g.wsOpen,
+                            over: g.events.some((e) => e.outcome)}; }""")
                 if s["t"] is not None and s["roll"] is not None:
                     samples.append(s)
                 if len(digests) < 50:
@@ -180,7 +192,9 @@ def main():
                         and s["t"] >= a.go_around_at_s):
                     page.click("#go-around")
                     pressed_at = s["t"]
-                if len(samples) % 20 == 0:
+                # memory while the flight is watched: after its outcome the simulation writes its
+                # report, which is not the station's memory
+                if len(samples) % 20 == 0 and not s["over"]:
                     rss.append(rss_kib(sim.pid))
                 if not s["open"]:
                     break

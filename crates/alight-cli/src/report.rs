@@ -245,27 +245,27 @@ pub fn write_html(
     hello: &serde_json::Value,
     summary: &serde_json::Value,
     fields: &[Field],
-    ticks: &[serde_json::Value],
+    ticks: impl IntoIterator<Item = serde_json::Value>,
 ) -> Result<()> {
     let rows = summary_rows(summary, fields);
     let mut hello = hello.clone();
     hello["outcome"] = summary["outcome"].clone();
-    let keep = |n: usize, most: usize| (n.div_ceil(most.max(1))).max(1);
     let mut picked = Vec::new();
     let mut next = f64::NEG_INFINITY;
     for t in ticks {
         let time = t["time_s"].as_f64().unwrap_or(0.0);
         if time + 1e-9 >= next {
-            picked.push(t.clone());
+            picked.push(t);
             next = time + 1.0 / REPORT_TICK_HZ;
         }
     }
-    let rec = crate::station::read_recording(out)?;
-    let step = keep(rec.frames.len(), REPORT_FRAMES);
-    let frames: Vec<_> = rec.frames.into_iter().step_by(step).collect();
-    let html = alight_gcs::report::report_html(title, &hello, &rows, &picked, &frames);
-    std::fs::write(out.join("report.html"), html)
-        .with_context(|| format!("{}: cannot write report.html", out.display()))
+    let frames = crate::station::read_camera_frames(out, REPORT_FRAMES)?;
+    let path = out.join("report.html");
+    let written = std::fs::File::create(&path).and_then(|f| {
+        let w = std::io::BufWriter::new(f);
+        alight_gcs::report::write_report(w, title, &hello, &rows, &picked, &frames)
+    });
+    written.with_context(|| format!("{}: cannot write", path.display()))
 }
 
 /// The report page: a title, the summary as a table, the charts and the captioned frames.

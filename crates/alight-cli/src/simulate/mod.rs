@@ -662,10 +662,10 @@ fn fly_one(
     summary["guidance"] = json!(setup.guidance);
     write_json(&a.out, "summary.json", &summary)?;
     let hello = crate::station::hello_fixed_wing(setup.cam.width, setup.cam.height, ap);
-    let ticks: Vec<_> = flight.log.iter().map(crate::station::tick_json).collect();
+    let ticks = flight.log.iter().map(crate::station::tick_json);
     let title = "alight simulate: vision-guided landing";
     let fields = &report::summary_fields(report::FIXED_WING_TOUCHDOWN, report::FIXED_WING_VISION);
-    report::write_html(&a.out, title, &hello, &summary, fields, &ticks)?;
+    report::write_html(&a.out, title, &hello, &summary, fields, ticks)?;
     drop(station);
     print_summary(&flight, duration_s, wall_s, &a.out)
 }

@@ -252,15 +252,11 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
         summary["link"] = json!(link);
     }
     crate::output::write_json(out, "summary.json", &summary)?;
-    let ticks: Vec<_> = flight
-        .log
-        .iter()
-        .map(crate::station::vtol_tick_json)
-        .collect();
+    let ticks = flight.log.iter().map(crate::station::vtol_tick_json);
     let title = "alight simulate: the VTOL's landing on the T";
     let fields =
         &crate::report::summary_fields(crate::report::VTOL_TOUCHDOWN, crate::report::VTOL_VISION);
-    crate::report::write_html(out, title, &hello_vtol(), &summary, fields, &ticks)?;
+    crate::report::write_html(out, title, &hello_vtol(), &summary, fields, ticks)?;
     drop(station);
     let mut o = std::io::stdout().lock();
     match flight.touchdown {
