@@ -14,6 +14,9 @@ Checks, against the simulation's own log (log.jsonl, camera/frames.jsonl, summar
 With --browsers N, N pages stay attached for the whole flight, and the simulation's frames are
 counted against what it recorded (none lost) and its memory sampled (flat).
 
+With --through-relay, the pages open a second station, `alight gcs --attach`, that serves the
+flight's again: the same checks hold through it (the go-around goes back through it too).
+
 Prints one JSON object; exits 1 when a check fails.
 """
 import argparse
@@ -39,6 +42,17 @@ def free_port():
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def wait_for_port(port, proc, seconds=30):
+    """Until something listens on loopback `port` (or `proc` ends, or `seconds` pass)."""
+    deadline = time.time() + seconds
+    while time.time() < deadline and proc.poll() is None:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.1)
+    raise RuntimeError(f"nothing listens on 127.0.0.1:{port}")
 
 
 def rss_kib(pid):
@@ -117,6 +131,8 @@ def main():
     ap.add_argument("--no-go-around", action="store_true",
                     help="let the approach land (with --browsers: a whole flight watched)")
     ap.add_argument("--max-latency-ms", type=float, default=100.0)
+    ap.add_argument("--through-relay", action="store_true",
+                    help="open the pages on `alight gcs --attach` to the flight's station")
     ap.add_argument("--speed", type=float, default=1.0,
                     help="simulated seconds per wall second (0: as fast as it goes, engaged at once)")
     ap.add_argument("--screenshot", help="PNG of the page mid-approach")
@@ -147,6 +163,15 @@ def watch(a, out):
     url = f"http://127.0.0.1:{port}/"
     result = {"scenario": a.scenario, "browsers": a.browsers}
     failures = []
+    relay = None
+    if a.through_relay:
+        wait_for_port(port, sim)
+        relay_port = free_port()
+        relay = subprocess.Popen(
+            [a.alight, "gcs", "--attach", url, "--listen", f"127.0.0.1:{relay_port}"],
+            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+        url = f"http://127.0.0.1:{relay_port}/"
+        result["through_relay"] = True
     try:
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=a.chromium, args=CHROMIUM_ARGS)
@@ -212,6 +237,14 @@ def watch(a, out):
             sim.wait(timeout=120)
         except subprocess.TimeoutExpired:
             sim.kill()
+        if relay:
+            try:
+                relay.wait(timeout=10)
+            except subprocess.TimeoutExpired:
+                relay.kill()
+                relay.wait()
+    if relay and relay.returncode != 0:
+        failures.append(f"the relay exited {relay.returncode}: {relay.stderr.read()[-500:]}")
     stderr = sim.stderr.read() if sim.stderr else ""
     if sim.returncode != 0:
         print(json.dumps({"error": f"alight simulate exited {sim.returncode}", "stderr": stderr[-2000:]}))

@@ -334,3 +334,82 @@ fn an_abort_at_the_station_ends_the_flight_aborted_with_its_files() {
         }
     }
 }
+
+#[test]
+fn a_station_attached_to_a_running_flight_serves_it_again_and_its_controls_reach_it() {
+    let out = tmp("gcs-attach").join("out");
+    let flight_addr = free_loopback();
+    // a VTOL landing as fast as it goes, once the operator engages
+    let sim = alight()
+        .args(["simulate", "--scenario", "vtol", "--speed", "0", "--gcs"])
+        .arg(&flight_addr)
+        .arg("--out")
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    assert_eq!(get(&flight_addr, "/api/hello").0, 200);
+    let relay_addr = free_loopback();
+    let relay = alight()
+        .args(["gcs", "--attach", &format!("http://{flight_addr}/")])
+        .args(["--listen", &relay_addr])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let (status, hello) = get(&relay_addr, "/api/hello");
+    assert_eq!(status, 200);
+    let hello: serde_json::Value = serde_json::from_str(&hello).unwrap();
+    assert_eq!(
+        (hello["vehicle"].as_str(), hello["controls"].as_bool()),
+        (Some("vtol"), Some(true))
+    );
+
+    // Engage pressed on the relay's page flies the flight; its ticks come back through the relay
+    let tcp = std::net::TcpStream::connect(&relay_addr).unwrap();
+    let (mut ws, _) = tungstenite::client(format!("ws://{relay_addr}/ws"), tcp).unwrap();
+    ws.send(tungstenite::Message::Text(
+        r#"{"control":"engage","id":5}"#.into(),
+    ))
+    .unwrap();
+    let (mut ticks, mut frames, mut engaged_event, mut closed) = (0, 0, false, false);
+    while let Ok(m) = ws.read() {
+        match m {
+            tungstenite::Message::Text(t) => {
+                let v: serde_json::Value = serde_json::from_str(&t).unwrap();
+                ticks += usize::from(v["kind"] == "tick");
+                engaged_event |= v["kind"] == "event" && v["id"] == 5;
+            }
+            tungstenite::Message::Binary(_) => frames += 1,
+            tungstenite::Message::Close(_) => closed = true,
+            _ => {}
+        }
+    }
+    let done = sim.wait_with_output().unwrap();
+    let relayed = relay.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&relayed.stderr);
+    assert!(done.status.success() && relayed.status.success(), "{err}");
+    assert!(err.contains("the flight's station closed"), "{err}");
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["outcome"], "landed", "{s}");
+    assert!(
+        engaged_event && closed,
+        "engaged {engaged_event}, closed {closed}"
+    );
+    // unpaced, a browser may skip; most of the flight's ticks (25 a second) and frames came
+    let duration_s = s["duration_s"].as_f64().unwrap();
+    assert!(
+        ticks as f64 > 10.0 * duration_s && frames > 20,
+        "{ticks} ticks, {frames} frames"
+    );
+
+    // no flight there: one line naming it, a failing exit
+    let gone = alight()
+        .args(["gcs", "--attach", &format!("http://{flight_addr}/")])
+        .args(["--listen", &free_loopback()])
+        .output()
+        .unwrap();
+    assert_fails_naming(&gone, &flight_addr);
+}

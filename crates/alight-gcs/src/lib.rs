@@ -9,12 +9,14 @@
 //! - [`server`]: HTTP and WebSocket, tokens, loopback by default;
 //! - [`overlay`]: detections as drawn over the camera view;
 //! - [`frame`]: a camera frame as the page receives it (JPEG);
-//! - [`report`]: a flight's `report.html`, the same page replaying the flight from inline data.
+//! - [`report`]: a flight's `report.html`, the same page replaying the flight from inline data;
+//! - [`relay`]: another process's station served again, its controls sent back.
 #![deny(missing_docs)]
 
 pub mod frame;
 pub mod overlay;
 mod page;
+pub mod relay;
 pub mod report;
 pub mod server;
 pub mod station;
@@ -51,6 +53,14 @@ pub enum GcsError {
         width: u32,
         /// Its height, pixels.
         height: u32,
+        /// Why.
+        reason: String,
+    },
+    /// A flight's station that cannot be attached to, or was lost.
+    #[error("{url}: {reason}")]
+    Attach {
+        /// The station's address as given.
+        url: String,
         /// Why.
         reason: String,
     },

@@ -26,12 +26,16 @@ use tokio::sync::broadcast::error::RecvError;
 /// Largest message a browser may send that is read, bytes (a control is tens of bytes).
 pub const MAX_CONTROL_BYTES: usize = 1024;
 
+/// Longest the server waits, when it stops, for its sessions to close their sockets.
+const CLOSE_WAIT: std::time::Duration = std::time::Duration::from_secs(1);
+
 /// Largest WebSocket message accepted at all, bytes; a larger one closes that socket.
 const MAX_WS_BYTES: usize = 64 * 1024;
 
 /// A running server; it stops when dropped.
 pub struct Server {
     addr: SocketAddr,
+    station: Station,
     stop: Option<tokio::sync::oneshot::Sender<()>>,
     thread: Option<std::thread::JoinHandle<()>>,
 }
@@ -55,7 +59,8 @@ impl Server {
             .enable_all()
             .build()?;
         let (stop, stopped) = tokio::sync::oneshot::channel::<()>();
-        let app = router(station);
+        let app = router(station.clone());
+        let sessions = station.clone();
         let thread = std::thread::Builder::new()
             .name("alight-gcs".into())
             .spawn(move || {
@@ -74,10 +79,18 @@ impl Server {
                     if let Err(e) = served.await {
                         eprintln!("alight gcs: {addr}: {e}");
                     }
+                    // the sessions send their browsers the Close they were given, briefly
+                    let closing = tokio::time::Instant::now();
+                    while sessions.shared.clients.load(Ordering::Relaxed) > 0
+                        && closing.elapsed() < CLOSE_WAIT
+                    {
+                        tokio::time::sleep(std::time::Duration::from_millis(5)).await;
+                    }
                 })
             })?;
         Ok(Server {
             addr,
+            station,
             stop: Some(stop),
             thread: Some(thread),
         })
@@ -91,10 +104,12 @@ impl Server {
 
 impl Drop for Server {
     fn drop(&mut self) {
+        // every browser is told the station closes (a relay tells that from a lost link)
+        let _ = self.station.shared.tx.send(Message::Close(None));
         if let Some(s) = self.stop.take() {
             let _ = s.send(());
         }
-        // open WebSockets end with the runtime
+        // a socket still open after CLOSE_WAIT ends with the runtime
         if let Some(t) = self.thread.take() {
             let _ = t.join();
         }
@@ -179,20 +194,7 @@ async fn authorise(State(station): State<Station>, req: Request, next: Next) -> 
 }
 
 async fn hello(State(station): State<Station>) -> Response {
-    let mut h = station.shared.hello.clone();
-    if let Some(o) = h.as_object_mut() {
-        o.insert(
-            "mode".into(),
-            if station.shared.recording.is_some() {
-                "replay"
-            } else {
-                "live"
-            }
-            .into(),
-        );
-        o.insert("controls".into(), station.shared.accepts_controls.into());
-    }
-    axum::Json(h).into_response()
+    axum::Json(station.hello()).into_response()
 }
 
 async fn replay(State(station): State<Station>) -> Response {
@@ -276,7 +278,8 @@ async fn session(mut socket: WebSocket, station: Station, peer: SocketAddr) {
                 },
                 out = rx.recv() => match out {
                     Ok(m) => {
-                        if socket.send(m).await.is_err() {
+                        let last = matches!(m, Message::Close(_));
+                        if socket.send(m).await.is_err() || last {
                             break;
                         }
                     }

@@ -91,6 +91,7 @@ pub(crate) struct Shared {
     pub(crate) tx: broadcast::Sender<Message>,
     recent: Mutex<VecDeque<(f64, String)>>,
     controls: Mutex<VecDeque<ControlRequest>>,
+    control_queued: tokio::sync::Notify,
     pub(crate) accepts_controls: bool,
     pub(crate) token: Option<String>,
     pub(crate) recording: Option<Recording>,
@@ -121,6 +122,7 @@ impl Station {
                 tx,
                 recent: Mutex::new(VecDeque::new()),
                 controls: Mutex::new(VecDeque::new()),
+                control_queued: tokio::sync::Notify::new(),
                 accepts_controls,
                 token,
                 recording,
@@ -157,7 +159,12 @@ impl Station {
         if let Some(o) = t.as_object_mut() {
             o.insert("kind".into(), "tick".into());
         }
-        let text = t.to_string();
+        self.publish_tick_text(time_s, t.to_string());
+    }
+
+    /// Publishes a tick's message as another station sent it (`"kind": "tick"` in it), kept
+    /// for [`HISTORY_S`] like [`publish_tick`](Self::publish_tick)'s.
+    pub(crate) fn publish_tick_text(&self, time_s: f64, text: String) {
         if let Ok(mut recent) = self.shared.recent.lock() {
             recent.push_back((time_s, text.clone()));
             while recent
@@ -206,7 +213,8 @@ impl Station {
         }
     }
 
-    /// The ticks of the last [`HISTORY_S`] seconds, as one `"kind": "history"` message.
+    /// The first message a browser gets: the station's [`hello`](Self::hello) and the ticks of
+    /// the last [`HISTORY_S`] seconds, as one `"kind": "history"` message.
     pub(crate) fn history(&self) -> String {
         let recent = match self.shared.recent.lock() {
             Ok(r) => r
@@ -216,13 +224,47 @@ impl Station {
                 .join(","),
             Err(_) => String::new(),
         };
-        format!("{{\"kind\":\"history\",\"ticks\":[{recent}]}}")
+        let hello = self.hello();
+        format!("{{\"kind\":\"history\",\"hello\":{hello},\"ticks\":[{recent}]}}")
     }
 
     pub(crate) fn queue_control(&self, r: ControlRequest) {
         if let Ok(mut q) = self.shared.controls.lock() {
             q.push_back(r);
         }
+        self.shared.control_queued.notify_one();
+    }
+
+    /// Waits until a control is queued (at once when one came since the last wait): for a
+    /// relay, which forwards controls as they come rather than at a control tick.
+    pub(crate) async fn control_queued(&self) {
+        self.shared.control_queued.notified().await;
+    }
+
+    /// Publishes a frame's binary message as another station sent it.
+    pub(crate) fn publish_frame_message(&self, message: axum::body::Bytes) {
+        self.send(Message::Binary(message));
+    }
+
+    /// Publishes an event's message as another station sent it (`"kind": "event"` in it).
+    pub(crate) fn publish_event_text(&self, text: String) {
+        self.send(Message::Text(Utf8Bytes::from(text)));
+    }
+
+    /// What the page is told of this station (`/api/hello`): the flight's `hello` with the
+    /// station's `mode` (`live` or `replay`) and whether it takes `controls`.
+    pub(crate) fn hello(&self) -> serde_json::Value {
+        let mut h = self.shared.hello.clone();
+        if let Some(o) = h.as_object_mut() {
+            let mode = if self.shared.recording.is_some() {
+                "replay"
+            } else {
+                "live"
+            };
+            o.insert("mode".into(), mode.into());
+            o.insert("controls".into(), self.shared.accepts_controls.into());
+        }
+        h
     }
 }
 

@@ -1,25 +1,17 @@
 //! The station's server on loopback, from the outside: raw HTTP for the page and its guards, a
 //! WebSocket client for the live stream and the controls.
 
+mod common;
+
 use alight_gcs::overlay::Overlay;
 use alight_gcs::{Control, ControlRequest, FrameHeader, GcsError, Recording, Server, Station};
+use common::{connect, live, loopback, next_text, Socket};
 use futures_util::{SinkExt, StreamExt};
 use serde_json::json;
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::time::Duration;
-use tokio_tungstenite::tungstenite::client::IntoClientRequest;
 use tokio_tungstenite::tungstenite::{Error as WsError, Message};
-
-fn loopback() -> SocketAddr {
-    "127.0.0.1:0".parse().unwrap()
-}
-
-fn live(token: Option<&str>) -> (Station, Server) {
-    let station = Station::live(json!({"what": "test"}), token.map(str::to_string));
-    let server = Server::start(station.clone(), loopback()).unwrap();
-    (station, server)
-}
 
 /// GET `path` with `headers` (a Host header naming the server unless one is given): the status
 /// and the body.
@@ -62,31 +54,10 @@ fn unchunk(mut b: &[u8]) -> Vec<u8> {
     }
 }
 
-type Socket =
-    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
-
-async fn connect(addr: SocketAddr, query: &str, origin: Option<&str>) -> Result<Socket, WsError> {
-    let mut req = format!("ws://{addr}/ws{query}").into_client_request()?;
-    if let Some(o) = origin {
-        req.headers_mut().insert("Origin", o.parse().unwrap());
-    }
-    tokio_tungstenite::connect_async(req).await.map(|(s, _)| s)
-}
-
 fn refused_with(r: Result<Socket, WsError>) -> Option<u16> {
     match r {
         Err(WsError::Http(resp)) => Some(resp.status().as_u16()),
         _ => None,
-    }
-}
-
-async fn next_text(ws: &mut Socket) -> serde_json::Value {
-    loop {
-        match tokio::time::timeout(Duration::from_secs(5), ws.next()).await {
-            Ok(Some(Ok(Message::Text(t)))) => return serde_json::from_str(&t).unwrap(),
-            Ok(Some(Ok(Message::Ping(_) | Message::Pong(_)))) => continue,
-            other => panic!("no text message: {other:?}"),
-        }
     }
 }
 
@@ -160,6 +131,14 @@ async fn ticks_frames_and_events_reach_a_browser_and_its_controls_reach_the_flig
     let history = next_text(&mut ws).await;
     assert_eq!(history["kind"], "history");
     assert_eq!(history["ticks"].as_array().unwrap().len(), 0);
+    // what the page's /api/hello says, for a client with the socket alone (a relay)
+    assert_eq!(
+        (
+            history["hello"]["what"].as_str(),
+            history["hello"]["mode"].as_str()
+        ),
+        (Some("test"), Some("live"))
+    );
 
     station.publish_tick(1.5, &json!({"time_s": 1.5, "phase": "track"}));
     let frame = image::GrayImage::from_fn(36, 24, |u, v| image::Luma([(u * 7 + v * 3) as u8]));
