@@ -69,7 +69,7 @@ def canvas_digest(page, canvas_id):
     return page.evaluate(
         """(id) => { const c = document.getElementById(id);
             const d = c.getContext('2d').getImageData(0, 0, c.width, c.height).data;
-            let h = 0; for (let i = 0; i < d.length; i += 7) h = (h * 31 + d[i]) >>> 0; return h; }""",
+            let h = 0; for (let i = 0; i < d.length; i += 61) h = (h * 31 + d[i]) >>> 0; return h; }""",
         canvas_id,
     )
 

@@ -539,12 +539,17 @@ function takeTick(k) {
   dirty = true;
 }
 
-// the plots are redrawn four times a second, the instruments at every tick
+// the plots are redrawn four times a second, the instruments at every tick but no faster than
+// a paced flight's ticks (25 a second): an unpaced flight's hundreds a second cannot be read, and
+// drawing them would take the CPU the flight needs
 const PLOT_PERIOD_MS = 250;
+const DRAW_PERIOD_MS = 40;
 let plotted = 0;
+let instrumentsDrawn = 0;
 
 function render(now) {
-  if (dirty && last) {
+  if (dirty && last && now - instrumentsDrawn >= DRAW_PERIOD_MS - 1) {
+    instrumentsDrawn = now;
     drawAdi();
     drawReadouts();
     dirty = false;
@@ -613,13 +618,18 @@ function live() {
       $("status").className = "status";
     }
   };
-  // frames are decoded one at a time, the newest first: a browser behind the stream skips
-  // the frames it could not show in time instead of queueing them
+  // frames are decoded one at a time, the newest first, and no faster than DRAW_PERIOD_MS: a
+  // browser behind the stream, or an unpaced flight's, skips the frames it could not show in
+  // time instead of queueing them
   let newest = null;
   let decoding = false;
+  let frameDrawnAt = -Infinity;
   const decode = async () => {
     decoding = true;
     while (newest) {
+      const wait = frameDrawnAt + DRAW_PERIOD_MS - performance.now();
+      if (wait > 0) await new Promise((r) => setTimeout(r, wait));
+      frameDrawnAt = performance.now();
       const buf = newest;
       newest = null;
       const n = new DataView(buf).getUint32(0, true);
