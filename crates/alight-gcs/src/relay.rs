@@ -10,6 +10,9 @@ use futures_util::{SinkExt, StreamExt};
 use serde_json::{json, Value};
 use tokio_tungstenite::tungstenite::Message;
 
+/// Longest wait for a flight's station to open its socket and send its first message.
+const ATTACH_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
+
 type Socket =
     tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
@@ -74,6 +77,14 @@ impl Upstream {
     /// [`GcsError::Attach`] when it cannot be reached, refuses the socket (a wrong token), or
     /// is not a live flight's station (a replay takes no controls: open it directly).
     pub fn attach(url: &str) -> Result<Upstream, GcsError> {
+        Upstream::attach_within(url, ATTACH_TIMEOUT)
+    }
+
+    /// [`attach`](Self::attach), waiting at most `timeout` for the socket and its first message.
+    ///
+    /// # Errors
+    /// As [`attach`](Self::attach), and [`GcsError::Attach`] when `timeout` passes first.
+    pub fn attach_within(url: &str, timeout: std::time::Duration) -> Result<Upstream, GcsError> {
         let ws = websocket_url(url)?;
         let fail = |reason: String| GcsError::Attach {
             url: url.to_string(),
@@ -82,7 +93,7 @@ impl Upstream {
         let runtime = tokio::runtime::Builder::new_current_thread()
             .enable_all()
             .build()?;
-        let (socket, first) = runtime.block_on(async {
+        let opening = async {
             let (mut socket, _) = tokio_tungstenite::connect_async(ws.as_str())
                 .await
                 .map_err(|e| fail(e.to_string()))?;
@@ -95,7 +106,10 @@ impl Upstream {
                     None => break Err(fail("closed before its first message".into())),
                 }
             }
-        })?;
+        };
+        let (socket, first) = runtime
+            .block_on(async { tokio::time::timeout(timeout, opening).await })
+            .map_err(|_| fail(format!("no answer in {:.1} s", timeout.as_secs_f64())))??;
         let first: Value = serde_json::from_str(&first)
             .map_err(|e| fail(format!("its first message is not JSON ({e})")))?;
         if first["kind"] != "history" || !first["hello"].is_object() {

@@ -142,7 +142,13 @@ fn a_replay_a_wrong_token_and_no_station_are_refused_in_one_line() {
             Ok(_) => panic!("{url}: attached"),
         }
     }
-    let (_flight, guarded_ok) = (_flight, guarded);
-    let ok = Upstream::attach(&format!("http://{}/?token=s3cret", guarded_ok.addr()));
-    assert!(ok.is_ok());
+    // a socket that is accepted and never answered
+    let silent = std::net::TcpListener::bind(loopback()).unwrap();
+    let url = format!("http://{}/", silent.local_addr().unwrap());
+    match Upstream::attach_within(&url, Duration::from_millis(300)) {
+        Err(e) => assert!(e.to_string().contains("no answer in 0.3 s"), "{e}"),
+        Ok(_) => panic!("{url}: attached"),
+    }
+    // the right token is let in
+    assert!(Upstream::attach(&format!("http://{}/?token=s3cret", guarded.addr())).is_ok());
 }
