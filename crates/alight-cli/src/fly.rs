@@ -108,7 +108,7 @@ pub struct FlyArgs {
     /// received) here.
     #[arg(long)]
     log: Option<PathBuf>,
-    /// The marker: `t`, `h` or a marker file.
+    /// The marker: `t`, `h` or a marker file (`./t` for a file named like a built-in).
     #[arg(long, default_value = "t")]
     marker: String,
     /// Likely camera heights above the marker, metres, MIN,MAX (a range wider than a factor of

@@ -21,8 +21,8 @@ pub struct TargetArgs {
     /// Camera file (TOML); default: centred principal point, 60 deg horizontal field of view.
     #[arg(long)]
     camera: Option<PathBuf>,
-    /// Marker file (TOML: `name`, `outline` in metres), or `t` (the default T) or `h` (a 1 m
-    /// helipad H).
+    /// `t` (the default T), `h` (a 1 m helipad H), or a marker file (TOML: `name`, `outline` in
+    /// metres; `./t` for a file named like a built-in).
     #[arg(long, default_value = "t")]
     marker: String,
     /// Likely camera heights above the marker, metres: MIN,MAX.

@@ -115,8 +115,8 @@ pub struct RenderArgs {
     world: WorldArg,
     #[command(flatten)]
     flightgear: flightgear::FlightGearArgs,
-    /// Target: the marker painted, a marker file or `t` (default) or `h` (written to
-    /// `marker.toml` beside the frames).
+    /// Target: the marker painted, `t` (default), `h` or a marker file (`./t` for a file named
+    /// like a built-in), written to `marker.toml` beside the frames.
     #[arg(long, default_value = "t")]
     marker: String,
 }
