@@ -193,7 +193,7 @@ def watch(a, out):
             page = pages[0]
             for p in pages:
                 p.wait_for_function("window.alightGcs && window.alightGcs.wsOpen", timeout=10000)
-            rss = [rss_kib(sim.pid)]
+            rss = [(time.time() * 1000.0, rss_kib(sim.pid))]
             if a.speed != 0:
                 page.click("#engage")
             page.wait_for_function("window.alightGcs.framesDrawn >= 5", timeout=20000)
@@ -204,8 +204,7 @@ def watch(a, out):
             while sim.poll() is None:
                 s = page.evaluate("""() => { const g = window.alightGcs;
                     return {t: g.rollDrawnAtS, roll: g.rollDrawnDeg, phase: g.phase,
-                            frames: g.framesDrawn, open: g.wsOpen,
-                            over: g.events.some((e) => e.outcome)}; }""")
+                            frames: g.framesDrawn, open: g.wsOpen}; }""")
                 if s["t"] is not None and s["roll"] is not None:
                     samples.append(s)
                 if len(digests) < 50:
@@ -217,10 +216,8 @@ def watch(a, out):
                         and s["t"] >= a.go_around_at_s):
                     page.click("#go-around")
                     pressed_at = s["t"]
-                # memory while the flight is watched: after its outcome the simulation writes its
-                # report, which is not the station's memory
-                if len(samples) % 20 == 0 and not s["over"]:
-                    rss.append(rss_kib(sim.pid))
+                if len(samples) % 20 == 0:
+                    rss.append((time.time() * 1000.0, rss_kib(sim.pid)))
                 if not s["open"]:
                     break
                 time.sleep(0.1)
@@ -317,15 +314,26 @@ def watch(a, out):
 
     if a.browsers > 1:
         result["frames_drawn_by_other_browsers_min"] = min(others) if others else None
-        rss = [r for r in rss if r]
-        result["rss_kib_first_last_max"] = [rss[0], rss[-1], max(rss)]
-        # memory over the flight's second half: flat once the queues and the history are full
-        half = rss[len(rss) // 2:]
-        result["rss_kib_second_half_min_max"] = [min(half), max(half)]
+        # memory while the flight is watched: from its first frame's capture to its last (wall
+        # clock, as the frames record it); after that the simulation writes its report, which
+        # is not the station's memory, while a page that lags may not yet know the flight is over
+        captures = [json.loads(l)["capture_unix_ms"]
+                    for l in (out / "camera" / "frames.jsonl").read_text().splitlines() if l.strip()]
+        start, end = min(captures), max(captures)
+        flying = [k for t, k in rss if k and start <= t <= end]
+        result["rss_kib_first_last_max"] = [rss[0][1], flying[-1] if flying else None,
+                                            max(flying) if flying else None]
+        # over the flight's second half: flat once the queues and the history are full
+        half = [k for t, k in rss if k and (start + end) / 2 <= t <= end]
+        if len(half) < 3:
+            failures.append("too few memory samples over the flight's second half")
+        else:
+            result["rss_kib_second_half_min_max"] = [min(half), max(half)]
+            result["rss_kib_second_half"] = half
+            if max(half) > min(half) + 4096:
+                failures.append("memory grew over the flight's second half")
         if recorded != summary["vision"]["frames"]:
             failures.append("the simulation lost frames")
-        if max(half) > min(half) + 4096:
-            failures.append("memory grew over the flight's second half")
     result["failures"] = failures
     print(json.dumps(result))
     return 1 if failures else 0
