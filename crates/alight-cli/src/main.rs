@@ -18,6 +18,7 @@ mod camera_file;
 mod clock;
 mod detectors;
 mod frames;
+mod jsonl;
 mod marker_file;
 mod need;
 mod output;

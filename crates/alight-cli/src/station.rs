@@ -13,7 +13,7 @@ use alight_sim::vision_nav::{VisionNav, VisionStats};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use serde_json::json;
-use std::io::{BufRead, Write};
+use std::io::Write;
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -597,24 +597,6 @@ pub fn vtol_tick_json(k: &alight_sim::vtol::VtolTick) -> serde_json::Value {
     })
 }
 
-/// The non-blank lines of a JSON Lines file with their line numbers (from 1).
-fn jsonl_lines(path: &Path) -> Result<Vec<(usize, String)>> {
-    let f = std::fs::File::open(path).with_context(|| format!("{}", path.display()))?;
-    let mut out = Vec::new();
-    for (i, line) in std::io::BufReader::new(f).lines().enumerate() {
-        let line = line.with_context(|| format!("{}:{}", path.display(), i + 1))?;
-        if !line.trim().is_empty() {
-            out.push((i + 1, line));
-        }
-    }
-    Ok(out)
-}
-
-/// One JSON Lines record, parsed.
-fn jsonl_record(path: &Path, (n, line): &(usize, String)) -> Result<serde_json::Value> {
-    serde_json::from_str(line).with_context(|| format!("{}:{n}: not a JSON record", path.display()))
-}
-
 /// At most `most` frames of the camera log in `dir` (`camera/frames.jsonl` and its JPEGs),
 /// evenly spaced from the first: each header's JSON object and its JPEG. None when the flight
 /// recorded no camera. Only the frames kept are parsed and read: a flight's whole log is
@@ -624,13 +606,13 @@ pub fn read_camera_frames(dir: &Path, most: usize) -> Result<Vec<(serde_json::Va
     if !index.exists() {
         return Ok(Vec::new());
     }
-    let lines = jsonl_lines(&index)?;
+    let lines = crate::jsonl::lines(&index)?;
     let step = lines.len().div_ceil(most.max(1)).max(1);
     let mut frames = Vec::new();
     for line in lines.iter().step_by(step) {
-        let h = jsonl_record(&index, line)?;
+        let h = crate::jsonl::parse(line)?;
         let Some(name) = h["file"].as_str().filter(|n| !n.contains('/')) else {
-            bail!("{}:{}: no file", index.display(), line.0);
+            bail!("{}: no file", line.0);
         };
         let path = dir.join("camera").join(name);
         let jpeg = std::fs::read(&path).with_context(|| format!("{}", path.display()))?;
@@ -642,21 +624,13 @@ pub fn read_camera_frames(dir: &Path, most: usize) -> Result<Vec<(serde_json::Va
 /// Reads a flight's recording from `dir`: `log.jsonl`, and `camera/frames.jsonl` with its JPEGs
 /// when there.
 pub fn read_recording(dir: &Path) -> Result<Recording> {
-    let log = dir.join("log.jsonl");
-    let ticks = jsonl_lines(&log)?
-        .iter()
-        .map(|line| {
-            let t = jsonl_record(&log, line)?;
-            if !t["time_s"].is_number() {
-                bail!(
-                    "{}:{}: not a tick of a flight (no time_s)",
-                    log.display(),
-                    line.0
-                );
-            }
-            Ok(t)
-        })
-        .collect::<Result<Vec<_>>>()?;
+    let mut ticks = Vec::new();
+    for (at, t) in crate::jsonl::read(&dir.join("log.jsonl"))? {
+        if !t["time_s"].is_number() {
+            bail!("{at}: not a tick of a flight (no time_s)");
+        }
+        ticks.push(t);
+    }
     let frames = read_camera_frames(dir, usize::MAX)?;
     Ok(Recording { ticks, frames })
 }

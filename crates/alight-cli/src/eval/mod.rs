@@ -170,11 +170,8 @@ fn load_slope_offset(dir: &Path) -> Result<Vec<Item>> {
 
 /// InfML-HDD's `labels.jsonl`: each frame's labelled horizon points, in file-name order.
 fn load_points(dir: &Path) -> Result<Vec<Item>> {
-    let text = std::fs::read_to_string(dir.join("labels.jsonl")).context("labels.jsonl")?;
     let mut items = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let v: serde_json::Value =
-            serde_json::from_str(line).with_context(|| format!("labels.jsonl line {}", i + 1))?;
+    for (_, v) in crate::jsonl::read(&dir.join("labels.jsonl"))? {
         let xs = v["x_coordinate"].as_array().context("x_coordinate")?;
         let ys = v["y_coordinate"].as_array().context("y_coordinate")?;
         let pts = xs
@@ -196,11 +193,8 @@ fn load_points(dir: &Path) -> Result<Vec<Item>> {
 /// A render's `truth.jsonl` (`alight render horizon`): each frame's line or its absence, with
 /// its attitude, height and prior.
 fn load_truth(dir: &Path) -> Result<Vec<Item>> {
-    let text = std::fs::read_to_string(dir.join("truth.jsonl")).context("truth.jsonl")?;
     let mut items = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let v: serde_json::Value =
-            serde_json::from_str(line).with_context(|| format!("truth.jsonl line {}", i + 1))?;
+    for (at, v) in crate::jsonl::read(&dir.join("truth.jsonl"))? {
         let name = v["frame"].as_str().context("frame")?.to_string();
         let l = &v["line"];
         let line = l["rho"]
@@ -220,7 +214,7 @@ fn load_truth(dir: &Path) -> Result<Vec<Item>> {
                 prior,
                 prior_error_deg,
             },
-            (true, None) => bail!("truth.jsonl line {}: present without a line", i + 1),
+            (true, None) => bail!("{at}: present without a line"),
             (false, faint) => Truth::Absent {
                 faint,
                 prior,

@@ -16,7 +16,7 @@ use crate::stats::{mean, median};
 use alight_detect::Frames;
 use alight_geometry::runway::{ApproachState, RunwayModel};
 use anyhow::{bail, Context, Result};
-use serde_json::{json, Value};
+use serde_json::json;
 use std::io::Write;
 
 struct Row {
@@ -38,12 +38,10 @@ fn load(dir: &std::path::Path) -> Result<(Vec<Row>, alight_geometry::Camera, Run
         );
     }
     let cam = crate::camera_file::read(&dir.join("camera.toml"))?;
-    let text = std::fs::read_to_string(&truth).context("truth.jsonl")?;
     let mut rows = Vec::new();
     let mut model = None;
-    for (i, line) in text.lines().enumerate() {
-        let at = || format!("{} line {}", truth.display(), i + 1);
-        let v: Value = serde_json::from_str(line).with_context(at)?;
+    for (place, v) in crate::jsonl::read(&truth)? {
+        let at = || place.clone();
         let num = |k: &str| v[k].as_f64().with_context(|| format!("{}: no {k}", at()));
         if v.get("corners_px").is_none() {
             bail!("{}: not a runway set (no corners_px)", at());

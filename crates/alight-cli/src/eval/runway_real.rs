@@ -42,11 +42,9 @@ enum Kind {
 }
 
 fn load(path: &Path, split: Split) -> Result<Vec<Labelled>> {
-    let text = std::fs::read_to_string(path).with_context(|| path.display().to_string())?;
     let mut out = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let at = || format!("{} line {}", path.display(), i + 1);
-        let v: Value = serde_json::from_str(line).with_context(at)?;
+    for (place, v) in crate::jsonl::read(path)? {
+        let at = || place.clone();
         let held_out = v["held_out"]
             .as_bool()
             .with_context(|| format!("{}: no held_out", at()))?;

@@ -57,11 +57,9 @@ fn load(dir: &std::path::Path) -> Result<(Vec<Row>, alight_geometry::Camera, Mar
     } else {
         Marker::default_t()
     };
-    let text = std::fs::read_to_string(&truth).context("truth.jsonl")?;
     let mut rows = Vec::new();
-    for (i, line) in text.lines().enumerate() {
-        let at = || format!("{} line {}", truth.display(), i + 1);
-        let v: Value = serde_json::from_str(line).with_context(at)?;
+    for (place, v) in crate::jsonl::read(&truth)? {
+        let at = || place.clone();
         if v.get("outline_px").is_none() {
             bail!("{}: not a target set (no outline_px)", at());
         }
