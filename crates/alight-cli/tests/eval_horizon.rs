@@ -199,3 +199,40 @@ fn a_missed_need_exits_1_and_a_met_one_0() {
     // a field the summary lacks is bad usage, not a pass
     assert_eq!(run("pas_rate>=0").status.code(), Some(2));
 }
+
+#[test]
+fn a_runway_set_is_scored_for_its_horizon() {
+    // a runway render's `present` is the runway's; its horizon comes from its own field, so a set
+    // of clean approaches scores as a horizon set would (these six: median 0.14 px, roll 0.002
+    // deg; a horizon a dip's worth off, 3 px at 50 m, would fail)
+    let dir =
+        std::env::temp_dir().join(format!("alight-eval-runway-horizon-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let render = Command::new(env!("CARGO_BIN_EXE_alight"))
+        .args([
+            "render", "runway", "--count", "6", "--seed", "5", "--clean", "--out",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        render.status.success(),
+        "{}",
+        String::from_utf8_lossy(&render.stderr)
+    );
+    let out = Command::new(env!("CARGO_BIN_EXE_alight"))
+        .args(["eval", "horizon", "--json"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(s["with_horizon"], 6, "{s}");
+    assert!(s["median_rho_error_px"].as_f64().unwrap() < 0.3, "{s}");
+    assert!(s["median_roll_error_deg"].as_f64().unwrap() < 0.05, "{s}");
+}

@@ -144,6 +144,11 @@ pub struct RunwayTruth {
     pub runway_width_m: f64,
     /// Runway length, metres.
     pub runway_length_m: f64,
+    /// The sea-level horizon at `horizon_height_m` (straight-line fit of the exact curve,
+    /// clipped; absent when out of view): what `alight eval horizon` scores on a runway set.
+    pub horizon: Option<LineJson>,
+    /// Camera height above the sea (the surface the horizon's dip is measured from), metres.
+    pub horizon_height_m: f64,
 }
 
 /// One distractor in a target scene.

@@ -5,12 +5,13 @@
 //! bright side (the renderer box-filters); the same area follows analytically from the truth line.
 //! Their difference divided by the edge's length inside the window is the edge's offset in pixels.
 
+use alight_geometry::horizon::HorizonCurve;
 use alight_geometry::{Camera, Line2};
 use alight_image::GrayF32;
 use alight_sim::render::{render_radiance, RenderParams};
 use alight_sim::scenario::{
-    frame_rng, horizon_scene, runway_scene, target_scene, HorizonOptions, Look, Occlusion,
-    RunwayOptions, SensorChoice, Surface, TargetOptions,
+    frame_rng, horizon_scene, local_level, runway_scene, target_scene, HorizonOptions, Look,
+    Occlusion, RunwayOptions, SensorChoice, Surface, TargetOptions,
 };
 use alight_sim::sky::Sky;
 use alight_sim::surface::{Ground, Land, Runway, Sea};
@@ -108,6 +109,51 @@ fn render(
 
 const TOLERANCE_PX: f64 = 0.05;
 
+/// A world of one sky radiance over one flat sea, without haze: its horizon is a clean edge.
+fn plain_sea(world: &mut alight_sim::world::World, sky: f32, sea: f32) {
+    world.sky = Sky {
+        horizon: sky,
+        zenith: sky,
+        gradient_rad: 0.3,
+        clouds: None,
+    };
+    world.ground = Ground::Sea(Sea {
+        near: sea,
+        far: sea,
+        wave_contrast: 0.0,
+        wavelength_m: 5.0,
+        glint_azimuth_rad: 0.0,
+        glint: 0.0,
+    });
+    world.haze = Haze {
+        visibility_m: 1e15,
+        radiance: sky,
+    };
+}
+
+/// Checks the rendered sky-sea edge of `img` along the exact horizon `curve` (sky brighter on
+/// the side of smaller v) to [`TOLERANCE_PX`]; how many points were checked.
+fn check_horizon(img: &GrayF32, curve: &HorizonCurve, sky: f32, sea: f32, frame: u64) -> usize {
+    let mut checked = 0;
+    for k in (10..curve.points.len() - 10).step_by(curve.points.len() / 6) {
+        // the curve's local tangent
+        let (p, q) = (curve.points[k - 5], curve.points[k + 5]);
+        let tangent = Line2::through(p, q).unwrap();
+        let c = curve.points[k];
+        let up = tangent.signed_distance(&Point2::new(c.x, c.y - 10.0)) > 0.0;
+        let (pos, neg) = if up { (sky, sea) } else { (sea, sky) };
+        let (u, v) = (c.x.round() as i64, c.y.round() as i64);
+        if let Some(off) = edge_offset(img, &tangent, u, v, 3, pos, neg) {
+            assert!(
+                off.abs() < TOLERANCE_PX,
+                "frame {frame} point {k}: horizon off by {off} px"
+            );
+            checked += 1;
+        }
+    }
+    checked
+}
+
 #[test]
 fn horizon_truth_lies_on_the_rendered_sea_horizon() {
     let camera = Camera::from_hfov(320, 240, 60.0).unwrap();
@@ -123,24 +169,7 @@ fn horizon_truth_lies_on_the_rendered_sea_horizon() {
         let mut rng = frame_rng(11, i);
         let (mut scene, truth) = horizon_scene(&camera, &o, &mut rng, "t");
         let (sky, sea) = (0.8f32, 0.3f32);
-        scene.world.sky = Sky {
-            horizon: sky,
-            zenith: sky,
-            gradient_rad: 0.3,
-            clouds: None,
-        };
-        scene.world.ground = Ground::Sea(Sea {
-            near: sea,
-            far: sea,
-            wave_contrast: 0.0,
-            wavelength_m: 5.0,
-            glint_azimuth_rad: 0.0,
-            glint: 0.0,
-        });
-        scene.world.haze = Haze {
-            visibility_m: 1e15,
-            radiance: sky,
-        };
+        plain_sea(&mut scene.world, sky, sea);
         let img = render(&scene.world, &camera, &scene.pose);
         let curve = alight_geometry::horizon::horizon_in_image(
             &camera,
@@ -150,29 +179,7 @@ fn horizon_truth_lies_on_the_rendered_sea_horizon() {
         .unwrap();
         let l = truth.line.unwrap();
         assert!((Line2::new(l.rho, l.theta).angle_to(&curve.line)) < 1e-12);
-        for k in (10..curve.points.len() - 10).step_by(curve.points.len() / 6) {
-            // local tangent of the exact curve; the sky (brighter) is on the side of smaller v
-            let (p, q) = (curve.points[k - 5], curve.points[k + 5]);
-            let tangent = Line2::through(p, q).unwrap();
-            let c = curve.points[k];
-            let up = tangent.signed_distance(&Point2::new(c.x, c.y - 10.0)) > 0.0;
-            let (pos, neg) = if up { (sky, sea) } else { (sea, sky) };
-            if let Some(off) = edge_offset(
-                &img,
-                &tangent,
-                c.x.round() as i64,
-                c.y.round() as i64,
-                3,
-                pos,
-                neg,
-            ) {
-                assert!(
-                    off.abs() < TOLERANCE_PX,
-                    "frame {i} point {k}: horizon off by {off} px"
-                );
-                checked += 1;
-            }
-        }
+        checked += check_horizon(&img, &curve, sky, sea, i);
     }
     assert!(checked >= 12, "checked {checked}");
 }
@@ -254,6 +261,39 @@ fn runway_corners_lie_on_the_rendered_runway() {
         }
     }
     assert!(checked >= 12, "checked {checked}");
+}
+
+#[test]
+fn runway_sets_horizon_lies_on_the_rendered_horizon() {
+    // the approach's sea-level horizon (what `alight eval horizon` scores on a runway set), on a
+    // world of one sky and one flat ground: the ground is the sphere the renderer draws
+    let camera = Camera::from_hfov(720, 480, 50.0).unwrap();
+    let o = RunwayOptions {
+        sensor: CLEAN,
+        ..RunwayOptions::default()
+    };
+    let (sky, ground) = (0.8f32, 0.3f32);
+    let mut checked = 0;
+    for i in 0..3 {
+        let (mut scene, truth) = runway_scene(&camera, &o, &mut frame_rng(9, i), "t");
+        plain_sea(&mut scene.world, sky, ground);
+        // the sea below the camera lies lower than at the threshold: the earth's curvature
+        let drop_m = truth.distance_m.powi(2) / (2.0 * 6_371_000.0);
+        assert!((truth.horizon_height_m - truth.height_m - drop_m).abs() < 0.01 * drop_m + 1e-6);
+        let img = render(&scene.world, &camera, &scene.pose);
+        let (height, turn) = local_level(&scene.pose.position_m, 0.0);
+        assert!((height - truth.horizon_height_m).abs() < 1e-9);
+        let curve = alight_geometry::horizon::horizon_in_image(
+            &camera,
+            &(turn * scene.pose.world_from_cam),
+            height,
+        )
+        .unwrap();
+        let l = truth.horizon.expect("an approach's horizon is in view");
+        assert!((Line2::new(l.rho, l.theta).angle_to(&curve.line)) < 1e-12);
+        checked += check_horizon(&img, &curve, sky, ground, i);
+    }
+    assert!(checked >= 9, "checked {checked}");
 }
 
 #[test]

@@ -190,13 +190,22 @@ fn load_points(dir: &Path) -> Result<Vec<Item>> {
     Ok(items)
 }
 
-/// A render's `truth.jsonl` (`alight render horizon`): each frame's line or its absence, with
-/// its attitude, height and prior.
+/// A render's `truth.jsonl` (`alight render horizon`, or `alight render runway`'s horizon):
+/// each frame's line or its absence, with its attitude, height and prior.
 fn load_truth(dir: &Path) -> Result<Vec<Item>> {
     let mut items = Vec::new();
     for (at, v) in crate::jsonl::read(&dir.join("truth.jsonl"))? {
         let name = v["frame"].as_str().context("frame")?.to_string();
-        let l = &v["line"];
+        // a runway set's horizon is its own field (its `present` is the runway's), its height
+        // above the sea apart from the runway's
+        let runway_set = v.get("corners_px").is_some();
+        let (l, height_key) = match runway_set {
+            true => (&v["horizon"], "horizon_height_m"),
+            false => (&v["line"], "height_m"),
+        };
+        if runway_set && v.get("horizon_height_m").is_none() {
+            bail!("{at}: a runway set without its horizon (rendered before alight had it)");
+        }
         let line = l["rho"]
             .as_f64()
             .zip(l["theta"].as_f64())
@@ -205,12 +214,16 @@ fn load_truth(dir: &Path) -> Result<Vec<Item>> {
             .as_f64()
             .zip(v["prior_pitch_deg"].as_f64());
         let prior_error_deg = v["prior_error_deg"].as_f64().filter(|&e| e > 0.0);
-        let truth = match (v["present"].as_bool() == Some(true), line) {
+        let present = match runway_set {
+            true => line.is_some(),
+            false => v["present"].as_bool() == Some(true),
+        };
+        let truth = match (present, line) {
             (true, Some(line)) => Truth::Line {
                 line,
                 roll_deg: v["roll_deg"].as_f64(),
                 pitch_deg: v["pitch_deg"].as_f64(),
-                height_m: v["height_m"].as_f64(),
+                height_m: v[height_key].as_f64(),
                 prior,
                 prior_error_deg,
             },
@@ -219,7 +232,7 @@ fn load_truth(dir: &Path) -> Result<Vec<Item>> {
                 faint,
                 prior,
                 prior_error_deg,
-                height_m: v["height_m"].as_f64(),
+                height_m: v[height_key].as_f64(),
             },
         };
         items.push(Item {

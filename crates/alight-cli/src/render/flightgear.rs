@@ -168,6 +168,8 @@ pub fn render_runways(
             (o.width_m, o.length_m),
             true,
             &name,
+            // FlightGear's sea is at the ellipsoid, as its scenery's heights are
+            rw.frame.origin.height_m,
         );
         let mut v = serde_json::to_value(truth)?;
         v["world"] = "flightgear".into();

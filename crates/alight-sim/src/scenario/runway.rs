@@ -6,9 +6,10 @@ use crate::sky::{Clouds, Sky};
 use crate::surface::{Ground, Land, Runway};
 use crate::truth::{px, rows, vec3, LineJson, RunwayTruth};
 use crate::world::{surface_point, Haze, World};
-use alight_geometry::frames::{world_from_cam, Euler, Mount};
+use alight_geometry::frames::{world_from_cam, Euler, Mount, EARTH_RADIUS_M};
+use alight_geometry::horizon::horizon_in_image;
 use alight_geometry::{Camera, Line2};
-use nalgebra::{Point2, Vector3};
+use nalgebra::{Point2, Rotation3, Vector3};
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -205,6 +206,7 @@ fn runway_scene_in(
         (o.width_m, o.length_m),
         paved,
         frame,
+        0.0,
     );
     let scene = Scene {
         world,
@@ -227,7 +229,9 @@ pub struct ApproachAttitude {
 /// The truth of a runway frame seen from `pose` (world frame = runway frame) through `camera`:
 /// the corners (threshold_left, threshold_right, far_right, far_left, metres in the runway
 /// frame, on the ground as the world has it) projected, the edges, the vanishing point and the
-/// pose's angles. `size_m` is the runway's (width, length).
+/// pose's angles. `size_m` is the runway's (width, length); `origin_above_sea_m` the runway
+/// origin's height above the sea, a sphere of [`EARTH_RADIUS_M`] below it, for the horizon.
+#[allow(clippy::too_many_arguments)]
 pub fn runway_truth(
     camera: &Camera,
     pose: &CameraPose,
@@ -236,6 +240,7 @@ pub fn runway_truth(
     size_m: (f64, f64),
     paved: bool,
     frame: &str,
+    origin_above_sea_m: f64,
 ) -> RunwayTruth {
     let (att, prior) = (attitude.att, attitude.prior);
     let mut corners_px = [[f64::NAN; 2]; 4];
@@ -261,6 +266,7 @@ pub fn runway_truth(
         .map(|p| px(&p));
     let position = pose.position_m;
     let (dist, lateral, height) = (-position.x, position.y, -position.z);
+    let (above_sea, local_from_runway) = local_level(&position, origin_above_sea_m);
     RunwayTruth {
         frame: frame.to_string(),
         present: paved && in_view[0] && in_view[1],
@@ -284,5 +290,22 @@ pub fn runway_truth(
         t_cam_m: vec3(&(cam_from_world * -position)),
         runway_width_m: size_m.0,
         runway_length_m: size_m.1,
+        horizon: horizon_in_image(
+            camera,
+            &(local_from_runway * pose.world_from_cam),
+            above_sea,
+        )
+        .and_then(|c| LineJson::clipped(&c.line, camera.width, camera.height)),
+        horizon_height_m: above_sea,
     }
+}
+
+/// The camera's height above the sea sphere (its centre `origin_above_sea_m` + R below the
+/// runway origin) and the turn from the runway frame to the camera's local level frame (z down
+/// toward the centre; the verticals part by the distance over R, 0.1 px a kilometre here).
+pub fn local_level(position: &Vector3<f64>, origin_above_sea_m: f64) -> (f64, Rotation3<f64>) {
+    let centre = Vector3::new(0.0, 0.0, EARTH_RADIUS_M + origin_above_sea_m);
+    let to_centre = centre - position;
+    let turn = Rotation3::rotation_between(&Vector3::z(), &to_centre).unwrap_or_default();
+    (to_centre.norm() - EARTH_RADIUS_M, turn.inverse())
 }
