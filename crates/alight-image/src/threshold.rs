@@ -15,11 +15,20 @@ use crate::{check_not_empty, check_same_size, error::invalid, GrayImage, ImageEr
 
 /// 256-bin histogram of an image.
 pub fn histogram(src: &GrayImage) -> [u32; 256] {
-    let mut h = [0u32; 256];
-    for &p in src.as_raw() {
-        h[p as usize] += 1;
+    // four tallies, one per pixel of a run of four, summed at the end: neighbouring pixels are
+    // often equal, and one tally would make each increment wait for the last one's store
+    let mut t = [[0u32; 256]; 4];
+    let mut runs = src.as_raw().chunks_exact(4);
+    for r in &mut runs {
+        t[0][r[0] as usize] += 1;
+        t[1][r[1] as usize] += 1;
+        t[2][r[2] as usize] += 1;
+        t[3][r[3] as usize] += 1;
     }
-    h
+    for &p in runs.remainder() {
+        t[0][p as usize] += 1;
+    }
+    std::array::from_fn(|i| t[0][i] + t[1][i] + t[2][i] + t[3][i])
 }
 
 /// Otsu's level of an image (the level itself belongs to the dark class).
@@ -270,6 +279,17 @@ mod tests {
             }
         }
         best
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn histogram_is_imageprocs(w in 1u32..40, h in 1u32..9, seed in 0u64..1000, levels in 1u32..256) {
+            // sizes of every remainder of the four-pixel runs; few levels give long equal runs
+            use rand::{Rng, SeedableRng};
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+            let img = GrayImage::from_fn(w, h, |_, _| image::Luma([rng.random_range(0..levels) as u8]));
+            proptest::prop_assert_eq!(histogram(&img), imageproc::stats::histogram(&img).channels[0]);
+        }
     }
 
     #[test]
