@@ -302,7 +302,8 @@ pub fn runway_truth(
 
 /// The camera's height above the sea sphere (its centre `origin_above_sea_m` + R below the
 /// runway origin) and the turn from the runway frame to the camera's local level frame (z down
-/// toward the centre; the verticals part by the distance over R, 0.1 px a kilometre here).
+/// toward the centre): the two verticals part by the camera's distance from the origin over R,
+/// which moves the horizon by that angle (held by `truth_on_edges`).
 pub fn local_level(position: &Vector3<f64>, origin_above_sea_m: f64) -> (f64, Rotation3<f64>) {
     let centre = Vector3::new(0.0, 0.0, EARTH_RADIUS_M + origin_above_sea_m);
     let to_centre = centre - position;
