@@ -368,7 +368,8 @@ fn a_station_attached_to_a_running_flight_serves_it_again_and_its_controls_reach
 
     // Engage pressed on the relay's page flies the flight; its ticks come back through the relay
     let tcp = std::net::TcpStream::connect(&relay_addr).unwrap();
-    let (mut ws, _) = tungstenite::client(format!("ws://{relay_addr}/ws"), tcp).unwrap();
+    // every message asked for, not a browser's pace: what the relay passes on is seen whole
+    let (mut ws, _) = tungstenite::client(format!("ws://{relay_addr}/ws?stream=all"), tcp).unwrap();
     ws.send(tungstenite::Message::Text(
         r#"{"control":"engage","id":5}"#.into(),
     ))
@@ -398,7 +399,7 @@ fn a_station_attached_to_a_running_flight_serves_it_again_and_its_controls_reach
         engaged_event && closed,
         "engaged {engaged_event}, closed {closed}"
     );
-    // unpaced, a browser may skip; most of the flight's ticks (25 a second) and frames came
+    // unpaced, the queue may skip; most of the flight's ticks (25 a second) and frames came
     let duration_s = s["duration_s"].as_f64().unwrap();
     assert!(
         ticks as f64 > 10.0 * duration_s && frames > 20,

@@ -536,34 +536,63 @@ function takeTick(k) {
   last = k;
   seen.lastTickS = k.time_s;
   seen.phase = k.phase;
-  dirty = true;
+  invalidate();
 }
 
-// the plots are redrawn four times a second, the instruments at every tick but no faster than
-// a paced flight's ticks (25 a second): an unpaced flight's hundreds a second cannot be read, and
-// drawing them would take the CPU the flight needs
+// the plots are redrawn at most four times a second, the instruments at every tick but no faster
+// than a paced flight's ticks (25 a second): an unpaced flight's hundreds a second cannot be
+// read, and drawing them would take the CPU the flight needs. Nothing is drawn while nothing
+// changes (an animation loop left running costs the browser a frame sixty times a second).
 const PLOT_PERIOD_MS = 250;
 const DRAW_PERIOD_MS = 40;
-let plotted = 0;
-let instrumentsDrawn = 0;
+let plotted = -Infinity;
+let instrumentsDrawn = -Infinity;
+let plotsDirty = false;
+let drawAt = Infinity;
+let drawTimer = null;
+
+// a draw at the first animation frame after `at` (performance.now() milliseconds), or sooner
+// when one is already asked for
+function queueDraw(at) {
+  if (at >= drawAt) return;
+  drawAt = at;
+  clearTimeout(drawTimer);
+  drawTimer = setTimeout(() => requestAnimationFrame(render), Math.max(0, at - performance.now()));
+}
+
+// something changed: the instruments and plots are drawn again when their periods allow
+function invalidate() {
+  dirty = true;
+  plotsDirty = true;
+  queueDraw(instrumentsDrawn + DRAW_PERIOD_MS);
+}
+
+// the frame rate and the frame-to-screen latency of the last 20 frames, as text
+function drawRates() {
+  const fps = seen.frameTimes.length > 1 ? (1000 * (seen.frameTimes.length - 1)) / (seen.frameTimes[seen.frameTimes.length - 1] - seen.frameTimes[0]) : 0;
+  const lat = seen.latenciesMs.slice(-20);
+  const med = lat.length ? lat.slice().sort((a, b) => a - b)[lat.length >> 1] : NaN;
+  $("rates").textContent = `${fmt(fps, 1, "frames/s")} · frame to screen ${fmt(med, 0, "ms")}`;
+}
 
 function render(now) {
-  if (dirty && last && now - instrumentsDrawn >= DRAW_PERIOD_MS - 1) {
+  drawAt = Infinity;
+  if (!last) return;
+  if (dirty && now - instrumentsDrawn >= DRAW_PERIOD_MS - 1) {
     instrumentsDrawn = now;
     drawAdi();
     drawReadouts();
     dirty = false;
   }
-  if (last && now - plotted >= PLOT_PERIOD_MS) {
+  if (plotsDirty && now - plotted >= PLOT_PERIOD_MS - 1) {
     plotted = now;
     drawPlots(last.time_s);
     drawTimeline(last.time_s);
+    if (hello.mode === "live") drawRates();
+    plotsDirty = false;
   }
-  const fps = seen.frameTimes.length > 1 ? (1000 * (seen.frameTimes.length - 1)) / (seen.frameTimes[seen.frameTimes.length - 1] - seen.frameTimes[0]) : 0;
-  const lat = seen.latenciesMs.slice(-20);
-  const med = lat.length ? lat.slice().sort((a, b) => a - b)[lat.length >> 1] : NaN;
-  if (hello.mode === "live") $("rates").textContent = `${fmt(fps, 1, "frames/s")} · frame to screen ${fmt(med, 0, "ms")}`;
-  requestAnimationFrame(render);
+  if (dirty) queueDraw(instrumentsDrawn + DRAW_PERIOD_MS);
+  if (plotsDirty) queueDraw(plotted + PLOT_PERIOD_MS);
 }
 
 // ---- live ----
@@ -597,7 +626,7 @@ function onText(m) {
       phases.push([m.time_s, m.outcome]);
       $("status").textContent = `flight over: ${m.outcome.replace("_", " ")}`;
       $("status").className = "status over";
-      dirty = true;
+      invalidate();
     }
   }
 }
@@ -731,7 +760,7 @@ async function replay() {
     ticks = all.slice(0, hi).filter((k) => k.time_s >= t - PLOT_S);
     last = hi > 0 ? all[hi - 1] : null;
     phases = allPhases.filter((p) => p[0] <= t);
-    dirty = true;
+    invalidate();
     $("clock").textContent = `${fmt(t, 1, "s")} of ${fmt(duration, 1, "s")}`;
     let fi = -1;
     for (let i = 0; i < frames.length && frames[i].time_s <= t; i++) fi = i;
@@ -785,7 +814,6 @@ async function start() {
   hello = window.ALIGHT_REPORT ? window.ALIGHT_REPORT.hello : await (await fetch(`/api/hello${query}`)).json();
   $("what").textContent = [hello.what, hello.mode].filter(Boolean).join(" · ");
   for (const b of ["engage", "go-around", "abort"]) $(b).disabled = !hello.controls;
-  requestAnimationFrame(render);
   if (hello.mode === "replay" || hello.mode === "report") await replay();
   else live();
 }

@@ -15,6 +15,7 @@
 
 pub mod frame;
 pub mod overlay;
+pub mod pace;
 mod page;
 pub mod relay;
 pub mod report;

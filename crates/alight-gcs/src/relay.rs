@@ -49,6 +49,13 @@ pub fn websocket_url(url: &str) -> Result<String, GcsError> {
     })
 }
 
+/// The socket address `ws` asking for every message, not a browser's pace
+/// ([`pace`](crate::pace)).
+fn every_message(ws: &str) -> String {
+    let join = if ws.contains('?') { '&' } else { '?' };
+    format!("{ws}{join}stream=all")
+}
+
 /// What a relay passed on, counted when the flight's station closed.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct RelayStats {
@@ -85,7 +92,8 @@ impl Upstream {
     /// # Errors
     /// As [`attach`](Self::attach), and [`GcsError::Attach`] when `timeout` passes first.
     pub fn attach_within(url: &str, timeout: std::time::Duration) -> Result<Upstream, GcsError> {
-        let ws = websocket_url(url)?;
+        // every tick and frame: the relay's own server paces its browsers
+        let ws = every_message(&websocket_url(url)?);
         let fail = |reason: String| GcsError::Attach {
             url: url.to_string(),
             reason,
@@ -229,6 +237,14 @@ mod tests {
         ] {
             assert_eq!(websocket_url(given).unwrap(), want, "{given}");
         }
+        assert_eq!(
+            every_message("ws://127.0.0.1:8080/ws?token=abc"),
+            "ws://127.0.0.1:8080/ws?token=abc&stream=all"
+        );
+        assert_eq!(
+            every_message("ws://127.0.0.1:8080/ws"),
+            "ws://127.0.0.1:8080/ws?stream=all"
+        );
         for bad in [
             "https://127.0.0.1:8080/",
             "127.0.0.1",

@@ -8,11 +8,12 @@
 //! that resolves to it), and a WebSocket's `Origin`, when sent, must be the station itself (a
 //! page elsewhere cannot send controls).
 
-use crate::station::{Control, ControlRequest, Station};
+use crate::pace::{Gate, Offer, Stream, FRAME_GAP, TICK_GAP};
+use crate::station::{Control, ControlRequest, Outgoing, Station};
 use crate::{page, GcsError};
 use axum::body::Body;
 use axum::extract::ws::{Message, WebSocket, WebSocketUpgrade};
-use axum::extract::{ConnectInfo, Path, Request, State};
+use axum::extract::{ConnectInfo, Path, RawQuery, Request, State};
 use axum::http::{header, HeaderMap, StatusCode};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
@@ -105,7 +106,7 @@ impl Server {
 impl Drop for Server {
     fn drop(&mut self) {
         // every browser is told the station closes (a relay tells that from a lost link)
-        let _ = self.station.shared.tx.send(Message::Close(None));
+        self.station.close();
         if let Some(s) = self.stop.take() {
             let _ = s.send(());
         }
@@ -231,14 +232,17 @@ fn same_origin(headers: &HeaderMap) -> bool {
 async fn websocket(
     State(station): State<Station>,
     ConnectInfo(peer): ConnectInfo<SocketAddr>,
+    RawQuery(query): RawQuery,
     headers: HeaderMap,
     ws: WebSocketUpgrade,
 ) -> Response {
     if !same_origin(&headers) {
         return (StatusCode::FORBIDDEN, "another site's page\n").into_response();
     }
+    // `stream=all`: every tick and frame, unpaced (a relay, which paces its own browsers)
+    let paced = !query.is_some_and(|q| q.split('&').any(|kv| kv == "stream=all"));
     ws.max_message_size(MAX_WS_BYTES)
-        .on_upgrade(move |socket| session(socket, station, peer))
+        .on_upgrade(move |socket| session(socket, station, peer, paced))
 }
 
 /// What a browser sends.
@@ -249,14 +253,17 @@ struct FromBrowser {
     id: u64,
 }
 
-/// One browser's WebSocket: the station's messages out, controls in.
-async fn session(mut socket: WebSocket, station: Station, peer: SocketAddr) {
+/// One browser's WebSocket: the station's messages out (ticks and frames at the browser's
+/// pace when `paced`), controls in.
+async fn session(mut socket: WebSocket, station: Station, peer: SocketAddr, paced: bool) {
     let shared = &station.shared;
     let mut rx = shared.tx.subscribe();
     shared.clients.fetch_add(1, Ordering::Relaxed);
+    let mut out = Paced::new(paced);
     let history = Message::Text(station.history().into());
     if socket.send(history).await.is_ok() {
         loop {
+            let due = out.due_at();
             tokio::select! {
                 m = socket.recv() => match m {
                     Some(Ok(Message::Text(t))) => {
@@ -276,10 +283,14 @@ async fn session(mut socket: WebSocket, station: Station, peer: SocketAddr) {
                         break;
                     }
                 },
-                out = rx.recv() => match out {
+                got = rx.recv() => match got {
                     Ok(m) => {
-                        let last = matches!(m, Message::Close(_));
-                        if socket.send(m).await.is_err() || last {
+                        let last = matches!(m.message, Message::Close(_));
+                        let (now_out, superseded) = out.offer(tokio::time::Instant::now(), m);
+                        if superseded {
+                            shared.superseded.fetch_add(1, Ordering::Relaxed);
+                        }
+                        if !send_all(&mut socket, now_out).await || last {
                             break;
                         }
                     }
@@ -288,10 +299,91 @@ async fn session(mut socket: WebSocket, station: Station, peer: SocketAddr) {
                     }
                     Err(RecvError::Closed) => break,
                 },
+                _ = sleep_until(due), if due.is_some() => {
+                    let now_out = out.take_due(tokio::time::Instant::now());
+                    if !send_all(&mut socket, now_out).await {
+                        break;
+                    }
+                }
             }
         }
     }
     shared.clients.fetch_sub(1, Ordering::Relaxed);
+}
+
+/// Sleeps until `at` (forever for `None`; the select's guard keeps that branch off then).
+async fn sleep_until(at: Option<tokio::time::Instant>) {
+    match at {
+        Some(t) => tokio::time::sleep_until(t).await,
+        None => std::future::pending().await,
+    }
+}
+
+/// Sends `messages` in order; false when the socket is gone.
+async fn send_all(socket: &mut WebSocket, messages: Vec<Message>) -> bool {
+    for m in messages {
+        if socket.send(m).await.is_err() {
+            return false;
+        }
+    }
+    true
+}
+
+/// A browser's outgoing messages: ticks and frames through their gates when paced, events at
+/// once (after whatever the gates hold, so that the order published is the order seen).
+struct Paced {
+    gates: Option<(Gate<Message>, Gate<Message>)>,
+}
+
+impl Paced {
+    fn new(paced: bool) -> Self {
+        Paced {
+            gates: paced.then(|| (Gate::new(TICK_GAP), Gate::new(FRAME_GAP))),
+        }
+    }
+
+    /// What to send now for `m` arriving at `now`, and whether it superseded a held message.
+    fn offer(&mut self, now: tokio::time::Instant, m: Outgoing) -> (Vec<Message>, bool) {
+        let Some((ticks, frames)) = &mut self.gates else {
+            return (vec![m.message], false);
+        };
+        let gate = match m.stream {
+            Stream::Tick => ticks,
+            Stream::Frame => frames,
+            Stream::Event => {
+                let mut out: Vec<Message> = [ticks.flush(now), frames.flush(now)]
+                    .into_iter()
+                    .flatten()
+                    .collect();
+                out.push(m.message);
+                return (out, false);
+            }
+        };
+        match gate.offer(now, m.message) {
+            Offer::Send(m) => (vec![m], false),
+            Offer::Held { replaced } => (vec![], replaced),
+        }
+    }
+
+    /// When the earliest held message is due.
+    fn due_at(&self) -> Option<tokio::time::Instant> {
+        let (ticks, frames) = self.gates.as_ref()?;
+        match (ticks.due_at(), frames.due_at()) {
+            (Some(a), Some(b)) => Some(a.min(b)),
+            (a, b) => a.or(b),
+        }
+    }
+
+    /// The held messages due at `now`.
+    fn take_due(&mut self, now: tokio::time::Instant) -> Vec<Message> {
+        let Some((ticks, frames)) = &mut self.gates else {
+            return vec![];
+        };
+        [ticks.take_due(now), frames.take_due(now)]
+            .into_iter()
+            .flatten()
+            .collect()
+    }
 }
 
 /// A browser's message: a control queued for the flight, or dropped with a log line. The

@@ -4,9 +4,11 @@
 //!
 //! Publishing never waits: each browser reads the messages through a bounded broadcast queue,
 //! and one that falls behind skips the oldest (counted in [`StationStats::skipped`]); the
-//! flight loses nothing and a browser that goes away costs nothing.
+//! flight loses nothing and a browser that goes away costs nothing. Each browser is sent ticks
+//! and frames at its own pace ([`pace`](crate::pace)).
 
 use crate::overlay::Overlay;
+use crate::pace::Stream;
 use axum::extract::ws::{Message, Utf8Bytes};
 use serde::{Deserialize, Serialize};
 use std::collections::VecDeque;
@@ -82,13 +84,24 @@ pub struct StationStats {
     pub published: u64,
     /// Messages browsers skipped because they fell behind.
     pub skipped: u64,
+    /// Ticks and frames superseded by a newer one before a browser's pace let them through
+    /// ([`pace`](crate::pace)).
+    pub superseded: u64,
     /// Messages from browsers dropped (malformed, oversized, or a control not allowed).
     pub dropped: u64,
 }
 
+/// A message for the browsers and the stream it belongs to (which says whether a browser's
+/// pace may supersede it).
+#[derive(Clone, Debug)]
+pub(crate) struct Outgoing {
+    pub(crate) stream: Stream,
+    pub(crate) message: Message,
+}
+
 pub(crate) struct Shared {
     pub(crate) hello: serde_json::Value,
-    pub(crate) tx: broadcast::Sender<Message>,
+    pub(crate) tx: broadcast::Sender<Outgoing>,
     recent: Mutex<VecDeque<(f64, String)>>,
     controls: Mutex<VecDeque<ControlRequest>>,
     control_queued: tokio::sync::Notify,
@@ -98,6 +111,7 @@ pub(crate) struct Shared {
     pub(crate) clients: AtomicUsize,
     published: AtomicU64,
     pub(crate) skipped: AtomicU64,
+    pub(crate) superseded: AtomicU64,
     pub(crate) dropped: AtomicU64,
 }
 
@@ -129,6 +143,7 @@ impl Station {
                 clients: AtomicUsize::new(0),
                 published: AtomicU64::new(0),
                 skipped: AtomicU64::new(0),
+                superseded: AtomicU64::new(0),
                 dropped: AtomicU64::new(0),
             }),
         }
@@ -146,10 +161,18 @@ impl Station {
         Station::new(hello, token, Some(recording))
     }
 
-    fn send(&self, m: Message) {
+    fn send(&self, stream: Stream, message: Message) {
         self.shared.published.fetch_add(1, Ordering::Relaxed);
         // no browser attached is not an error
-        let _ = self.shared.tx.send(m);
+        let _ = self.shared.tx.send(Outgoing { stream, message });
+    }
+
+    /// Tells every browser the station closes.
+    pub(crate) fn close(&self) {
+        let _ = self.shared.tx.send(Outgoing {
+            stream: Stream::Event,
+            message: Message::Close(None),
+        });
     }
 
     /// Publishes one tick of telemetry at `time_s` (seconds of flight): `tick` is a JSON object,
@@ -174,13 +197,16 @@ impl Station {
                 recent.pop_front();
             }
         }
-        self.send(Message::Text(Utf8Bytes::from(text)));
+        self.send(Stream::Tick, Message::Text(Utf8Bytes::from(text)));
     }
 
     /// Publishes one camera frame: its header and its JPEG, sent as one binary message (the
     /// header's length as 4 bytes little-endian, the header's JSON, the JPEG).
     pub fn publish_frame(&self, header: &FrameHeader, jpeg: &[u8]) {
-        self.send(Message::Binary(frame_message(header, jpeg).into()));
+        self.send(
+            Stream::Frame,
+            Message::Binary(frame_message(header, jpeg).into()),
+        );
     }
 
     /// Publishes an event (a JSON object: a phase change, a control taken, the flight's end),
@@ -190,7 +216,7 @@ impl Station {
         if let Some(o) = e.as_object_mut() {
             o.insert("kind".into(), "event".into());
         }
-        self.send(Message::Text(Utf8Bytes::from(e.to_string())));
+        self.send(Stream::Event, Message::Text(Utf8Bytes::from(e.to_string())));
     }
 
     /// The controls that came since the last call, oldest first.
@@ -209,6 +235,7 @@ impl Station {
             clients: s.clients.load(Ordering::Relaxed),
             published: s.published.load(Ordering::Relaxed),
             skipped: s.skipped.load(Ordering::Relaxed),
+            superseded: s.superseded.load(Ordering::Relaxed),
             dropped: s.dropped.load(Ordering::Relaxed),
         }
     }
@@ -243,12 +270,12 @@ impl Station {
 
     /// Publishes a frame's binary message as another station sent it.
     pub(crate) fn publish_frame_message(&self, message: axum::body::Bytes) {
-        self.send(Message::Binary(message));
+        self.send(Stream::Frame, Message::Binary(message));
     }
 
     /// Publishes an event's message as another station sent it (`"kind": "event"` in it).
     pub(crate) fn publish_event_text(&self, text: String) {
-        self.send(Message::Text(Utf8Bytes::from(text)));
+        self.send(Stream::Event, Message::Text(Utf8Bytes::from(text)));
     }
 
     /// What the page is told of this station (`/api/hello`): the flight's `hello` with the

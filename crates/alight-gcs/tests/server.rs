@@ -240,7 +240,8 @@ async fn bad_and_oversized_messages_are_dropped_and_the_station_goes_on() {
 #[tokio::test]
 async fn a_browser_that_falls_behind_skips_and_the_flight_never_waits() {
     let (station, server) = live(None);
-    let ws = connect(server.addr(), "", None).await.unwrap();
+    // every message asked for (as a relay does), so that the queue itself falls behind
+    let ws = connect(server.addr(), "?stream=all", None).await.unwrap();
     let deadline = std::time::Instant::now() + Duration::from_secs(10);
     while station.stats().clients == 0 && std::time::Instant::now() < deadline {
         tokio::time::sleep(Duration::from_millis(10)).await;
@@ -284,6 +285,36 @@ async fn a_browser_that_falls_behind_skips_and_the_flight_never_waits() {
         tokio::time::sleep(Duration::from_millis(10)).await;
     }
     assert_eq!(station.stats().clients, 0, "a browser gone costs nothing");
+}
+
+#[tokio::test]
+async fn a_browser_is_sent_ticks_at_its_pace_the_newest_last_and_events_in_order() {
+    let (station, server) = live(None);
+    let mut ws = connect(server.addr(), "", None).await.unwrap();
+    assert_eq!(next_text(&mut ws).await["kind"], "history");
+    // an unpaced flight's burst of ticks, then an event
+    for k in 0..200 {
+        let t = k as f64 * 0.02;
+        station.publish_tick(t, &json!({"time_s": t, "phase": "track"}));
+    }
+    station.publish_event(&json!({"time_s": 4.0, "text": "phase: flare"}));
+    let mut times = Vec::new();
+    loop {
+        let m = next_text(&mut ws).await;
+        if m["kind"] == "event" {
+            break;
+        }
+        times.push(m["time_s"].as_f64().unwrap());
+    }
+    // the first at once, the newest before the event, none twice or out of order, and far
+    // fewer than were published (the rest superseded, not queued)
+    assert_eq!(times.first(), Some(&0.0));
+    assert_eq!(times.last(), Some(&(199.0 * 0.02)));
+    assert!(times.windows(2).all(|w| w[1] > w[0]), "{times:?}");
+    let s = station.stats();
+    assert!(times.len() < 20, "{} ticks sent", times.len());
+    assert_eq!(s.superseded + times.len() as u64, 200, "{s:?}");
+    assert_eq!(s.skipped, 0, "{s:?}");
 }
 
 #[tokio::test]
