@@ -320,7 +320,8 @@ fn the_ground_station_watches_a_live_run_engages_it_and_aborts_it() {
     };
     tcp.set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
-    let (mut ws, _) = tungstenite::client(format!("ws://{gcs}/ws"), tcp).unwrap();
+    // every message (the frames come back to back here, faster than a browser's pace)
+    let (mut ws, _) = tungstenite::client(format!("ws://{gcs}/ws?stream=all"), tcp).unwrap();
     // the next `want` frames' headers, and the last tick that came with them
     let frames = |ws: &mut tungstenite::WebSocket<std::net::TcpStream>, want: usize| {
         let (mut got, mut tick) = (Vec::new(), serde_json::Value::Null);

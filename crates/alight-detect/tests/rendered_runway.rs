@@ -279,6 +279,37 @@ fn erf_oracle(x: f64) -> f64 {
 }
 
 #[test]
+fn a_threshold_after_paved_ground_is_placed_by_its_bars() {
+    // a blast pad before the threshold: the same asphalt outside and in (no step at the
+    // threshold itself), the bars 2 px inside it and 5 px deep, then asphalt. The pattern's
+    // bars alone place the threshold when paint may mark it; without that the station has no
+    // contrast of its own and measures nothing
+    let sigma = 0.7;
+    let phi = |x: f64| 0.5 * (1.0 + erf_oracle(x / (sigma * std::f64::consts::SQRT_2)));
+    for u0 in [30.0, 30.4, 30.7] {
+        // outward is +u: the threshold at u0, the bars from u0 - 2 to u0 - 7
+        let img = GrayImage::from_fn(64, 16, |u, _| {
+            let x = u as f64;
+            let v = 60.0 + 150.0 * (phi(x - (u0 - 7.0)) - phi(x - (u0 - 2.0)));
+            image::Luma([v.round() as u8])
+        });
+        let ts = |marked_by_paint| TemplateStation {
+            station: Station {
+                at: Point2::new(31.0, 8.0),
+                outward: Vector2::new(1.0, 0.0),
+            },
+            inward_px: vec![0.0, 2.0, 7.0],
+            levels: vec![0, 1, 2, 1],
+            reach_px: 9.0,
+            marked_by_paint,
+        };
+        let f = measure_template(&img, &ts(true), sigma, 3.0, 4.0).unwrap();
+        assert!((f.point.x - u0).abs() < 0.1, "u0 {u0}: at {}", f.point.x);
+        assert!(measure_template(&img, &ts(false), sigma, 3.0, 4.0).is_none());
+    }
+}
+
+#[test]
 fn template_finds_the_outer_side_of_an_edge_stripe() {
     // stripes from resolved (3 px) to far below a pixel, blurs from sharp to soft: the outer
     // boundary, not the strongest step, to a tenth of a pixel
@@ -293,6 +324,7 @@ fn template_finds_the_outer_side_of_an_edge_stripe() {
                 inward_px: vec![0.0, w],
                 levels: vec![0, 2, 1],
                 reach_px: 6.0,
+                marked_by_paint: false,
             };
             let f = measure_template(&img, &ts, sigma, 3.0, 4.0).unwrap();
             // a stripe narrower than the blur is a bump whose two sides trade off: looser there

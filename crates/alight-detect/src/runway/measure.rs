@@ -194,6 +194,10 @@ pub struct Pattern {
     pub levels: Vec<usize>,
     /// How far inward the pattern is known (no other paint), metres.
     pub clear_m: f64,
+    /// The paint just inside marks the boundary as well as its first step does: a threshold's
+    /// bars where paved ground goes on before it (a blast pad, a displaced threshold), so the
+    /// step from the first stretch inside to the next counts as the boundary's contrast too.
+    pub marked_by_paint: bool,
 }
 
 /// Standard normal CDF (Abramowitz and Stegun 7.1.26 for erf, error below 1.5e-7); 0 or 1
@@ -228,6 +232,8 @@ pub struct TemplateStation {
     pub levels: Vec<usize>,
     /// How far inward the profile may reach before it meets other features, pixels.
     pub reach_px: f64,
+    /// As [`Pattern::marked_by_paint`].
+    pub marked_by_paint: bool,
 }
 
 /// Template stations: [`stations`] plus the projected pattern at each.
@@ -263,6 +269,7 @@ pub fn template_stations(
                 inward_px,
                 levels: pattern.levels.clone(),
                 reach_px,
+                marked_by_paint: pattern.marked_by_paint,
             })
         })
         .collect()
@@ -352,7 +359,13 @@ pub fn measure_template(
     let levels = best.1?.levels(design.m);
     // the boundary's own contrast: outside against the first stretch inside
     let inside = labels.get(1).copied().unwrap_or(0).min(3);
-    if (levels[0] - levels[inside]).abs() < min_step as f64 {
+    let mut contrast = (levels[0] - levels[inside]).abs();
+    if ts.marked_by_paint {
+        if let Some(&next) = labels.get(2) {
+            contrast = contrast.max((levels[inside] - levels[next.min(3)]).abs());
+        }
+    }
+    if contrast < min_step as f64 {
         return None;
     }
     let delta = best.2 as f64 * 0.1 + 0.1 * vertex_offset(&sse_at, (best.2 + steps) as usize);

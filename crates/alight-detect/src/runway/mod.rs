@@ -165,6 +165,7 @@ impl Markings {
             inward_m,
             levels,
             clear_m,
+            marked_by_paint: matches!(b, Boundary::Threshold) && self.threshold_bars_m.is_some(),
         }
     }
 }
@@ -421,10 +422,18 @@ impl RunwayDetector {
                 break;
             }
             let untied = i < self.p.untied_strips;
-            if let Some(r) = self.refine_strip(frame, s, hz, untied) {
-                if r.confidence < min_conf {
-                    continue;
-                }
+            // the threshold where the dark run ends, else at the bars short of it (paved ground
+            // before the threshold): the bars' hypothesis only as a fallback, since the paint
+            // past a threshold (the aiming point, the touchdown zone) looks like bars too
+            let r = self
+                .refine_strip(frame, s, hz, untied)
+                .filter(|r| r.confidence >= min_conf)
+                .or_else(|| {
+                    let b = s.at_bars()?;
+                    self.refine_strip(frame, &b, hz, untied)
+                        .filter(|r| r.confidence >= min_conf)
+                });
+            if let Some(r) = r {
                 let rank = r.confidence * s.score;
                 if best.as_ref().is_none_or(|(b, _)| rank > *b) {
                     best = Some((rank, r));

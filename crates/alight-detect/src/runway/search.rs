@@ -82,6 +82,22 @@ pub struct Strip {
     pub threshold_right: Point2<f64>,
     /// Score: mean darkness contrast (gray levels) times the square root of the depth (pixels).
     pub score: f64,
+    /// Where a bright band across the dark run stops short of its near end, the band's near
+    /// edge (left and right, pixels): the threshold's bars when paved ground goes on before the
+    /// threshold (a blast pad, a displaced threshold), the other hypothesis of the threshold.
+    pub bars: Option<(Point2<f64>, Point2<f64>)>,
+}
+
+impl Strip {
+    /// The same strip with its threshold at the bars, when it has them.
+    pub fn at_bars(&self) -> Option<Strip> {
+        self.bars.map(|(l, r)| Strip {
+            threshold_left: l,
+            threshold_right: r,
+            bars: None,
+            ..*self
+        })
+    }
 }
 
 struct EdgePixel {
@@ -367,6 +383,10 @@ impl StripSearch {
             return None;
         }
         let y_thr = 2.0 + last as f64 + 0.5;
+        let bars = bright_band_before(&contrast, first, last).map(|k| {
+            let y = 2.0 + k as f64 + 0.5;
+            (at(y, ql), at(y, qr))
+        });
         Some(Strip {
             vp: *vp,
             threshold_left: at(y_thr, ql),
@@ -374,9 +394,25 @@ impl StripSearch {
             // mean contrast times the root of the depth: deep strips (big fields) do not crowd
             // out a small dark runway
             score: sum / (len as f64).sqrt(),
+            bars,
         })
     }
 }
+
+/// The near edge (row index) of the bright band nearest the dark run's near end `last` that is
+/// still some way short of it, scanning the run `first..=last` of `contrast` (the sides' gray
+/// level less the inside's): a row brighter inside than the darker side. Short means at least
+/// [`MIN_PAD_ROWS`] rows and a tenth of the run's depth before the end, so that a threshold at
+/// the run's end, whose bars lie just inside it, gives none.
+fn bright_band_before(contrast: &[f32], first: usize, last: usize) -> Option<usize> {
+    let margin = MIN_PAD_ROWS.max((last - first) / 10);
+    let end = last.checked_sub(margin)?;
+    (first + 1..=end).rev().find(|&k| contrast[k] < 0.0)
+}
+
+/// Least depth of paved ground before a threshold (rows) for the bars to be a hypothesis of
+/// their own.
+const MIN_PAD_ROWS: usize = 3;
 
 fn smooth(v: &[f64], r: usize) -> Vec<f64> {
     // triangular kernel of half-width r
@@ -450,4 +486,28 @@ fn darkest_run(contrast: &[f32], tau: f32) -> Option<(usize, usize, f64)> {
         }
     }
     best
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bars_are_a_hypothesis_only_short_of_the_dark_run_s_end() {
+        // rows from the far end: dark runway, the bars bright (negative contrast), then the
+        // pad dark again for 8 rows
+        let mut c = vec![30.0f32; 40];
+        for v in &mut c[28..31] {
+            *v = -20.0;
+        }
+        assert_eq!(bright_band_before(&c, 0, 39), Some(30));
+        // the bars at the run's very end (no pad): no second hypothesis
+        let mut d = vec![30.0f32; 40];
+        for v in &mut d[37..39] {
+            *v = -20.0;
+        }
+        assert_eq!(bright_band_before(&d, 0, 39), None);
+        // no bright row at all
+        assert_eq!(bright_band_before(&[30.0; 40], 0, 39), None);
+    }
 }
