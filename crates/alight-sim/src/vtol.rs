@@ -629,28 +629,12 @@ pub fn fly_vtol_with(
     mut on_time: impl FnMut(f64),
 ) -> Result<VtolFlight, SimError> {
     check(sc)?;
-    let cam = vtol_camera();
-    let (mut scene, landing, start_yaw) = pad_scene(sc, &cam, seed)?;
-    let mut sim_rng = frame_rng(seed, 1);
-    let mut air = Airborne::new(sc, seed, &mut sim_rng, scene.pose.position_m, start_yaw)?;
-    let mut render_rng = frame_rng(seed, 3);
-    let mut fixes = Fixes::new(sc.start_height_m);
-    let mut pilot = VtolPilot {
-        ctrl: HoverController::new(air.vehicle(), sc.gains),
-        guide: LandingGuidance::new(sc.landing, sc.start_height_m, start_yaw),
-        hold: fixes.filter.position(),
-    };
-    let mut arrived = Vec::new();
-    let dt = 1.0 / sc.control_hz;
-    let frame_every = (sc.control_hz / sc.camera_hz).round().max(1.0) as usize;
-    let velocity_every = (sc.control_hz / 5.0).round().max(1.0) as usize;
-    let mut log = Vec::new();
-    let mut stats = VtolVisionStats::default();
+    let mut run = VtolRun::new(sc, seed)?;
     let mut outcome = Outcome::GoAround;
     let mut touchdown = None;
     let steps = (sc.max_time_s * sc.control_hz).ceil() as usize;
     for step in 0..steps {
-        let t = step as f64 * dt;
+        let t = step as f64 * run.dt;
         if step % (sc.control_hz as usize).max(1) == 0 {
             on_time(t);
         }
@@ -659,88 +643,188 @@ pub fn fly_vtol_with(
             .map_or(Directive::Continue, |w| w.directive(t))
         {
             Directive::Continue => {}
-            Directive::GoAround => pilot.guide.go_around(),
+            Directive::GoAround => run.pilot.guide.go_around(),
             Directive::Abort => {
                 outcome = Outcome::Aborted;
                 break;
             }
         }
         // an abandoned landing ends back at the start height
-        let state = air.state;
-        if pilot.climbed_back(&state, &landing) {
+        if run.pilot.climbed_back(&run.air.state, &run.landing) {
             break;
         }
-        let est_att = air.estimated_attitude();
-        let view = AutopilotView {
-            time_s: t,
-            attitude: est_att,
-            rates: state.rates,
-            position_ned_m: state.position,
-            velocity_ned_mps: state.velocity,
-            height_m: -fixes.filter.position().z,
-        };
+        let view = run.view(t);
         vision.tick(&view)?;
         if vision.stopped() {
             outcome = Outcome::Aborted;
             break;
         }
-        if step % frame_every == 0 {
-            let img = camera_frame(&mut scene, &cam, &state, &mut render_rng)?;
-            stats.frames += 1;
-            vision.frame(&img, &view)?;
-            if let Some(w) = watch.as_mut() {
-                w.frame(t, &img, vision.last_target());
-            }
+        if step.is_multiple_of(run.frame_every) {
+            run.look(t, &view, vision, watch.as_deref_mut())?;
         }
-        arrived.clear();
-        vision.fixes(t, &mut arrived);
-        for fix in &arrived {
-            fixes.take(
-                fix,
-                &truth_at(&log, fix.capture_us, dt, state.position - landing),
-            );
-            stats.fixes += 1;
-        }
-        let fix_age = fixes.last_s.map(|f| t - f);
-        let command = pilot.command(&air, &fixes.filter, fix_age, dt);
-        let filter = &mut fixes.filter;
-        log.push(VtolTick {
-            time_s: t,
-            state,
-            truth_rel: state.position - landing,
-            estimate_rel: filter.position(),
-            estimate_vel: filter.velocity(),
-            phase: pilot.guide.phase,
-            fix_age_s: fix_age,
-            command,
-        });
-        if let (Some(w), Some(k)) = (watch.as_mut(), log.last()) {
-            w.tick(k);
-        }
-        let accel = air.step(&command, dt);
-        filter.predict(micros(t + dt), &accel, dt);
-        let state = air.state;
-        // the autopilot's velocity (satellite aided) at 5 Hz: it holds the vehicle before the
-        // first fix and keeps the accelerometer bias observable when the T is out of view
-        if step % velocity_every == 0 {
-            filter.correct_velocity(&aided_velocity(&state, &mut sim_rng), VELOCITY_SIGMA);
-        }
-        if let Some(td) = contact(&state, &air.quad, &landing) {
+        run.take_fixes(t, vision);
+        run.control(t, watch.as_deref_mut());
+        if let Some(td) = run.advance(step, t) {
             outcome = td.outcome();
             touchdown = Some(td);
             break;
         }
     }
-    stats.median_fix_error_m =
-        alight_geometry::stats::median(&mut fixes.errors_m).unwrap_or(f64::NAN);
-    Ok(VtolFlight {
-        outcome,
-        touchdown,
-        log,
-        vision: stats,
-        scene,
-        landing_point: landing,
-    })
+    Ok(run.finish(outcome, touchdown))
+}
+
+/// One VTOL flight in progress: the scene, the vehicle in its air, the estimator fed by the
+/// fixes, the pilot, and what is logged; [`fly_vtol_with`] runs its stages each control tick.
+struct VtolRun {
+    cam: Camera,
+    scene: Scene,
+    landing: Vector3<f64>,
+    air: Airborne,
+    sim_rng: ChaCha8Rng,
+    render_rng: ChaCha8Rng,
+    fixes: Fixes,
+    pilot: VtolPilot,
+    arrived: Vec<TargetFix>,
+    /// Control period, seconds.
+    dt: f64,
+    /// Control ticks between camera frames.
+    frame_every: usize,
+    /// Control ticks between the autopilot's velocity corrections (5 Hz).
+    velocity_every: usize,
+    log: Vec<VtolTick>,
+    stats: VtolVisionStats,
+}
+
+impl VtolRun {
+    fn new(sc: &VtolScenario, seed: u64) -> Result<Self, SimError> {
+        let cam = vtol_camera();
+        let (scene, landing, start_yaw) = pad_scene(sc, &cam, seed)?;
+        let mut sim_rng = frame_rng(seed, 1);
+        let air = Airborne::new(sc, seed, &mut sim_rng, scene.pose.position_m, start_yaw)?;
+        let fixes = Fixes::new(sc.start_height_m);
+        let pilot = VtolPilot {
+            ctrl: HoverController::new(air.vehicle(), sc.gains),
+            guide: LandingGuidance::new(sc.landing, sc.start_height_m, start_yaw),
+            hold: fixes.filter.position(),
+        };
+        Ok(VtolRun {
+            cam,
+            scene,
+            landing,
+            air,
+            sim_rng,
+            render_rng: frame_rng(seed, 3),
+            fixes,
+            pilot,
+            arrived: Vec::new(),
+            dt: 1.0 / sc.control_hz,
+            frame_every: (sc.control_hz / sc.camera_hz).round().max(1.0) as usize,
+            velocity_every: (sc.control_hz / 5.0).round().max(1.0) as usize,
+            log: Vec::new(),
+            stats: VtolVisionStats::default(),
+        })
+    }
+
+    /// What the autopilot tells the vision at `t`: its attitude estimate, the true rates,
+    /// position and velocity, and the estimator's height.
+    fn view(&self, t: f64) -> AutopilotView {
+        let state = self.air.state;
+        AutopilotView {
+            time_s: t,
+            attitude: self.air.estimated_attitude(),
+            rates: state.rates,
+            position_ned_m: state.position,
+            velocity_ned_mps: state.velocity,
+            height_m: -self.fixes.filter.position().z,
+        }
+    }
+
+    /// The camera's frame at `t`, to the vision and the watch.
+    fn look(
+        &mut self,
+        t: f64,
+        view: &AutopilotView,
+        vision: &mut dyn TargetVision,
+        watch: Option<&mut (dyn VtolWatch + '_)>,
+    ) -> Result<(), SimError> {
+        let img = camera_frame(
+            &mut self.scene,
+            &self.cam,
+            &self.air.state,
+            &mut self.render_rng,
+        )?;
+        self.stats.frames += 1;
+        vision.frame(&img, view)?;
+        if let Some(w) = watch {
+            w.frame(t, &img, vision.last_target());
+        }
+        Ok(())
+    }
+
+    /// The fixes that arrived by `t`, into the estimator (each scored against the truth at its
+    /// capture).
+    fn take_fixes(&mut self, t: f64, vision: &mut dyn TargetVision) {
+        self.arrived.clear();
+        vision.fixes(t, &mut self.arrived);
+        let now_rel = self.air.state.position - self.landing;
+        for fix in &self.arrived {
+            self.fixes
+                .take(fix, &truth_at(&self.log, fix.capture_us, self.dt, now_rel));
+            self.stats.fixes += 1;
+        }
+    }
+
+    /// The pilot's command at `t`, logged and shown to the watch.
+    fn control(&mut self, t: f64, watch: Option<&mut (dyn VtolWatch + '_)>) {
+        let state = self.air.state;
+        let fix_age = self.fixes.last_s.map(|f| t - f);
+        let command = self
+            .pilot
+            .command(&self.air, &self.fixes.filter, fix_age, self.dt);
+        let filter = &self.fixes.filter;
+        self.log.push(VtolTick {
+            time_s: t,
+            state,
+            truth_rel: state.position - self.landing,
+            estimate_rel: filter.position(),
+            estimate_vel: filter.velocity(),
+            phase: self.pilot.guide.phase,
+            fix_age_s: fix_age,
+            command,
+        });
+        if let (Some(w), Some(k)) = (watch, self.log.last()) {
+            w.tick(k);
+        }
+    }
+
+    /// The vehicle and the estimator one control period on from tick `step` at `t` under the
+    /// last command; the touchdown when it touches down.
+    fn advance(&mut self, step: usize, t: f64) -> Option<VtolTouchdown> {
+        let command = self.log.last()?.command;
+        let accel = self.air.step(&command, self.dt);
+        let filter = &mut self.fixes.filter;
+        filter.predict(micros(t + self.dt), &accel, self.dt);
+        let state = self.air.state;
+        // the autopilot's velocity (satellite aided) at 5 Hz: it holds the vehicle before the
+        // first fix and keeps the accelerometer bias observable when the T is out of view
+        if step.is_multiple_of(self.velocity_every) {
+            filter.correct_velocity(&aided_velocity(&state, &mut self.sim_rng), VELOCITY_SIGMA);
+        }
+        contact(&state, &self.air.quad, &self.landing)
+    }
+
+    fn finish(mut self, outcome: Outcome, touchdown: Option<VtolTouchdown>) -> VtolFlight {
+        self.stats.median_fix_error_m =
+            alight_geometry::stats::median(&mut self.fixes.errors_m).unwrap_or(f64::NAN);
+        VtolFlight {
+            outcome,
+            touchdown,
+            log: self.log,
+            vision: self.stats,
+            scene: self.scene,
+            landing_point: self.landing,
+        }
+    }
 }
 
 fn gravity() -> Vector3<f64> {
