@@ -2,8 +2,10 @@
 //! `fixtures/real/` (the full sets are scored with `alight eval --need` in `.ci/run`). A missing
 //! fixture fails the test.
 
+mod common;
+
+use common::{alight, render, run_ok, tmp};
 use std::path::PathBuf;
-use std::process::Command;
 
 fn data(set: &str) -> PathBuf {
     let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
@@ -14,7 +16,7 @@ fn data(set: &str) -> PathBuf {
 }
 
 fn eval(set: &str, method: &str, track: bool) -> serde_json::Value {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_alight"));
+    let mut c = alight();
     c.args(["eval", "horizon"])
         .arg(data(set))
         .args(["--method", method, "--json"]);
@@ -72,7 +74,7 @@ fn auto_on_the_infrared_frames_one_by_one() {
 fn the_report_draws_each_frame_and_the_worst() {
     let out = std::env::temp_dir().join(format!("alight-eval-report-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&out);
-    let run = Command::new(env!("CARGO_BIN_EXE_alight"))
+    let run = alight()
         .args(["eval", "horizon", "--track", "--json", "--report"])
         .arg(&out)
         .arg(data("infrared-horizon"))
@@ -109,7 +111,7 @@ fn the_report_draws_each_frame_and_the_worst() {
 #[test]
 fn the_table_prints_counts_as_counts_and_a_mean_of_nothing_as_na() {
     // the labelled points have no Hesse line to score angles against: those means are of nothing
-    let out = Command::new(env!("CARGO_BIN_EXE_alight"))
+    let out = alight()
         .args(["eval", "horizon"])
         .arg(data("infrared-horizon"))
         .args(["--method", "region"])
@@ -138,7 +140,7 @@ fn a_horizon_under_a_cloud_base_is_found_by_the_next_split() {
     let dir = data("infrared-horizon");
     let labels = std::fs::read_to_string(dir.join("labels.jsonl")).unwrap();
     for name in ["2021-08-29-20-54-12.png", "2021-08-29-20-54-13.png"] {
-        let out = Command::new(env!("CARGO_BIN_EXE_alight"))
+        let out = alight()
             .args(["horizon", "--json"])
             .arg(dir.join("images").join(name))
             .output()
@@ -177,7 +179,7 @@ fn a_horizon_under_a_cloud_base_is_found_by_the_next_split() {
 #[test]
 fn a_missed_need_exits_1_and_a_met_one_0() {
     let run = |need: &str| {
-        Command::new(env!("CARGO_BIN_EXE_alight"))
+        alight()
             .args([
                 "eval", "horizon", "--method", "region", "--json", "--need", need,
             ])
@@ -203,34 +205,12 @@ fn a_missed_need_exits_1_and_a_met_one_0() {
 #[test]
 fn a_runway_set_is_scored_for_its_horizon() {
     // a runway render's `present` is the runway's; its horizon comes from its own field, so a set
-    // of clean approaches scores as a horizon set would (these six: median 0.14 px, roll 0.002
+    // of clean approaches scores as a horizon set would (these six: median 0.15 px, roll 0.004
     // deg; a horizon a dip's worth off, 3 px at 50 m, would fail)
-    let dir =
-        std::env::temp_dir().join(format!("alight-eval-runway-horizon-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let render = Command::new(env!("CARGO_BIN_EXE_alight"))
-        .args([
-            "render", "runway", "--count", "6", "--seed", "5", "--clean", "--out",
-        ])
-        .arg(&dir)
-        .output()
-        .unwrap();
-    assert!(
-        render.status.success(),
-        "{}",
-        String::from_utf8_lossy(&render.stderr)
-    );
-    let out = Command::new(env!("CARGO_BIN_EXE_alight"))
-        .args(["eval", "horizon", "--json"])
-        .arg(&dir)
-        .output()
-        .unwrap();
+    let dir = tmp("eval-runway-horizon");
+    render("runway", 5, &dir, 6, &["--clean"]);
+    let out = run_ok(alight().args(["eval", "horizon", "--json"]).arg(&dir));
     std::fs::remove_dir_all(&dir).unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let s: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(s["with_horizon"], 6, "{s}");
     assert!(s["median_rho_error_px"].as_f64().unwrap() < 0.3, "{s}");

@@ -13,6 +13,15 @@ pub const TICK_GAP: Duration = Duration::from_millis(40);
 /// Least wall time between two camera frames sent to a browser: the page draws frames no faster.
 pub const FRAME_GAP: Duration = Duration::from_millis(40);
 
+/// What a socket is sent of the ticks and frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Pace {
+    /// A browser's pace: at most one tick a [`TICK_GAP`] and one frame a [`FRAME_GAP`].
+    Browser,
+    /// Every message as published (`/ws?stream=all`).
+    Every,
+}
+
 /// Which stream of a live flight a message belongs to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Stream {

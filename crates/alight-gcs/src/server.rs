@@ -8,7 +8,7 @@
 //! that resolves to it), and a WebSocket's `Origin`, when sent, must be the station itself (a
 //! page elsewhere cannot send controls).
 
-use crate::pace::{Gate, Offer, Stream, FRAME_GAP, TICK_GAP};
+use crate::pace::{Gate, Offer, Pace, Stream, FRAME_GAP, TICK_GAP};
 use crate::station::{Control, ControlRequest, Outgoing, Station};
 use crate::{page, GcsError};
 use axum::body::Body;
@@ -240,9 +240,13 @@ async fn websocket(
         return (StatusCode::FORBIDDEN, "another site's page\n").into_response();
     }
     // `stream=all`: every tick and frame, unpaced (a relay, which paces its own browsers)
-    let paced = !query.is_some_and(|q| q.split('&').any(|kv| kv == "stream=all"));
+    let pace = if query.is_some_and(|q| q.split('&').any(|kv| kv == "stream=all")) {
+        Pace::Every
+    } else {
+        Pace::Browser
+    };
     ws.max_message_size(MAX_WS_BYTES)
-        .on_upgrade(move |socket| session(socket, station, peer, paced))
+        .on_upgrade(move |socket| session(socket, station, peer, pace))
 }
 
 /// What a browser sends.
@@ -253,13 +257,13 @@ struct FromBrowser {
     id: u64,
 }
 
-/// One browser's WebSocket: the station's messages out (ticks and frames at the browser's
-/// pace when `paced`), controls in.
-async fn session(mut socket: WebSocket, station: Station, peer: SocketAddr, paced: bool) {
+/// One browser's WebSocket: the station's messages out (ticks and frames at `pace`),
+/// controls in.
+async fn session(mut socket: WebSocket, station: Station, peer: SocketAddr, pace: Pace) {
     let shared = &station.shared;
     let mut rx = shared.tx.subscribe();
     shared.clients.fetch_add(1, Ordering::Relaxed);
-    let mut out = Paced::new(paced);
+    let mut out = Paced::new(pace);
     let history = Message::Text(station.history().into());
     if socket.send(history).await.is_ok() {
         loop {
@@ -320,8 +324,8 @@ async fn sleep_until(at: Option<tokio::time::Instant>) {
 }
 
 /// Sends `messages` in order; false when the socket is gone.
-async fn send_all(socket: &mut WebSocket, messages: Vec<Message>) -> bool {
-    for m in messages {
+async fn send_all(socket: &mut WebSocket, messages: Batch) -> bool {
+    for m in messages.into_iter().flatten() {
         if socket.send(m).await.is_err() {
             return false;
         }
@@ -329,39 +333,42 @@ async fn send_all(socket: &mut WebSocket, messages: Vec<Message>) -> bool {
     true
 }
 
-/// A browser's outgoing messages: ticks and frames through their gates when paced, events at
-/// once (after whatever the gates hold, so that the order published is the order seen).
+/// The messages to send at once, in order (at most a held tick, a held frame and the one that
+/// came): no allocation a message.
+type Batch = [Option<Message>; 3];
+
+/// A browser's outgoing messages: ticks and frames through their gates at a browser's pace,
+/// events at once (after whatever the gates hold, so that the order published is the order
+/// seen).
 struct Paced {
     gates: Option<(Gate<Message>, Gate<Message>)>,
 }
 
 impl Paced {
-    fn new(paced: bool) -> Self {
+    fn new(pace: Pace) -> Self {
         Paced {
-            gates: paced.then(|| (Gate::new(TICK_GAP), Gate::new(FRAME_GAP))),
+            gates: (pace == Pace::Browser).then(|| (Gate::new(TICK_GAP), Gate::new(FRAME_GAP))),
         }
     }
 
     /// What to send now for `m` arriving at `now`, and whether it superseded a held message.
-    fn offer(&mut self, now: tokio::time::Instant, m: Outgoing) -> (Vec<Message>, bool) {
+    fn offer(&mut self, now: tokio::time::Instant, m: Outgoing) -> (Batch, bool) {
         let Some((ticks, frames)) = &mut self.gates else {
-            return (vec![m.message], false);
+            return ([Some(m.message), None, None], false);
         };
         let gate = match m.stream {
             Stream::Tick => ticks,
             Stream::Frame => frames,
             Stream::Event => {
-                let mut out: Vec<Message> = [ticks.flush(now), frames.flush(now)]
-                    .into_iter()
-                    .flatten()
-                    .collect();
-                out.push(m.message);
-                return (out, false);
+                return (
+                    [ticks.flush(now), frames.flush(now), Some(m.message)],
+                    false,
+                );
             }
         };
         match gate.offer(now, m.message) {
-            Offer::Send(m) => (vec![m], false),
-            Offer::Held { replaced } => (vec![], replaced),
+            Offer::Send(m) => ([Some(m), None, None], false),
+            Offer::Held { replaced } => ([None, None, None], replaced),
         }
     }
 
@@ -375,14 +382,11 @@ impl Paced {
     }
 
     /// The held messages due at `now`.
-    fn take_due(&mut self, now: tokio::time::Instant) -> Vec<Message> {
+    fn take_due(&mut self, now: tokio::time::Instant) -> Batch {
         let Some((ticks, frames)) = &mut self.gates else {
-            return vec![];
+            return [None, None, None];
         };
-        [ticks.take_due(now), frames.take_due(now)]
-            .into_iter()
-            .flatten()
-            .collect()
+        [ticks.take_due(now), frames.take_due(now), None]
     }
 }
 
