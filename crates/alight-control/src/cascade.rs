@@ -68,8 +68,13 @@ pub struct Gains {
     pub low_bank_height_m: f64,
     /// Scheduled guidance: the bank limit near the ground, radians.
     pub low_bank_limit: f64,
-    /// Scheduled guidance: height of the flare, metres.
+    /// Scheduled guidance: height of the flare, metres (of the wheels, [`Gains::gear_height_m`]).
     pub flare_height_m: f64,
+    /// Scheduled guidance: how far the wheels hang below the point whose height the estimate
+    /// gives, metres: the flare starts and rounds out on the wheels' height. 0 flies it on the
+    /// estimate's own height (a gear as short as the Aerosonde's, a quarter metre, is within
+    /// the flare's touchdown sink).
+    pub gear_height_m: f64,
     /// Scheduled guidance: time constant of the flare's exponential (sink = height / tau), s.
     pub flare_tau_s: f64,
     /// Scheduled guidance: below this height the rudder turns the nose onto the runway's axis
@@ -171,6 +176,7 @@ impl Default for Gains {
             low_bank_height_m: 15.0,
             low_bank_limit: deg(3.0),
             flare_height_m: 4.0,
+            gear_height_m: 0.0,
             flare_tau_s: 3.0,
             decrab_height_m: 0.0,
             max_coast_s: 6.0,
@@ -281,7 +287,8 @@ impl Autopilot {
                 decrab_rudder: 0.0,
             };
         }
-        if self.guidance == Guidance::Scheduled && e.height_m < self.gains.flare_height_m {
+        let wheels_m = e.height_m - self.gains.gear_height_m;
+        if self.guidance == Guidance::Scheduled && wheels_m < self.gains.flare_height_m {
             self.flaring = true;
         }
         let bank = self.bank(e, dt);
@@ -366,7 +373,8 @@ impl Autopilot {
                 // at least that much, and floating on at the touchdown sink would land hundreds
                 // of metres long. So the sink grows with |h| on both sides, and a bias b either
                 // way meets the ground at `b / tau` plus the touchdown sink
-                let sink_cmd = e.height_m.abs() / self.gains.flare_tau_s + c.touchdown_sink_mps;
+                let wheels_m = e.height_m - self.gains.gear_height_m;
+                let sink_cmd = wheels_m.abs() / self.gains.flare_tau_s + c.touchdown_sink_mps;
                 // sinking faster than asked: pitch up
                 self.sink.update(-e.climb_mps - sink_cmd, 0.0, dt)
             }
@@ -519,6 +527,37 @@ mod tests {
         assert!(ap.going_around());
         assert_eq!(t.throttle, 1.0);
         assert!((t.pitch - (0.02 + Gains::default().go_around_pitch)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_flare_starts_and_rounds_out_on_the_wheels_height() {
+        let (e, c) = on_path();
+        let gains = Gains {
+            gear_height_m: 1.32,
+            flare_height_m: 6.0,
+            ..Gains::default()
+        };
+        let trim = autopilot().trim;
+        let at = |h: f64, climb: f64| {
+            let mut ap = Autopilot::new(Guidance::Scheduled, gains, trim, 0.02);
+            let low = Estimate {
+                height_m: h,
+                distance_m: -50.0,
+                climb_mps: climb,
+                ..e
+            };
+            let t = ap.targets(&low, &c, 0.02);
+            (ap.flaring(), t.pitch)
+        };
+        // the estimate's point 7.5 m up is the wheels 6.18 m up: no flare yet; 7.2 m is 5.88
+        assert!(!at(7.5, -1.7).0);
+        assert!(at(7.2, -1.7).0);
+        // on the ground the wheels are at 0, the camera 1.32 m up: sinking at the touchdown's
+        // own sink there asks for no more pitch than the trim's, faster asks for more
+        let (_, touch) = at(1.32, -c.touchdown_sink_mps);
+        let (_, fast) = at(1.32, -1.0);
+        assert!((touch - 0.02).abs() < 1e-9, "{touch}");
+        assert!(fast > touch + 0.001);
     }
 
     #[test]

@@ -191,12 +191,167 @@ pub fn true_estimate(s: &State, airspeed: f64) -> Estimate {
 /// and glide.
 pub fn start(a: &Airframe, ap: &Approach) -> Option<(State, Controls)> {
     let t = trim(a, ap.airspeed, -ap.glide)?;
-    let h = (ap.start_distance_m + ap.aim_m) * ap.glide.tan() + ap.start_height_offset_m;
     let mut s = t.state;
-    s.position = Vector3::new(-ap.start_distance_m, ap.start_lateral_m, -h);
+    s.position = start_position(ap, start_height_m(ap));
     // in the air mass: the ground velocity differs by the wind, the body keeps its air data
     s.velocity += s.attitude.inverse() * ap.wind_ned;
     Some((s, t.controls))
+}
+
+/// Where an approach starts in the runway frame, `height_m` up (its distance out and offset).
+pub fn start_position(ap: &Approach, height_m: f64) -> Vector3<f64> {
+    Vector3::new(-ap.start_distance_m, ap.start_lateral_m, -height_m)
+}
+
+/// The height an approach starts at, metres: on its glide path toward the aiming point, offset
+/// by the approach's own height offset.
+pub fn start_height_m(ap: &Approach) -> f64 {
+    (ap.start_distance_m + ap.aim_m) * ap.glide.tan() + ap.start_height_offset_m
+}
+
+/// A flight's trimmed start, as a flight model gives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Start {
+    /// The state at the start (runway frame).
+    pub state: State,
+    /// The controls that trim it.
+    pub controls: Controls,
+    /// The trim's angle of attack, radians.
+    pub alpha: f64,
+}
+
+/// What touches the ground: the gear's contact point below the centre of gravity and the wing
+/// span, metres (for the touchdown's judgement).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Body {
+    /// The gear's contact point below the centre of gravity, metres.
+    pub gear_height_m: f64,
+    /// Wing span, metres.
+    pub span_m: f64,
+}
+
+/// The aircraft's flight model a flight is flown in: the built-in Aerosonde ([`Aerosonde`]) or
+/// another simulator's (JSBSim's, [`crate::jsbsim`]). Time comes in with each step.
+pub trait Dynamics {
+    /// Trims the aircraft for `ap` and puts it at the approach's start.
+    ///
+    /// # Errors
+    /// [`SimError::Invalid`] when it cannot trim; the model's own failures.
+    fn start(&mut self, ap: &Approach) -> Result<Start, SimError>;
+
+    /// The true state now (runway frame).
+    fn state(&self) -> State;
+
+    /// The true airspeed now, m/s.
+    fn airspeed(&self) -> f64;
+
+    /// Flies `dt` seconds on the autopilot's `command` (surfaces in radians as
+    /// [`Controls`] has them, throttle 0-1) and returns the state reached.
+    ///
+    /// # Errors
+    /// The model's failures (a process gone, a state that is not finite).
+    fn step(&mut self, command: &Controls, dt: f64) -> Result<State, SimError>;
+
+    /// What touches the ground.
+    fn body(&self) -> Body;
+
+    /// The gear is on the ground (a rigid gear's contact point at the runway frame's plane, or
+    /// the model's own wheels' weight on them).
+    fn on_ground(&self) -> bool {
+        -self.state().position.z <= self.body().gear_height_m
+    }
+}
+
+/// The built-in flight model: the Aerosonde ([`Airframe::aerosonde`] or another [`Airframe`])
+/// with hobby servos ([`Actuators`]), in the approach's steady wind and Dryden turbulence.
+pub struct Aerosonde {
+    airframe: Airframe,
+    actuators: Actuators,
+    wind: WindModel,
+    gust: Wind,
+    surfaces: Controls,
+    state: State,
+    gear_height_m: f64,
+}
+
+impl Aerosonde {
+    /// `airframe` before its start.
+    pub fn new(airframe: &Airframe) -> Aerosonde {
+        let zero = Vector3::zeros();
+        Aerosonde {
+            airframe: *airframe,
+            actuators: Actuators::default(),
+            wind: WindModel {
+                steady_ned: zero,
+                turbulence: Turbulence::new(Dryden::calm(), ChaCha8Rng::seed_from_u64(0)),
+            },
+            gust: Wind {
+                steady_ned: zero,
+                gust_body: zero,
+            },
+            surfaces: Controls::default(),
+            state: State {
+                position: zero,
+                velocity: zero,
+                attitude: nalgebra::UnitQuaternion::identity(),
+                rates: zero,
+            },
+            gear_height_m: 0.0,
+        }
+    }
+}
+
+impl Dynamics for Aerosonde {
+    fn start(&mut self, ap: &Approach) -> Result<Start, SimError> {
+        let a = &self.airframe;
+        let trimmed = trim(a, ap.airspeed, -ap.glide).ok_or_else(|| SimError::Invalid {
+            reason: format!(
+                "the airframe cannot trim at {} m/s on a {:.1} deg path",
+                ap.airspeed,
+                ap.glide.to_degrees()
+            ),
+        })?;
+        let (state, controls) = start(a, ap).expect("trimmed above");
+        self.wind = WindModel {
+            steady_ned: ap.wind_ned,
+            turbulence: Turbulence::new(ap.turbulence, ChaCha8Rng::seed_from_u64(ap.seed)),
+        };
+        self.gust = Wind {
+            steady_ned: ap.wind_ned,
+            gust_body: Vector3::zeros(),
+        };
+        self.surfaces = controls;
+        self.state = state;
+        self.gear_height_m = ap.gear_height_m;
+        Ok(Start {
+            state,
+            controls,
+            alpha: trimmed.alpha,
+        })
+    }
+
+    fn state(&self) -> State {
+        self.state
+    }
+
+    fn airspeed(&self) -> f64 {
+        air_data(&self.state, &self.gust).airspeed
+    }
+
+    fn step(&mut self, command: &Controls, dt: f64) -> Result<State, SimError> {
+        let va = self.airspeed();
+        self.surfaces = self.actuators.step(&self.surfaces, command, dt);
+        self.gust = self.wind.step(va, dt);
+        self.state = rk4_step(&self.airframe, &self.state, &self.surfaces, &self.gust, dt);
+        Ok(self.state)
+    }
+
+    fn body(&self) -> Body {
+        Body {
+            gear_height_m: self.gear_height_m,
+            span_m: self.airframe.b,
+        }
+    }
 }
 
 /// One control tick as a pilot is given it.
@@ -288,14 +443,30 @@ impl<E: Estimator> Cascade<E> {
         estimator: E,
     ) -> Option<Self> {
         let (s, trim_controls) = start(a, ap)?;
-        let trim_pitch = s.attitude.euler_angles().1;
-        Some(Cascade {
-            pilot: Autopilot::new(guidance, gains, trim_controls, trim_pitch),
+        let trim = Start {
+            state: s,
+            controls: trim_controls,
+            alpha: 0.0,
+        };
+        Some(Self::from_start(&trim, ap, guidance, gains, estimator))
+    }
+
+    /// The cascade flying `ap` from a flight model's trimmed `start`, bumpless from its trim.
+    pub fn from_start(
+        start: &Start,
+        ap: &Approach,
+        guidance: Guidance,
+        gains: Gains,
+        estimator: E,
+    ) -> Self {
+        let trim_pitch = start.state.attitude.euler_angles().1;
+        Cascade {
+            pilot: Autopilot::new(guidance, gains, start.controls, trim_pitch),
             command: command_of(ap),
             estimator,
             est: None,
-            trim: trim_controls,
-        })
+            trim: start.controls,
+        }
     }
 
     /// Abandons the approach now (an operator's go-around).
@@ -358,12 +529,14 @@ pub const LANDING_MIN_PITCH_DEG: f64 = -3.0;
 
 impl Touchdown {
     /// Landed: on the runway, not hard, nose not down, and neither wing tip on the ground
-    /// (airframe `a` with its gear `gear_height_m` tall, metres); else a crash.
-    pub fn outcome(&self, a: &Airframe, gear_height_m: f64) -> Outcome {
+    /// (with `body`'s gear and span); else a crash.
+    pub fn outcome(&self, body: &Body) -> Outcome {
         let on_runway = self.along_m >= 0.0;
         let hard = self.sink_rate_mps > LANDING_MAX_SINK_MPS;
-        // a wing tip at b / 2 strikes before the gear beyond this bank
-        let tip = (gear_height_m / (a.b / 2.0)).asin().to_degrees();
+        // a wing tip at span / 2 strikes before the gear beyond this bank
+        let tip = (body.gear_height_m / (body.span_m / 2.0))
+            .asin()
+            .to_degrees();
         let wing = self.bank_deg.abs() > tip;
         let nose = self.pitch_deg < LANDING_MIN_PITCH_DEG;
         if on_runway && !hard && !wing && !nose {
@@ -374,43 +547,43 @@ impl Touchdown {
     }
 }
 
-/// Flies `ap` with `pilot` at the approach's control rate: the flight model, actuators and wind
-/// as [`fly`] has them, whatever flies.
+/// Flies `ap` with `pilot` at the approach's control rate in the built-in flight model of
+/// airframe `a` ([`Aerosonde`]), whatever flies.
 ///
 /// # Errors
 /// [`SimError::Invalid`] when the airframe cannot trim for the approach; the pilot's errors.
 pub fn fly_with(a: &Airframe, ap: &Approach, pilot: &mut dyn Pilot) -> Result<Flight, SimError> {
-    let (mut s, trim_controls) = start(a, ap).ok_or_else(|| SimError::Invalid {
-        reason: format!(
-            "the airframe cannot trim at {} m/s on a {:.1} deg path",
-            ap.airspeed,
-            ap.glide.to_degrees()
-        ),
-    })?;
-    let mut wind = WindModel {
-        steady_ned: ap.wind_ned,
-        turbulence: Turbulence::new(ap.turbulence, ChaCha8Rng::seed_from_u64(ap.seed)),
-    };
-    let act = Actuators::default();
+    let mut model = Aerosonde::new(a);
+    model.start(ap)?;
+    fly_in(&mut model, ap, pilot)
+}
+
+/// Flies `ap` with `pilot` at the approach's control rate in `model`, started for `ap`
+/// ([`Dynamics::start`]); the touchdown is judged from the model's truth and its [`Body`].
+///
+/// # Errors
+/// The pilot's errors and the model's.
+pub fn fly_in(
+    model: &mut dyn Dynamics,
+    ap: &Approach,
+    pilot: &mut dyn Pilot,
+) -> Result<Flight, SimError> {
+    let body = model.body();
     let dt = 1.0 / ap.control_hz;
-    let mut surfaces = trim_controls;
+    let mut s = model.state();
     let mut log = Vec::new();
-    let mut gust = Wind {
-        steady_ned: ap.wind_ned,
-        gust_body: Vector3::zeros(),
-    };
     let mut t = 0.0;
+    // a go-around ends the flight once it has climbed back to the approach's start height
+    let start_height = (ap.start_distance_m + ap.aim_m) * ap.glide.tan();
     while t < ap.max_time_s {
-        let va = air_data(&s, &gust).airspeed;
+        let va = model.airspeed();
         let (cmd, est) = pilot.control(&ControlTick {
             t,
             state: &s,
             va,
             dt,
         })?;
-        surfaces = act.step(&surfaces, &cmd, dt);
-        gust = wind.step(va, dt);
-        s = rk4_step(a, &s, &surfaces, &gust, dt);
+        s = model.step(&cmd, dt)?;
         t += dt;
         log.push(Tick {
             time_s: t,
@@ -420,19 +593,16 @@ pub fn fly_with(a: &Airframe, ap: &Approach, pilot: &mut dyn Pilot) -> Result<Fl
             command: cmd,
             phase: phase_of(pilot, &est),
         });
-        if -s.position.z <= ap.gear_height_m {
+        if model.on_ground() {
             let td = touchdown(&s, t);
-            let outcome = td.outcome(a, ap.gear_height_m);
             let last = max_bank_before(&log, s.position.x, 100.0);
             return Ok(Flight {
-                outcome,
+                outcome: td.outcome(&body),
                 touchdown: Some(td),
                 max_abs_bank_last_100m_deg: last,
                 log,
             });
         }
-        // a go-around ends the flight once it has climbed back to the approach's start height
-        let start_height = (ap.start_distance_m + ap.aim_m) * ap.glide.tan();
         if pilot.going_around() && -s.position.z > start_height.max(50.0) {
             break;
         }

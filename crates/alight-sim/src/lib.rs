@@ -12,6 +12,7 @@
 
 pub mod fixed_wing;
 pub mod flightgear;
+pub mod jsbsim;
 pub mod landing;
 pub mod marker;
 pub mod multirotor;
@@ -51,6 +52,12 @@ pub enum SimError {
         lag_s: f64,
         /// Simulated time when it was found, seconds.
         at_s: f64,
+    },
+    /// The flight model in another process (JSBSim) failed or could not be started.
+    #[error("{reason}")]
+    FlightModel {
+        /// What happened, naming the model.
+        reason: String,
     },
     /// The link to the process beside the simulation failed (it exited, or stopped reading).
     #[error("the link: {reason}")]

@@ -17,15 +17,57 @@ use serde_json::{json, Value};
 use std::io::Write;
 use std::path::Path;
 
-/// The landing limits: within 3 m of the centreline, 100-400 m past the threshold, a
-/// sink rate up to 1.5 m/s, bank within 5 deg over the last 100 m.
-fn within_limits(s: &Value) -> bool {
-    let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
-    s["outcome"] == "landed"
-        && f("touchdown_lateral_m").abs() <= 3.0
-        && (100.0..=400.0).contains(&f("touchdown_along_m"))
-        && f("sink_rate_mps") <= 1.5
-        && f("max_abs_bank_last_100m_deg") <= 5.0
+/// A landing good enough to count: within `lateral_m` of the centreline, `along_m` past the
+/// threshold, a sink rate up to `sink_mps` and a bank within `bank_deg` over the last 100 m.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Limits {
+    /// Off the centreline, metres.
+    pub lateral_m: f64,
+    /// Past the threshold, metres.
+    pub along_m: (f64, f64),
+    /// Sink rate at touchdown, m/s.
+    pub sink_mps: f64,
+    /// Bank over the last 100 m, degrees.
+    pub bank_deg: f64,
+}
+
+impl Limits {
+    /// A small UAV's: 3 m, 100-400 m, 1.5 m/s, 5 deg.
+    pub const UAV: Limits = Limits {
+        lateral_m: 3.0,
+        along_m: (100.0, 400.0),
+        sink_mps: 1.5,
+        bank_deg: 5.0,
+    };
+
+    /// A Cessna 172's: 5 m of a 45 m runway's centreline, 100-600 m past the threshold (its
+    /// landing distance over a 50 ft obstacle is about 400 m), a firm 2 m/s sink (its gear's
+    /// limit is FAR 23's 3 m/s), 5 deg.
+    pub const C172: Limits = Limits {
+        lateral_m: 5.0,
+        along_m: (100.0, 600.0),
+        sink_mps: 2.0,
+        bank_deg: 5.0,
+    };
+
+    fn admit(&self, s: &Value) -> bool {
+        let f = |k: &str| s[k].as_f64().unwrap_or(f64::NAN);
+        s["outcome"] == "landed"
+            && f("touchdown_lateral_m").abs() <= self.lateral_m
+            && (self.along_m.0..=self.along_m.1).contains(&f("touchdown_along_m"))
+            && f("sink_rate_mps") <= self.sink_mps
+            && f("max_abs_bank_last_100m_deg") <= self.bank_deg
+    }
+}
+
+impl std::fmt::Display for Limits {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} m, {}-{} m, {} m/s, {} deg",
+            self.lateral_m, self.along_m.0, self.along_m.1, self.sink_mps, self.bank_deg
+        )
+    }
 }
 
 /// Runs of outcome `o`.
@@ -292,7 +334,8 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
     let (along_m, along_s) = mean_std(&col("touchdown_along_m"));
     let (lat_m, lat_s) = mean_std(&col("touchdown_lateral_m"));
     let (sink_m, sink_s) = mean_std(&col("sink_rate_mps"));
-    let within = rows.iter().filter(|r| within_limits(r)).count();
+    let limits = setup.limits();
+    let within = rows.iter().filter(|r| limits.admit(r)).count();
     let campaign = json!({
         "runs": runs,
         "seed": seed,
@@ -312,7 +355,7 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
         (
             "landed",
             count(Outcome::Landed),
-            format!("({within} within the limits: 3 m, 100-400 m, 1.5 m/s, 5 deg)"),
+            format!("({within} within the limits: {limits})"),
         ),
         ("go-around", count(Outcome::GoAround), String::new()),
         ("crash", count(Outcome::Crash), String::new()),

@@ -16,8 +16,10 @@ use alight_estimate::runway_nav::RunwayNavParams;
 use alight_geometry::Camera;
 use alight_link::landing_target::Autopilot;
 use alight_sim::fixed_wing::{trim, Airframe, Trim};
+use alight_sim::jsbsim::Jsbsim;
 use alight_sim::landing::{
-    fly, fly_with, Approach, Cascade, ControlTick, Flight, Phase, Pilot, PilotResult, Tick,
+    fly_in, Aerosonde, Approach, Cascade, ControlTick, Dynamics, Flight, Phase, Pilot, PilotResult,
+    Start, Tick,
 };
 use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions, Scene};
 use alight_sim::vision_nav::{VisionNav, VisionParams, VisionStats};
@@ -71,8 +73,53 @@ pub struct SimulateArgs {
     /// With `--through-mavlink`: the autopilot the simulated vehicle plays.
     #[arg(long, value_enum, default_value_t = crate::autopilot_arg::AutopilotArg::Px4)]
     autopilot: crate::autopilot_arg::AutopilotArg,
+    /// The fixed wing's flight model: the built-in Aerosonde, or JSBSim's aircraft
+    /// (`--aircraft`) stepped in lock-step by alight through JSBSim's Python package.
+    #[arg(long, value_enum, default_value_t = DynamicsArg::Builtin)]
+    dynamics: DynamicsArg,
+    /// With `--dynamics jsbsim`: JSBSim's aircraft as shipped (its gains belong in the
+    /// scenario's `[autopilot]`; `scenarios/c172p.toml` has the c172p's).
+    #[arg(long, default_value = "c172p", value_parser = ["c172p"])]
+    aircraft: String,
+    /// With `--dynamics jsbsim`: the Python interpreter that has JSBSim's package
+    /// (`pip install jsbsim==1.3.3`).
+    #[arg(long, env = "ALIGHT_JSBSIM_PYTHON", default_value = "python3")]
+    jsbsim_python: PathBuf,
     #[command(flatten)]
     live: crate::station::LiveArgs,
+}
+
+/// The flight model `--dynamics` names.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum DynamicsArg {
+    /// The built-in Aerosonde (a 6-DOF rigid body with its published data).
+    Builtin,
+    /// JSBSim's aircraft.
+    Jsbsim,
+}
+
+impl SimulateArgs {
+    /// The flight model the arguments name; JSBSim's runway is the built-in world's, placed on
+    /// the earth where the link's flights have it.
+    fn model(&self) -> Result<Model> {
+        Ok(match self.dynamics {
+            DynamicsArg::Builtin => Model::Builtin,
+            DynamicsArg::Jsbsim => {
+                let t = through_mavlink::threshold()?;
+                let origin = alight_geometry::geodesy::Geodetic::from_degrees(
+                    t.at.lat_deg,
+                    t.at.lon_deg,
+                    t.at.alt_m,
+                );
+                let frame =
+                    alight_geometry::geodesy::TangentFrame::new(origin, t.heading_deg.to_radians());
+                Model::Jsbsim(alight_sim::jsbsim::Config::c172p(
+                    self.jsbsim_python.clone(),
+                    frame,
+                ))
+            }
+        })
+    }
 }
 
 /// The kind of landing.
@@ -242,19 +289,50 @@ fn approach_of(f: &ApproachFile, seed: u64) -> Result<Approach> {
     })
 }
 
+/// The flight model a fixed-wing flight is flown in.
+#[derive(Clone, Debug)]
+pub enum Model {
+    /// The built-in Aerosonde ([`Setup::airframe`]).
+    Builtin,
+    /// JSBSim's aircraft, stepped by alight.
+    Jsbsim(alight_sim::jsbsim::Config),
+}
+
 /// What every flight of a scenario shares.
 #[derive(Clone)]
 pub struct Setup {
     /// The camera of the vision loop.
     pub cam: Camera,
-    /// The airframe.
+    /// The airframe of the built-in flight model.
     pub airframe: Airframe,
+    /// The flight model.
+    pub model: Model,
     /// Outer loops.
     pub guidance: Guidance,
     /// Autopilot gains.
     pub gains: Gains,
     /// Vision rates and latency (the trim angle of attack filled in per approach).
     pub vision: VisionParams,
+}
+
+impl Setup {
+    /// The landings a campaign counts as within its limits: the aircraft's.
+    pub fn limits(&self) -> campaign::Limits {
+        match self.model {
+            Model::Builtin => campaign::Limits::UAV,
+            Model::Jsbsim(_) => campaign::Limits::C172,
+        }
+    }
+
+    /// The setup's flight model, started for `ap`.
+    fn started(&self, ap: &Approach) -> Result<(Box<dyn Dynamics>, Start)> {
+        let mut model: Box<dyn Dynamics> = match &self.model {
+            Model::Builtin => Box::new(Aerosonde::new(&self.airframe)),
+            Model::Jsbsim(c) => Box::new(Jsbsim::open(c.clone())?),
+        };
+        let start = model.start(ap)?;
+        Ok((model, start))
+    }
 }
 
 /// The airframe's trim for the approach, and the scene of the run's seed.
@@ -266,27 +344,33 @@ fn trim_and_scene(s: &Setup, ap: &Approach, seed: u64) -> Result<(Trim, Scene)> 
             ap.glide.to_degrees()
         )
     })?;
-    let (scene, _) = runway_scene(
+    Ok((trimmed, scene_of(s, seed)))
+}
+
+/// The runway scene of a run's seed.
+fn scene_of(s: &Setup, seed: u64) -> Scene {
+    runway_scene(
         &s.cam,
         &RunwayOptions::default(),
         &mut frame_rng(seed, 0),
         "",
-    );
-    Ok((trimmed, scene))
+    )
+    .0
 }
 
-/// The loop's vision for a flight of `seed`, and the scene it looks at.
-fn vision_of(s: &Setup, ap: &Approach, seed: u64) -> Result<(VisionNav, Scene)> {
-    let (trimmed, scene) = trim_and_scene(s, ap, seed)?;
+/// The loop's vision for a flight of `seed` from a start trimmed at `alpha_trim` (radians),
+/// and the scene it looks at.
+fn vision_of(s: &Setup, alpha_trim: f64, seed: u64) -> (VisionNav, Scene) {
+    let scene = scene_of(s, seed);
     let params = VisionParams {
         nav: RunwayNavParams {
-            alpha_trim: trimmed.alpha,
+            alpha_trim,
             ..s.vision.nav
         },
         ..s.vision
     };
     let nav = VisionNav::new(params, s.cam, scene.clone(), frame_rng(seed, 1));
-    Ok((nav, scene))
+    (nav, scene)
 }
 
 /// One vision-guided flight: the flight, what vision did, the scene it looked at, wall seconds.
@@ -296,13 +380,15 @@ pub fn fly_once(
     seed: u64,
     mut on_time: impl FnMut(f64),
 ) -> Result<(Flight, VisionStats, Scene, f64)> {
-    let (mut nav, scene) = vision_of(s, ap, seed)?;
+    let (mut model, start) = s.started(ap)?;
+    let (mut nav, scene) = vision_of(s, start.alpha, seed);
     let wall = std::time::Instant::now();
-    let flight = fly(&s.airframe, ap, s.guidance, s.gains, |t, st, va| {
+    let estimator = |t: f64, st: &alight_sim::fixed_wing::State, va: f64| {
         on_time(t);
         nav.step(t, st, va)
-    })
-    .context("the approach does not trim")?;
+    };
+    let mut pilot = Cascade::from_start(&start, ap, s.guidance, s.gains, estimator);
+    let flight = fly_in(model.as_mut(), ap, &mut pilot)?;
     Ok((flight, nav.stats, scene, wall.elapsed().as_secs_f64()))
 }
 
@@ -318,12 +404,12 @@ pub fn fly_watched(
     out: &Path,
     on_time: impl FnMut(f64),
 ) -> Result<(Flight, VisionStats, Scene, f64, Option<Live>)> {
-    let (nav, scene) = vision_of(s, ap, seed)?;
+    let (mut model, start) = s.started(ap)?;
+    let (nav, scene) = vision_of(s, start.alpha, seed);
     let hello = crate::station::hello_fixed_wing(s.cam.width, s.cam.height, ap);
     write_json(out, "station.json", &hello)?;
     let station = live.station.start(hello)?;
-    let cascade = Cascade::new(&s.airframe, ap, s.guidance, s.gains, nav)
-        .context("the approach does not trim")?;
+    let cascade = Cascade::from_start(&start, ap, s.guidance, s.gains, nav);
     let pace = Pace {
         speed: if station.is_some() { live.speed } else { 0.0 },
         wait_engage: station.is_some() && !live.station.engaged,
@@ -331,18 +417,16 @@ pub fn fly_watched(
     let camera = CameraLog::create(out)?;
     let watch = Watch::new(station.as_ref().map(|l| &l.station), Some(camera), pace);
     let mut pilot = Watched::new(cascade, watch, live.every());
-    let (start, trim_controls) =
-        alight_sim::landing::start(&s.airframe, ap).context("the approach does not trim")?;
     pilot.wait_engage(&Tick {
         time_s: 0.0,
-        state: start,
+        state: start.state,
         airspeed_mps: ap.airspeed,
         estimate: None,
-        command: trim_controls,
+        command: start.controls,
         phase: Phase::Standby,
     });
     let wall = std::time::Instant::now();
-    let flight = fly_telling(s, ap, &mut pilot, on_time)?;
+    let flight = fly_telling(model.as_mut(), ap, &mut pilot, on_time)?;
     let end_s = flight.log.last().map_or(0.0, |k| k.time_s);
     pilot.watch.finish(flight.outcome, end_s, out);
     let stats = *pilot.stats();
@@ -382,14 +466,14 @@ struct Progress<'a, P: ?Sized, F> {
     on_time: F,
 }
 
-/// Flies `ap` with `pilot`, telling `on_time` the simulated time at each tick.
+/// Flies `ap` in `model` with `pilot`, telling `on_time` the simulated time at each tick.
 fn fly_telling(
-    s: &Setup,
+    model: &mut dyn Dynamics,
     ap: &Approach,
     pilot: &mut dyn Pilot,
     on_time: impl FnMut(f64),
 ) -> Result<Flight, SimError> {
-    fly_with(&s.airframe, ap, &mut Progress { pilot, on_time })
+    fly_in(model, ap, &mut Progress { pilot, on_time })
 }
 
 impl<P: Pilot + ?Sized, F: FnMut(f64)> Pilot for Progress<'_, P, F> {
@@ -463,7 +547,10 @@ pub fn fly_once_through(
         beside.station,
     )?;
     let wall = std::time::Instant::now();
-    let flight = fly_telling(s, ap, &mut pilot, on_time);
+    let mut model = Aerosonde::new(&s.airframe);
+    let flight = model
+        .start(ap)
+        .and_then(|_| fly_telling(&mut model, ap, &mut pilot, on_time));
     // the runtime is finished whatever the flight did, so that none is left behind
     let link = pilot.finish();
     let flight = flight?;
@@ -517,6 +604,9 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         eprintln!("alight: alight fly serves the ground station at http://{addr}/");
     }
     if a.scenario == Kind::Vtol {
+        if a.dynamics != DynamicsArg::Builtin {
+            bail!("--dynamics jsbsim: for the fixed-wing scenario");
+        }
         if a.run.is_some() {
             bail!("--run: re-flying one campaign run is for the fixed-wing scenario");
         }
@@ -544,7 +634,12 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             "--through-mavlink: the outer loops are alight fly's, with its default gains and scheduled guidance; the scenario's [autopilot] would apply to the inner loops only"
         )));
     }
-    let (setup, ap) = setup_of(&sc, seed).map_err(named)?;
+    if a.dynamics != DynamicsArg::Builtin && through.is_some() {
+        bail!(
+            "--dynamics jsbsim: over the link the simulated autopilot flies the built-in Aerosonde"
+        );
+    }
+    let (setup, ap) = setup_of(&sc, seed, a.model()?).map_err(named)?;
     create_out(&a.out)?;
     if let Some(n) = a.runs {
         return campaign::run(
@@ -586,7 +681,7 @@ fn check_live(a: &SimulateArgs) -> Result<()> {
 }
 
 /// The fixed wing's setup and approach from the scenario file, drawn from `seed`.
-fn setup_of(sc: &Scenario, seed: u64) -> Result<(Setup, Approach)> {
+fn setup_of(sc: &Scenario, seed: u64, model: Model) -> Result<(Setup, Approach)> {
     check_finite("autopilot.gains", &sc.autopilot.gains)?;
     let ap = approach_of(&sc.approach, seed)?;
     let v = &sc.vision;
@@ -599,6 +694,7 @@ fn setup_of(sc: &Scenario, seed: u64) -> Result<(Setup, Approach)> {
     let setup = Setup {
         cam: Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?,
         airframe: Airframe::aerosonde(),
+        model,
         guidance: sc.autopilot.guidance,
         gains: sc.autopilot.gains,
         vision: VisionParams {

@@ -646,6 +646,11 @@ pub struct LinkCamera {
 /// `--runway-threshold` and GPS_GLOBAL_ORIGIN: landing due north, the local frame's origin at it.
 const THRESHOLD: &str = "21.3187,-157.9224,4,0";
 
+/// [`THRESHOLD`], parsed.
+pub fn threshold() -> Result<RunwayThreshold> {
+    RunwayThreshold::parse(THRESHOLD).map_err(|e| anyhow::anyhow!(e))
+}
+
 /// ArduPlane (or PX4) beside `alight fly --mode fixed-wing --control`: its inner loops fly the
 /// attitude targets that come over the link.
 pub struct LinkPilot {
@@ -690,7 +695,7 @@ impl LinkPilot {
         logs: FlyLogs,
         station: Option<&StationArgs>,
     ) -> Result<LinkPilot> {
-        let threshold = RunwayThreshold::parse(THRESHOLD).map_err(|e| anyhow::anyhow!(e))?;
+        let threshold = threshold()?;
         let args: Vec<String> = [
             "--mode".to_string(),
             "fixed-wing".to_string(),
