@@ -414,6 +414,11 @@ pub fn phase_of(pilot: &dyn Pilot, estimate: &Option<Estimate>) -> Phase {
 pub trait Estimator {
     /// The estimate now, if there is a new one.
     fn estimate(&mut self, t: f64, state: &State, va: f64) -> Option<Estimate>;
+
+    /// Why it cannot go on (its frames stopped coming), if so: the flight stops on it.
+    fn failure(&mut self) -> Option<SimError> {
+        None
+    }
 }
 
 impl<F: FnMut(f64, &State, f64) -> Option<Estimate>> Estimator for F {
@@ -480,6 +485,9 @@ impl<E: Estimator> Pilot for Cascade<E> {
         let ControlTick { t, state, va, dt } = *tick;
         if let Some(e) = self.estimator.estimate(t, state, va) {
             self.est = Some(e);
+        }
+        if let Some(failure) = self.estimator.failure() {
+            return Err(failure);
         }
         let cmd = match &self.est {
             Some(e) => self.pilot.update(e, &self.command, dt),

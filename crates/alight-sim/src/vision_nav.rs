@@ -97,6 +97,18 @@ pub fn camera_pose_misaligned(s: &State, misalignment: &nalgebra::Rotation3<f64>
     }
 }
 
+/// Where the loop's frames come from when they are not the built-in renderer's: another
+/// renderer's view (FlightGear's, [`crate::flightgear::eye`]) of a camera at a pose in the
+/// runway frame.
+pub trait FrameSource {
+    /// The gray frame of the camera at `pose` (runway frame, metres), its size the loop's
+    /// camera's.
+    ///
+    /// # Errors
+    /// [`crate::SimError`] when the renderer fails; the flight stops on it.
+    fn frame(&mut self, pose: &CameraPose) -> Result<GrayImage, crate::SimError>;
+}
+
 /// Counters of what vision did.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct VisionStats {
@@ -154,6 +166,8 @@ pub struct Look {
 pub struct VisionNav {
     p: VisionParams,
     scene: Scene,
+    source: Option<Box<dyn FrameSource>>,
+    failure: Option<crate::SimError>,
     rays: Rays,
     vision: ApproachVision,
     rng: ChaCha8Rng,
@@ -183,6 +197,8 @@ impl VisionNav {
             vision: ApproachVision::new(p.approach, RunwayParams::default(), camera),
             nav: RunwayNav::new(p.nav, camera, runway_width_m),
             scene,
+            source: None,
+            failure: None,
             rays: Rays::one_per_pixel(&camera),
             rng,
             pending: Vec::new(),
@@ -196,6 +212,35 @@ impl VisionNav {
             look: None,
             last_detect_s: 0.0,
         }
+    }
+
+    /// The same looking at `source`'s frames instead of the scene's (whole frames: no band
+    /// frames), of a runway `runway_width_m` wide; `scene` is then only the scene's record.
+    pub fn with_source(
+        p: VisionParams,
+        camera: Camera,
+        scene: Scene,
+        rng: ChaCha8Rng,
+        source: Box<dyn FrameSource>,
+        runway_width_m: f64,
+    ) -> VisionNav {
+        let mut params = RunwayParams::default();
+        params.model.width_m = runway_width_m;
+        let p = VisionParams {
+            band_frames: false,
+            ..p
+        };
+        VisionNav {
+            vision: ApproachVision::new(p.approach, params, camera),
+            nav: RunwayNav::new(p.nav, camera, runway_width_m),
+            source: Some(source),
+            ..VisionNav::new(p, camera, scene, rng)
+        }
+    }
+
+    /// Why the frames stopped coming, once (the flight is to stop on it).
+    pub fn take_failure(&mut self) -> Option<crate::SimError> {
+        self.failure.take()
     }
 
     /// Keeps every `every`-th frame (1: all) and what was found on it, for
@@ -277,7 +322,12 @@ impl VisionNav {
             return;
         }
         let clock = std::time::Instant::now();
-        let shot = shoot_rays(&self.scene, &self.rays, &mut self.rng);
+        let shot = match self.source.as_mut() {
+            Some(source) => source.frame(&self.scene.pose).map_err(|e| {
+                self.failure.get_or_insert(e);
+            }),
+            None => shoot_rays(&self.scene, &self.rays, &mut self.rng).map_err(|_| ()),
+        };
         let render_s = clock.elapsed().as_secs_f64();
         self.stats.render_s += render_s;
         let Ok(frame) = shot else {
@@ -393,5 +443,9 @@ impl VisionNav {
 impl crate::landing::Estimator for VisionNav {
     fn estimate(&mut self, t: f64, state: &State, va: f64) -> Option<Estimate> {
         self.step(t, state, va)
+    }
+
+    fn failure(&mut self) -> Option<crate::SimError> {
+        self.take_failure()
     }
 }

@@ -17,8 +17,15 @@ fn fly_on_vision(a: &Airframe, ap: &Approach, nav: &mut VisionNav) -> Flight {
     .unwrap()
 }
 
-#[test]
-fn a_vision_guided_landing() {
+/// The default approach of the Aerosonde by a 40 deg camera over the runway scene of seed 5:
+/// the camera, the scene, the airframe, the approach and the vision trimmed for it.
+fn default_approach() -> (
+    Camera,
+    alight_sim::scenario::Scene,
+    Airframe,
+    Approach,
+    VisionParams,
+) {
     let cam = Camera::from_hfov(360, 240, 40.0).unwrap();
     let (scene, _) = runway_scene(&cam, &RunwayOptions::default(), &mut frame_rng(5, 0), "");
     let a = Airframe::aerosonde();
@@ -33,6 +40,12 @@ fn a_vision_guided_landing() {
         },
         ..VisionParams::default()
     };
+    (cam, scene, a, ap, p)
+}
+
+#[test]
+fn a_vision_guided_landing() {
+    let (cam, scene, a, ap, p) = default_approach();
     let mut nav = VisionNav::new(p, cam, scene, frame_rng(5, 1));
     let t0 = std::time::Instant::now();
     let f = fly_on_vision(&a, &ap, &mut nav);
@@ -98,4 +111,77 @@ fn frames_shot_in_the_tracker_s_band_fly_the_same_flight() {
     }
     assert_eq!(whole_stats.frames, band_stats.frames);
     assert_eq!(whole_stats.horizon_fixes, band_stats.horizon_fixes);
+}
+
+/// Another renderer's frames: the built-in scene shot with a generator of its own, counting
+/// what it is asked for, and failing from frame `fail_at` on.
+struct Other {
+    scene: alight_sim::scenario::Scene,
+    rays: alight_sim::render::Rays,
+    rng: rand_chacha::ChaCha8Rng,
+    asked: std::rc::Rc<std::cell::Cell<usize>>,
+    fail_at: usize,
+}
+
+impl alight_sim::vision_nav::FrameSource for Other {
+    fn frame(
+        &mut self,
+        pose: &alight_sim::render::CameraPose,
+    ) -> Result<alight_image::GrayImage, alight_sim::SimError> {
+        let n = self.asked.get();
+        self.asked.set(n + 1);
+        if n >= self.fail_at {
+            return Err(alight_sim::SimError::FlightModel {
+                reason: format!("the other renderer stopped at frame {n}"),
+            });
+        }
+        self.scene.pose = *pose;
+        alight_sim::scenario::shoot_rays(&self.scene, &self.rays, &mut self.rng)
+    }
+}
+
+fn on_other_frames(fail_at: usize) -> (Result<Flight, alight_sim::SimError>, usize, usize) {
+    use alight_sim::landing::{fly_with, Cascade};
+    let (cam, scene, a, ap, p) = default_approach();
+    let asked = std::rc::Rc::new(std::cell::Cell::new(0));
+    let other = Other {
+        scene: scene.clone(),
+        rays: alight_sim::render::Rays::one_per_pixel(&cam),
+        rng: frame_rng(77, 1),
+        asked: asked.clone(),
+        fail_at,
+    };
+    let width = alight_detect::runway::RunwayParams::default().model.width_m;
+    let nav = VisionNav::with_source(p, cam, scene, frame_rng(5, 1), Box::new(other), width);
+    let mut pilot = Cascade::new(&a, &ap, Guidance::Scheduled, Gains::default(), nav).unwrap();
+    let flight = fly_with(&a, &ap, &mut pilot);
+    let frames = pilot.estimator.stats.frames;
+    (flight, asked.get(), frames)
+}
+
+#[test]
+fn a_landing_on_another_renderers_frames_looks_at_each_of_them_whole() {
+    let (flight, asked, frames) = on_other_frames(usize::MAX);
+    let f = flight.expect("flies");
+    assert_eq!(f.outcome, Outcome::Landed, "{:?}", f.touchdown);
+    let td = f.touchdown.unwrap();
+    assert!((100.0..=400.0).contains(&td.along_m) && td.lateral_m.abs() <= 3.0);
+    // every frame is the source's, and whole (no band frames of the built-in renderer)
+    assert_eq!(asked, frames);
+    let sim_s = f.log.last().unwrap().time_s;
+    let rate = VisionParams::default()
+        .horizon_hz
+        .max(VisionParams::default().runway_hz);
+    assert!(
+        (asked as f64 - sim_s * rate).abs() <= 2.0,
+        "{asked} frames in {sim_s} s"
+    );
+}
+
+#[test]
+fn frames_that_stop_coming_stop_the_flight_with_the_reason() {
+    let (flight, asked, _) = on_other_frames(20);
+    let e = flight.expect_err("the frames stopped");
+    assert!(e.to_string().contains("stopped at frame 20"), "{e}");
+    assert_eq!(asked, 21);
 }

@@ -77,7 +77,8 @@ impl FlightGearArgs {
 
 /// A camera FlightGear can render: square pixels, centred, no distortion (its view is a
 /// symmetric frustum).
-fn check_camera(c: &Camera, name: &str) -> Result<f64> {
+/// The horizontal field of view of `c` (degrees) when FlightGear can render it.
+pub fn check_camera(c: &Camera, name: &str) -> Result<f64> {
     let centred = (c.cx - (c.width as f64 - 1.0) / 2.0).abs() < 1e-6
         && (c.cy - (c.height as f64 - 1.0) / 2.0).abs() < 1e-6;
     if (c.fx - c.fy).abs() > 1e-9 * c.fx || !centred || !c.dist.is_zero() {

@@ -1,6 +1,6 @@
 //! `alight render`: scenes with exact truth, the ground truth of every detector test.
 
-mod flightgear;
+pub mod flightgear;
 
 use crate::{camera_file, overlay};
 use alight_geometry::Camera;
@@ -26,7 +26,8 @@ pub enum Kind {
     Target,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
+/// Whose world draws the frames.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum WorldArg {
     /// alight's own renderer.
     Builtin,

@@ -319,6 +319,12 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
     let bar = runs_bar(runs);
     let wall = std::time::Instant::now();
     let gate = LoadGate::default();
+    // FlightGear's view is one renderer a run, and two at once share the machine's cores:
+    // one run at a time
+    let jobs = match setup.world {
+        super::World::FlightGear(_) => Some(1),
+        super::World::Builtin => jobs,
+    };
     let results = map_runs(runs, jobs, through.is_some(), |i| {
         let row = campaign_run(setup, base, seed, i, through, out, &gate);
         bar.inc(1);

@@ -16,6 +16,7 @@ use alight_estimate::runway_nav::RunwayNavParams;
 use alight_geometry::Camera;
 use alight_link::landing_target::Autopilot;
 use alight_sim::fixed_wing::{trim, Airframe, Trim};
+use alight_sim::flightgear::eye::FlightGearEye;
 use alight_sim::jsbsim::Jsbsim;
 use alight_sim::landing::{
     fly_in, Aerosonde, Approach, Cascade, ControlTick, Dynamics, Flight, Phase, Pilot, PilotResult,
@@ -85,6 +86,13 @@ pub struct SimulateArgs {
     /// (`pip install jsbsim==1.3.3`).
     #[arg(long, env = "ALIGHT_JSBSIM_PYTHON", default_value = "python3")]
     jsbsim_python: PathBuf,
+    /// Whose world the camera sees: alight's own renderer, or FlightGear's view of a real
+    /// airport's scenery (`--runway`, default PHNL:26R; FlightGear, Xvfb and dbus installed),
+    /// stepped only for the frames the loop takes.
+    #[arg(long, value_enum, default_value = "builtin")]
+    world: crate::render::WorldArg,
+    #[command(flatten)]
+    flightgear: crate::render::flightgear::FlightGearArgs,
     #[command(flatten)]
     live: crate::station::LiveArgs,
 }
@@ -101,24 +109,67 @@ pub enum DynamicsArg {
 impl SimulateArgs {
     /// The flight model the arguments name; JSBSim's runway is the built-in world's, placed on
     /// the earth where the link's flights have it.
-    fn model(&self) -> Result<Model> {
+    fn model(&self, world: &World) -> Result<Model> {
         Ok(match self.dynamics {
             DynamicsArg::Builtin => Model::Builtin,
             DynamicsArg::Jsbsim => {
-                let t = through_mavlink::threshold()?;
-                let origin = alight_geometry::geodesy::Geodetic::from_degrees(
-                    t.at.lat_deg,
-                    t.at.lon_deg,
-                    t.at.alt_m,
-                );
-                let frame =
-                    alight_geometry::geodesy::TangentFrame::new(origin, t.heading_deg.to_radians());
+                let frame = match world {
+                    World::FlightGear(fg) => fg.runway.frame,
+                    World::Builtin => {
+                        let t = through_mavlink::threshold()?;
+                        let origin = alight_geometry::geodesy::Geodetic::from_degrees(
+                            t.at.lat_deg,
+                            t.at.lon_deg,
+                            t.at.alt_m,
+                        );
+                        alight_geometry::geodesy::TangentFrame::new(
+                            origin,
+                            t.heading_deg.to_radians(),
+                        )
+                    }
+                };
                 Model::Jsbsim(alight_sim::jsbsim::Config::c172p(
                     self.jsbsim_python.clone(),
                     frame,
                 ))
             }
         })
+    }
+
+    /// The world the arguments name, for a camera `cam`.
+    fn world(&self, cam: &Camera) -> Result<World> {
+        use crate::render::WorldArg;
+        if self.world == WorldArg::Builtin {
+            if self.flightgear.any_given() {
+                bail!("--runway, --fg-root, --visibility-m, --date-gmt: for --world flightgear");
+            }
+            return Ok(World::Builtin);
+        }
+        let hfov_deg = crate::render::flightgear::check_camera(cam, "scenario vision")?;
+        let mut runways = self.flightgear.runways()?;
+        if runways.len() != 1 {
+            bail!("--world flightgear: one --runway to land on");
+        }
+        let mut view = alight_sim::flightgear::session::ViewParams::new(
+            self.flightgear.fg_root(),
+            cam.width,
+            cam.height,
+            hfov_deg,
+        );
+        if let Some(v) = self.flightgear.visibility_m {
+            if !(v.is_finite() && v > 0.0) {
+                bail!("--visibility-m {v}: must be a positive distance");
+            }
+            view.visibility_m = v;
+        }
+        if let Some(d) = &self.flightgear.date_gmt {
+            view.date_gmt = d.clone();
+        }
+        Ok(World::FlightGear(Box::new(FlightGearWorld {
+            runway: runways.remove(0),
+            view,
+            work: self.out.join("flightgear"),
+        })))
     }
 }
 
@@ -298,6 +349,27 @@ pub enum Model {
     Jsbsim(alight_sim::jsbsim::Config),
 }
 
+/// FlightGear's world: the runway landed on, its view, and where its files go (a folder a
+/// flight).
+#[derive(Clone, Debug)]
+pub struct FlightGearWorld {
+    /// The runway, its frame on the earth.
+    pub runway: alight_sim::flightgear::Runway,
+    /// FlightGear's view.
+    pub view: alight_sim::flightgear::session::ViewParams,
+    /// FlightGear's files, a folder a flight under it.
+    pub work: PathBuf,
+}
+
+/// Whose world the loop's camera sees.
+#[derive(Clone, Debug)]
+pub enum World {
+    /// The built-in renderer's scene of the run's seed.
+    Builtin,
+    /// FlightGear's view.
+    FlightGear(Box<FlightGearWorld>),
+}
+
 /// What every flight of a scenario shares.
 #[derive(Clone)]
 pub struct Setup {
@@ -307,6 +379,8 @@ pub struct Setup {
     pub airframe: Airframe,
     /// The flight model.
     pub model: Model,
+    /// The world the camera sees.
+    pub world: World,
     /// Outer loops.
     pub guidance: Guidance,
     /// Autopilot gains.
@@ -359,7 +433,7 @@ fn scene_of(s: &Setup, seed: u64) -> Scene {
 }
 
 /// The loop's vision for a flight of `seed` from a start trimmed at `alpha_trim` (radians),
-/// and the scene it looks at.
+/// and the scene it looks at (the built-in world's; its record only, in FlightGear's).
 fn vision_of(s: &Setup, alpha_trim: f64, seed: u64) -> (VisionNav, Scene) {
     let scene = scene_of(s, seed);
     let params = VisionParams {
@@ -369,7 +443,16 @@ fn vision_of(s: &Setup, alpha_trim: f64, seed: u64) -> (VisionNav, Scene) {
         },
         ..s.vision
     };
-    let nav = VisionNav::new(params, s.cam, scene.clone(), frame_rng(seed, 1));
+    let rng = frame_rng(seed, 1);
+    let nav = match &s.world {
+        World::Builtin => VisionNav::new(params, s.cam, scene.clone(), rng),
+        World::FlightGear(fg) => {
+            let work = fg.work.join(format!("seed-{seed}"));
+            let eye = FlightGearEye::new(fg.view.clone(), work, fg.runway.clone());
+            let width = fg.runway.end.width_m;
+            VisionNav::with_source(params, s.cam, scene.clone(), rng, Box::new(eye), width)
+        }
+    };
     (nav, scene)
 }
 
@@ -639,7 +722,14 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             "--dynamics jsbsim: over the link the simulated autopilot flies the built-in Aerosonde"
         );
     }
-    let (setup, ap) = setup_of(&sc, seed, a.model()?).map_err(named)?;
+    if a.world != crate::render::WorldArg::Builtin && through.is_some() {
+        bail!("--world flightgear: over the link the camera is the built-in renderer's");
+    }
+    let (setup, ap) = setup_of(&sc, seed, |cam| {
+        let world = a.world(cam)?;
+        Ok((a.model(&world)?, world))
+    })
+    .map_err(named)?;
     create_out(&a.out)?;
     if let Some(n) = a.runs {
         return campaign::run(
@@ -681,7 +771,11 @@ fn check_live(a: &SimulateArgs) -> Result<()> {
 }
 
 /// The fixed wing's setup and approach from the scenario file, drawn from `seed`.
-fn setup_of(sc: &Scenario, seed: u64, model: Model) -> Result<(Setup, Approach)> {
+fn setup_of(
+    sc: &Scenario,
+    seed: u64,
+    world_of: impl FnOnce(&Camera) -> Result<(Model, World)>,
+) -> Result<(Setup, Approach)> {
     check_finite("autopilot.gains", &sc.autopilot.gains)?;
     let ap = approach_of(&sc.approach, seed)?;
     let v = &sc.vision;
@@ -691,10 +785,13 @@ fn setup_of(sc: &Scenario, seed: u64, model: Model) -> Result<(Setup, Approach)>
             v.velocity_sigma_mps
         );
     }
+    let cam = Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?;
+    let (model, world) = world_of(&cam)?;
     let setup = Setup {
-        cam: Camera::from_hfov(v.width, v.height, v.hfov_deg).context("scenario vision")?,
+        cam,
         airframe: Airframe::aerosonde(),
         model,
+        world,
         guidance: sc.autopilot.guidance,
         gains: sc.autopilot.gains,
         vision: VisionParams {

@@ -10,6 +10,7 @@
 
 pub mod airport;
 pub mod elevation;
+pub mod eye;
 pub mod native_fdm;
 pub mod session;
 pub mod xwd;
