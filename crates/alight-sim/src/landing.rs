@@ -563,19 +563,33 @@ impl Touchdown {
 pub fn fly_with(a: &Airframe, ap: &Approach, pilot: &mut dyn Pilot) -> Result<Flight, SimError> {
     let mut model = Aerosonde::new(a);
     model.start(ap)?;
-    fly_in(&mut model, ap, pilot)
+    fly_in(&mut model, ap, pilot).map_err(|s| s.error)
+}
+
+/// A flight that stopped before its end because its pilot or its flight model failed: why,
+/// and what was flown until then (for its log to be written all the same).
+#[derive(Debug, thiserror::Error)]
+#[error("the flight stopped at {at_s:.2} s")]
+pub struct Stopped {
+    /// Why.
+    #[source]
+    pub error: SimError,
+    /// Simulated time of the failure, seconds.
+    pub at_s: f64,
+    /// The log up to it.
+    pub log: Vec<Tick>,
 }
 
 /// Flies `ap` with `pilot` at the approach's control rate in `model`, started for `ap`
 /// ([`Dynamics::start`]); the touchdown is judged from the model's truth and its [`Body`].
 ///
 /// # Errors
-/// The pilot's errors and the model's.
+/// [`Stopped`], with the log so far, on the pilot's errors and the model's.
 pub fn fly_in(
     model: &mut dyn Dynamics,
     ap: &Approach,
     pilot: &mut dyn Pilot,
-) -> Result<Flight, SimError> {
+) -> Result<Flight, Stopped> {
     let body = model.body();
     let dt = 1.0 / ap.control_hz;
     let mut s = model.state();
@@ -585,13 +599,26 @@ pub fn fly_in(
     let start_height = (ap.start_distance_m + ap.aim_m) * ap.glide.tan();
     while t < ap.max_time_s {
         let va = model.airspeed();
-        let (cmd, est) = pilot.control(&ControlTick {
+        let tick = ControlTick {
             t,
             state: &s,
             va,
             dt,
-        })?;
-        s = model.step(&cmd, dt)?;
+        };
+        let stepped = pilot
+            .control(&tick)
+            .and_then(|(cmd, est)| Ok((model.step(&cmd, dt)?, cmd, est)));
+        let (next, cmd, est) = match stepped {
+            Ok(x) => x,
+            Err(error) => {
+                return Err(Stopped {
+                    error,
+                    at_s: t,
+                    log,
+                })
+            }
+        };
+        s = next;
         t += dt;
         log.push(Tick {
             time_s: t,

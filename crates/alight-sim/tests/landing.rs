@@ -2,9 +2,12 @@
 //! laws alone, before vision is in the loop. The default approach (1.5 km, 3 deg, 25 m/s, a
 //! 2 m/s crosswind, light Dryden turbulence) over eight turbulence seeds.
 
-use alight_control::cascade::{Gains, Guidance};
+use alight_control::cascade::{Estimate, Gains, Guidance};
 use alight_sim::fixed_wing::Airframe;
-use alight_sim::landing::{campaign_draw, fly, true_estimate, Approach, Flight, Outcome};
+use alight_sim::landing::{
+    campaign_draw, fly, fly_in, true_estimate, Aerosonde, Approach, Cascade, Dynamics, Flight,
+    Outcome,
+};
 
 fn land(seed: u64, guidance: Guidance) -> Flight {
     let a = Airframe::aerosonde();
@@ -199,4 +202,59 @@ fn on_perfect_estimates_every_campaign_draw_lands_within_the_limits() {
     let sd = (along.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / along.len() as f64).sqrt();
     eprintln!("touchdown {mean:.1} +- {sd:.1} m past the threshold");
     assert!(sd < 24.0, "dispersion {sd} m");
+}
+
+/// The truth as the estimate until `fail_at_s`, then a failure (as when frames stop coming).
+struct FailingAt {
+    fail_at_s: f64,
+    now_s: f64,
+}
+
+impl alight_sim::landing::Estimator for FailingAt {
+    fn estimate(&mut self, t: f64, s: &alight_sim::fixed_wing::State, va: f64) -> Option<Estimate> {
+        self.now_s = t;
+        Some(true_estimate(s, va))
+    }
+
+    fn failure(&mut self) -> Option<alight_sim::SimError> {
+        (self.now_s >= self.fail_at_s).then(|| alight_sim::SimError::Link {
+            reason: "gone".into(),
+        })
+    }
+}
+
+#[test]
+fn a_flight_that_stops_returns_what_was_flown_until_then() {
+    // a failure ends the flight with its reason, the time it came and the log so far, so that
+    // the log is written all the same
+    let a = Airframe::aerosonde();
+    let ap = Approach::default();
+    let mut model = Aerosonde::new(&a);
+    let start = model.start(&ap).expect("trims");
+    let est = FailingAt {
+        fail_at_s: 10.0,
+        now_s: 0.0,
+    };
+    let mut pilot = Cascade::from_start(&start, &ap, Guidance::Scheduled, Gains::default(), est);
+    let stopped = fly_in(&mut model, &ap, &mut pilot).expect_err("the estimator failed");
+    assert!(matches!(stopped.error, alight_sim::SimError::Link { .. }));
+    assert!(
+        (stopped.at_s - 10.0).abs() <= 1.0 / ap.control_hz + 1e-9,
+        "{}",
+        stopped.at_s
+    );
+    let last = stopped.log.last().expect("a log");
+    assert!((last.time_s - stopped.at_s).abs() < 1e-9);
+    assert_eq!(
+        stopped.log.len(),
+        (stopped.at_s * ap.control_hz).round() as usize
+    );
+    // it flew: 10 s at about 25 m/s towards the runway
+    let first = &stopped.log[0];
+    let flown = last.state.position.x - first.state.position.x;
+    assert!((200.0..=300.0).contains(&flown), "{flown} m");
+    assert_eq!(
+        stopped.to_string(),
+        format!("the flight stopped at {:.2} s", stopped.at_s)
+    );
 }

@@ -287,6 +287,7 @@ fn campaign_run(
                 dir: &dir,
                 logs: FlyLogs::Skip,
                 station: None,
+                stopped_out: None,
             };
             let (flown, again) =
                 gate.fly(|| fly_once_through(&setup, &ap, run_seed, &beside, |_| {}));

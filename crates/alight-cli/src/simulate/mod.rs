@@ -25,8 +25,7 @@ use alight_sim::landing::{
 use alight_sim::scenario::{frame_rng, runway_scene, RunwayOptions, Scene};
 use alight_sim::vision_nav::{VisionNav, VisionParams, VisionStats};
 use alight_sim::wind::Dryden;
-use alight_sim::SimError;
-use anyhow::{bail, Context, Result};
+use anyhow::{anyhow, bail, Context, Result};
 use clap::Args;
 use serde::Deserialize;
 use serde_json::json;
@@ -509,7 +508,15 @@ pub fn fly_watched(
         phase: Phase::Standby,
     });
     let wall = std::time::Instant::now();
-    let flight = fly_telling(model.as_mut(), ap, &mut pilot, on_time)?;
+    let flight = match fly_telling(model.as_mut(), ap, &mut pilot, on_time) {
+        Ok(f) => f,
+        Err(stopped) => {
+            pilot
+                .watch
+                .finish(alight_sim::landing::Outcome::Aborted, stopped.at_s, out);
+            return Err(kept(out, stopped, seed));
+        }
+    };
     let end_s = flight.log.last().map_or(0.0, |k| k.time_s);
     pilot.watch.finish(flight.outcome, end_s, out);
     let stats = *pilot.stats();
@@ -550,12 +557,24 @@ struct Progress<'a, P: ?Sized, F> {
 }
 
 /// Flies `ap` in `model` with `pilot`, telling `on_time` the simulated time at each tick.
+/// A flight that stopped before its end, its log and a summary saying why written to `out`
+/// (what was flown is never lost): the error to report, naming the log.
+fn kept(out: &Path, stopped: alight_sim::landing::Stopped, seed: u64) -> anyhow::Error {
+    let log = write_logs(out, &stopped.log);
+    let why = format!("{:#}", anyhow::Error::new(stopped));
+    let summary = json!({"outcome": "aborted", "error": why, "seed": seed});
+    match log.and_then(|_| write_json(out, "summary.json", &summary)) {
+        Ok(()) => anyhow!("{why} (its log so far: {})", out.join("log.csv").display()),
+        Err(e) => e.context(why),
+    }
+}
+
 fn fly_telling(
     model: &mut dyn Dynamics,
     ap: &Approach,
     pilot: &mut dyn Pilot,
     on_time: impl FnMut(f64),
-) -> Result<Flight, SimError> {
+) -> Result<Flight, alight_sim::landing::Stopped> {
     fly_in(model, ap, &mut Progress { pilot, on_time })
 }
 
@@ -589,6 +608,9 @@ pub struct Beside<'a> {
     pub logs: FlyLogs,
     /// Its ground station.
     pub station: Option<&'a crate::station::StationArgs>,
+    /// Where a flight that stopped before its end keeps its log and summary (none for a
+    /// campaign's runs, whose rows say why).
+    pub stopped_out: Option<&'a Path>,
 }
 
 /// One flight closed over MAVLink: `alight fly --mode fixed-wing --control` beside the simulated
@@ -631,9 +653,14 @@ pub fn fly_once_through(
     )?;
     let wall = std::time::Instant::now();
     let mut model = Aerosonde::new(&s.airframe);
-    let flight = model
-        .start(ap)
-        .and_then(|_| fly_telling(&mut model, ap, &mut pilot, on_time));
+    let flight = model.start(ap).map_err(anyhow::Error::new).and_then(|_| {
+        fly_telling(&mut model, ap, &mut pilot, on_time).map_err(|stopped| {
+            match beside.stopped_out {
+                Some(out) => kept(out, stopped, seed),
+                None => stopped.into(),
+            }
+        })
+    });
     // the runtime is finished whatever the flight did, so that none is left behind
     let link = pilot.finish();
     let flight = flight?;
@@ -842,6 +869,7 @@ fn fly_one(
                 dir: &dir,
                 logs: FlyLogs::Keep,
                 station: Some(&a.live.station),
+                stopped_out: Some(&a.out),
             };
             let (flight, link, scene, wall_s) =
                 fly_once_through(setup, ap, seed, &beside, on_time)?;
@@ -928,4 +956,62 @@ fn write_logs(out: &Path, log: &[Tick]) -> Result<()> {
     csv.flush()?;
     jl.flush()?;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alight_sim::landing::{Phase, Stopped};
+
+    #[test]
+    fn a_flight_that_stopped_keeps_its_log_and_says_why_in_one_line() {
+        let ap = Approach::default();
+        let (state, command) =
+            alight_sim::landing::start(&alight_sim::fixed_wing::Airframe::aerosonde(), &ap)
+                .expect("trims");
+        let log: Vec<Tick> = (1..=3)
+            .map(|i| Tick {
+                time_s: i as f64 * 0.02,
+                state,
+                airspeed_mps: ap.airspeed,
+                estimate: None,
+                command,
+                phase: Phase::Search,
+            })
+            .collect();
+        let out = std::env::temp_dir().join(format!("alight-kept-{}", std::process::id()));
+        std::fs::create_dir_all(&out).unwrap();
+        let stopped = Stopped {
+            error: alight_sim::SimError::Link {
+                reason: "the camera's frames stopped at frame 20".into(),
+            },
+            at_s: 0.06,
+            log,
+        };
+        let e = kept(&out, stopped, 4).to_string();
+        assert!(!e.contains('\n'), "{e}");
+        assert!(
+            e.starts_with("the flight stopped at 0.06 s: the link: the camera's frames stopped"),
+            "{e}"
+        );
+        assert!(
+            e.contains(&out.join("log.csv").display().to_string()),
+            "{e}"
+        );
+        let csv = std::fs::read_to_string(out.join("log.csv")).unwrap();
+        assert_eq!(csv.lines().count(), 1 + 3, "a header and the three ticks");
+        assert!(csv.lines().nth(3).unwrap().starts_with("0.060,"));
+        let jsonl = std::fs::read_to_string(out.join("log.jsonl")).unwrap();
+        assert_eq!(jsonl.lines().count(), 3);
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["outcome"], "aborted");
+        assert_eq!(summary["seed"], 4);
+        assert!(summary["error"]
+            .as_str()
+            .unwrap()
+            .contains("frames stopped"));
+        std::fs::remove_dir_all(&out).unwrap();
+    }
 }
