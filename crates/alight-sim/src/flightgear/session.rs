@@ -42,6 +42,9 @@ pub struct ViewParams {
     /// Frames in a row, a tenth of a second apart, that must be the same before the first
     /// frame is taken (the scenery has come in).
     pub warmup_frames: u32,
+    /// FlightGear options given after alight's own (`--prop:/path=value` settings), so that
+    /// they win.
+    pub options: Vec<String>,
 }
 
 impl ViewParams {
@@ -57,6 +60,7 @@ impl ViewParams {
             date_gmt: "2025:06:21:22:00:00".to_string(),
             frame_timeout_s: 180.0,
             warmup_frames: 20,
+            options: Vec::new(),
         }
     }
 }
@@ -400,6 +404,10 @@ fn fg_args(
         "--prop:/sim/menubar/visibility=false",
         "--prop:/sim/rendering/draw-mask/aircraft=false",
         "--prop:/sim/rendering/shaders/custom-settings=true",
+        // no anisotropic filtering: llvmpipe's takes minutes over a frame on some views of the
+        // ground at a grazing angle (an approach at 1.1 km: 127-145 s at FlightGear's default
+        // 8x, over 250 s at 4x; 0.15 s with it off)
+        "--prop:/sim/rendering/filtering=1",
         "--prop:/sim/view[0]/config/x-offset-m=0",
         "--prop:/sim/view[0]/config/y-offset-m=0",
         "--prop:/sim/view[0]/config/z-offset-m=0",
@@ -443,6 +451,7 @@ fn fg_args(
         format!("--native-fdm=file,out,1000,{}", state.display()),
         format!("--native-fdm=file,in,1000,{}", pose.display()),
     ]);
+    a.extend(p.options.iter().cloned());
     a
 }
 
