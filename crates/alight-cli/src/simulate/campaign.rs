@@ -367,7 +367,11 @@ pub fn run(setup: &Setup, base: &Approach, plan: &Plan, through: Option<Autopilo
         ("go-around", count(Outcome::GoAround), String::new()),
         ("crash", count(Outcome::Crash), String::new()),
     ];
-    let spread = format!("along {along_m:.0} +- {along_s:.0} m, lateral {lat_m:.1} +- {lat_s:.1} m, sink {sink_m:.2} +- {sink_s:.2} m/s");
+    let spread = if landed.is_empty() {
+        "none landed".to_string()
+    } else {
+        format!("along {along_m:.0} +- {along_s:.0} m, lateral {lat_m:.1} +- {lat_s:.1} m, sink {sink_m:.2} +- {sink_s:.2} m/s")
+    };
     let title = format!("{runs} runs in {wall_s:.1} s");
     conclude(
         out,
