@@ -406,7 +406,7 @@ fn fg_args(
         "--prop:/sim/rendering/shaders/custom-settings=true",
         // no anisotropic filtering: llvmpipe's takes minutes over a frame on some views of the
         // ground at a grazing angle (an approach at 1.1 km: 127-145 s at FlightGear's default
-        // 8x, over 250 s at 4x; 0.15 s with it off)
+        // 8x, over 200 s at 4x and at 2x; 0.15 s with it off)
         "--prop:/sim/rendering/filtering=1",
         "--prop:/sim/view[0]/config/x-offset-m=0",
         "--prop:/sim/view[0]/config/y-offset-m=0",
