@@ -2,9 +2,11 @@
 //! costs along an approach, pose by pose, with nothing else in the loop.
 //!
 //! `cargo run --release -p alight-sim --example flightgear_replay -- LOG.csv AIRPORT:RUNWAY
-//! [EVERY] [OUT] [FLIGHTGEAR OPTIONS...]`: LOG.csv is `alight simulate`'s log of a flight in that runway's frame; every
-//! EVERY-th row (default 10) is drawn; each frame's wall time is printed with the pose
-//! (x, y, height, roll, pitch, yaw), and the frames are written to OUT when it is given.
+//! [EVERY] [OUT] [FLIGHTGEAR OPTIONS...]`: LOG.csv is `alight simulate`'s log of a flight in
+//! that runway's frame; every EVERY-th row (default 10) is drawn through `scenarios/c172p.toml`'s
+//! camera (640 x 480, 40 deg) from `/usr/share/games/flightgear`; each frame's wall time is
+//! printed with the pose (x, y, height, roll, pitch, yaw), and the frames are written to OUT
+//! when it is given.
 
 use alight_sim::fixed_wing::State;
 use alight_sim::flightgear::session::{FlightGear, ViewParams};
@@ -29,16 +31,20 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let h = elevation::scenery_heights(&root, &[end.threshold, end.far_end])?;
     let runway = Runway::new(end, h[0], h[1]);
     let text = std::fs::read_to_string(log)?;
-    let poses: Vec<(String, State)> = text
+    let poses = text
         .lines()
+        .enumerate()
         .skip(1)
         .step_by(every)
-        .map(|l| {
-            let v: Vec<f64> = l
-                .split(',')
-                .take(7)
-                .map(|x| x.parse().unwrap_or(f64::NAN))
-                .collect();
+        .map(|(n, l)| {
+            let row: Vec<&str> = l.split(',').take(7).collect();
+            let v = row
+                .iter()
+                .map(|x| x.parse::<f64>())
+                .collect::<Result<Vec<_>, _>>()
+                .ok()
+                .filter(|v| v.len() == 7 && v.iter().all(|x| x.is_finite()))
+                .ok_or_else(|| format!("{log}: line {}: not a log row: {l:?}", n + 1))?;
             let deg = |i: usize| v[i].to_radians();
             let s = State {
                 position: Vector3::new(v[1], v[2], -v[3]),
@@ -46,9 +52,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 attitude: UnitQuaternion::from_euler_angles(deg(4), deg(5), deg(6)),
                 rates: Vector3::zeros(),
             };
-            (l.split(',').take(7).collect::<Vec<_>>().join(","), s)
+            Ok((row.join(","), s))
         })
-        .collect();
+        .collect::<Result<Vec<(String, State)>, String>>()?;
     let mut view = ViewParams::new(root, 640, 480, 40.0);
     view.options = rest.iter().skip(2).cloned().collect();
     let work = std::env::temp_dir().join(format!("alight-fg-replay-{}", std::process::id()));

@@ -404,9 +404,8 @@ fn fg_args(
         "--prop:/sim/menubar/visibility=false",
         "--prop:/sim/rendering/draw-mask/aircraft=false",
         "--prop:/sim/rendering/shaders/custom-settings=true",
-        // no anisotropic filtering: llvmpipe's takes minutes over a frame on some views of the
-        // ground at a grazing angle (an approach at 1.1 km: 127-145 s at FlightGear's default
-        // 8x, over 200 s at 4x and at 2x; 0.15 s with it off)
+        // no anisotropic filtering: at any degree of it llvmpipe takes minutes over some views
+        // of the ground at a grazing angle, a fraction of a second without (docs/results.md)
         "--prop:/sim/rendering/filtering=1",
         "--prop:/sim/view[0]/config/x-offset-m=0",
         "--prop:/sim/view[0]/config/y-offset-m=0",
