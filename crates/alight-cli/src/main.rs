@@ -27,6 +27,7 @@ mod progress;
 mod report;
 mod station;
 mod stats;
+mod world_arg;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;

@@ -2,6 +2,7 @@
 
 pub mod flightgear;
 
+use crate::world_arg::{FlightGearArgs, WorldArg};
 use crate::{camera_file, overlay};
 use alight_geometry::Camera;
 use alight_sim::render::RenderParams;
@@ -24,15 +25,6 @@ pub enum Kind {
     Runway,
     /// Downward view of a landing T among distractors.
     Target,
-}
-
-/// Whose world draws the frames.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum WorldArg {
-    /// alight's own renderer.
-    Builtin,
-    /// FlightGear's rendered view.
-    Flightgear,
 }
 
 #[derive(Args, Debug)]
@@ -115,7 +107,7 @@ pub struct RenderArgs {
     #[arg(long, value_enum, default_value = "builtin")]
     world: WorldArg,
     #[command(flatten)]
-    flightgear: flightgear::FlightGearArgs,
+    flightgear: FlightGearArgs,
     /// Target: the marker painted, `t` (default), `h` or a marker file (`./t` for a file named
     /// like a built-in), written to `marker.toml` beside the frames.
     #[arg(long, default_value = "t")]

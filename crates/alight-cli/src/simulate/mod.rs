@@ -89,9 +89,9 @@ pub struct SimulateArgs {
     /// airport's scenery (`--runway`, default PHNL:26R; FlightGear, Xvfb and dbus installed),
     /// stepped only for the frames the loop takes.
     #[arg(long, value_enum, default_value = "builtin")]
-    world: crate::render::WorldArg,
+    world: crate::world_arg::WorldArg,
     #[command(flatten)]
-    flightgear: crate::render::flightgear::FlightGearArgs,
+    flightgear: crate::world_arg::FlightGearArgs,
     #[command(flatten)]
     live: crate::station::LiveArgs,
 }
@@ -137,14 +137,14 @@ impl SimulateArgs {
 
     /// The world the arguments name, for a camera `cam`.
     fn world(&self, cam: &Camera) -> Result<World> {
-        use crate::render::WorldArg;
+        use crate::world_arg::WorldArg;
         if self.world == WorldArg::Builtin {
             if self.flightgear.any_given() {
                 bail!("--runway, --fg-root, --visibility-m, --date-gmt: for --world flightgear");
             }
             return Ok(World::Builtin);
         }
-        let hfov_deg = crate::render::flightgear::check_camera(cam, "scenario vision")?;
+        let hfov_deg = crate::world_arg::check_camera(cam, "scenario vision")?;
         let mut runways = self.flightgear.runways()?;
         if runways.len() != 1 {
             bail!("--world flightgear: one --runway to land on");
@@ -749,7 +749,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             "--dynamics jsbsim: over the link the simulated autopilot flies the built-in Aerosonde"
         );
     }
-    if a.world != crate::render::WorldArg::Builtin && through.is_some() {
+    if a.world != crate::world_arg::WorldArg::Builtin && through.is_some() {
         bail!("--world flightgear: over the link the camera is the built-in renderer's");
     }
     let (setup, ap) = setup_of(&sc, seed, |cam| {

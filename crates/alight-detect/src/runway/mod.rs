@@ -1118,3 +1118,111 @@ fn estimate_blur(
     let cost = GRID.map(|sg| blur_cost(frame, stations, search_px, min_step, sg, 3));
     best_on_grid(&GRID, &cost)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::horizon::Method;
+    use nalgebra::Matrix2;
+
+    #[test]
+    fn the_least_cost_on_a_grid_is_a_parabolas_vertex_between_its_points() {
+        const GRID: [f64; 7] = [0.4, 0.55, 0.7, 0.85, 1.0, 1.2, 1.45];
+        for vertex in [0.62, 0.83, 1.07] {
+            let cost = GRID.map(|x| 3.0 * (x - vertex) * (x - vertex) + 1.0);
+            assert!((best_on_grid(&GRID, &cost) - vertex).abs() < 1e-12);
+        }
+        // least at an end of the grid: that end, never beyond it
+        let rising = GRID.map(|x| x);
+        assert_eq!(best_on_grid(&GRID, &rising), 0.4);
+        let falling = GRID.map(|x| -x);
+        assert_eq!(best_on_grid(&GRID, &falling), 1.45);
+        // a symmetric valley: its middle; a cost that is not finite there: the point itself
+        assert_eq!(best_on_grid(&[1.0, 2.0, 3.0], &[1.0, 0.5, 1.0]), 2.0);
+        let inf = f64::INFINITY;
+        assert_eq!(best_on_grid(&[1.0, 2.0, 3.0], &[inf, inf, inf]), 1.0);
+    }
+
+    fn pose_at(c: Vector3<f64>) -> RunwayPose {
+        let rotation = Rotation3::from_euler_angles(0.1, -0.2, 0.3);
+        RunwayPose {
+            rotation,
+            translation: -(rotation * c),
+        }
+    }
+
+    #[test]
+    fn the_next_pose_moves_on_as_the_last_two_moved_by_at_most_a_sixth_of_the_range() {
+        let (c0, c1) = (
+            Vector3::new(-1000.0, 5.0, -50.0),
+            Vector3::new(-950.0, 4.0, -48.0),
+        );
+        let p = predict(&pose_at(c1), Some(&pose_at(c0)));
+        assert!((p.camera_position() - (2.0 * c1 - c0)).norm() < 1e-9);
+        assert!((p.rotation.matrix() - pose_at(c1).rotation.matrix()).norm() < 1e-15);
+        // no earlier fix: where it was
+        let still = predict(&pose_at(c1), None);
+        assert!((still.camera_position() - c1).norm() < 1e-9);
+        // a jump of 800 m between fixes at 950 m: moved on by 0.16 of the range, its way
+        let far = Vector3::new(-1750.0, 4.0, -48.0);
+        let p = predict(&pose_at(c1), Some(&pose_at(far)));
+        let step = p.camera_position() - c1;
+        assert!((step.norm() - 0.16 * c1.norm()).abs() < 1e-9);
+        assert!(step.normalize().dot(&(c1 - far).normalize()) > 1.0 - 1e-12);
+    }
+
+    #[test]
+    fn steps_alike_in_sign_and_within_a_factor_of_two_of_their_median_are_consistent() {
+        assert_eq!(edge_consistency(&mut []), 0.0);
+        assert_eq!(edge_consistency(&mut [10.0, 12.0, 8.0, 19.0]), 1.0);
+        // median 10: -10 has the wrong sign, 4 and 25 are beyond a factor of two
+        assert_eq!(
+            edge_consistency(&mut [10.0, -10.0, 4.0, 25.0, 11.0, 9.0]),
+            0.5
+        );
+    }
+
+    #[test]
+    fn the_ground_down_from_a_level_horizon_is_normal_to_the_rays_along_it() {
+        let cam = Camera::from_hfov(640, 480, 50.0).unwrap();
+        // the camera pitched down and rolled: the world's down in the camera frame
+        for down in [
+            Vector3::new(0.0, 1.0, 0.2),
+            Vector3::new(0.3, 0.95, 0.1),
+            Vector3::new(-0.2, 0.9, -0.15),
+        ] {
+            let d = down.normalize();
+            // two rays at right angles to down, ahead of the camera, and one above them
+            let side = d.cross(&Vector3::z()).normalize();
+            let ahead = side.cross(&d).normalize();
+            let ahead = if ahead.z > 0.0 { ahead } else { -ahead };
+            let p0 = cam.project(&(ahead + 0.3 * side)).unwrap();
+            let p1 = cam.project(&(ahead - 0.3 * side)).unwrap();
+            let sky_point = cam.project(&(ahead - 0.2 * d)).unwrap();
+            let hz = Horizon {
+                line: Line2::through(p0, p1).unwrap(),
+                covariance: Matrix2::identity(),
+                sky_point,
+                confidence: 1.0,
+                inliers: vec![p0, p1],
+                method: Method::Region,
+            };
+            let got = horizon_down(&cam, &hz).unwrap();
+            assert!((got - d).norm() < 1e-9, "{got} vs {d}");
+            // the search's frame: its normal points to the ground's side of the line
+            let f = horizon_frame(&hz, &cam).unwrap();
+            let ground = cam.project(&(ahead + 0.2 * d)).unwrap();
+            assert!((ground - f.origin).dot(&f.down) > 0.0);
+            assert!((sky_point - f.origin).dot(&f.down) < 0.0);
+            assert!(f.along.x >= 0.0);
+        }
+    }
+
+    #[test]
+    fn the_tilt_between_two_downs_is_the_angle_of_their_image_plane_parts() {
+        let a = Vector3::new(0.0, 1.0, 0.5);
+        let b = Vector3::new(1.0, 1.0, -0.3);
+        assert!((tilt_between(&a, &b).unwrap() - 45f64.to_radians()).abs() < 1e-12);
+        assert!(tilt_between(&Vector3::z(), &b).is_none());
+    }
+}

@@ -304,3 +304,65 @@ impl PaperDetector {
         lowest
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A bright trapezoid on dark ground, its sides from `(near_l, 200)` and `(near_r, 200)` to
+    /// `(150, 80)` and `(170, 80)`, each pixel the mean of 4x4 samples.
+    fn trapezoid(near_l: f64, near_r: f64) -> GrayImage {
+        let side = |v: f64, near: f64, far: f64| near + (far - near) * (200.0 - v) / 120.0;
+        GrayImage::from_fn(320, 240, |u, v| {
+            let mut sum = 0.0f64;
+            for i in 0..4 {
+                for j in 0..4 {
+                    let (x, y) = (
+                        u as f64 - 0.375 + 0.25 * i as f64,
+                        v as f64 - 0.375 + 0.25 * j as f64,
+                    );
+                    let on = (80.0..=200.0).contains(&y)
+                        && x >= side(y, near_l, 150.0)
+                        && x <= side(y, near_r, 170.0);
+                    sum += if on { 210.0 } else { 60.0 };
+                }
+            }
+            image::Luma([(sum / 16.0).round() as u8])
+        })
+    }
+
+    #[test]
+    fn the_bounding_lines_of_a_bright_strip_meet_where_its_sides_do() {
+        let mut d = PaperDetector::new(PaperParams::default(), 320, 240);
+        let r = d.detect(&trapezoid(90.0, 240.0)).unwrap().unwrap();
+        // the sides meet at (150 + 60 * 80 / (60 + 70), ...): lines through the true corners
+        let truth_l = Line2::through(Point2::new(90.0, 200.0), Point2::new(150.0, 80.0)).unwrap();
+        let truth_r = Line2::through(Point2::new(240.0, 200.0), Point2::new(170.0, 80.0)).unwrap();
+        let vp = truth_l.intersect(&truth_r).unwrap();
+        // within the stages' own resolution: the dilation widens the strip by a pixel, the
+        // two-level image's Sobel edge is two pixels wide, the Hough's bins are 1 px and 1 deg
+        assert!(
+            (r.vanishing_point - vp).norm() < 6.0,
+            "{} vs {vp}",
+            r.vanishing_point
+        );
+        for (got, want) in [(&r.left_edge, &truth_l), (&r.right_edge, &truth_r)] {
+            for v in [100.0, 150.0, 200.0] {
+                let u_of = |l: &Line2| (l.rho - v * l.theta.sin()) / l.theta.cos();
+                let (g, w) = (u_of(got), u_of(want));
+                assert!((g - w).abs() < 3.5, "row {v}: u {g:.2} vs {w:.2}");
+            }
+        }
+        // the threshold corners at the near end, on their lines
+        for (p, u) in [(r.threshold_left, 90.0), (r.threshold_right, 240.0)] {
+            assert!((p - Point2::new(u, 200.0)).norm() < 3.0, "corner {p}");
+        }
+    }
+
+    #[test]
+    fn a_frame_of_one_gray_has_no_runway() {
+        let mut d = PaperDetector::new(PaperParams::default(), 320, 240);
+        let flat = GrayImage::from_pixel(320, 240, image::Luma([90]));
+        assert!(d.detect(&flat).unwrap().is_none());
+    }
+}

@@ -311,3 +311,114 @@ fn rms_of(h: &Matrix3<f64>, src: &[Point2<f64>], dst: &[Point2<f64>]) -> f64 {
         .sum();
     (ss / src.len().max(1) as f64).sqrt()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    /// The default T seen from above at 80 px a metre, turned by `deg` and moved to `(200, 150)`,
+    /// with a little perspective: marker metres to pixels.
+    fn view(deg: f64) -> Matrix3<f64> {
+        let (s, c) = deg.to_radians().sin_cos();
+        Matrix3::new(
+            80.0 * c,
+            -80.0 * s,
+            200.0,
+            80.0 * s,
+            80.0 * c,
+            150.0,
+            0.02,
+            -0.01,
+            1.0,
+        )
+    }
+
+    fn mapped(h: &Matrix3<f64>, marker: &Marker) -> Vec<Point2<f64>> {
+        marker
+            .outline
+            .iter()
+            .map(|p| apply_homography(h, p).unwrap())
+            .collect()
+    }
+
+    #[test]
+    fn the_shift_and_homography_of_a_viewed_t_are_recovered_whatever_its_first_vertex_and_order() {
+        let marker = Marker::default_t();
+        let h = view(35.0);
+        let seen = mapped(&h, &marker);
+        for start in 0..seen.len() {
+            let mut poly: Vec<Point2<f64>> = (0..seen.len())
+                .map(|i| seen[(start + i) % seen.len()])
+                .collect();
+            for reversed in [false, true] {
+                if reversed {
+                    poly.reverse();
+                }
+                let c = correspond(&marker, &poly).unwrap();
+                assert!(c.rms_px < 1e-6, "start {start}: rms {}", c.rms_px);
+                // the T has no symmetry: any other shift misplaces vertices by many pixels
+                assert!(c.runner_up_rms_px > 5.0, "runner-up {}", c.runner_up_rms_px);
+                for (p, q) in ordered(&poly, &c).iter().zip(&seen) {
+                    assert!((p - q).norm() < 1e-9);
+                }
+                let h_n = c.homography / c.homography[(2, 2)];
+                assert!((h_n - h).norm() < 1e-6 * h.norm(), "{h_n} vs {h}");
+            }
+        }
+    }
+
+    #[test]
+    fn a_polygon_with_another_vertex_count_has_no_correspondence() {
+        let marker = Marker::default_t();
+        let seen = mapped(&view(0.0), &marker);
+        assert!(correspond(&marker, &seen[..7]).is_none());
+    }
+
+    #[test]
+    fn a_labelled_t_is_followed_and_simplified_to_its_eight_corners() {
+        // pixel-aligned T: crossbar columns 20-79, rows 10-24; stem columns 42-57, rows 25-69
+        let (w, h) = (100usize, 90usize);
+        let label = 7;
+        let mut labels = vec![0u32; w * h];
+        for y in 0..h {
+            for x in 0..w {
+                let bar = (20..=79).contains(&x) && (10..=24).contains(&y);
+                let stem = (42..=57).contains(&x) && (25..=69).contains(&y);
+                if bar || stem {
+                    labels[y * w + x] = label;
+                }
+            }
+        }
+        // a second region inside the box that is not this label's
+        labels[5 * w + 5] = 3;
+        let border = outer_border(&labels, w, label, (0, 0, w as u32, h as u32));
+        assert!(border
+            .iter()
+            .all(|p| labels[p.y as usize * w + p.x as usize] == label));
+        let poly = polygon_of(&border, 8, 1.0).unwrap();
+        // the border runs through the outermost pixels' centres
+        let truth = [
+            (20.0, 10.0),
+            (79.0, 10.0),
+            (79.0, 24.0),
+            (57.0, 24.0),
+            (57.0, 69.0),
+            (42.0, 69.0),
+            (42.0, 24.0),
+            (20.0, 24.0),
+        ];
+        for (u, v) in truth {
+            let d = poly
+                .iter()
+                .map(|p| (p.coords - Vector2::new(u, v)).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                d <= 1.0,
+                "corner ({u}, {v}) is {d} px from the nearest vertex"
+            );
+        }
+        // fewer corners than asked for: none
+        assert!(polygon_of(&border, 12, 1.0).is_none());
+    }
+}

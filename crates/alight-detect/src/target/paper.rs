@@ -290,6 +290,9 @@ impl PaperTargetDetector {
     }
 }
 
+/// Least scale-free skew along the stem's axis for [`axes`] to tell its way.
+const MIN_SKEW: f64 = 1e-6;
+
 /// The marker's x and y axes as image directions (pixels) from a region's moments: y along the
 /// principal axis of largest third-order moment, toward its positive side; x a quarter turn
 /// from y (clockwise on a y-down screen). `None` for a region without a clear skew.
@@ -311,7 +314,11 @@ pub fn axes(m: &Moments, cam: &Camera) -> Option<(Vector2<f64>, Vector2<f64>)> {
     } else {
         (e2, s2)
     };
-    if s == 0.0 || !s.is_finite() {
+    // the skew made scale-free (a third moment over the spread's 3/2 power, times the root of
+    // the area); rounding leaves a symmetric region one near 1e-14, the default T has 0.4
+    let spread = n.mu20 + n.mu02;
+    let clear = s.abs() * n.m00.sqrt() / spread.powf(1.5);
+    if !clear.is_finite() || clear <= MIN_SKEW {
         return None;
     }
     let y = axis * s.signum();
@@ -319,4 +326,80 @@ pub fn axes(m: &Moments, cam: &Camera) -> Option<(Vector2<f64>, Vector2<f64>)> {
     // back to pixel directions
     let to_px = |d: Vector2<f64>| Vector2::new(d.x * cam.fx, d.y * cam.fy).normalize();
     Some((to_px(x), to_px(y)))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use alight_geometry::target::Marker;
+    use nalgebra::{Point2, Vector2};
+
+    /// Whether `p` is inside the polygon `v` (even-odd rule).
+    fn inside(v: &[Point2<f64>], p: &Point2<f64>) -> bool {
+        let mut c = false;
+        for i in 0..v.len() {
+            let (a, b) = (v[i], v[(i + 1) % v.len()]);
+            if (a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x) {
+                c = !c;
+            }
+        }
+        c
+    }
+
+    #[test]
+    fn the_axes_of_a_t_come_from_its_moments_on_a_camera_with_oblong_pixels() {
+        // the marker turned by `deg` in the normalised image plane, 0.3 of the focal length a
+        // metre, drawn on pixels 1.25 times as tall as wide: the aspect must be undone
+        let cam = Camera {
+            fx: 400.0,
+            fy: 500.0,
+            cx: 160.0,
+            cy: 160.0,
+            ..Camera::from_hfov(320, 320, 40.0).unwrap()
+        };
+        let marker = Marker::default_t();
+        for deg in [0.0f64, 30.0, 100.0, 200.0, 290.0] {
+            let (s, c) = deg.to_radians().sin_cos();
+            let turn = |d: Vector2<f64>| Vector2::new(c * d.x - s * d.y, s * d.x + c * d.y);
+            let to_px = |d: Vector2<f64>| Vector2::new(cam.fx * d.x, cam.fy * d.y);
+            let outline: Vec<Point2<f64>> = marker
+                .outline
+                .iter()
+                .map(|p| {
+                    let n = turn(p.coords * 0.3);
+                    Point2::new(cam.cx + cam.fx * n.x, cam.cy + cam.fy * n.y)
+                })
+                .collect();
+            let img = GrayImage::from_fn(cam.width, cam.height, |u, v| {
+                image::Luma([if inside(&outline, &Point2::new(u as f64, v as f64)) {
+                    255
+                } else {
+                    0
+                }])
+            });
+            let m = Moments::of_image(&img, alight_image::moments::Weights::Binary);
+            let (x, y) = axes(&m, &cam).unwrap();
+            let truth_x = to_px(turn(Vector2::x())).normalize();
+            let truth_y = to_px(turn(Vector2::y())).normalize();
+            for (got, want, name) in [(x, truth_x, "x"), (y, truth_y, "y")] {
+                let err = got.angle(&want).to_degrees();
+                assert!(err < 1.0, "{deg} deg: {name} axis {err:.2} deg off");
+            }
+        }
+    }
+
+    #[test]
+    fn a_region_without_skew_has_no_axes() {
+        // a centred rectangle's third-order moments vanish
+        let cam = Camera::from_hfov(101, 101, 40.0).unwrap();
+        let img = GrayImage::from_fn(101, 101, |u, v| {
+            image::Luma([if (30..=70).contains(&u) && (40..=60).contains(&v) {
+                255
+            } else {
+                0
+            }])
+        });
+        let m = Moments::of_image(&img, alight_image::moments::Weights::Binary);
+        assert!(axes(&m, &cam).is_none());
+    }
 }
