@@ -5,6 +5,8 @@
 //! `Ok(None)` when there is nothing to find.
 #![deny(missing_docs)]
 
+#[cfg(test)]
+mod antialiased;
 pub mod approach;
 pub mod horizon;
 pub mod runway;

@@ -313,22 +313,17 @@ mod tests {
     /// `(150, 80)` and `(170, 80)`, each pixel the mean of 4x4 samples.
     fn trapezoid(near_l: f64, near_r: f64) -> GrayImage {
         let side = |v: f64, near: f64, far: f64| near + (far - near) * (200.0 - v) / 120.0;
-        GrayImage::from_fn(320, 240, |u, v| {
-            let mut sum = 0.0f64;
-            for i in 0..4 {
-                for j in 0..4 {
-                    let (x, y) = (
-                        u as f64 - 0.375 + 0.25 * i as f64,
-                        v as f64 - 0.375 + 0.25 * j as f64,
-                    );
-                    let on = (80.0..=200.0).contains(&y)
-                        && x >= side(y, near_l, 150.0)
-                        && x <= side(y, near_r, 170.0);
-                    sum += if on { 210.0 } else { 60.0 };
-                }
+        let level = |x: f64, y: f64| {
+            let on = (80.0..=200.0).contains(&y)
+                && x >= side(y, near_l, 150.0)
+                && x <= side(y, near_r, 170.0);
+            if on {
+                210.0
+            } else {
+                60.0
             }
-            image::Luma([(sum / 16.0).round() as u8])
-        })
+        };
+        crate::antialiased::antialiased(320, 240, level, |_, _| 0.0)
     }
 
     #[test]

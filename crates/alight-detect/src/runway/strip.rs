@@ -782,26 +782,16 @@ mod tests {
     /// pixel the mean of 4x4 samples (edges anti-aliased as a lens and sensor would).
     fn scene(paved: impl Fn(f64, f64) -> bool, seed: u64) -> GrayImage {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        GrayImage::from_fn(W, H, |u, v| {
-            let mut sum = 0.0;
-            for i in 0..4 {
-                for j in 0..4 {
-                    let (x, y) = (
-                        u as f64 - 0.375 + 0.25 * i as f64,
-                        v as f64 - 0.375 + 0.25 * j as f64,
-                    );
-                    sum += if y < HORIZON_V {
-                        200.0
-                    } else if paved(x, y) {
-                        70.0
-                    } else {
-                        130.0
-                    };
-                }
+        let level = |x: f64, y: f64| {
+            if y < HORIZON_V {
+                200.0
+            } else if paved(x, y) {
+                70.0
+            } else {
+                130.0
             }
-            let noise: f64 = rng.random_range(-6.0..6.0);
-            image::Luma([(sum / 16.0 + noise).round().clamp(0.0, 255.0) as u8])
-        })
+        };
+        crate::antialiased::antialiased(W, H, level, |_, _| rng.random_range(-6.0..6.0))
     }
 
     fn level() -> HorizonFrame {
