@@ -2,6 +2,7 @@
 //! (`--runway`, `--fg-root`, ...), as `alight render` and `alight simulate` take them.
 
 use alight_geometry::Camera;
+use alight_sim::flightgear::session::ViewParams;
 use alight_sim::flightgear::{airport, elevation, Runway};
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
@@ -33,7 +34,14 @@ pub struct FlightGearArgs {
     /// 2025:06:21:22:00:00, noon in Hawaii).
     #[arg(long)]
     pub date_gmt: Option<String>,
+    /// FlightGear: draw each frame this many times larger each way and average it back down
+    /// (sharper markings far along the ground; the square of it in time a frame).
+    #[arg(long, default_value_t = DEFAULT_SUPERSAMPLE, value_parser = clap::value_parser!(u32).range(1..=4))]
+    pub fg_supersample: u32,
 }
+
+/// FlightGear's supersampling unless `--fg-supersample` says otherwise.
+pub const DEFAULT_SUPERSAMPLE: u32 = 1;
 
 impl FlightGearArgs {
     /// Whether any FlightGear option was given (they mean nothing to the built-in world).
@@ -42,6 +50,24 @@ impl FlightGearArgs {
             || self.fg_root.is_some()
             || self.visibility_m.is_some()
             || self.date_gmt.is_some()
+            || self.fg_supersample != DEFAULT_SUPERSAMPLE
+    }
+
+    /// FlightGear's view for `camera` (named `camera_name` in errors) with these options.
+    pub fn view(&self, camera: &Camera, camera_name: &str) -> Result<ViewParams> {
+        let hfov_deg = check_camera(camera, camera_name)?;
+        let mut view = ViewParams::new(self.fg_root(), camera.width, camera.height, hfov_deg);
+        if let Some(v) = self.visibility_m {
+            if !(v.is_finite() && v > 0.0) {
+                bail!("--visibility-m {v}: must be a positive distance");
+            }
+            view.visibility_m = v;
+        }
+        if let Some(d) = &self.date_gmt {
+            view.date_gmt = d.clone();
+        }
+        view.supersample = self.fg_supersample;
+        Ok(view)
     }
 
     /// FlightGear's data folder.

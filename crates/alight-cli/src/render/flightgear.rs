@@ -8,9 +8,9 @@ use alight_sim::flightgear::native_fdm::Placement;
 use alight_sim::flightgear::placement;
 use alight_sim::flightgear::session::{FlightGear, ViewParams};
 use alight_sim::scenario::{approach_pose, frame_rng, runway_truth, RunwayOptions, SensorChoice};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 
-use crate::world_arg::{check_camera, FlightGearArgs};
+use crate::world_arg::FlightGearArgs;
 
 use std::io::Write;
 use std::path::Path;
@@ -49,18 +49,9 @@ pub fn render_runways(
     out: &Path,
     overlay: bool,
 ) -> Result<()> {
-    let hfov_deg = check_camera(camera, camera_name)?;
-    let visibility_m = fg.visibility_m.unwrap_or(20_000.0);
-    if !(visibility_m.is_finite() && visibility_m > 0.0) {
-        bail!("--visibility-m {visibility_m}: must be a positive distance");
-    }
+    let view = fg.view(camera, camera_name)?;
     let runways = fg.runways()?;
     let mut truth_file = super::open_set(out, camera, overlay)?;
-    let mut view = ViewParams::new(fg.fg_root(), camera.width, camera.height, hfov_deg);
-    view.visibility_m = visibility_m;
-    if let Some(d) = &fg.date_gmt {
-        view.date_gmt = d.clone();
-    }
     let work = out.join("flightgear");
     // every frame's pose first: a runway's frames are rendered together, FlightGear moved there
     // once

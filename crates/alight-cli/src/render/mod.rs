@@ -171,7 +171,7 @@ pub fn run(a: &RenderArgs) -> Result<()> {
         );
     }
     if a.flightgear.any_given() {
-        bail!("--runway, --fg-root, --visibility-m and --date-gmt are FlightGear's: add --world flightgear");
+        bail!("--runway, --fg-root, --visibility-m, --date-gmt and --fg-supersample are FlightGear's: add --world flightgear");
     }
     let camera = match &a.camera {
         Some(p) => camera_file::read(p)?,

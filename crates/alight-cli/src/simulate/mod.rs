@@ -140,29 +140,14 @@ impl SimulateArgs {
         use crate::world_arg::WorldArg;
         if self.world == WorldArg::Builtin {
             if self.flightgear.any_given() {
-                bail!("--runway, --fg-root, --visibility-m, --date-gmt: for --world flightgear");
+                bail!("--runway, --fg-root, --visibility-m, --date-gmt, --fg-supersample: for --world flightgear");
             }
             return Ok(World::Builtin);
         }
-        let hfov_deg = crate::world_arg::check_camera(cam, "scenario vision")?;
+        let view = self.flightgear.view(cam, "scenario vision")?;
         let mut runways = self.flightgear.runways()?;
         if runways.len() != 1 {
             bail!("--world flightgear: one --runway to land on");
-        }
-        let mut view = alight_sim::flightgear::session::ViewParams::new(
-            self.flightgear.fg_root(),
-            cam.width,
-            cam.height,
-            hfov_deg,
-        );
-        if let Some(v) = self.flightgear.visibility_m {
-            if !(v.is_finite() && v > 0.0) {
-                bail!("--visibility-m {v}: must be a positive distance");
-            }
-            view.visibility_m = v;
-        }
-        if let Some(d) = &self.flightgear.date_gmt {
-            view.date_gmt = d.clone();
         }
         Ok(World::FlightGear(Box::new(FlightGearWorld {
             runway: runways.remove(0),

@@ -45,6 +45,10 @@ pub struct ViewParams {
     /// FlightGear options given after alight's own (`--prop:/path=value` settings), so that
     /// they win.
     pub options: Vec<String>,
+    /// FlightGear draws the view this many times larger each way and each pixel is the mean
+    /// of its block (1: drawn at the frame's own size): markings at a grazing angle stay
+    /// sharp without anisotropic filtering, at the square of the factor in fill.
+    pub supersample: u32,
 }
 
 impl ViewParams {
@@ -61,6 +65,7 @@ impl ViewParams {
             frame_timeout_s: 180.0,
             warmup_frames: 20,
             options: Vec::new(),
+            supersample: 1,
         }
     }
 }
@@ -155,6 +160,75 @@ fn io(what: impl Into<String>) -> impl FnOnce(std::io::Error) -> FlightGearError
     move |source| FlightGearError::Io { what, source }
 }
 
+/// The files of one FlightGear: its folder, log and the two pipes.
+struct Files<'a> {
+    dir: &'a Path,
+    log: &'a Path,
+    state: &'a Path,
+    pose: &'a Path,
+}
+
+/// FlightGear (`fgfs`) and its Xvfb started by [`LAUNCH`] in a network namespace of their own
+/// (`unshare`), their output to the log, in a process group of their own.
+fn launch(
+    p: &ViewParams,
+    square: &Square,
+    first: &Placement,
+    files: &Files,
+    fgfs: &Path,
+    unshare: &Path,
+) -> Result<Child, FlightGearError> {
+    let log_file =
+        std::fs::File::create(files.log).map_err(io(format!("{}", files.log.display())))?;
+    let mut cmd = Command::new(unshare);
+    if !nix::unistd::geteuid().is_root() {
+        cmd.args(["--user", "--map-root-user"]);
+    }
+    let fg_dir = fgfs
+        .parent()
+        .map(|d| d.display().to_string())
+        .unwrap_or_default();
+    let path = format!("{}:{fg_dir}", std::env::var("PATH").unwrap_or_default());
+    cmd.args(["--net", "sh", "-c", LAUNCH, "alight-flightgear"])
+        .arg(std::process::id().to_string())
+        .arg(files.dir)
+        .arg(format!("{0}x{0}", square.drawn()))
+        .args(fg_args(p, square, first, files.state, files.pose))
+        .env("HOME", files.dir.join("home"))
+        .env("PATH", path)
+        .env_remove("DISPLAY")
+        .stdin(Stdio::null())
+        .stdout(log_file.try_clone().map_err(io("the log"))?)
+        .stderr(log_file);
+    std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
+    cmd.spawn().map_err(io("starting FlightGear"))
+}
+
+/// FlightGear's output packets read from the pipe at `state` on a thread of their own: it
+/// blocks until FlightGear opens its end and ends (and the channel with it) when FlightGear
+/// closes it or a read fails (that error the last message).
+fn echoes_of(state: PathBuf) -> Receiver<std::io::Result<Vec<u8>>> {
+    let (tx, echoes) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        let mut f = match std::fs::File::open(&state) {
+            Ok(f) => f,
+            Err(e) => {
+                let _ = tx.send(Err(e));
+                return;
+            }
+        };
+        loop {
+            let mut b = vec![0u8; native_fdm::SIZE];
+            let r = f.read_exact(&mut b).map(|_| b);
+            let stop = r.is_err();
+            if tx.send(r).is_err() || stop {
+                return;
+            }
+        }
+    });
+    echoes
+}
+
 impl FlightGear {
     /// Starts FlightGear in `work` (a folder of its own: pipes, framebuffer, log, home), its
     /// scenery loaded around `first`, and lets it settle there.
@@ -184,55 +258,20 @@ impl FlightGear {
         let _ = std::fs::remove_file(work.join("display"));
         let square = Square::of(p);
         let log = work.join("fgfs.log");
-        let log_file = std::fs::File::create(&log).map_err(io(format!("{}", log.display())))?;
-        let mut cmd = Command::new(unshare);
-        if !nix::unistd::geteuid().is_root() {
-            cmd.args(["--user", "--map-root-user"]);
-        }
-        let fg_dir = fgfs
-            .parent()
-            .map(|d| d.display().to_string())
-            .unwrap_or_default();
-        let path = format!("{}:{fg_dir}", std::env::var("PATH").unwrap_or_default());
-        cmd.args(["--net", "sh", "-c", LAUNCH, "alight-flightgear"])
-            .arg(std::process::id().to_string())
-            .arg(work)
-            .arg(format!("{0}x{0}", square.side))
-            .args(fg_args(p, &square, first, &state_path, &pose_path))
-            .env("HOME", work.join("home"))
-            .env("PATH", path)
-            .env_remove("DISPLAY")
-            .stdin(Stdio::null())
-            .stdout(log_file.try_clone().map_err(io("the log"))?)
-            .stderr(log_file);
-        std::os::unix::process::CommandExt::process_group(&mut cmd, 0);
-        let child = cmd.spawn().map_err(io("starting FlightGear"))?;
+        let files = Files {
+            dir: work,
+            log: &log,
+            state: &state_path,
+            pose: &pose_path,
+        };
+        let child = launch(p, &square, first, &files, &fgfs, &unshare)?;
         // read-write: opening a pipe's write end alone would wait for FlightGear to open it
         let poses = std::fs::OpenOptions::new()
             .read(true)
             .write(true)
             .open(&pose_path)
             .map_err(io(format!("{}", pose_path.display())))?;
-        let (tx, echoes) = std::sync::mpsc::channel();
-        std::thread::spawn(move || {
-            // blocks until FlightGear opens its end; ends (and the channel with it) when
-            // FlightGear closes it
-            let mut f = match std::fs::File::open(&state_path) {
-                Ok(f) => f,
-                Err(e) => {
-                    let _ = tx.send(Err(e));
-                    return;
-                }
-            };
-            loop {
-                let mut b = vec![0u8; native_fdm::SIZE];
-                let r = f.read_exact(&mut b).map(|_| b);
-                let stop = r.is_err();
-                if tx.send(r).is_err() || stop {
-                    return;
-                }
-            }
-        });
+        let echoes = echoes_of(state_path.clone());
         let mut fg = FlightGear {
             child,
             poses,
@@ -351,7 +390,7 @@ impl FlightGear {
             path: path.clone(),
             source,
         })?;
-        let side = self.square.side;
+        let side = self.square.drawn();
         if img.dimensions() != (side, side) {
             return Err(FlightGearError::Frame {
                 path,
@@ -360,7 +399,7 @@ impl FlightGear {
                 },
             });
         }
-        Ok(img)
+        Ok(box_down(&img, self.square.supersample))
     }
 }
 
@@ -433,7 +472,7 @@ fn fg_args(
     }
     a.extend([
         format!("--fg-root={}", p.fg_root.display()),
-        format!("--geometry={0}x{0}", square.side),
+        format!("--geometry={0}x{0}", square.drawn()),
         format!("--fov={}", square.hfov_deg),
         // calm and clear: nothing in the sky moves between frames
         "--metar=XXXX 012345Z 00000KT 9999 SKC 20/10 Q1013".to_string(),
@@ -469,6 +508,8 @@ struct Square {
     hfov_deg: f64,
     /// The focal length, pixels.
     f: f64,
+    /// Drawn this many times larger each way ([`ViewParams::supersample`]).
+    supersample: u32,
 }
 
 impl Square {
@@ -477,7 +518,17 @@ impl Square {
         // the frame's diagonal, and a pixel each side for the bilinear sampling
         let side = ((p.width as f64).hypot(p.height as f64).ceil() as u32 + 2).next_multiple_of(2);
         let hfov_deg = (2.0 * ((side as f64 / 2.0) / f).atan()).to_degrees();
-        Square { side, hfov_deg, f }
+        Square {
+            side,
+            hfov_deg,
+            f,
+            supersample: p.supersample.max(1),
+        }
+    }
+
+    /// The side FlightGear draws, pixels.
+    fn drawn(&self) -> u32 {
+        self.side * self.supersample
     }
 
     /// The frame of `size` rolled by `phi` (radians, right wing down) out of the level square.
@@ -501,9 +552,50 @@ impl Square {
     }
 }
 
+/// `img` made `k` times smaller each way, each pixel the mean of its `k` x `k` block: the
+/// blocks' centres fall on the small image's pixel centres, so the view's lens is kept.
+fn box_down(img: &RgbImage, k: u32) -> RgbImage {
+    if k <= 1 {
+        return img.clone();
+    }
+    let (w, h) = (img.width() / k, img.height() / k);
+    let n = k * k;
+    RgbImage::from_fn(w, h, |u, v| {
+        let mut sum = [0u32; 3];
+        for y in v * k..(v + 1) * k {
+            for x in u * k..(u + 1) * k {
+                let p = img.get_pixel(x, y).0;
+                for c in 0..3 {
+                    sum[c] += p[c] as u32;
+                }
+            }
+        }
+        image::Rgb(sum.map(|s| ((s + n / 2) / n) as u8))
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_supersampled_view_is_drawn_larger_through_the_same_field_and_averaged_back() {
+        let mut p = ViewParams::new(PathBuf::from("/fg"), 640, 480, 50.0);
+        let one = Square::of(&p);
+        p.supersample = 2;
+        let two = Square::of(&p);
+        assert_eq!((two.side, two.drawn()), (802, 1604));
+        assert_eq!(two.hfov_deg, one.hfov_deg);
+        // a 2x2 block of 0, 10, 20, 31 averages to 15 (rounded), a uniform block keeps its value
+        let mut big = RgbImage::from_pixel(4, 2, image::Rgb([200, 7, 0]));
+        for (i, (x, y)) in [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().enumerate() {
+            big.put_pixel(x, y, image::Rgb([[0, 10, 20, 31][i], 0, 255]));
+        }
+        let small = box_down(&big, 2);
+        assert_eq!(small.dimensions(), (2, 1));
+        assert_eq!(small.get_pixel(0, 0).0, [15, 0, 255]);
+        assert_eq!(small.get_pixel(1, 0).0, [200, 7, 0]);
+    }
 
     #[test]
     fn the_square_holds_the_frame_at_any_roll_through_the_same_lens() {
