@@ -72,6 +72,15 @@ impl LiveArgs {
             RECORD_EVERY
         }
     }
+
+    /// The pace of a flight with `station` started or not: at `--speed` and waiting for
+    /// Engage (unless `--engaged`) when watched, as fast as it goes when not.
+    pub fn pace(&self, station: Option<&Live>) -> Pace {
+        Pace {
+            speed: if station.is_some() { self.speed } else { 0.0 },
+            wait_engage: station.is_some() && !self.station.engaged,
+        }
+    }
 }
 
 /// A started station: the handle the flight publishes to, and its server.

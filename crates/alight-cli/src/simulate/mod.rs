@@ -9,7 +9,7 @@ mod vtol;
 
 use crate::output::{create_out, log_writers, write_json};
 use crate::report;
-use crate::station::{CameraLog, Live, LiveArgs, Pace, Watch, Watched};
+use crate::station::{CameraLog, Live, LiveArgs, Watch, Watched};
 use alight_control::cascade::{Gains, Guidance};
 use alight_detect::runway::RunwayParams;
 use alight_estimate::runway_nav::RunwayNavParams;
@@ -477,10 +477,7 @@ pub fn fly_watched(
     write_json(out, "station.json", &hello)?;
     let station = live.station.start(hello)?;
     let cascade = Cascade::from_start(&start, ap, s.guidance, s.gains, nav);
-    let pace = Pace {
-        speed: if station.is_some() { live.speed } else { 0.0 },
-        wait_engage: station.is_some() && !live.station.engaged,
-    };
+    let pace = live.pace(station.as_ref());
     let camera = CameraLog::create(out)?;
     let watch = Watch::new(station.as_ref().map(|l| &l.station), Some(camera), pace);
     let mut pilot = Watched::new(cascade, watch, live.every());
@@ -830,14 +827,7 @@ fn fly_one(
     seed: u64,
     through: Option<Autopilot>,
 ) -> Result<()> {
-    let bar = indicatif::ProgressBar::new(ap.max_time_s.ceil() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:30}] {pos}/{len} s simulated, {elapsed_precise}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar.set_message("simulate");
+    let bar = crate::progress::flight_bar("simulate", ap.max_time_s);
     let on_time = |t: f64| bar.set_position(t as u64);
     let mut station = None;
     let (flight, vision, _, wall_s) = match through {
@@ -892,12 +882,8 @@ fn print_summary(f: &Flight, duration_s: f64, wall_s: f64, out: &Path) -> Result
         )?,
         None => writeln!(o, "{:?}: no touchdown", f.outcome)?,
     }
-    writeln!(
-        o,
-        "{duration_s:.1} s simulated in {wall_s:.1} s ({:.1}x real time); {}/report.html",
-        duration_s / wall_s.max(1e-9),
-        out.display()
-    )?;
+    drop(o);
+    crate::progress::print_times(duration_s, wall_s, out)?;
     Ok(())
 }
 

@@ -2,7 +2,7 @@
 //! (log, summary, report) or a Monte Carlo campaign (`--runs N`).
 
 use super::through_mavlink::{FlyLogs, LinkStats, LinkVision};
-use crate::station::{CameraLog, Live, LiveArgs, Pace, VtolWatched, Watch};
+use crate::station::{CameraLog, Live, LiveArgs, VtolWatched, Watch};
 use alight_control::hover::{HoverGains, LandingParams};
 use alight_geometry::target::Marker;
 use alight_link::landing_target::Autopilot;
@@ -108,10 +108,7 @@ fn fly_watched(
     let hello = hello_vtol();
     crate::output::write_json(out, "station.json", &hello)?;
     let station = live.station.start(hello)?;
-    let pace = Pace {
-        speed: if station.is_some() { live.speed } else { 0.0 },
-        wait_engage: station.is_some() && !live.station.engaged,
-    };
+    let pace = live.pace(station.as_ref());
     let watch = Watch::new(
         station.as_ref().map(|l| &l.station),
         Some(CameraLog::create(out)?),
@@ -222,14 +219,7 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
     if let Some(n) = runs {
         return campaign(&sc, seed, n, jobs, vision, needs, out);
     }
-    let bar = indicatif::ProgressBar::new(sc.max_time_s.ceil() as u64);
-    bar.set_style(
-        indicatif::ProgressStyle::with_template(
-            "{msg} [{bar:30}] {pos}/{len} s simulated, {elapsed_precise}",
-        )
-        .unwrap_or_else(|_| indicatif::ProgressStyle::default_bar()),
-    );
-    bar.set_message("simulate vtol");
+    let bar = crate::progress::flight_bar("simulate vtol", sc.max_time_s);
     let wall = std::time::Instant::now();
     let on_time = |t: f64| bar.set_position(t as u64);
     let mut station = None;
@@ -268,12 +258,8 @@ pub fn run(file: &VtolFile, plan: &Plan) -> Result<()> {
         None => writeln!(o, "{:?}: no touchdown", flight.outcome)?,
     }
     let duration_s = flight.log.last().map_or(0.0, |k| k.time_s);
-    writeln!(
-        o,
-        "{duration_s:.1} s simulated in {wall_s:.1} s ({:.1}x real time); {}/report.html",
-        duration_s / wall_s.max(1e-9),
-        out.display()
-    )?;
+    drop(o);
+    crate::progress::print_times(duration_s, wall_s, out)?;
     Ok(())
 }
 
