@@ -444,10 +444,76 @@ pub fn projected_area_px(camera: &Camera, marker: &Marker, pose: &Pose) -> Optio
     Some(polygon::signed_area(&pts?).abs())
 }
 
+/// The views the target detectors expect: camera heights `altitude_m` (min, max) above the
+/// marker, vehicle tilts up to `max_tilt_rad` in roll and pitch, the marker turned by each of
+/// `yaws_rad` and its origin under each of `positions` (pixels), the whole outline in view
+/// (downward mount).
+#[derive(Clone, Copy, Debug)]
+pub struct Views<'a> {
+    /// Camera heights above the marker, metres (min, max).
+    pub altitude_m: (f64, f64),
+    /// Largest roll and pitch, radians.
+    pub max_tilt_rad: f64,
+    /// The marker's turns about the vertical, radians.
+    pub yaws_rad: &'a [f64],
+    /// Where in the image the marker's origin is, pixels.
+    pub positions: &'a [Point2<f64>],
+}
+
+/// Calls `view` with the pose of each of `views` of `marker` that shows its whole outline, and
+/// the outline's vertices in the image (ideal pixels).
+pub fn for_each_view(
+    camera: &Camera,
+    marker: &Marker,
+    views: &Views,
+    mut view: impl FnMut(&Pose, &[Point2<f64>]),
+) {
+    let (w, h) = (camera.width as f64, camera.height as f64);
+    let t = views.max_tilt_rad;
+    let mut pts = Vec::with_capacity(marker.outline.len());
+    for alt in [views.altitude_m.0, views.altitude_m.1] {
+        for (roll, pitch) in [-t, 0.0, t]
+            .into_iter()
+            .flat_map(|r| [(r, -t), (r, 0.0), (r, t)])
+        {
+            let att = Euler {
+                roll,
+                pitch,
+                yaw: 0.0,
+            };
+            let cam_from_world = crate::frames::world_from_cam(&att, &Mount::Downward).inverse();
+            for &yaw in views.yaws_rad {
+                let marker_turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
+                for at in views.positions {
+                    // the ground point under pixel `at`, the camera `alt` above it
+                    let ray = cam_from_world.inverse() * ideal_ray(camera, at);
+                    if ray.z <= 1e-6 {
+                        continue;
+                    }
+                    let ground = ray * (alt / ray.z);
+                    let pose = Pose {
+                        rotation: cam_from_world * marker_turn,
+                        translation: cam_from_world * ground,
+                    };
+                    pts.clear();
+                    pts.extend(
+                        (0..marker.outline.len())
+                            .map_while(|i| pose.project(camera, &marker.vertex(i)))
+                            .take_while(|p| p.x >= 0.0 && p.y >= 0.0 && p.x <= w && p.y <= h),
+                    );
+                    if pts.len() == marker.outline.len() {
+                        view(&pose, &pts);
+                    }
+                }
+            }
+        }
+    }
+}
+
 /// Range of the marker's image area, pixels, over camera heights `altitude_m` (min, max) above
-/// it, vehicle tilts up to `max_tilt_rad` in roll and pitch, any yaw, and marker positions on a
-/// grid over the image where the whole outline is in view (downward mount); `None` when no
-/// such view exists.
+/// it, vehicle tilts up to `max_tilt_rad` in roll and pitch, yaws a quarter turn apart over half
+/// a turn and marker positions on a 5 x 5 grid over the image ([`for_each_view`]); `None` when
+/// no such view shows the whole marker.
 pub fn area_range_px(
     camera: &Camera,
     marker: &Marker,
@@ -455,53 +521,27 @@ pub fn area_range_px(
     max_tilt_rad: f64,
 ) -> Option<(f64, f64)> {
     let (w, h) = (camera.width as f64, camera.height as f64);
+    let positions: Vec<Point2<f64>> = (0..25)
+        .map(|k| {
+            Point2::new(
+                w * (0.1 + 0.2 * (k / 5) as f64),
+                h * (0.1 + 0.2 * (k % 5) as f64),
+            )
+        })
+        .collect();
+    let yaws_rad = [0.0, 1.0, 2.0, 3.0].map(|k| k * std::f64::consts::FRAC_PI_4);
+    let views = Views {
+        altitude_m,
+        max_tilt_rad,
+        yaws_rad: &yaws_rad,
+        positions: &positions,
+    };
     let mut lo = f64::INFINITY;
     let mut hi = 0.0f64;
-    let tilts = [-max_tilt_rad, 0.0, max_tilt_rad];
-    for &alt in &[altitude_m.0, altitude_m.1] {
-        for &roll in &tilts {
-            for &pitch in &tilts {
-                for yaw_step in 0..4 {
-                    let yaw = yaw_step as f64 * std::f64::consts::FRAC_PI_4;
-                    let att = Euler {
-                        roll,
-                        pitch,
-                        yaw: 0.0,
-                    };
-                    let cam_from_world =
-                        crate::frames::world_from_cam(&att, &Mount::Downward).inverse();
-                    let marker_turn = Rotation3::from_axis_angle(&Vector3::z_axis(), yaw);
-                    for gu in 0..5 {
-                        for gv in 0..5 {
-                            let (u, v) = (w * (0.1 + 0.2 * gu as f64), h * (0.1 + 0.2 * gv as f64));
-                            // the ground point under pixel (u, v), the camera `alt` above it
-                            let ray =
-                                cam_from_world.inverse() * ideal_ray(camera, &Point2::new(u, v));
-                            if ray.z <= 1e-6 {
-                                continue;
-                            }
-                            let ground = ray * (alt / ray.z);
-                            let pose = Pose {
-                                rotation: cam_from_world * marker_turn,
-                                translation: cam_from_world * ground,
-                            };
-                            let inside = (0..marker.outline.len()).all(|i| {
-                                pose.project(camera, &marker.vertex(i)).is_some_and(|p| {
-                                    p.x >= 0.0 && p.y >= 0.0 && p.x <= w && p.y <= h
-                                })
-                            });
-                            if !inside {
-                                continue;
-                            }
-                            if let Some(a) = projected_area_px(camera, marker, &pose) {
-                                lo = lo.min(a);
-                                hi = hi.max(a);
-                            }
-                        }
-                    }
-                }
-            }
-        }
-    }
+    for_each_view(camera, marker, &views, |_, pts| {
+        let a = polygon::signed_area(pts).abs();
+        lo = lo.min(a);
+        hi = hi.max(a);
+    });
     (hi > 0.0).then_some((lo, hi))
 }

@@ -86,6 +86,36 @@ impl Expected {
             reason: "no view in the altitude and tilt ranges shows the whole marker",
         })
     }
+
+    /// The largest identification error ([`match_error`]) of the marker's exact outline seen
+    /// with its origin under pixel `at` of `camera`, over these heights, tilts up to the largest
+    /// in roll and pitch and yaws an eighth of a turn apart: how far perspective alone takes a
+    /// true marker's invariants from its own there. `None` when no such view shows the whole
+    /// marker.
+    pub fn match_error_bound(&self, camera: &Camera, at: &Point2<f64>) -> Option<f64> {
+        let reference = marker_hu(&self.marker);
+        let yaws_rad: [f64; 8] = std::array::from_fn(|k| k as f64 * std::f64::consts::FRAC_PI_4);
+        let views = alight_geometry::target::Views {
+            altitude_m: self.altitude_m,
+            max_tilt_rad: self.max_tilt_deg.to_radians(),
+            yaws_rad: &yaws_rad,
+            positions: std::slice::from_ref(at),
+        };
+        let mut worst: Option<f64> = None;
+        let mut scaled = Vec::with_capacity(self.marker.outline.len());
+        alight_geometry::target::for_each_view(camera, &self.marker, &views, |_, pts| {
+            // a region's invariants are taken on `x / fx`, `y / fy` ([`hu_of`])
+            scaled.clear();
+            scaled.extend(
+                pts.iter()
+                    .map(|p| Point2::new(p.x / camera.fx, p.y / camera.fy)),
+            );
+            let m = Moments::from_raw(alight_geometry::polygon::raw_moments(&scaled));
+            let e = match_error(&m.hu(), &reference);
+            worst = Some(worst.map_or(e, |w| w.max(e)));
+        });
+        worst
+    }
 }
 
 /// Tuning of the default detector.
@@ -711,4 +741,38 @@ pub(crate) fn components_within(
         .filter(|s| (lo..=hi).contains(&(s.area_px as f64)))
         .copied()
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn perspective_alone_moves_the_invariants_only_when_the_camera_tilts_and_more_off_axis() {
+        let cam = Camera::target_reference();
+        let level = Expected {
+            max_tilt_deg: 0.0,
+            ..Expected::default()
+        };
+        let tilted = Expected::default();
+        let centre = Point2::new(cam.cx, cam.cy);
+        let corner = Point2::new(0.15 * cam.width as f64, 0.15 * cam.height as f64);
+        // a plane parallel to the image is seen by a similarity, which keeps Hu's invariants
+        for at in [centre, corner] {
+            assert!(level.match_error_bound(&cam, &at).unwrap() < 1e-9);
+        }
+        let (c, k) = (
+            tilted.match_error_bound(&cam, &centre).unwrap(),
+            tilted.match_error_bound(&cam, &corner).unwrap(),
+        );
+        assert!(c > 0.05 && k > 2.0 * c, "centre {c}, corner {k}");
+        // no view puts the whole marker with its origin on the frame's edge at 2 m
+        let near = Expected {
+            altitude_m: (2.0, 2.0),
+            ..Expected::default()
+        };
+        assert!(near
+            .match_error_bound(&cam, &Point2::new(0.0, cam.cy))
+            .is_none());
+    }
 }

@@ -6,7 +6,9 @@
 //!    rejected (derived from the camera, the marker and the ranges; the paper quotes 1500-15000 px
 //!    for its T and camera);
 //! 5. Hu's invariants, the first four, against the marker's exact ones: the target is the region
-//!    of smallest mean relative error;
+//!    of smallest mean relative error, if a view of the marker in the expected ranges could
+//!    have it there (the paper takes the smallest whatever it is; identification needs the
+//!    test, see [`PaperParams::match_margin`]);
 //! 6. Canny and the Hough transform on the target; the two strongest lines along each of the
 //!    marker's axes are set A (crossbar, marker x) and set B (stem, marker y), each refined by a
 //!    least-squares fit to its own edge pixels (the paper does not give its Hough resolution; at
@@ -43,6 +45,10 @@ pub struct PaperParams {
     pub from_max: f64,
     /// Canny thresholds.
     pub canny: CannyParams,
+    /// How much farther than perspective alone ([`Expected::match_error_bound`] at its
+    /// centroid) a region's identification error may be from the marker's and still be it: the
+    /// median filter rounds the corners and the threshold moves the edges.
+    pub match_margin: f64,
 }
 
 impl Default for PaperParams {
@@ -55,6 +61,7 @@ impl Default for PaperParams {
                 high: 250.0,
                 norm: alight_image::canny::Norm::L1,
             },
+            match_margin: 0.25,
         }
     }
 }
@@ -81,7 +88,7 @@ pub struct PaperTarget {
 /// The outcome of one frame.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct PaperFrame {
-    /// The target, when a region passed the area filter.
+    /// The target, when a region passed the area filter and identification.
     pub target: Option<PaperTarget>,
     /// Regions that survived the area filter.
     pub candidates: usize,
@@ -180,6 +187,14 @@ impl PaperTargetDetector {
         times.moments = t2.elapsed();
 
         let t3 = Instant::now();
+        // identification: the region's invariants within what a true marker's can be there
+        let best = best.filter(|(s, m, _, err)| {
+            let (cu, cv) = m.centroid().unwrap_or(s.centroid);
+            self.p
+                .expected
+                .match_error_bound(cam, &Point2::new(cu, cv))
+                .is_some_and(|b| *err <= b + self.p.match_margin)
+        });
         let target = match best {
             None => None,
             Some((s, m, hu, err)) => {
@@ -386,6 +401,48 @@ mod tests {
                 assert!(err < 1.0, "{deg} deg: {name} axis {err:.2} deg off");
             }
         }
+    }
+
+    /// A white polygon (pixels) on black in `cam`'s frame.
+    fn drawn(cam: &Camera, outline: &[Point2<f64>]) -> GrayImage {
+        GrayImage::from_fn(cam.width, cam.height, |u, v| {
+            image::Luma([if inside(outline, &Point2::new(u as f64, v as f64)) {
+                255
+            } else {
+                30
+            }])
+        })
+    }
+
+    #[test]
+    fn a_region_no_view_of_the_marker_could_give_is_not_identified() {
+        let cam = Camera::target_reference();
+        let mut det = PaperTargetDetector::new(&cam, PaperParams::default()).unwrap();
+        let (lo, hi) = det.area_range_px();
+        let centre = Point2::new(cam.cx, cam.cy);
+        // the T seen straight down from 3.5 m at the frame's centre: identified
+        let marker = Marker::default_t();
+        let s = cam.fx / 3.5;
+        let t: Vec<Point2<f64>> = marker
+            .outline
+            .iter()
+            .map(|p| centre + Vector2::new(p.x * s, p.y * cam.fy / 3.5))
+            .collect();
+        let found = det.detect(&drawn(&cam, &t)).unwrap();
+        // seen square on, only the pixels move its invariants: the filter rounds its corners
+        let e = found.target.unwrap().match_error;
+        assert!(e < 0.1, "{e}");
+        // a disc of the same area: its second- to fourth-order invariants are those of no T
+        let r = ((lo * hi).sqrt() / std::f64::consts::PI).sqrt();
+        let disc: Vec<Point2<f64>> = (0..90)
+            .map(|k| {
+                let a = k as f64 * std::f64::consts::TAU / 90.0;
+                centre + Vector2::new(r * a.cos(), r * a.sin())
+            })
+            .collect();
+        let seen = det.detect(&drawn(&cam, &disc)).unwrap();
+        assert_eq!(seen.candidates, 1);
+        assert!(seen.target.is_none());
     }
 
     #[test]
