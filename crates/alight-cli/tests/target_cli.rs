@@ -78,6 +78,37 @@ fn target_prints_the_json_contract_with_timings() {
 }
 
 #[test]
+fn the_paper_method_says_which_region_identification_refused() {
+    let d = tmp("target-paper-refused");
+    render(&d, 6, &["--no-target-fraction", "1"]);
+    let recs = json_lines(
+        alight()
+            .args(["target", "--json", "--method", "paper", "--camera"])
+            .arg(d.join("camera.toml"))
+            .args(frames(&d, 6)),
+    );
+    let margin = 0.25;
+    let mut refused = 0;
+    for r in &recs {
+        let (e, b) = if r["found"] == true {
+            (&r["match_error"], &r["match_bound"])
+        } else if r["candidates"].as_u64().unwrap() > 0 {
+            refused += 1;
+            let x = &r["rejected"][0];
+            assert_eq!(x["centroid_px"].as_array().unwrap().len(), 2);
+            (&x["match_error"], &x["match_bound"])
+        } else {
+            continue;
+        };
+        let (e, b) = (e.as_f64().unwrap(), b.as_f64().unwrap_or(f64::NEG_INFINITY));
+        // reported exactly when within the bound and the margin
+        assert_eq!(r["found"] == true, e <= b + margin, "{r}");
+    }
+    // distractors alone: moments refuse some of them (not all: see docs/methods/target.md)
+    assert!(refused >= 1, "{recs:?}");
+}
+
+#[test]
 fn a_helipad_marker_says_its_yaw_ambiguity() {
     let d = tmp("target-h");
     render(&d, 3, &["--marker", "h", "--no-target-fraction", "0"]);

@@ -235,11 +235,20 @@ pub fn record(name: &str, outcome: &Outcome, marker: &Marker) -> Value {
                 "marker": marker.name,
                 "candidates": f.candidates,
             });
+            if let Some(r) = &f.refused {
+                v["rejected"] = json!([{
+                    "centroid_px": pt(&r.centroid_px),
+                    "match_error": r.match_error,
+                    "match_bound": r.match_bound,
+                    "reason": "its invariants are farther from the marker's than any expected view gives there",
+                }]);
+            }
             if let Some(t) = &f.target {
                 v["centroid_px"] = json!(pt(&t.centroid_px));
                 v["area_px"] = json!(t.area_px);
                 v["hu"] = json!(t.hu);
                 v["match_error"] = json!(t.match_error);
+                v["match_bound"] = json!(t.match_bound);
                 if let Some((a, b)) = &t.lines {
                     // the origin: where the stem's centre line meets the crossbar's
                     if let Some(o) = midline(&a[0], &a[1]).intersect(&midline(&b[0], &b[1])) {

@@ -77,12 +77,26 @@ pub struct PaperTarget {
     pub hu: [f64; 7],
     /// Mean relative error of the first four from the marker's.
     pub match_error: f64,
+    /// The most perspective alone gives a true marker there ([`Expected::match_error_bound`]).
+    pub match_bound: f64,
     /// Set A (along the marker's x axis) and set B (along y), two lines each, when found.
     pub lines: Option<([Line2; 2], [Line2; 2])>,
     /// Vanishing points of sets A and B, homogeneous pixels.
     pub vanishing_points: Option<(Vector3<f64>, Vector3<f64>)>,
     /// The attitude from them.
     pub attitude: Option<VanishingAttitude>,
+}
+
+/// The region of least identification error when identification refused it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Refused {
+    /// Region centroid, pixels.
+    pub centroid_px: Point2<f64>,
+    /// Its identification error ([`PaperTarget::match_error`]).
+    pub match_error: f64,
+    /// The most perspective alone gives a true marker there; `None` where no expected view
+    /// shows the whole marker.
+    pub match_bound: Option<f64>,
 }
 
 /// The outcome of one frame.
@@ -92,6 +106,8 @@ pub struct PaperFrame {
     pub target: Option<PaperTarget>,
     /// Regions that survived the area filter.
     pub candidates: usize,
+    /// The best of them when identification refused it.
+    pub refused: Option<Refused>,
     /// Time per stage.
     pub times: StageTimes,
 }
@@ -188,34 +204,44 @@ impl PaperTargetDetector {
 
         let t3 = Instant::now();
         // identification: the region's invariants within what a true marker's can be there
-        let best = best.filter(|(s, m, _, err)| {
-            let (cu, cv) = m.centroid().unwrap_or(s.centroid);
-            self.p
-                .expected
-                .match_error_bound(cam, &Point2::new(cu, cv))
-                .is_some_and(|b| *err <= b + self.p.match_margin)
-        });
+        let mut refused = None;
         let target = match best {
             None => None,
             Some((s, m, hu, err)) => {
                 let (cu, cv) = m.centroid().unwrap_or(s.centroid);
-                let mut t = PaperTarget {
-                    centroid_px: Point2::new(cu, cv),
-                    area_px: s.area_px as f64,
-                    hu,
-                    match_error: err,
-                    lines: None,
-                    vanishing_points: None,
-                    attitude: None,
-                };
-                self.attitude(&m, (s.left, s.top, s.width, s.height), &mut t)?;
-                Some(t)
+                let centroid_px = Point2::new(cu, cv);
+                let bound = self.p.expected.match_error_bound(cam, &centroid_px);
+                match bound.filter(|b| err <= b + self.p.match_margin) {
+                    None => {
+                        refused = Some(Refused {
+                            centroid_px,
+                            match_error: err,
+                            match_bound: bound,
+                        });
+                        None
+                    }
+                    Some(b) => {
+                        let mut t = PaperTarget {
+                            centroid_px,
+                            area_px: s.area_px as f64,
+                            hu,
+                            match_error: err,
+                            match_bound: b,
+                            lines: None,
+                            vanishing_points: None,
+                            attitude: None,
+                        };
+                        self.attitude(&m, (s.left, s.top, s.width, s.height), &mut t)?;
+                        Some(t)
+                    }
+                }
             }
         };
         times.attitude = t3.elapsed();
         Ok(PaperFrame {
             target,
             candidates: kept.len(),
+            refused,
             times,
         })
     }
@@ -443,6 +469,8 @@ mod tests {
         let seen = det.detect(&drawn(&cam, &disc)).unwrap();
         assert_eq!(seen.candidates, 1);
         assert!(seen.target.is_none());
+        let r = seen.refused.unwrap();
+        assert!(r.match_error > r.match_bound.unwrap() + PaperParams::default().match_margin);
     }
 
     #[test]
