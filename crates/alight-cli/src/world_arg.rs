@@ -35,7 +35,7 @@ pub struct FlightGearArgs {
     #[arg(long)]
     pub date_gmt: Option<String>,
     /// FlightGear: draw each frame this many times larger each way and average it back down
-    /// (sharper markings far along the ground; the square of it in time a frame).
+    /// (sharper markings far along the ground; the square of it in pixels drawn).
     #[arg(long, default_value_t = DEFAULT_SUPERSAMPLE, value_parser = clap::value_parser!(u32).range(1..=4))]
     pub fg_supersample: u32,
 }

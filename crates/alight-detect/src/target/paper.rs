@@ -356,7 +356,7 @@ pub fn axes(m: &Moments, cam: &Camera) -> Option<(Vector2<f64>, Vector2<f64>)> {
         (e2, s2)
     };
     // the skew made scale-free (a third moment over the spread's 3/2 power, times the root of
-    // the area); rounding leaves a symmetric region one near 1e-14, the default T has 0.4
+    // the area): rounding leaves a symmetric region one many orders of magnitude below a T's
     let spread = n.mu20 + n.mu02;
     let clear = s.abs() * n.m00.sqrt() / spread.powf(1.5);
     if !clear.is_finite() || clear <= MIN_SKEW {

@@ -399,7 +399,7 @@ impl FlightGear {
                 },
             });
         }
-        Ok(box_down(&img, self.square.supersample))
+        Ok(box_down(img, self.square.supersample))
     }
 }
 
@@ -554,9 +554,9 @@ impl Square {
 
 /// `img` made `k` times smaller each way, each pixel the mean of its `k` x `k` block: the
 /// blocks' centres fall on the small image's pixel centres, so the view's lens is kept.
-fn box_down(img: &RgbImage, k: u32) -> RgbImage {
+fn box_down(img: RgbImage, k: u32) -> RgbImage {
     if k <= 1 {
-        return img.clone();
+        return img;
     }
     let (w, h) = (img.width() / k, img.height() / k);
     let n = k * k;
@@ -591,7 +591,7 @@ mod tests {
         for (i, (x, y)) in [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().enumerate() {
             big.put_pixel(x, y, image::Rgb([[0, 10, 20, 31][i], 0, 255]));
         }
-        let small = box_down(&big, 2);
+        let small = box_down(big, 2);
         assert_eq!(small.dimensions(), (2, 1));
         assert_eq!(small.get_pixel(0, 0).0, [15, 0, 255]);
         assert_eq!(small.get_pixel(1, 0).0, [200, 7, 0]);
