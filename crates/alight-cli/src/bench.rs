@@ -532,23 +532,7 @@ fn render(kind: Kind, size: Option<(u32, u32)>, count: u32, seed: u64) -> Result
 }
 
 fn user_frames(dir: &Path, camera: &Option<PathBuf>) -> Result<FrameSet> {
-    let mut paths: Vec<PathBuf> = std::fs::read_dir(dir)
-        .with_context(|| format!("{}: cannot read the frames' folder", dir.display()))?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| {
-            p.extension().and_then(|e| e.to_str()).is_some_and(|e| {
-                ["png", "jpg", "jpeg", "pgm", "bmp", "tif", "tiff"]
-                    .contains(&e.to_ascii_lowercase().as_str())
-            })
-        })
-        .collect();
-    paths.sort();
-    if paths.is_empty() {
-        bail!(
-            "{}: no image files (png, jpg, pgm, bmp, tif)",
-            dir.display()
-        );
-    }
+    let paths = alight_image::io::images_in(dir)?;
     let read =
         |p: &Path| alight_image::io::read_frame(p).with_context(|| format!("{}", p.display()));
     let read_all = paths.iter().map(|p| Ok((p, read(p)?)));

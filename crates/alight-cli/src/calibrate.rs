@@ -19,8 +19,8 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct CalibrateArgs {
-    /// Frames whose horizon shows the lens's bow (image files): many, the horizon at many heights
-    /// and tilts (a horizon through the image centre shows no bow).
+    /// Frames whose horizon shows the lens's bow (image files, or folders of them): many, the
+    /// horizon at many heights and tilts (a horizon through the image centre shows no bow).
     #[arg(long = "from-horizon", required = true, num_args = 1..)]
     frames: Vec<PathBuf>,
     /// The horizontal field of view, degrees (the focal length of the camera file).
@@ -48,7 +48,11 @@ fn horizon_points(frames: &[PathBuf]) -> Result<(Vec<EdgePoints>, (u32, u32))> {
     let mut size = None;
     let mut det = None;
     let mut sets: Vec<Vec<Point2<f64>>> = Vec::new();
-    for path in frames {
+    let (files, errors) = crate::frames::files_of(frames);
+    if let Some(e) = errors.first() {
+        bail!("{e}");
+    }
+    for path in &files {
         let img = alight_image::io::read_gray(path)?;
         let dims = img.dimensions();
         if *size.get_or_insert(dims) != dims {

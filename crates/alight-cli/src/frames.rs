@@ -1,4 +1,5 @@
-//! Frame sources on the command line: image files, or `-` for a Y4M stream on standard input.
+//! Frame sources on the command line: image files, folders of them (their images in name order),
+//! or `-` for a Y4M stream on standard input.
 
 use alight_image::y4m::Y4mReader;
 use alight_image::{GrayImage, ImageError};
@@ -28,14 +29,15 @@ pub struct Frame<'a> {
     pub colour: Option<&'a RgbImage>,
 }
 
-/// Calls `f` on every frame of `inputs` in order. Returns the errors met (one line each, naming
-/// the input); frames after a bad file are still processed, a broken stream stops.
+/// Calls `f` on every frame of `inputs` in order, a folder's images in name order. Returns the
+/// errors met (one line each, naming the input); frames after a bad file or folder are still
+/// processed, a broken stream stops.
 pub fn for_each_frame(
     inputs: &[PathBuf],
     mut f: impl FnMut(Frame<'_>) -> anyhow::Result<()>,
 ) -> anyhow::Result<Vec<String>> {
-    let mut errors = Vec::new();
-    for input in inputs {
+    let (files, mut errors) = files_of(inputs);
+    for input in &files {
         if input.as_os_str() == "-" {
             let stdin = std::io::stdin();
             let mut reader = match Y4mReader::new(stdin.lock(), "-") {
@@ -80,6 +82,24 @@ pub fn for_each_frame(
         }
     }
     Ok(errors)
+}
+
+/// The inputs with each folder replaced by its images in name order, and the folders that could
+/// not be listed or held none (one line each, naming the folder).
+pub fn files_of(inputs: &[PathBuf]) -> (Vec<PathBuf>, Vec<String>) {
+    let mut files = Vec::new();
+    let mut errors = Vec::new();
+    for input in inputs {
+        if input.is_dir() {
+            match alight_image::io::images_in(input) {
+                Ok(paths) => files.extend(paths),
+                Err(e) => errors.push(e.to_string()),
+            }
+        } else {
+            files.push(input.clone());
+        }
+    }
+    (files, errors)
 }
 
 /// Ends the run after every frame was handled: the bad inputs met, one line each on standard

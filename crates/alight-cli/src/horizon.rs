@@ -12,7 +12,8 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct HorizonArgs {
-    /// Image files (PNG, JPEG, PGM/PPM) or `-` for a Y4M stream on standard input.
+    /// Image files (PNG, JPEG, PGM/PPM), folders of them (their images in name order), or `-` for
+    /// a Y4M stream on standard input.
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
     /// Method.

@@ -12,7 +12,8 @@ use std::path::PathBuf;
 
 #[derive(Args, Debug)]
 pub struct RunwayArgs {
-    /// Image files (PNG, JPEG, PGM/PPM) or `-` for a Y4M stream on standard input.
+    /// Image files (PNG, JPEG, PGM/PPM), folders of them (their images in name order), or `-` for
+    /// a Y4M stream on standard input.
     #[arg(required = true)]
     inputs: Vec<PathBuf>,
     /// Camera file (TOML); default: centred principal point, 60 deg horizontal field of view.

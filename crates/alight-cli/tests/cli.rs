@@ -308,6 +308,21 @@ fn horizon_prints_the_json_contract_and_keeps_output_on_bad_input() {
             assert!(l["line"].get(k).is_some(), "missing line.{k}: {l}");
         }
     }
+    // the set's folder is its frames in name order (its camera and truth files passed over)
+    let files = run_ok(
+        alight()
+            .args(["horizon", "--json", "--camera"])
+            .arg(out.join("camera.toml"))
+            .arg(out.join("0000.png"))
+            .arg(out.join("0001.png")),
+    );
+    let folder = run_ok(
+        alight()
+            .args(["horizon", "--json", "--camera"])
+            .arg(out.join("camera.toml"))
+            .arg(&out),
+    );
+    assert_eq!(folder.stdout, files.stdout);
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -99,6 +99,40 @@ fn decode(path: &Path) -> Result<DynamicImage, ImageError> {
     reader.decode().map_err(|e| read_err(e.to_string()))
 }
 
+/// The file name endings this module reads (case aside): PNG, JPEG and the portable any-maps.
+pub const IMAGE_EXTENSIONS: [&str; 6] = ["png", "jpg", "jpeg", "pgm", "ppm", "pnm"];
+
+/// The image files directly in folder `dir` (by [`IMAGE_EXTENSIONS`]; subfolders and other files
+/// are passed over), sorted by name: a folder of frames in its sequence's order.
+///
+/// # Errors
+/// [`ImageError::Read`] naming the folder when it cannot be listed or holds no image file.
+pub fn images_in(dir: &Path) -> Result<Vec<std::path::PathBuf>, ImageError> {
+    let fail = |reason: String| ImageError::Read {
+        path: dir.display().to_string(),
+        reason,
+    };
+    let mut paths = Vec::new();
+    for entry in std::fs::read_dir(dir).map_err(|e| fail(e.to_string()))? {
+        let path = entry.map_err(|e| fail(e.to_string()))?.path();
+        let image = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| IMAGE_EXTENSIONS.contains(&e.to_ascii_lowercase().as_str()));
+        if image && path.is_file() {
+            paths.push(path);
+        }
+    }
+    if paths.is_empty() {
+        return Err(fail(format!(
+            "no image files ({}) in the folder",
+            IMAGE_EXTENSIONS.join(", ")
+        )));
+    }
+    paths.sort();
+    Ok(paths)
+}
+
 /// Reads a PNG, JPEG or PGM/PPM file as an 8-bit gray frame.
 ///
 /// # Errors
@@ -230,6 +264,30 @@ mod tests {
         std::fs::write(&cut, &bytes[..bytes.len() / 2]).unwrap();
         let err = read_gray(&cut).unwrap_err().to_string();
         assert!(err.contains("cut.png"), "{err}");
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn a_folders_images_come_in_name_order_and_nothing_else_does() {
+        let dir = std::env::temp_dir().join(format!("alight-io-dir-{}", std::process::id()));
+        std::fs::create_dir_all(dir.join("more.png")).unwrap();
+        for name in ["b.png", "a.JPG", "c.pgm", "notes.txt", "d"] {
+            std::fs::write(dir.join(name), b"").unwrap();
+        }
+        let names: Vec<String> = images_in(&dir)
+            .unwrap()
+            .iter()
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert_eq!(names, ["a.JPG", "b.png", "c.pgm"]);
+        let empty = dir.join("more.png");
+        let err = images_in(&empty).unwrap_err().to_string();
+        assert!(
+            err.contains("more.png") && err.contains("no image"),
+            "{err}"
+        );
+        let err = images_in(&dir.join("missing")).unwrap_err().to_string();
+        assert!(err.contains("missing"), "{err}");
         std::fs::remove_dir_all(&dir).ok();
     }
 }
