@@ -69,8 +69,11 @@ fn main() {
                 };
                 let dl = (l.signed_distance(&c[0]).abs() + l.signed_distance(&c[3]).abs()) / 2.0;
                 let dr = (r.signed_distance(&c[1]).abs() + r.signed_distance(&c[2]).abs()) / 2.0;
+                let bars = s
+                    .bars
+                    .map_or_else(|| "none".to_string(), |b| format!("{:.1}", depth(&b.0)));
                 println!(
-                    "    strip {k}: score {:.1} vp {:.1?} sides off {dl:.1} {dr:.1} px, threshold depth {:.1}",
+                    "    strip {k}: score {:.1} vp {:.1?} sides off {dl:.1} {dr:.1} px, threshold depth {:.1}, bars {bars}",
                     s.score,
                     s.vp,
                     depth(&s.threshold_left)

@@ -164,7 +164,7 @@ fn angles_json(s: &ApproachState) -> Value {
     })
 }
 
-/// The JSON record of one frame (CONVENTIONS.md and issue fields).
+/// The JSON record of one frame (CONVENTIONS.md's fields, then the detector's own).
 pub fn record(name: &str, cam: &Camera, found: Option<&Found>) -> Value {
     match found {
         None => json!({"frame": name, "found": false}),

@@ -210,7 +210,7 @@ fn midline(a: &Line2, b: &Line2) -> Line2 {
     Line2::new((a.rho + rb) / 2.0, n.y.atan2(n.x))
 }
 
-/// The JSON record of one frame (CONVENTIONS.md and issue fields).
+/// The JSON record of one frame (CONVENTIONS.md's fields, then the detector's own).
 pub fn record(name: &str, outcome: &Outcome, marker: &Marker) -> Value {
     match outcome {
         Outcome::Model(f) => {

@@ -126,7 +126,8 @@ fn fly_watched(
     Ok((flight, station, waited_s))
 }
 
-/// A landing within this of the T's centre counts as on target (the limit), metres.
+/// A landing within this of the T's centre counts as on target, metres: the default T is a metre
+/// across, so the vehicle's centre is over the marker.
 const ON_TARGET_M: f64 = 0.3;
 
 fn scenario_of(f: &VtolFile) -> Result<VtolScenario> {

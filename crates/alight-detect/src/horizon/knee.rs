@@ -22,7 +22,7 @@
 //! 4. places the knee where the sea's trend ends, read from the ground side: [`StepOnset`] on the
 //!    reversed profile, since at a ramp's end the smooth side is the sea's (sought further
 //!    toward the sea when the fit lies on its search's end, [`StepOnset::locate_reaching`]:
-//!    kept at the peak instead, the knee had lain 0.3-0.5 px high on many frames); but at the
+//!    the fit's end is not the ramp's); but at the
 //!    profile's crest when it crests within a few pixels below and then falls (the sea just
 //!    below the horizon darker than the sky there: `crest_below`);
 //! 5. places it again on eight segments of the line and fits those that agree (4 or more, within
@@ -85,8 +85,7 @@ pub struct KneeParams {
     pub crest_fall_share: f32,
     /// How much further toward the sky than toward the ground a tracked search seeks the ramp's
     /// end, pixels. A track slips onto a surf line below the horizon, never above the sky's first
-    /// end; on the infrared sequence the horizon moved 11 px up between two frames a second
-    /// apart, and the 10 px band followed the surf below it.
+    /// end, so a band as wide below as above follows the surf when the horizon jumps up.
     pub track_up_px: usize,
 }
 

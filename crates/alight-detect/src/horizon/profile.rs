@@ -222,8 +222,7 @@ pub fn sky_edge_over_trend(p: &[f32], min_contrast: f32, k: f32) -> Option<(f64,
 ///
 /// The peak of a derivative is pulled toward the ground whenever the ground keeps changing after
 /// the step, as hazy ground below a horizon does (it grows out of the haze's brightness row by
-/// row): on rendered horizons the pull is 0.1-0.5 px, up to 1.5 px where the jump is small
-/// against the ramp after it. [`StepOnset::locate_reaching`] fits the profile near the peak with the sky
+/// row): the pull grows as the jump shrinks against the ramp after it. [`StepOnset::locate_reaching`] fits the profile near the peak with the sky
 /// as a straight trend up to `s0`, there a jump, then a ground trend with its own slope and
 /// curvature, all seen through a Gaussian blur, and takes the `s0` of least squares.
 pub struct StepOnset {
@@ -231,8 +230,8 @@ pub struct StepOnset {
     table: Vec<Vec<(f64, f64)>>,
 }
 
-/// Blur widths (Gaussian sigma, pixels) the fit tries: the optics' blur of the renders and
-/// cameras in use (0.3-1.0 px) combined with the pixel's own box (0.29 px).
+/// Blur widths (Gaussian sigma, pixels) the fit tries: an optical blur of 0.3-1.0 px, a sharp
+/// to a soft small camera's, combined with the pixel's own box (0.29 px, `1 / sqrt(12)`).
 const ONSET_SIGMAS: [f64; 4] = [0.5, 0.7, 0.95, 1.25];
 /// Positions of `s0` are multiples of this, pixels; so `k - s0` for a sample `k` is too, and the
 /// blurred step's values come from a table.

@@ -410,9 +410,8 @@ impl RegionDetector {
     }
 
     /// Whether the sky over a ramp's end is smooth: the band 2-12 px above it scatters about a
-    /// straight trend by no more than `min_contrast` ([`sky_scatter`]). On the infrared
-    /// sequence 1.7-4.7 gray levels; a cloud's edge in a visible sky that passed for a ramp's
-    /// end, 9.7.
+    /// straight trend by no more than `min_contrast` ([`sky_scatter`]): a thermal sky's ramp is
+    /// smooth up to its end, where a cloud's edge taken for one has a textured sky over it.
     fn smooth_sky_over(&self, frame: &GrayImage, k: &Horizon) -> bool {
         sky_scatter(frame, k).is_some_and(|s| s <= self.p.min_contrast as f64)
     }
@@ -503,8 +502,8 @@ impl RegionDetector {
             return step;
         }
         // a line with a clear jump across it stands: the second locator is for a first step
-        // that may lie on the sky's own gradient (and for none)
-        // (2.5 sky scatters: from 1.5 to 5 the same lines on both real sets)
+        // that may lie on the sky's own gradient (and for none); a jump of 2.5 times the sky's
+        // own scatter is well clear of the scatter's noise
         if let Some(a) = &step {
             if let (Some(ja), Some(sa)) = (sky_jump(frame, a), sky_scatter(frame, a)) {
                 if ja >= 2.5 * sa {
@@ -523,7 +522,7 @@ impl RegionDetector {
             }
             (Some(a), None) => (Some(a), Locator::Step),
             // with no first step at all, the trend's line must be as confident as a thermal
-            // horizon's (0.14-0.33 on the infrared sequence; lines on fog and ground, 0.02-0.16)
+            // horizon's, above what lines on fog and bare ground reach
             (None, Some(b)) if b.confidence >= TREND_ALONE_CONFIDENCE => (Some(b), Locator::Trend),
             (None, _) => (None, Locator::Step),
         };

@@ -496,7 +496,7 @@ fn fg_args(
 /// The view FlightGear draws: a square through the same lens (focal length) as the frame asked
 /// for, wide enough to hold that frame turned by any roll, drawn with the roll at zero. Under
 /// software OpenGL FlightGear draws a view with any roll at all about a hundred times slower
-/// (measured: 0.16 s a frame level, 25 s at 3 deg of roll, in llvmpipe's generated code), and a
+/// (in llvmpipe's generated code; figures in docs/results.md), and a
 /// roll is a turn of the image about the principal point (the body's x axis is the camera's
 /// optical axis, and roll the first of the Z-Y-X turns), so the frame is the level square
 /// turned and cropped, sampled bilinearly.
