@@ -91,6 +91,24 @@ fn a_bad_scenario_is_named_in_one_line() {
 }
 
 #[test]
+fn a_campaign_of_no_runs_or_no_jobs_is_bad_usage() {
+    let d = tmp("simulate-none");
+    for (flag, rest) in [("--runs", None), ("--jobs", Some("--runs=2"))] {
+        let o = alight()
+            .args(["simulate", flag, "0"])
+            .args(rest)
+            .arg("--out")
+            .arg(d.join("o"))
+            .output()
+            .unwrap();
+        assert_eq!(o.status.code(), Some(2), "{flag}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(flag) && err.contains("1 or more"), "{err}");
+        assert!(!d.join("o").exists(), "{flag}: nothing written");
+    }
+}
+
+#[test]
 fn a_campaign_is_reproducible_whatever_the_jobs() {
     let d = tmp("campaign");
     let sc = d.join("short.toml");

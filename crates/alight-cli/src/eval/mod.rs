@@ -296,9 +296,8 @@ pub fn percent(rate: f64) -> String {
 pub fn frames_out(a: &EvalArgs) -> Result<Option<std::fs::File>> {
     a.frames_out
         .as_ref()
-        .map(std::fs::File::create)
+        .map(|p| std::fs::File::create(p).with_context(|| format!("--frames-out {}", p.display())))
         .transpose()
-        .context("--frames-out")
 }
 
 pub fn run(a: &EvalArgs) -> Result<()> {
