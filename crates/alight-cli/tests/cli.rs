@@ -169,6 +169,7 @@ fn bad_input_gives_one_line_error_naming_it_and_exit_2() {
     for args in [
         &["render", "horizon", "--no-horizon-fraction", "2"][..],
         &["render", "horizon", "--sequence-length", "0"][..],
+        &["render", "horizon", "--count", "0"][..],
         &["render", "horizon", "--noise-sigma", "nan"][..],
         &["render", "horizon", "--blur-sigma-px=-1"][..],
         &["render", "teapot"][..],

@@ -103,7 +103,10 @@ fn a_campaign_of_no_runs_or_no_jobs_is_bad_usage() {
             .unwrap();
         assert_eq!(o.status.code(), Some(2), "{flag}");
         let err = String::from_utf8_lossy(&o.stderr);
-        assert!(err.contains(flag) && err.contains("1 or more"), "{err}");
+        assert!(
+            err.contains(flag) && err.contains("0 is not in 1.."),
+            "{err}"
+        );
         assert!(!d.join("o").exists(), "{flag}: nothing written");
     }
 }

@@ -32,8 +32,8 @@ pub struct RenderArgs {
     /// What to render.
     #[arg(value_enum)]
     kind: Kind,
-    /// Number of frames.
-    #[arg(long, default_value_t = 8)]
+    /// Number of frames (1 or more).
+    #[arg(long, default_value_t = 8, value_parser = clap::value_parser!(u64).range(1..))]
     count: u64,
     /// Seed: the same seed gives the same frames and truth.
     #[arg(long, default_value_t = 1)]

@@ -48,14 +48,14 @@ pub struct SimulateArgs {
     /// Monte Carlo: this many runs, each drawing its start offsets (+-100 m lateral, +-30 m
     /// vertical), crosswind (up to 5 m/s either way), turbulence and scene from the seed;
     /// writes `runs.csv` and `campaign.json` instead of one flight's log.
-    #[arg(long, value_parser = at_least_one)]
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     runs: Option<usize>,
     /// Fly run K of the campaign `--runs` would fly with this seed (its draws exactly), alone and
     /// with the full log and report: to look into one run of `runs.csv`.
     #[arg(long, value_name = "K", conflicts_with = "runs")]
     run: Option<usize>,
     /// Monte Carlo: parallel jobs (default: all cores).
-    #[arg(long, value_parser = at_least_one)]
+    #[arg(long, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     jobs: Option<usize>,
     /// What lands: the fixed-wing approach to the runway, or the VTOL (quadrotor) landing on
     /// the T from 10 m (the scenario file's `[vtol]` table).
@@ -647,15 +647,6 @@ pub fn fly_once_through(
     let link = pilot.finish();
     let flight = flight?;
     Ok((flight, link?, scene, wall.elapsed().as_secs_f64()))
-}
-
-/// A count of one or more (a campaign's runs, its jobs).
-fn at_least_one(s: &str) -> Result<usize, String> {
-    match s.parse::<usize>() {
-        Ok(0) => Err("must be 1 or more".to_string()),
-        Ok(n) => Ok(n),
-        Err(e) => Err(e.to_string()),
-    }
 }
 
 /// The summary of one flight (`summary.json`, a row of `runs.csv`).
